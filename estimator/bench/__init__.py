@@ -1,0 +1,1 @@
+"""Benchmarks behind ``estimator bench``: each module prints figures and can write JSON."""

@@ -1,0 +1,115 @@
+"""Vehicle parameters (``config/vehicle.yaml``) as one immutable, typed object.
+
+Every key is required; physical quantities must be positive and within plausible bounds for a
+passenger car, so that a unit slip (mm for m, g for kg) is caught at start-up.  Per-tire values
+are given for front and rear and expanded to arrays of length 4 in wheel order
+(see :mod:`estimator.conventions`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from estimator.conventions import G
+from estimator.yamlfile import Section, read_yaml
+
+DEFAULT_VEHICLE = Path(__file__).resolve().parent.parent / "config" / "vehicle.yaml"
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical parameters of one vehicle.  Units in each field's comment."""
+
+    mass: float                # m, kg
+    sprung_mass: float         # m_s, kg
+    yaw_inertia: float         # J_z, kg m^2
+    roll_inertia: float        # J_x, kg m^2
+    l_front: float             # l_F, m
+    l_rear: float              # l_R, m
+    track_front: float         # b_F, m
+    track_rear: float          # b_R, m
+    cog_height: float          # h, m
+    roll_centre_height: float  # m
+    sprung_cog_height: float   # m
+    roll_stiffness: float      # K_roll, N m/rad
+    roll_damping: float        # C_roll, N m s/rad
+    wheel_inertia: float       # J_R, kg m^2
+    effective_radius: float    # R_eff, m
+    long_stiffness: np.ndarray       # C_sigma per wheel, N, shape (4,)
+    cornering_stiffness: np.ndarray  # C_alpha per wheel, N/rad, shape (4,)
+    drag_coefficient: float    # C_x, N s^2/m^2
+    steering_ratio: float      # -
+    brake_gain: np.ndarray     # N m/Pa per wheel, shape (4,)
+    source: str = ""           # file it was read from
+
+    @property
+    def wheelbase(self) -> float:
+        """l_F + l_R, m."""
+        return self.l_front + self.l_rear
+
+    @property
+    def roll_arm(self) -> float:
+        """h_roll of eq. (1): sprung-mass CoG height above the roll axis, m."""
+        return self.sprung_cog_height - self.roll_centre_height
+
+    @property
+    def wheel_x(self) -> np.ndarray:
+        """Longitudinal wheel positions from the CoG, m, shape (4,)."""
+        return np.array([self.l_front, self.l_front, -self.l_rear, -self.l_rear])
+
+    @property
+    def wheel_y(self) -> np.ndarray:
+        """Lateral wheel positions from the CoG (left positive), m, shape (4,)."""
+        bf, br = self.track_front / 2, self.track_rear / 2
+        return np.array([bf, -bf, br, -br])
+
+
+def _front_rear(sec: Section, name: str, *, lo: float, hi: float, unit: str) -> np.ndarray:
+    sub = sec.section(name)
+    front = sub.number("front", lo=lo, hi=hi, lo_open=True, unit=unit)
+    rear = sub.number("rear", lo=lo, hi=hi, lo_open=True, unit=unit)
+    sub.done()
+    arr = np.array([front, front, rear, rear])
+    arr.setflags(write=False)
+    return arr
+
+
+def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
+    """Read and check a vehicle parameter file; raise ConfigError naming file and key."""
+    sec = read_yaml(path)
+    params = VehicleParams(
+        mass=sec.number("mass", lo=300.0, hi=5000.0, unit="kg"),
+        sprung_mass=sec.number("sprung_mass", lo=200.0, hi=5000.0, unit="kg"),
+        yaw_inertia=sec.number("yaw_inertia", lo=100.0, hi=20000.0, unit="kg m^2"),
+        roll_inertia=sec.number("roll_inertia", lo=20.0, hi=10000.0, unit="kg m^2"),
+        l_front=sec.number("l_front", lo=0.3, hi=3.0, unit="m"),
+        l_rear=sec.number("l_rear", lo=0.3, hi=3.0, unit="m"),
+        track_front=sec.number("track_front", lo=0.8, hi=2.5, unit="m"),
+        track_rear=sec.number("track_rear", lo=0.8, hi=2.5, unit="m"),
+        cog_height=sec.number("cog_height", lo=0.1, hi=2.0, unit="m"),
+        roll_centre_height=sec.number("roll_centre_height", lo=-0.2, hi=1.5, unit="m"),
+        sprung_cog_height=sec.number("sprung_cog_height", lo=0.1, hi=2.0, unit="m"),
+        roll_stiffness=sec.number("roll_stiffness", lo=1e3, hi=2e6, unit="N m/rad"),
+        roll_damping=sec.number("roll_damping", lo=10.0, hi=2e5, unit="N m s/rad"),
+        wheel_inertia=sec.number("wheel_inertia", lo=0.1, hi=20.0, unit="kg m^2"),
+        effective_radius=sec.number("effective_radius", lo=0.15, hi=0.8, unit="m"),
+        long_stiffness=_front_rear(sec, "long_stiffness", lo=1e3, hi=1e6, unit="N"),
+        cornering_stiffness=_front_rear(sec, "cornering_stiffness", lo=1e3, hi=1e6, unit="N/rad"),
+        drag_coefficient=sec.number("drag_coefficient", lo=0.0, hi=5.0, unit="N s^2/m^2"),
+        steering_ratio=sec.number("steering_ratio", lo=1.0, hi=50.0),
+        brake_gain=_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa"),
+        source=str(path),
+    )
+    sec.done()
+    if params.sprung_mass >= params.mass:
+        raise sec.error("sprung_mass", f"must be less than mass ({params.mass:g} kg)")
+    if params.sprung_cog_height <= params.roll_centre_height:
+        raise sec.error("sprung_cog_height", "must be above roll_centre_height (positive roll arm)")
+    if params.roll_stiffness <= params.sprung_mass * G * params.roll_arm:
+        limit = params.sprung_mass * G * params.roll_arm
+        raise sec.error("roll_stiffness", "must exceed m_s*g*h_roll, or the body rolls over "
+                        f"under its own weight ({limit:.0f} N m/rad)")
+    return params

@@ -1,0 +1,66 @@
+"""Vehicle parameter file: the shipped set loads, and every kind of bad file is a clear error."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from estimator.errors import ConfigError
+from estimator.params import DEFAULT_VEHICLE, load_vehicle
+
+
+def test_shipped_vehicle_loads_with_consistent_geometry():
+    p = load_vehicle()
+    assert p.wheelbase == pytest.approx(2.66)
+    assert p.roll_arm == pytest.approx(0.46)
+    np.testing.assert_allclose(p.wheel_x, [1.25, 1.25, -1.41, -1.41])
+    np.testing.assert_allclose(p.wheel_y, [0.7825, -0.7825, 0.7825, -0.7825])
+    assert p.cornering_stiffness[0] == p.cornering_stiffness[1] == 65000.0
+    with pytest.raises(ValueError):
+        p.cornering_stiffness[0] = 1.0  # read-only: the object is immutable
+
+
+def _write(tmp_path: Path, old: str, new: str) -> Path:
+    text = DEFAULT_VEHICLE.read_text()
+    assert old in text
+    path = tmp_path / "vehicle.yaml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "problem"),
+    [
+        ("mass: 1830.0", "mass: heavy", "mass", "must be a number"),
+        ("mass: 1830.0", "mass: .nan", "mass", "must be finite"),
+        ("mass: 1830.0", "mass: 1.83", "mass", "must be >= 300"),
+        ("mass: 1830.0", "mas: 1830.0", "mass", "required key is missing"),
+        ("steering_ratio: 15.0", "steering_ratio: 15.0\nsteering_ratios: 3", "steering_ratios",
+         "unknown key"),
+        ("  front: 65000.0", "  front: -65000.0", "cornering_stiffness.front", "must be > 1000"),
+        ("sprung_mass: 1610.0", "sprung_mass: 1900.0", "sprung_mass", "less than mass"),
+        ("roll_stiffness: 140000.0", "roll_stiffness: 5000.0", "roll_stiffness", "rolls over"),
+    ],
+)
+def test_bad_vehicle_file_names_file_key_and_problem(tmp_path, old, new, key, problem):
+    path = _write(tmp_path, old, new)
+    with pytest.raises(ConfigError) as info:
+        load_vehicle(path)
+    err = info.value
+    assert err.file == str(path)
+    assert err.key == key
+    assert problem in err.problem
+    assert str(err).startswith(f"{path}: {key}: ")
+
+
+def test_unreadable_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read file"):
+        load_vehicle(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("mass: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_vehicle(bad)
+    seq = tmp_path / "seq.yaml"
+    seq.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="top level must be a mapping"):
+        load_vehicle(seq)
