@@ -1,0 +1,217 @@
+"""The service's CAN bus: where its settings come from, and a link that survives the bus.
+
+Settings, first found wins per key: command-line flags (``--interface``, ``--channel``), the
+``bus:`` section of the service config, then python-can's own configuration
+(:func:`can.util.load_config`: ``CAN_INTERFACE`` / ``CAN_CHANNEL`` / ``CAN_BITRATE``, then
+``/etc/can.conf``, ``~/.can``, ``~/.canrc``).
+
+:class:`BusLink` wraps whatever :func:`can.Bus` opens:
+
+* receive filters (``set_filters``; SocketCAN applies them in the kernel) on every open;
+* a receive error (``CanError``/``OSError``: ENETDOWN, a closed socket, a vanished device)
+  closes the bus and reopens it with exponential backoff (``backoff_initial`` doubling up to
+  ``backoff_max`` s) while the loop goes on; the caller is never raised at;
+* a send that fails on a full queue (ENOBUFS, EAGAIN, "transmit buffer full") is retried a few
+  times with a short growing pause, then the frame is dropped and counted; a send failing with
+  a link-down error takes the bus down like a receive error.  Frames given while the bus is down
+  are dropped and counted (``send_errors``).
+
+State changes are logged (one line each), never every failing frame.
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import can
+
+from estimator.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+_LINK_DOWN = frozenset({errno.ENETDOWN, errno.ENODEV, errno.ENXIO, errno.EBADF, errno.ENETUNREACH,
+                        errno.EIO})
+
+
+def bus_settings(file_bus: dict[str, Any] | None, source: str = "", *,
+                 interface: str | None = None, channel: str | None = None) -> dict[str, Any]:
+    """Keyword arguments for :func:`can.Bus`, merged as the module says.
+
+    ``source`` is the service config file (for the error message).  No interface anywhere, or
+    one python-can does not know: :class:`ConfigError` on key ``bus.interface``.
+    """
+    given = dict(file_bus or {})
+    if interface:
+        given["interface"] = interface
+    if channel:
+        given["channel"] = channel
+    try:
+        settings = can.util.load_config(config=given)
+    except can.CanInterfaceNotImplementedError as exc:
+        if '"None"' in str(exc):    # python-can's words when no source named an interface
+            raise ConfigError(source, "bus.interface", _NO_INTERFACE) from None
+        raise ConfigError(source, "bus.interface", f"{exc} (known: "
+                          f"{', '.join(sorted(can.interfaces.VALID_INTERFACES))})") from None
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(source, "bus", str(exc)) from None
+    if not settings.get("interface"):
+        raise ConfigError(source, "bus.interface", _NO_INTERFACE)
+    return dict(settings)
+
+
+_NO_INTERFACE = ("no CAN interface given (set bus.interface in the config, --interface, "
+                 "CAN_INTERFACE or python-can's ~/.canrc)")
+
+
+class BusLink:
+    """A CAN bus that is reopened when it fails; ``recv``/``send`` never raise.
+
+    ``opener()`` returns a new open bus (``lambda: can.Bus(**settings)``); ``filters`` are
+    python-can filter dicts applied on each open (``None``: receive everything).  ``stop`` is
+    waited on instead of sleeping, so a stop request ends any backoff pause at once.
+    """
+
+    def __init__(self, opener: Callable[[], can.BusABC], filters: list[dict] | None = None, *,
+                 stop: threading.Event | None = None, backoff_initial: float = 0.1,
+                 backoff_max: float = 5.0, send_retries: int = 3, send_pause: float = 2e-4,
+                 clock: Callable[[], float] = time.monotonic, name: str = "") -> None:
+        self.opener = opener
+        self.filters = filters
+        self.stop = stop if stop is not None else threading.Event()
+        self.backoff_initial = backoff_initial
+        self.backoff_max = backoff_max
+        self.send_retries = send_retries
+        self.send_pause = send_pause
+        self.clock = clock
+        self.name = name
+        self.bus: can.BusABC | None = None
+        self._backoff = backoff_initial
+        self._next_attempt = 0.0
+        self._last_error = ""
+        self.opens = 0
+        """Successful opens (the first one included)."""
+        self.reconnects = 0
+        """Times the bus went down after being up."""
+        self.recv_errors = 0
+        self.send_errors = 0
+        """Frames not sent: dropped after retries, failed, or given while the bus was down."""
+        self.send_retries_done = 0
+        self.received = 0
+
+    @property
+    def up(self) -> bool:
+        return self.bus is not None
+
+    @property
+    def last_error(self) -> str:
+        return self._last_error
+
+    def open(self) -> bool:
+        """Try to open the bus now (if down); True when it is up afterwards."""
+        if self.bus is not None:
+            return True
+        try:
+            bus = self.opener()
+        except (can.CanError, OSError, ValueError) as exc:
+            self._down_for(f"open failed: {exc}", initial=self.opens == 0)
+            return False
+        try:
+            if self.filters is not None:
+                bus.set_filters(self.filters)
+        except (can.CanError, OSError) as exc:
+            log.warning("bus %s: receive filters not applied (%s); filtering in software",
+                        self.name, exc)
+        self.bus = bus
+        self.opens += 1
+        self._backoff = self.backoff_initial
+        if self.opens > 1:
+            log.info("bus %s: up again (%s)", self.name, bus.channel_info)
+        else:
+            log.info("bus %s: open (%s)", self.name, bus.channel_info)
+        return True
+
+    def _down_for(self, why: str, initial: bool = False) -> None:
+        if self.bus is not None:
+            self.reconnects += 1
+            self._close()
+            log.warning("bus %s: down (%s); reopening with backoff", self.name, why)
+        elif why != self._last_error:
+            log.warning("bus %s: %s; retrying in %.2g s", self.name, why, self._backoff)
+        self._last_error = why
+        self._next_attempt = self.clock() + self._backoff
+        self._backoff = min(self._backoff * 2.0, self.backoff_max)
+
+    def _close(self) -> None:
+        bus, self.bus = self.bus, None
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except Exception as exc:  # noqa: BLE001 - a dying bus may raise anything
+                log.debug("bus %s: shutdown raised %s", self.name, exc)
+
+    def recv(self, timeout: float) -> can.Message | None:
+        """A frame, or None after ``timeout`` s (at most) without one or while down."""
+        if self.bus is None:
+            wait = self._next_attempt - self.clock()
+            if wait > 0:
+                self.stop.wait(min(wait, max(timeout, 0.0)))
+                return None
+            if not self.open():
+                return None
+        try:
+            msg = self.bus.recv(max(timeout, 0.0))
+        except (can.CanError, OSError) as exc:
+            self.recv_errors += 1
+            self._down_for(f"receive failed: {exc}")
+            return None
+        if msg is not None:
+            self.received += 1
+        return msg
+
+    def send(self, msg: can.Message) -> bool:
+        """Send ``msg``; False (and counted) when it could not be sent."""
+        if self.bus is None:
+            self.send_errors += 1
+            return False
+        pause = self.send_pause
+        for attempt in range(self.send_retries + 1):
+            try:
+                self.bus.send(msg, timeout=0)
+                return True
+            except (can.CanError, OSError, ValueError) as exc:
+                code = _errno(exc)
+                if code in _LINK_DOWN or _closed(exc):
+                    self.send_errors += 1
+                    self._down_for(f"send failed: {exc}")
+                    return False
+                if attempt == self.send_retries:
+                    self.send_errors += 1
+                    return False
+                self.send_retries_done += 1
+                time.sleep(pause)
+                pause *= 2.0
+        return False  # pragma: no cover - the loop always returns
+
+    def shutdown(self) -> None:
+        self._close()
+
+
+def _errno(exc: BaseException) -> int | None:
+    code = getattr(exc, "error_code", None)
+    if code is None:
+        code = getattr(exc, "errno", None)
+    if code is None and exc.__cause__ is not None:
+        code = getattr(exc.__cause__, "errno", None)
+    return code
+
+
+def _closed(exc: BaseException) -> bool:
+    return "closed bus" in str(exc).lower()
+
+
+__all__ = ["BusLink", "bus_settings"]

@@ -1,0 +1,176 @@
+"""The bus link: settings precedence, receive filters, reconnect with backoff, send retries.
+
+:class:`FlakyBus` is a real python-can bus (a ``BusABC`` subclass over the ``virtual``
+interface) that fails on command, the way SocketCAN does: ENOBUFS on a full queue, ENETDOWN
+when the interface goes down, a refused open while the device is absent.
+"""
+
+import errno
+import threading
+
+import can
+import pytest
+
+from estimator.errors import ConfigError
+from estimator.service.bus import BusLink, bus_settings
+
+
+class FlakyBus(can.BusABC):
+    """``virtual`` bus on ``channel`` whose send/recv raise while the shared ``faults`` say so.
+
+    ``faults`` keys: ``send`` (errno to raise on send, or None), ``send_times`` (how many sends
+    fail before it clears; None = until cleared), ``recv`` (errno to raise on recv), ``open``
+    (errno to raise on construction).
+    """
+
+    def __init__(self, channel, faults, **kwargs):
+        if faults.get("open"):
+            raise can.CanOperationError("cannot open", faults["open"])
+        self.inner = can.Bus(interface="virtual", channel=channel, **kwargs)
+        self.faults = faults
+        self.channel_info = f"flaky {channel}"
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        code = self.faults.get("recv")
+        if code:
+            raise can.CanOperationError("Failed to receive", code)
+        return self.inner._recv_internal(timeout)
+
+    def send(self, msg, timeout=None):
+        code = self.faults.get("send")
+        if code:
+            left = self.faults.get("send_times")
+            if left is not None:
+                self.faults["send_times"] = left - 1
+                if left - 1 <= 0:
+                    self.faults["send"] = None
+            raise can.CanOperationError("Failed to transmit", code)
+        self.inner.send(msg, timeout)
+
+    def shutdown(self):
+        super().shutdown()
+        self.inner.shutdown()
+
+
+def _msg(i=0x100):
+    return can.Message(arbitration_id=i, data=b"\x01\x02", is_extended_id=False)
+
+
+def test_cli_overrides_file_which_overrides_python_can_environment(monkeypatch):
+    monkeypatch.setenv("CAN_INTERFACE", "udp_multicast")
+    monkeypatch.setenv("CAN_CHANNEL", "239.74.163.9")
+    assert bus_settings(None)["interface"] == "udp_multicast"
+    assert bus_settings(None)["channel"] == "239.74.163.9"
+    file_bus = {"interface": "virtual", "channel": "from-file", "fd": False}
+    s = bus_settings(file_bus)
+    assert (s["interface"], s["channel"], s["fd"]) == ("virtual", "from-file", False)
+    s = bus_settings(file_bus, interface="socketcan", channel="vcan7")
+    assert (s["interface"], s["channel"]) == ("socketcan", "vcan7")
+    # the file names only the interface: the channel comes from the environment
+    assert bus_settings({"interface": "virtual"})["channel"] == "239.74.163.9"
+
+
+def test_unknown_or_missing_interface_is_a_config_error(monkeypatch, tmp_path):
+    monkeypatch.delenv("CAN_INTERFACE", raising=False)
+    monkeypatch.delenv("CAN_CHANNEL", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))   # no ~/.canrc
+    with pytest.raises(ConfigError) as err:
+        bus_settings({"interface": "nosuchbus"}, "service.yaml")
+    assert (err.value.file, err.value.key) == ("service.yaml", "bus.interface")
+    if not __import__("os").path.exists("/etc/can.conf"):
+        with pytest.raises(ConfigError) as err:
+            bus_settings({}, "service.yaml")
+        assert "no CAN interface" in err.value.problem
+
+
+def test_filters_are_applied_on_open_and_unmapped_ids_do_not_arrive():
+    link = BusLink(lambda: can.Bus(interface="virtual", channel="bus-filters"),
+                   [{"can_id": 0x100, "can_mask": 0x7FF, "extended": False}])
+    peer = can.Bus(interface="virtual", channel="bus-filters")
+    try:
+        assert link.open()
+        peer.send(_msg(0x200))
+        peer.send(_msg(0x100))
+        got = link.recv(0.5)
+        assert got is not None and got.arbitration_id == 0x100
+        assert link.recv(0.05) is None
+    finally:
+        link.shutdown()
+        peer.shutdown()
+
+
+def test_enobufs_is_retried_then_sent():
+    faults = {"send": errno.ENOBUFS, "send_times": 2}
+    link = BusLink(lambda: FlakyBus("bus-enobufs", faults))
+    peer = can.Bus(interface="virtual", channel="bus-enobufs")
+    try:
+        assert link.open()
+        assert link.send(_msg())
+        assert link.send_retries_done == 2 and link.send_errors == 0
+        assert peer.recv(0.5) is not None
+        faults.update(send=errno.ENOBUFS, send_times=None)   # the queue stays full
+        assert not link.send(_msg())
+        assert link.send_errors == 1 and link.up   # dropped and counted, bus still up
+    finally:
+        link.shutdown()
+        peer.shutdown()
+
+
+def test_enetdown_on_recv_closes_reopens_with_backoff_and_resumes():
+    faults = {}
+    opened = []
+
+    def opener():
+        bus = FlakyBus("bus-down", faults)
+        opened.append(bus)
+        return bus
+
+    link = BusLink(opener, backoff_initial=0.02, backoff_max=0.08)
+    peer = can.Bus(interface="virtual", channel="bus-down")
+    try:
+        assert link.open()
+        faults["recv"] = errno.ENETDOWN
+        assert link.recv(0.01) is None
+        assert not link.up and link.reconnects == 1 and link.recv_errors == 1
+        faults["recv"] = None
+        faults["open"] = errno.ENODEV          # the device is gone for a while
+        for _ in range(20):
+            link.recv(0.01)
+        assert not link.up
+        assert not link.send(_msg())           # while down: dropped and counted
+        assert link.send_errors == 1
+        faults["open"] = None                  # back
+        for _ in range(30):
+            link.recv(0.01)
+            if link.up:
+                break
+        assert link.up and link.opens == 2
+        assert opened[0]._is_shutdown
+        peer.send(_msg(0x123))
+        got = None
+        for _ in range(10):
+            got = got or link.recv(0.05)
+        assert got is not None and got.arbitration_id == 0x123
+    finally:
+        link.shutdown()
+        peer.shutdown()
+
+
+def test_enetdown_on_send_takes_the_link_down_and_stop_ends_the_backoff_wait():
+    faults = {}
+    stop = threading.Event()
+    link = BusLink(lambda: FlakyBus("bus-send-down", faults), stop=stop,
+                   backoff_initial=30.0, backoff_max=30.0)
+    try:
+        assert link.open()
+        faults["send"] = errno.ENETDOWN
+        assert not link.send(_msg())
+        assert not link.up and link.send_errors == 1
+        stop.set()
+        import time
+        t = time.monotonic()
+        link.recv(5.0)                         # the 30 s backoff would block without stop
+        assert time.monotonic() - t < 1.0
+    finally:
+        link.shutdown()

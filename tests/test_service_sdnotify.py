@@ -1,0 +1,70 @@
+"""sd_notify messages received on a real unix datagram socket given as NOTIFY_SOCKET."""
+
+import os
+import socket
+import uuid
+
+import pytest
+
+from estimator.service.sdnotify import Notifier
+
+
+@pytest.fixture
+def path_socket(tmp_path):
+    path = str(tmp_path / "notify.sock")
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(path)
+    sock.settimeout(2.0)
+    yield path, sock
+    sock.close()
+
+
+def test_ready_watchdog_status_stopping_on_a_path_socket(path_socket):
+    path, sock = path_socket
+    n = Notifier({"NOTIFY_SOCKET": path})
+    assert n.enabled
+    assert n.ready("bus can0 open")
+    assert sock.recv(4096) == b"READY=1\nSTATUS=bus can0 open"
+    assert n.watchdog()
+    assert sock.recv(4096) == b"WATCHDOG=1"
+    assert n.status("line one\nline two")
+    assert sock.recv(4096) == b"STATUS=line one line two"
+    assert n.stopping()
+    assert sock.recv(4096) == b"STOPPING=1"
+    n.close()
+
+
+def test_abstract_socket_written_with_at_sign():
+    name = f"estimator-test-{uuid.uuid4().hex}"
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(b"\0" + name.encode())
+    sock.settimeout(2.0)
+    try:
+        n = Notifier({"NOTIFY_SOCKET": "@" + name})
+        assert n.ready()
+        assert sock.recv(4096) == b"READY=1"
+    finally:
+        sock.close()
+
+
+def test_without_notify_socket_nothing_is_sent():
+    n = Notifier({})
+    assert not n.enabled
+    assert not n.ready()
+    assert n.watchdog_interval is None
+
+
+def test_watchdog_interval_is_half_of_watchdog_usec_for_this_pid():
+    assert Notifier({"WATCHDOG_USEC": "3000000"}).watchdog_interval == pytest.approx(1.5)
+    mine = {"WATCHDOG_USEC": "3000000", "WATCHDOG_PID": str(os.getpid())}
+    assert Notifier(mine).watchdog_interval == pytest.approx(1.5)
+    other = {"WATCHDOG_USEC": "3000000", "WATCHDOG_PID": str(os.getpid() + 1)}
+    assert Notifier(other).watchdog_interval is None
+    assert Notifier({"WATCHDOG_USEC": "x"}).watchdog_interval is None
+
+
+def test_a_vanished_socket_does_not_raise(tmp_path):
+    n = Notifier({"NOTIFY_SOCKET": str(tmp_path / "nobody-listens.sock")})
+    assert n.enabled
+    assert not n.ready()
+    assert not n.watchdog()
