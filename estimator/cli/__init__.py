@@ -14,6 +14,7 @@ from estimator.errors import EXIT_CONFIG, ConfigError
 
 SUBCOMMANDS: tuple[str, ...] = (
     "bench",
+    "check_config",
 )
 """Module names under ``estimator.cli``, in the order ``--help`` lists them."""
 

@@ -1,0 +1,196 @@
+"""CAN edge in: frames of the mapped messages -> SI values in the estimator's input arrays.
+
+:meth:`InputDecoder.feed` takes one frame (any frame: unmapped IDs are counted and ignored) and
+never raises.  A frame of a mapped message is checked in this order and rejected, counted by
+reason, on the first failure:
+
+``length``    payload length differs from the DBC message length (classic and FD alike);
+``checksum``  the checksum byte differs from the configured algorithm's value;
+``decode``    cantools could not decode it (or anything else went wrong with the frame);
+``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
+``nonfinite`` a mapped signal decodes to NaN or inf (float signals);
+``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
+
+A rejected frame changes no input: the previous good values stay and age out by their timeout.
+:meth:`InputDecoder.publish` writes, before each estimator step, the latest accepted value of
+every input (``SI = gain * DBC value + offset``) or NaN where it is older than its timeout or
+was never received; the facade then holds the last good value and marks the dependent
+estimates invalid (docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from estimator.canbus.e2e import CHECKSUMS, counter_ok
+from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
+
+EXTENDED = 1 << 29
+"""Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
+
+
+@dataclass
+class DecoderStats:
+    """Frame counters since start: ``frames == unmapped + accepted + rejected``."""
+
+    frames: int = 0
+    unmapped: int = 0
+    accepted: int = 0
+    length: int = 0
+    checksum: int = 0
+    counter: int = 0
+    range: int = 0
+    nonfinite: int = 0
+    decode: int = 0
+
+    @property
+    def rejected(self) -> int:
+        return (self.length + self.checksum + self.counter + self.range + self.nonfinite
+                + self.decode)
+
+    def as_dict(self) -> dict[str, int]:
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["rejected"] = self.rejected
+        return d
+
+
+REASONS = ("length", "checksum", "counter", "range", "nonfinite", "decode")
+
+
+class _Handler:
+    """Precomputed per-ID work: the DBC message, its checks and the input slots it fills."""
+
+    __slots__ = ("message", "length", "frame_id", "checksum_fn", "checksum_byte", "counter",
+                 "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots")
+
+    def __init__(self, spec, slots) -> None:
+        self.message = spec.dbc
+        self.length = spec.length
+        self.frame_id = spec.frame_id
+        self.checksum_fn = CHECKSUMS[spec.algorithm] if spec.checksum else None
+        self.checksum_byte = spec.checksum_byte
+        self.counter = spec.counter
+        self.counter_bits = spec.counter_bits
+        self.max_delta = spec.max_delta
+        self.timeout = spec.timeout
+        self.last_counter: int | None = None
+        self.last_time = -math.inf
+        # (input slot index, signal name, gain, offset, lo, hi)
+        self.slots = slots
+
+
+class InputDecoder:
+    """Decodes mapped frames into the facade's input arrays of vehicle ``vehicle_index``."""
+
+    def __init__(self, mapping: InputMapping, inputs, vehicle_index: int = 0) -> None:
+        self.mapping = mapping
+        self.stats = DecoderStats()
+        self.names = tuple(mapping.signals)
+        self.stale: dict[str, bool] = dict.fromkeys(self.names, True)
+        n = len(self.names)
+        self._value = [math.nan] * n        # latest accepted SI value per mapped input
+        self._time = [-math.inf] * n        # its frame timestamp, s
+        self._timeout = [mapping.signals[k].timeout for k in self.names]
+        self._bits = [1 << INPUT_BIT[k] for k in self.names]
+        vi = vehicle_index
+        self._targets = []                  # (array, index) per mapped input
+        for k in self.names:
+            kind = mapping.signals[k].kind
+            arr = getattr(inputs, kind.attribute)
+            self._targets.append((arr, vi if kind.wheel is None else (vi, kind.wheel)))
+        self._zero = []                     # unmapped optional inputs: written 0 each publish
+        for k, kind in INPUTS.items():
+            if k not in mapping.signals:
+                arr = getattr(inputs, kind.attribute)
+                self._zero.append((arr, vi if kind.wheel is None else (vi, kind.wheel)))
+        self._handlers: dict[int, _Handler] = {}
+        slot = {k: i for i, k in enumerate(self.names)}
+        for spec in mapping.messages.values():
+            slots = []
+            for k in spec.inputs:
+                s = mapping.signals[k]
+                lo = -math.inf if s.minimum is None else s.minimum
+                hi = math.inf if s.maximum is None else s.maximum
+                slots.append((slot[k], s.signal, s.gain, s.offset, lo, hi))
+            key = spec.frame_id + (EXTENDED if spec.extended else 0)
+            self._handlers[key] = _Handler(spec, tuple(slots))
+        self.stale_mask = sum(self._bits)
+
+    @property
+    def can_filters(self) -> list[dict]:
+        """One exact-match filter per mapped message, for ``bus.set_filters``."""
+        return [{"can_id": s.frame_id, "can_mask": 0x1FFFFFFF if s.extended else 0x7FF,
+                 "extended": s.extended} for s in self.mapping.messages.values()]
+
+    def feed(self, msg) -> None:
+        """Check and decode one frame; count it.  Never raises."""
+        stats = self.stats
+        stats.frames += 1
+        try:
+            if msg.is_error_frame or msg.is_remote_frame:
+                stats.unmapped += 1
+                return
+            h = self._handlers.get(msg.arbitration_id + (EXTENDED if msg.is_extended_id else 0))
+            if h is None:
+                stats.unmapped += 1
+                return
+            reason = self._check(h, msg)
+        except Exception:  # noqa: BLE001 - a malformed frame object must not reach the loop
+            reason = "decode"
+        if reason is None:
+            stats.accepted += 1
+        else:
+            setattr(stats, reason, getattr(stats, reason) + 1)
+
+    def _check(self, h: _Handler, msg) -> str | None:
+        data = msg.data
+        if len(data) != h.length:
+            return "length"
+        if h.checksum_fn is not None and \
+                h.checksum_fn(h.frame_id, data, h.checksum_byte) != data[h.checksum_byte]:
+            return "checksum"
+        t = float(msg.timestamp)
+        try:
+            values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
+        except Exception:  # noqa: BLE001 - cantools raises several kinds
+            return "decode"
+        if h.counter is not None:
+            cur = int(values[h.counter])
+            prev = h.last_counter
+            if t - h.last_time > h.timeout:
+                prev = None                 # after a gap longer than the timeout: resync
+            h.last_time = t
+            if not counter_ok(prev, cur, h.counter_bits, h.max_delta):
+                if cur != prev:
+                    h.last_counter = cur    # a jump: the new value is the next reference
+                return "counter"            # (a repeat keeps the old one)
+            h.last_counter = cur
+        for _, name, _, _, lo, hi in h.slots:
+            v = values[name]
+            if not math.isfinite(v):
+                return "nonfinite"
+            if v < lo or v > hi:
+                return "range"
+        value, time = self._value, self._time
+        for i, name, gain, offset, _, _ in h.slots:
+            value[i] = gain * values[name] + offset
+            time[i] = t
+        return None
+
+    def publish(self, now: float) -> None:
+        """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""
+        stale = self.stale
+        mask = 0
+        for i, name in enumerate(self.names):
+            arr, idx = self._targets[i]
+            if now - self._time[i] > self._timeout[i]:
+                arr[idx] = math.nan
+                stale[name] = True
+                mask |= self._bits[i]
+            else:
+                arr[idx] = self._value[i]
+                stale[name] = False
+        for arr, idx in self._zero:
+            arr[idx] = 0.0
+        self.stale_mask = mask

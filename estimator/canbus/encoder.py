@@ -1,0 +1,156 @@
+"""CAN edge out: the estimator's outputs as frames of ``dbc/estimator.dbc``.
+
+Each cycle :meth:`OutputEncoder.encode` reads the facade's output and validity arrays of one
+vehicle and the loop's :class:`ServiceStatus`, and returns one frame per message of the chosen
+variant (classic CAN: EST_VELOCITY .. EST_DIAG; CAN FD: EST_ALL_FD), each with its alive counter
+(+1 per frame modulo 16) and ``crc8_j1850_id`` checksum in byte 0.
+
+Value rules (docs/integration.md, "Output DBC"):
+
+* a finite estimate is rounded to the signal's resolution and clipped to its DBC ``[min|max]``;
+  a clipped value sets the estimate's ``Saturated_*`` bit (and counts in :attr:`clipped`);
+* a non-finite estimate (NaN, inf) is sent as the invalid pattern, the most negative raw value
+  of the signal (``VAL_ ... "Invalid"``, outside ``[min|max]``), and clears its ``Valid_*`` bit;
+* ``Valid_*`` = the facade's validity flag and every value of the estimate finite;
+* status counters are totals since start sent modulo their range (consumers take differences);
+  the cycle time is clipped to its range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import can
+
+from estimator.canbus.e2e import CHECKSUMS
+from estimator.canbus.mapping import (
+    ESTIMATE_FLAGS,
+    INPUT_BIT,
+    OUTPUT_ESTIMATES,
+    STALE_BITS,
+    STATUS_FIELDS,
+    OutputSpec,
+)
+
+
+@dataclass
+class ServiceStatus:
+    """What the loop reports in the status messages; filled by the loop each cycle."""
+
+    cycle_time_s: float = 0.0   # s, duration of the last cycle's work
+    overruns: int = 0           # total since start
+    late_cycles: int = 0        # total since start
+    rejected_frames: int = 0    # total since start (decoder stats.rejected)
+    stale_inputs: int = 0       # bit INPUT_BIT[name] set for each stale input (mapping order)
+    send_errors: int = 0        # total since start
+
+
+class _Frame:
+    """One output message: its signal plan and alive counter."""
+
+    __slots__ = ("spec", "names", "counter", "counter_mod", "checksum_fn", "checksum_byte",
+                 "frame_id", "extended", "fd")
+
+    def __init__(self, msg) -> None:
+        self.spec = msg.dbc
+        self.names = tuple(s.name for s in msg.dbc.signals)
+        self.counter = msg.counter
+        self.counter_mod = 1 << msg.counter_bits
+        self.checksum_fn = CHECKSUMS[msg.algorithm]
+        self.checksum_byte = msg.checksum_byte
+        self.frame_id = msg.dbc.frame_id
+        self.extended = msg.dbc.is_extended_frame
+        self.fd = bool(msg.dbc.is_fd)
+
+
+class OutputEncoder:
+    """Encodes one vehicle's estimates into the output frames (see the module docstring)."""
+
+    def __init__(self, spec: OutputSpec, outputs, valid, vehicle_index: int = 0) -> None:
+        self.spec = spec
+        self.clipped = 0        # values clipped to their DBC range, total
+        self.nonfinite = 0      # values sent as the invalid pattern, total
+        self._frames = [_Frame(m) for m in spec.messages]
+        self._raw: dict[str, int] = {}
+        self._alive = [0] * len(self._frames)
+        wanted = {n for f in self._frames for n in f.names}
+        vi = vehicle_index
+        # estimate plan: (signal, array, index, scale, offset, raw_lo, raw_hi, raw_invalid, group)
+        self._estimates = []
+        group_of = {v: k for k, v in ESTIMATE_FLAGS.items()}
+        for name, (attr, wheel) in OUTPUT_ESTIMATES.items():
+            if name not in wanted:
+                continue
+            sig = _signal(spec, name)
+            arr = getattr(outputs, attr)
+            idx = vi if wheel is None else (vi, wheel)
+            lo = math.ceil((sig.minimum - sig.offset) / sig.scale - 1e-9)
+            hi = math.floor((sig.maximum - sig.offset) / sig.scale + 1e-9)
+            invalid = -(1 << (sig.length - 1)) if sig.is_signed else (1 << sig.length) - 1
+            self._estimates.append((name, arr, idx, sig.scale, sig.offset, lo, hi, invalid,
+                                    group_of[attr]))
+        self._flags = [(g, getattr(valid, attr), vi) for g, attr in ESTIMATE_FLAGS.items()
+                       if f"Valid_{g}" in wanted or f"Saturated_{g}" in wanted]
+        self._status = []
+        for name, attr in STATUS_FIELDS.items():
+            if name in wanted:
+                sig = _signal(spec, name)
+                hi = round((sig.maximum - sig.offset) / sig.scale)
+                self._status.append((name, attr, sig.scale, sig.offset, hi,
+                                     attr == "cycle_time_s"))
+        self._stale = [(name, 1 << INPUT_BIT[inp]) for name, inp in STALE_BITS.items()
+                       if name in wanted]
+
+    def encode(self, now: float, status: ServiceStatus) -> list[can.Message]:
+        """The frames of this cycle, stamped ``now`` (s).  New Message objects each call."""
+        raw = self._raw
+        bad: dict[str, bool] = {}
+        sat: dict[str, bool] = {}
+        for name, arr, idx, scale, offset, lo, hi, invalid, group in self._estimates:
+            v = float(arr[idx])
+            if math.isfinite(v):
+                r = round((v - offset) / scale)
+                if r < lo or r > hi:
+                    r = lo if r < lo else hi
+                    sat[group] = True
+                    self.clipped += 1
+            else:
+                r = invalid
+                bad[group] = True
+                self.nonfinite += 1
+            raw[name] = r
+        for group, arr, vi in self._flags:
+            raw[f"Valid_{group}"] = int(bool(arr[vi]) and group not in bad)
+            raw[f"Saturated_{group}"] = int(group in sat)
+        for name, attr, scale, offset, hi, clip in self._status:
+            v = getattr(status, attr)
+            if clip:
+                r = round((v - offset) / scale) if math.isfinite(v) else hi
+                raw[name] = min(max(r, 0), hi)
+            else:
+                raw[name] = int(v) % (hi + 1)
+        mask = int(status.stale_inputs)
+        for name, bit in self._stale:
+            raw[name] = 1 if mask & bit else 0
+
+        frames = []
+        for k, f in enumerate(self._frames):
+            raw[f.counter] = self._alive[k]
+            self._alive[k] = (self._alive[k] + 1) % f.counter_mod
+            data = bytearray(f.spec.encode({n: raw.get(n, 0) for n in f.names},
+                                           scaling=False, padding=False, strict=False))
+            if f.checksum_fn is not None:
+                data[f.checksum_byte] = f.checksum_fn(f.frame_id, data, f.checksum_byte)
+            frames.append(can.Message(timestamp=now, arbitration_id=f.frame_id,
+                                      is_extended_id=f.extended, is_fd=f.fd,
+                                      bitrate_switch=f.fd, data=data, check=False))
+        return frames
+
+
+def _signal(spec: OutputSpec, name: str):
+    for m in spec.messages:
+        for s in m.dbc.signals:
+            if s.name == name:
+                return s
+    raise KeyError(name)

@@ -1,0 +1,388 @@
+"""The signal mapping: which DBC signal feeds which estimator input, and what goes out.
+
+Read from the ``inputs:`` and ``outputs:`` sections of the service config (see
+``docs/integration.md`` for every key).  Everything is checked against the loaded DBC files at
+start-up, so that the decoder and encoder never meet an unknown name at run time.  Every problem
+is a :class:`~estimator.errors.ConfigError` naming the file, the key and the problem.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cantools
+
+from estimator.canbus import units
+from estimator.canbus.e2e import CHECKSUMS
+from estimator.conventions import WHEELS
+from estimator.errors import ConfigError
+from estimator.yamlfile import Section
+
+
+@dataclass(frozen=True)
+class InputKind:
+    """What an estimator input is: the facade array it lands in and its physical quantity."""
+
+    attribute: str          # name of the facade array (est.inputs.<attribute>)
+    wheel: int | None       # index on the wheel axis, None for per-vehicle scalars
+    quantity: str           # units.<quantity>
+    required: bool
+    dbc_stale_signal: str   # the stale bit's signal name in dbc/estimator.dbc
+
+
+def _inputs() -> dict[str, InputKind]:
+    table: dict[str, InputKind] = {}
+    for attr, camel, quantity, required in (
+        ("wheel_speed", "WheelSpeed", units.WHEEL_SPEED, True),
+        ("motor_torque", "MotorTorque", units.TORQUE, True),
+        ("brake_pressure", "BrakePressure", units.PRESSURE, False),
+    ):
+        for i, w in enumerate(WHEELS):
+            table[f"{attr}_{w}"] = InputKind(attr, i, quantity, required,
+                                             f"Stale_{camel}_{w.upper()}")
+    for attr, camel, quantity in (
+        ("ax", "Ax", units.ACCELERATION),
+        ("ay", "Ay", units.ACCELERATION),
+        ("yaw_rate", "YawRate", units.ANGULAR_SPEED),
+        ("roll_rate", "RollRate", units.ANGULAR_SPEED),
+        ("steering_wheel_angle", "SteeringWheelAngle", units.ANGLE),
+    ):
+        table[attr] = InputKind(attr, None, quantity, True, f"Stale_{camel}")
+    return table
+
+
+INPUTS: dict[str, InputKind] = _inputs()
+"""Every estimator input by its mapping name, in *mapping order*: bit ``i`` of the stale-input
+mask is ``list(INPUTS)[i]``.  Optional inputs (brake pressures) read 0 Pa when not mapped."""
+
+INPUT_BIT: dict[str, int] = {name: i for i, name in enumerate(INPUTS)}
+
+
+@dataclass(frozen=True)
+class InputSignal:
+    """One mapped input: where it is on the bus and how it becomes SI."""
+
+    name: str               # estimator input name (a key of INPUTS)
+    message: str            # DBC message name
+    signal: str             # DBC signal name
+    unit: str               # unit of the DBC's physical value, as the config states it
+    dbc_unit: str           # the unit the DBC itself writes (for display; may be empty)
+    gain: float             # SI value = gain * DBC value + offset (unit factor * sign * scale)
+    offset: float           # SI units
+    timeout: float          # s; older than this -> stale (NaN)
+    minimum: float | None   # DBC [min|max] of the physical value, None where not given
+    maximum: float | None
+    kind: InputKind
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    """One mapped input message, its end-to-end checks and the inputs it carries."""
+
+    name: str
+    frame_id: int
+    extended: bool
+    length: int             # bytes, from the DBC; any other length is rejected
+    is_fd: bool
+    dbc: cantools.database.can.Message
+    source: str             # DBC file it comes from
+    inputs: tuple[str, ...]
+    counter: str | None = None       # alive-counter signal name
+    counter_bits: int = 0
+    max_delta: int = 1
+    checksum: str | None = None      # checksum signal name
+    checksum_byte: int = 0
+    algorithm: str = "none"
+    timeout: float = 0.0    # s, longest timeout of its inputs: a longer gap resyncs the counter
+
+
+@dataclass(frozen=True)
+class InputMapping:
+    """The ``inputs:`` section, resolved against the loaded DBC files."""
+
+    databases: tuple[tuple[str, cantools.database.can.Database], ...]
+    signals: dict[str, InputSignal]      # in mapping order (INPUTS order)
+    messages: dict[str, MessageSpec]     # by message name
+
+
+@dataclass(frozen=True)
+class OutputMessage:
+    """One output message of the chosen variant (classic or FD) and its end-to-end fields."""
+
+    dbc: cantools.database.can.Message
+    counter: str
+    counter_bits: int
+    checksum: str
+    checksum_byte: int
+    algorithm: str = "crc8_j1850_id"
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """The ``outputs:`` section: the output DBC and the messages to send each cycle."""
+
+    path: str
+    database: cantools.database.can.Database
+    fd: bool
+    messages: tuple[OutputMessage, ...] = field(default=())
+
+
+OUTPUT_ESTIMATES: dict[str, tuple[str, int | None]] = {
+    "Vx": ("vx", None), "Vy": ("vy", None), "Beta": ("beta", None),
+    "YawRate": ("yaw_rate", None), "Roll": ("roll", None),
+    "Grade": ("grade", None), "Bank": ("bank", None),
+    **{f"Fx_{w.upper()}": ("fx", i) for i, w in enumerate(WHEELS)},
+    **{f"Fy_{w.upper()}": ("fy", i) for i, w in enumerate(WHEELS)},
+}
+"""Output DBC signal -> (facade output name, wheel index or None)."""
+
+ESTIMATE_FLAGS: dict[str, str] = {
+    "Vx": "vx", "Vy": "vy", "Beta": "beta", "YawRate": "yaw_rate", "Roll": "roll",
+    "Grade": "grade", "Bank": "bank", "Fx": "fx", "Fy": "fy",
+}
+"""Suffix of the Valid_* and Saturated_* status bits -> facade output name."""
+
+STATUS_FIELDS: dict[str, str] = {
+    "CycleTime": "cycle_time_s", "Overruns": "overruns", "LateCycles": "late_cycles",
+    "RejectedFrames": "rejected_frames", "SendErrors": "send_errors",
+}
+"""Output DBC status signal -> ServiceStatus attribute (counters are sent modulo their range)."""
+
+STALE_BITS: dict[str, str] = {kind.dbc_stale_signal: name for name, kind in INPUTS.items()}
+"""Output DBC stale bit -> estimator input name."""
+
+
+def output_signal_known(name: str) -> bool:
+    """True when the encoder knows where the value of output signal ``name`` comes from."""
+    if name in OUTPUT_ESTIMATES or name in STATUS_FIELDS or name in STALE_BITS:
+        return True
+    head, _, tail = name.partition("_")
+    return head in ("Valid", "Saturated") and tail in ESTIMATE_FLAGS
+
+
+# ---------------------------------------------------------------------------- DBC files
+
+def load_dbc(path: Path, strict: bool, key: str) -> cantools.database.can.Database:
+    """Load one CAN database; ConfigError(file=the DBC path, key, problem) when it does not."""
+    if not path.is_file():
+        raise ConfigError(str(path), key, "DBC file not found")
+    try:
+        db = cantools.database.load_file(str(path), strict=strict)
+    except Exception as exc:  # noqa: BLE001 - cantools raises many kinds; all mean "unusable"
+        problem = f"does not load in cantools ({type(exc).__name__}: {exc})"
+        if strict and _loads_non_strict(path):
+            problem += "; it loads with strict: false (overlapping or out-of-frame signals)"
+        raise ConfigError(str(path), key, problem) from None
+    if not isinstance(db, cantools.database.can.Database):
+        raise ConfigError(str(path), key, "is not a CAN database")
+    return db
+
+
+def _loads_non_strict(path: Path) -> bool:
+    try:
+        cantools.database.load_file(str(path), strict=False)
+    except Exception:  # noqa: BLE001
+        return False
+    return True
+
+
+def _resolve(sec: Section, raw: str) -> Path:
+    p = Path(raw)
+    return p if p.is_absolute() else Path(sec.file).resolve().parent / p
+
+
+# ---------------------------------------------------------------------------- inputs
+
+def load_input_mapping(sec: Section, radius: float) -> InputMapping:
+    """Resolve the ``inputs:`` section ``sec``; ``radius`` (m) converts linear wheel speeds."""
+    databases = _load_databases(sec)
+    by_name: dict[str, list[tuple[str, cantools.database.can.Message]]] = {}
+    for src, db in databases:
+        for msg in db.messages:
+            by_name.setdefault(msg.name, []).append((src, msg))
+
+    sig_sec = sec.section("signals")
+    for name in sig_sec.keys():
+        if name not in INPUTS:
+            close = difflib.get_close_matches(str(name), list(INPUTS), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else f"; inputs are {', '.join(INPUTS)}"
+            raise sig_sec.error(name, f"unknown estimator input{hint}")
+    signals: dict[str, InputSignal] = {}
+    used: dict[str, tuple[str, cantools.database.can.Message]] = {}
+    for name, kind in INPUTS.items():
+        if name not in sig_sec:
+            if kind.required:
+                raise sig_sec.error(name, "required key is missing (every estimator input "
+                                    "except brake_pressure_* must be mapped)")
+            continue
+        entry = sig_sec.section(name)
+        src, msg = _find_message(entry, by_name, databases)
+        used[msg.name] = (src, msg)
+        signals[name] = _input_signal(entry, name, kind, src, msg, radius)
+        entry.done()
+    sig_sec.done()
+
+    messages = _message_specs(sec.section("messages", None), used, signals)
+    sec.done()
+    _check_ids_unique(sec, messages)
+    return InputMapping(tuple(databases), signals, messages)
+
+
+def _load_databases(sec: Section) -> list[tuple[str, cantools.database.can.Database]]:
+    items = sec.items("dbc")
+    if not items:
+        raise sec.error("dbc", "must list at least one DBC file")
+    out = []
+    for i, item in enumerate(items):
+        key = f"dbc[{i}]"
+        if not isinstance(item, dict):
+            raise sec.error(key, "must be a mapping with path (and optional strict)")
+        entry = Section(item, sec.file, sec.key(key))
+        path = _resolve(sec, entry.string("path"))
+        strict = entry.boolean("strict", True)
+        entry.done()
+        out.append((str(path), load_dbc(path, strict, entry.key("path"))))
+    return out
+
+
+def _find_message(entry: Section, by_name, databases) -> tuple[str, cantools.database.can.Message]:
+    name = entry.string("message")
+    found = by_name.get(name, [])
+    if not found:
+        close = difflib.get_close_matches(name, list(by_name), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        files = ", ".join(src for src, _ in databases)
+        raise entry.error("message", f"no message {name!r} in {files}{hint}")
+    if len(found) > 1:
+        raise entry.error("message", f"message {name!r} is in more than one DBC: "
+                          f"{', '.join(src for src, _ in found)}")
+    return found[0]
+
+
+def _signal(entry: Section, key: str, msg, src: str):
+    name = entry.string(key)
+    try:
+        return msg.get_signal_by_name(name)
+    except KeyError:
+        names = [s.name for s in msg.signals]
+        close = difflib.get_close_matches(name, names, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else f"; it has {', '.join(names)}"
+        raise entry.error(key, f"no signal {name!r} in message {msg.name} ({src}){hint}") from None
+
+
+def _input_signal(entry: Section, name: str, kind: InputKind, src: str, msg,
+                  radius: float) -> InputSignal:
+    sig = _signal(entry, "signal", msg, src)
+    if sig.multiplexer_ids:
+        raise entry.error("signal", f"{sig.name} is multiplexed; multiplexed inputs are "
+                          "not supported")
+    unit = entry.string("unit")
+    try:
+        factor = units.si_factor(unit, kind.quantity, radius)
+    except ValueError as exc:
+        raise entry.error("unit", str(exc)) from None
+    timeout = entry.positive("timeout", hi=60.0, unit="s")
+    sign = entry.number("sign", 1)
+    if sign not in (1.0, -1.0):
+        raise entry.error("sign", f"must be 1 or -1, got {sign:g}")
+    scale = entry.number("scale", 1.0)
+    if scale == 0.0:
+        raise entry.error("scale", "must not be 0")
+    offset = entry.number("offset", 0.0)
+    return InputSignal(
+        name=name, message=msg.name, signal=sig.name, unit=unit, dbc_unit=sig.unit or "",
+        gain=factor * sign * scale, offset=offset, timeout=timeout,
+        minimum=None if sig.minimum is None else float(sig.minimum),
+        maximum=None if sig.maximum is None else float(sig.maximum),
+        kind=kind,
+    )
+
+
+def _message_specs(sec: Section, used, signals: dict[str, InputSignal]) -> dict[str, MessageSpec]:
+    specs: dict[str, MessageSpec] = {}
+    checks = {}
+    for mname in sec.keys():
+        if mname not in used:
+            raise sec.error(mname, "no mapped input uses this message (checks apply only to "
+                            "messages that feed an input)")
+        checks[mname] = sec.section(mname)
+    for mname, (src, msg) in used.items():
+        inputs = tuple(n for n, s in signals.items() if s.message == mname)
+        spec = dict(name=mname, frame_id=msg.frame_id, extended=msg.is_extended_frame,
+                    length=msg.length, is_fd=bool(msg.is_fd), dbc=msg, source=src,
+                    inputs=inputs, timeout=max(signals[n].timeout for n in inputs))
+        if mname in checks:
+            spec.update(_checks(checks[mname], msg, src))
+        specs[mname] = MessageSpec(**spec)
+    sec.done()
+    return specs
+
+
+def _checks(entry: Section, msg, src: str) -> dict:
+    out: dict = {}
+    if "counter" in entry:
+        sig = _signal(entry, "counter", msg, src)
+        if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 16:
+            raise entry.error("counter", f"{sig.name} must be an unsigned integer signal of at "
+                              "most 16 bits with scale 1 and offset 0")
+        out.update(counter=sig.name, counter_bits=sig.length,
+                   max_delta=entry.integer("max_delta", 1, lo=1, hi=(1 << sig.length) - 1))
+    if "checksum" in entry or "algorithm" in entry:
+        algorithm = entry.string("algorithm", choices=tuple(CHECKSUMS))
+        sig = _signal(entry, "checksum", msg, src)
+        out.update(checksum=sig.name, algorithm=algorithm,
+                   checksum_byte=checksum_byte(sig, lambda p: entry.error("checksum", p)))
+    entry.done()
+    return out
+
+
+def checksum_byte(sig, error) -> int:
+    """Byte index of an 8-bit, byte-aligned checksum signal (from its start bit)."""
+    aligned = (sig.start % 8 == 0) if sig.byte_order == "little_endian" else (sig.start % 8 == 7)
+    if sig.length != 8 or not aligned or sig.is_float or sig.is_signed:
+        raise error(f"{sig.name} must be an unsigned 8-bit signal on a byte boundary "
+                    f"(start bit {sig.start}, length {sig.length})")
+    return sig.start // 8
+
+
+def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
+    seen: dict[tuple[int, bool], str] = {}
+    for spec in messages.values():
+        key = (spec.frame_id, spec.extended)
+        if key in seen:
+            raise sec.error("signals", f"messages {seen[key]} and {spec.name} have the same "
+                            f"frame ID 0x{spec.frame_id:X}")
+        seen[key] = spec.name
+
+
+# ---------------------------------------------------------------------------- outputs
+
+def load_output_spec(sec: Section) -> OutputSpec:
+    """Resolve the ``outputs:`` section: the output DBC and the classic or FD messages."""
+    path = _resolve(sec, sec.string("dbc"))
+    fd = sec.boolean("fd", False)
+    sec.done()
+    key = sec.key("dbc")
+    db = load_dbc(path, True, key)
+    chosen = [m for m in db.messages if bool(m.is_fd) == fd]
+    if not chosen:
+        raise ConfigError(str(path), key, f"has no {'CAN FD' if fd else 'classic CAN'} messages")
+    messages = []
+    for msg in chosen:
+        def err(problem, msg=msg):
+            return ConfigError(str(path), f"{msg.name}", problem)
+        counters = [s for s in msg.signals if s.name.endswith("_Counter")]
+        checksums = [s for s in msg.signals if s.name.endswith("_Checksum")]
+        if len(counters) != 1 or len(checksums) != 1:
+            raise err("each output message needs one *_Counter and one *_Checksum signal")
+        for s in msg.signals:
+            if s not in counters and s not in checksums and not output_signal_known(s.name):
+                raise err(f"signal {s.name} has no source in the estimator "
+                          "(see docs/integration.md, output DBC)")
+        messages.append(OutputMessage(dbc=msg, counter=counters[0].name,
+                                      counter_bits=counters[0].length,
+                                      checksum=checksums[0].name,
+                                      checksum_byte=checksum_byte(checksums[0], err)))
+    return OutputSpec(path=str(path), database=db, fd=fd, messages=tuple(messages))

@@ -1,0 +1,74 @@
+"""``estimator check-config FILE``: validate a service config against its DBC files and print
+what maps to what.  Exit 0 when usable; a bad config or DBC exits 2 with FILE: KEY: PROBLEM.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from estimator.canbus.mapping import INPUTS
+from estimator.config import DEFAULT_SERVICE, ServiceConfig, load_service_config
+
+SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",
+      "acceleration": "m/s^2", "torque": "N*m", "pressure": "Pa"}
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("check-config", help="validate a service config and print its mapping")
+    p.add_argument("file", nargs="?", default=str(DEFAULT_SERVICE),
+                   help="service config (default: %(default)s)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    cfg = load_service_config(args.file)   # ConfigError -> exit 2 in estimator.cli.main
+    sys.stdout.write(describe(cfg))
+    return 0
+
+
+def _frame(spec) -> str:
+    ident = f"0x{spec.frame_id:08X} ext" if spec.extended else f"0x{spec.frame_id:03X} std"
+    return f"{ident}, {'FD' if spec.is_fd else 'classic'}, {spec.length} B"
+
+
+def describe(cfg: ServiceConfig) -> str:
+    """A readable table of the resolved config."""
+    lines = [f"config   {cfg.source}",
+             f"vehicle  {cfg.vehicle.source}  (R_eff {cfg.vehicle.effective_radius:g} m)",
+             f"observer mode {cfg.observer.mode}, dt {cfg.observer.dt:g} s, "
+             f"rate {cfg.rate_hz:g} Hz",
+             f"bus      {cfg.bus or '(from CLI flags / python-can config)'}",
+             "input DBCs:"]
+    lines += [f"  {src}  ({len(db.messages)} messages)" for src, db in cfg.inputs.databases]
+    lines.append("inputs (estimator input <- message.signal [unit] -> SI = gain*x + offset):")
+    warnings = []
+    for name in INPUTS:
+        s = cfg.inputs.signals.get(name)
+        if s is None:
+            lines.append(f"  {name:21s} not mapped: 0 {SI[INPUTS[name].quantity]}")
+            continue
+        spec = cfg.inputs.messages[s.message]
+        rng = f"[{s.minimum:g}|{s.maximum:g}]" if s.minimum is not None else "[no range]"
+        lines.append(f"  {name:21s} <- {s.message}.{s.signal} [{s.unit}] {rng}  "
+                     f"-> {SI[s.kind.quantity]} = {s.gain:.6g}*x + {s.offset:g}, "
+                     f"timeout {s.timeout * 1e3:g} ms  ({_frame(spec)})")
+        if s.dbc_unit and s.dbc_unit != s.unit:
+            warnings.append(f"  {name}: the config says unit {s.unit!r}, the DBC writes "
+                            f"{s.dbc_unit!r} for {s.signal}")
+    lines.append("checks per message:")
+    for spec in cfg.inputs.messages.values():
+        counter = (f"counter {spec.counter} ({spec.counter_bits} bit, max step "
+                   f"{spec.max_delta})" if spec.counter else "no counter")
+        checksum = (f"checksum {spec.checksum} byte {spec.checksum_byte} {spec.algorithm}"
+                    if spec.checksum else "no checksum")
+        lines.append(f"  {spec.name:20s} {_frame(spec)}: {counter}; {checksum}")
+    out = cfg.outputs
+    lines.append(f"outputs {out.path} ({'CAN FD' if out.fd else 'classic CAN'}):")
+    for m in out.messages:
+        sigs = [s.name for s in m.dbc.signals if s.name not in (m.counter, m.checksum)]
+        lines.append(f"  0x{m.dbc.frame_id:03X} {m.dbc.name} {m.dbc.length} B: "
+                     f"{', '.join(sigs)}")
+    if warnings:
+        lines.append("warnings:")
+        lines += warnings
+    return "\n".join(lines) + "\n"
