@@ -1,0 +1,278 @@
+"""The input decoder on real frames encoded through real DBC files (dbc/vehicle.dbc and a test
+DBC with an extended-ID CAN FD message, a float signal and a multiplexed message)."""
+
+from __future__ import annotations
+
+import math
+
+import can
+import numpy as np
+import pytest
+from canbus_frames import (
+    EXTRA_ID,
+    SERVICE_YAML,
+    VEHICLE_DBC,
+    Inputs,
+    extra_mapping,
+    frame,
+    load_dbc,
+    write_config,
+)
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from estimator.canbus.decoder import REASONS, InputDecoder
+from estimator.canbus.e2e import crc8_j1850_id
+from estimator.canbus.mapping import INPUT_BIT, load_input_mapping
+from estimator.conventions import G
+from estimator.yamlfile import read_yaml
+
+R_EFF = 0.315
+RPM = 2 * math.pi / 60
+DEG = math.pi / 180
+VEH = load_dbc(VEHICLE_DBC)
+
+
+def reference_mapping():
+    return load_input_mapping(read_yaml(SERVICE_YAML).section("inputs"), R_EFF)
+
+
+@pytest.fixture(scope="module")
+def extra(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("extra")
+    path = write_config(tmp, {"inputs": extra_mapping(tmp)})
+    mapping = load_input_mapping(read_yaml(path).section("inputs"), R_EFF)
+    return mapping, load_dbc(tmp / "extra.dbc")
+
+
+def test_reference_frames_decode_to_si_values():
+    inputs = Inputs()
+    dec = InputDecoder(reference_mapping(), inputs)
+    frames = [
+        frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 600.0, "WheelSpeed_FR": -12.3}),
+        frame(VEH, "WHEEL_SPEED_REAR", {"WheelSpeed_RL": 601.5, "WheelSpeed_RR": 0.0}),
+        frame(VEH, "STEERING", {"SteeringWheelAngle": 90.0, "SteeringWheelSpeed": 0}),
+        frame(VEH, "BRAKE_PRESSURE", {"BrakePressure_FL": 12.5, "BrakePressure_FR": 0,
+                                      "BrakePressure_RL": 409.5, "BrakePressure_RR": 1}),
+        frame(VEH, "IMU_ACCEL", {"AccelX": -9.5, "AccelY": 3.25, "AccelZ": 9.81}),
+        frame(VEH, "IMU_RATES", {"YawRate": 20.0, "RollRate": -2.5, "PitchRate": 0}),
+    ] + [frame(VEH, f"INVERTER_{w}_STATUS", {f"InvTorqueActual_{w}": 100.0 * (i + 1),
+                                             f"InvMotorSpeed_{w}": 0, f"InvState_{w}": 2})
+         for i, w in enumerate(("FL", "FR", "RL", "RR"))]
+    for f in frames:
+        dec.feed(f)
+    assert dec.stats.accepted == len(frames) and dec.stats.rejected == 0
+    dec.publish(0.01)
+    np.testing.assert_allclose(inputs.wheel_speed[0], [600 * RPM, -12.3 * RPM, 601.5 * RPM, 0])
+    np.testing.assert_allclose(inputs.motor_torque[0], [100, 200, 300, 400])
+    np.testing.assert_allclose(inputs.brake_pressure[0], [12.5e5, 0, 409.5e5, 1e5])
+    assert inputs.ax[0] == pytest.approx(-9.5) and inputs.ay[0] == pytest.approx(3.25)
+    assert inputs.yaw_rate[0] == pytest.approx(20 * DEG)
+    assert inputs.roll_rate[0] == pytest.approx(-2.5 * DEG)
+    assert inputs.steering_wheel_angle[0] == pytest.approx(math.pi / 2)
+    assert not any(dec.stale.values()) and dec.stale_mask == 0
+
+
+def test_km_h_wheel_speed_uses_the_effective_radius(tmp_path):
+    d = {"inputs": read_yaml(SERVICE_YAML).raw("inputs")}
+    d["inputs"]["dbc"][0]["path"] = str(VEHICLE_DBC)
+    d["inputs"]["signals"]["wheel_speed_fl"]["unit"] = "km/h"
+    d["inputs"]["signals"]["wheel_speed_fr"].update(unit="m/s", scale=2.0, offset=1.0)
+    mapping = load_input_mapping(read_yaml(write_config(tmp_path, d)).section("inputs"), R_EFF)
+    inputs = Inputs()
+    dec = InputDecoder(mapping, inputs)
+    dec.feed(frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 72.0, "WheelSpeed_FR": 10.0}))
+    dec.publish(0.0)
+    assert inputs.wheel_speed[0, 0] == pytest.approx(20.0 / R_EFF)
+    assert inputs.wheel_speed[0, 1] == pytest.approx(2.0 * 10.0 / R_EFF + 1.0)
+
+
+def test_extended_fd_float_and_multiplexed_inputs(extra):
+    mapping, xdb = extra
+    inputs = Inputs()
+    dec = InputDecoder(mapping, inputs)
+    f = frame(xdb, "INV_FD_STATUS", {"TorqueFloat": 123.5, "YawNarrow": 10.0}, algorithm="xor8")
+    assert f.is_extended_id and f.is_fd and len(f.data) == 12 and f.arbitration_id == EXTRA_ID
+    dec.feed(f)
+    dec.feed(frame(xdb, "MUXED_ACCEL", {"AccelG": 0.5, "Volt": 12.0}, page=1))
+    assert dec.stats.accepted == 2
+    dec.publish(0.0)
+    assert inputs.motor_torque[0, 0] == pytest.approx(123.5)
+    assert inputs.yaw_rate[0] == pytest.approx(-10.0 * DEG)        # sign: -1
+    assert inputs.ax[0] == pytest.approx(0.5 * G)
+    np.testing.assert_array_equal(inputs.brake_pressure[0], 0.0)   # not mapped: 0 Pa
+    # the same ID as a standard frame is another frame: not mapped
+    dec.feed(can.Message(arbitration_id=0xB0, is_extended_id=True, data=f.data[:8]))
+    assert dec.stats.unmapped == 1
+
+
+def _rejects(dec, f, reason):
+    before = dec.stats.as_dict()
+    dec.feed(f)
+    after = dec.stats.as_dict()
+    changed = {k for k in before if before[k] != after[k]}
+    assert changed == {"frames", reason, "rejected"}, (reason, before, after)
+
+
+def test_every_rejection_reason_with_real_frames(extra):
+    mapping, xdb = extra
+    inputs = Inputs()
+    dec = InputDecoder(mapping, inputs)
+
+    def fd(counter, torque=50.0, yaw=5.0, t=0.0):
+        return frame(xdb, "INV_FD_STATUS", {"TorqueFloat": torque, "YawNarrow": yaw},
+                     counter=counter, timestamp=t, algorithm="xor8")
+
+    dec.feed(fd(0, t=0.000))
+    assert dec.stats.accepted == 1
+    short = fd(1, t=0.001)
+    short.data = short.data[:8]                      # classic length for a 12-byte FD message
+    _rejects(dec, short, "length")
+    long = frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 1, "WheelSpeed_FR": 1})
+    long.data = long.data + bytearray(4)
+    long.is_fd = True
+    _rejects(dec, long, "length")
+    bad = fd(1, t=0.002)
+    bad.data[3] ^= 0x10
+    _rejects(dec, bad, "checksum")
+    _rejects(dec, fd(0, t=0.003), "counter")         # a repeat
+    _rejects(dec, fd(4, t=0.004), "counter")         # a jump of 4 > max_delta 2
+    dec.feed(fd(6, t=0.005))                         # +2 after the jump: accepted
+    assert dec.stats.accepted == 2
+    _rejects(dec, fd(7, torque=math.nan, t=0.006), "nonfinite")
+    _rejects(dec, fd(8, torque=math.inf, t=0.007), "nonfinite")
+    _rejects(dec, fd(9, yaw=150.0, t=0.008), "range")
+    # a page this DBC does not know (a newer ECU's page 5), checksum correct: cantools fails
+    page5 = frame(xdb, "MUXED_ACCEL", {"AccelG": 0.1, "Temp": 0}, page=0)
+    page5.data[1] = (page5.data[1] & 0xF0) | 5
+    page5.data[0] = crc8_j1850_id(page5.arbitration_id, page5.data, 0)
+    _rejects(dec, page5, "decode")
+    # none of the rejected frames changed the inputs: the last good one (torque 50) stands
+    dec.publish(0.009)
+    assert inputs.motor_torque[0, 0] == pytest.approx(50.0)
+    assert dec.stats.frames == dec.stats.accepted + dec.stats.rejected + dec.stats.unmapped
+    assert {r: getattr(dec.stats, r) > 0 for r in REASONS} == dict.fromkeys(REASONS, True)
+
+
+def test_feed_survives_objects_that_are_not_frames():
+    dec = InputDecoder(reference_mapping(), Inputs())
+    f = frame(VEH, "IMU_RATES", {"YawRate": 1, "RollRate": 1, "PitchRate": 0})
+    f.data = None
+    dec.feed(f)
+    f2 = frame(VEH, "IMU_RATES", {"YawRate": 1, "RollRate": 1, "PitchRate": 0})
+    f2.timestamp = "soon"
+    dec.feed(f2)
+    assert dec.stats.decode == 2 and dec.stats.frames == 2
+
+
+def test_timeout_flags_stale_writes_nan_and_recovers():
+    inputs = Inputs()
+    dec = InputDecoder(reference_mapping(), inputs)
+    dec.publish(0.0)                                  # nothing received yet
+    assert all(dec.stale.values()) and np.isnan(inputs.ax[0])
+    assert dec.stale_mask == sum(1 << b for b in INPUT_BIT.values())
+    dec.feed(frame(VEH, "IMU_ACCEL", {"AccelX": 1.0, "AccelY": 2.0, "AccelZ": 9.8},
+                   timestamp=1.0))
+    dec.publish(1.049)                                # within the timeout: fresh
+    assert inputs.ax[0] == pytest.approx(1.0) and not dec.stale["ax"]
+    assert not dec.stale_mask & (1 << INPUT_BIT["ay"])
+    dec.publish(1.0501)
+    assert np.isnan(inputs.ax[0]) and np.isnan(inputs.ay[0]) and dec.stale["ax"]
+    assert dec.stale_mask & (1 << INPUT_BIT["ax"])
+    # after a gap longer than the timeout the counter resynchronises: any value is accepted
+    dec.feed(frame(VEH, "IMU_ACCEL", {"AccelX": 3.0, "AccelY": 2.0, "AccelZ": 9.8},
+                   counter=9, timestamp=2.0))
+    dec.publish(2.0)
+    assert inputs.ax[0] == pytest.approx(3.0) and dec.stats.counter == 0
+
+
+def test_can_filters_pass_only_mapped_frames_on_a_real_bus(extra):
+    mapping, xdb = extra
+    dec = InputDecoder(mapping, Inputs())
+    ids = {(f["can_id"], f["extended"]) for f in dec.can_filters}
+    assert (EXTRA_ID, True) in ids and (0xB0, False) in ids and len(ids) == len(mapping.messages)
+    with can.Bus(interface="virtual", channel="edge-filters", fd=True) as rx, \
+            can.Bus(interface="virtual", channel="edge-filters", fd=True) as tx:
+        rx.set_filters(dec.can_filters)
+        tx.send(can.Message(arbitration_id=0x123, data=bytes(8)))
+        tx.send(can.Message(arbitration_id=0xB0, is_extended_id=True, data=bytes(8)))
+        tx.send(frame(xdb, "INV_FD_STATUS", {"TorqueFloat": 1.0, "YawNarrow": 1.0},
+                      algorithm="xor8"))
+        tx.send(frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 1, "WheelSpeed_FR": 2}))
+        got = []
+        while (m := rx.recv(timeout=0.2)) is not None:
+            got.append((m.arbitration_id, m.is_extended_id))
+    assert got == [(EXTRA_ID, True), (0xB0, False)]
+
+
+# ---------------------------------------------------------------------------- fuzzing
+
+def _fuzz_ids(mapping):
+    return [(s.frame_id, s.extended) for s in mapping.messages.values()]
+
+
+FUZZ_MAPPING = reference_mapping()
+MAPPED = _fuzz_ids(FUZZ_MAPPING)
+
+_frame_st = st.builds(
+    lambda pick, other, ext, fd, data, t: (pick if pick is not None else (other, ext), fd,
+                                           data, t),
+    st.one_of(st.none(), st.sampled_from(MAPPED)),
+    st.integers(0, 0x7FF), st.booleans(), st.booleans(),
+    st.one_of(st.binary(min_size=0, max_size=8), st.binary(min_size=0, max_size=64),
+              st.sampled_from([8, 12, 64]).flatmap(lambda n: st.binary(min_size=n,
+                                                                       max_size=n))),
+    st.floats(0, 10, allow_nan=False),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(_frame_st, st.integers(1, 20)), min_size=1, max_size=30),
+       st.floats(0, 12, allow_nan=False))
+def test_fuzz_feed_never_raises_and_counters_add_up(burst_list, now):
+    inputs = Inputs()
+    dec = InputDecoder(FUZZ_MAPPING, inputs)
+    sent = 0
+    for ((fid, ext), fd, data, t), repeat in burst_list:
+        if ext is False and fid > 0x7FF:
+            fid &= 0x7FF
+        msg = can.Message(timestamp=t, arbitration_id=fid, is_extended_id=ext, is_fd=fd,
+                          data=data, check=False)
+        for _ in range(repeat):                       # a burst of the same frame
+            dec.feed(msg)
+            sent += 1
+    dec.publish(now)
+    s = dec.stats
+    assert s.frames == sent == s.unmapped + s.accepted + s.rejected
+    # every input is either a finite SI value or NaN (stale); never garbage
+    for arr in (inputs.wheel_speed, inputs.motor_torque, inputs.ax, inputs.yaw_rate):
+        assert np.all(np.isfinite(arr) | np.isnan(arr))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["WHEEL_SPEED_FRONT", "IMU_RATES", "STEERING"]),
+                          st.integers(0, 15), st.floats(-1, 1, allow_nan=False),
+                          st.integers(0, 2)), min_size=1, max_size=40))
+def test_fuzz_valid_and_corrupted_frames_of_mapped_messages(items):
+    """Well-formed frames with random counters and values, some corrupted: every frame is
+    counted once, and an accepted value is always the one of an accepted frame."""
+    inputs = Inputs()
+    dec = InputDecoder(FUZZ_MAPPING, inputs)
+    for k, (name, counter, value, corrupt) in enumerate(items):  # value: share of max
+        msg = VEH.get_message_by_name(name)
+        values = {s.name: value * s.maximum for s in msg.signals
+                  if not s.name.endswith(("_Counter", "_Checksum"))}
+        f = frame(VEH, name, values, counter=counter, timestamp=k * 0.01)
+        if corrupt == 1:
+            f.data[5] ^= 0x01
+        elif corrupt == 2:
+            f.data = f.data[:corrupt + 3]
+        dec.feed(f)
+    s = dec.stats
+    assert s.frames == len(items) == s.accepted + s.rejected
+    dec.publish((len(items) - 1) * 0.01)
+    got = inputs.wheel_speed[0, 0]
+    intact = [v * 3276.7 * RPM for n, _, v, c in items
+              if n == "WHEEL_SPEED_FRONT" and c == 0]
+    if np.isfinite(got):      # fresh: it is the value of an intact frame, never a corrupted one
+        assert min(abs(got - v) for v in intact) < 0.051 * RPM   # within one step
