@@ -1,0 +1,166 @@
+"""The output encoder and dbc/estimator.dbc: frames decode with cantools (the library and its
+command line, a client we did not write) to the estimates, with counters and checksums."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+
+import can
+import cantools
+import pytest
+from canbus_frames import ESTIMATOR_DBC, VEHICLE_DBC, Outputs, Valid, write_config
+
+from estimator.canbus.e2e import CHECKSUMS
+from estimator.canbus.encoder import OutputEncoder, ServiceStatus
+from estimator.canbus.mapping import INPUT_BIT, INPUTS, load_output_spec, output_signal_known
+from estimator.errors import ConfigError
+from estimator.yamlfile import read_yaml
+
+EST = cantools.database.load_file(str(ESTIMATOR_DBC), strict=True)
+
+
+def spec(tmp_path, fd=False):
+    path = write_config(tmp_path, {"outputs": {"dbc": str(ESTIMATOR_DBC), "fd": fd}})
+    return load_output_spec(read_yaml(path).section("outputs"))
+
+
+def sample_outputs():
+    out = Outputs()
+    out.vx[0], out.vy[0], out.beta[0], out.yaw_rate[0] = 27.777, -0.4321, -0.0155, 0.3333
+    out.roll[0], out.grade[0], out.bank[0] = 0.0523, -0.0349, 0.0611
+    out.fx[0] = [1234.0, -2345.0, 15.0, 0.0]
+    out.fy[0] = [-4000.0, 3990.0, 2500.0, -2510.0]
+    return out
+
+
+def decode_all(frames):
+    got = {}
+    for f in frames:
+        got.update(EST.decode_message(f.arbitration_id, bytes(f.data), decode_choices=False))
+    return got
+
+
+EXPECT = {"Vx": (27.777, 0.005), "Vy": (-0.4321, 0.0005), "Beta": (-0.0155, 5e-5),
+          "YawRate": (0.3333, 5e-5), "Roll": (0.0523, 5e-5), "Grade": (-0.0349, 5e-5),
+          "Bank": (0.0611, 5e-5), "Fx_FL": (1234.0, 5), "Fx_FR": (-2345.0, 5),
+          "Fx_RL": (15.0, 5), "Fx_RR": (0.0, 5), "Fy_FL": (-4000.0, 5), "Fy_FR": (3990.0, 5),
+          "Fy_RL": (2500.0, 5), "Fy_RR": (-2510.0, 5)}
+
+
+def test_estimator_dbc_is_documented_and_apart_from_the_vehicle_ids():
+    veh = cantools.database.load_file(str(VEHICLE_DBC))
+    assert not {m.frame_id for m in EST.messages} & {m.frame_id for m in veh.messages}
+    assert all(0x300 <= m.frame_id <= 0x30F for m in EST.messages)
+    for m in EST.messages:
+        assert m.comment and m.cycle_time == 10
+        for s in m.signals:
+            assert s.comment, (m.name, s.name)
+            assert output_signal_known(s.name) or s.name.endswith(("_Counter", "_Checksum"))
+            if s.name in EXPECT:
+                assert s.unit in ("m/s", "rad", "rad/s", "N")
+    # every estimate, validity bit and stale bit is in the classic set and in the FD message
+    classic = {s.name for m in EST.messages if not m.is_fd for s in m.signals
+               if not s.name.endswith(("_Counter", "_Checksum"))}
+    fd = {s.name for m in EST.messages if m.is_fd for s in m.signals
+          if not s.name.endswith(("_Counter", "_Checksum"))}
+    assert classic == fd
+    assert {k.dbc_stale_signal for k in INPUTS.values()} <= classic
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_frames_decode_to_the_estimates_with_counters_and_checksums(tmp_path, fd):
+    sp = spec(tmp_path, fd)
+    enc = OutputEncoder(sp, sample_outputs(), Valid())
+    status = ServiceStatus(cycle_time_s=0.000731, overruns=3, late_cycles=258,
+                           rejected_frames=7, send_errors=1,
+                           stale_inputs=1 << INPUT_BIT["yaw_rate"])
+    for cycle in range(18):
+        frames = enc.encode(10.0 + cycle * 0.01, status)
+        assert len(frames) == (1 if fd else 7)
+        for f in frames:
+            m = EST.get_message_by_frame_id(f.arbitration_id)
+            assert f.is_fd == fd and not f.is_extended_id and len(f.data) == m.length
+            assert f.timestamp == 10.0 + cycle * 0.01
+            assert f.data[0] == CHECKSUMS["crc8_j1850_id"](f.arbitration_id, f.data, 0)
+            assert f.data[1] & 0x0F == cycle % 16                     # alive counter
+    got = decode_all(frames)
+    for name, (value, tol) in EXPECT.items():
+        assert got[name] == pytest.approx(value, abs=tol), name
+    assert got["CycleTime"] == pytest.approx(0.000731, abs=1e-6)
+    assert (got["Overruns"], got["LateCycles"], got["RejectedFrames"],
+            got["SendErrors"]) == (3, 258 % 256, 7, 1)
+    assert got["Stale_YawRate"] == 1 and got["Stale_Ax"] == 0
+    assert all(got[f"Valid_{g}"] == 1 and got[f"Saturated_{g}"] == 0
+               for g in ("Vx", "Vy", "Beta", "YawRate", "Roll", "Grade", "Bank", "Fx", "Fy"))
+
+
+def test_nan_is_the_invalid_pattern_and_clipping_is_flagged(tmp_path):
+    out, valid = sample_outputs(), Valid()
+    out.vx[0] = math.nan
+    out.fy[0, 2] = math.inf
+    out.roll[0] = 4.0                  # beyond +-3.2767 rad
+    out.fx[0, 1] = -1e6
+    valid.bank[0] = False
+    enc = OutputEncoder(spec(tmp_path), out, valid)
+    frames = enc.encode(0.0, ServiceStatus(cycle_time_s=1.0))
+    raw = {}
+    for f in frames:
+        raw.update(EST.decode_message(f.arbitration_id, bytes(f.data), scaling=False,
+                                      decode_choices=False))
+    got = decode_all(frames)
+    chosen = {}
+    for f in frames:
+        chosen.update(EST.decode_message(f.arbitration_id, bytes(f.data)))
+    assert raw["Vx"] == -32768 and chosen["Vx"] == "Invalid"
+    assert raw["Fy_RL"] == -2048 and chosen["Fy_RL"] == "Invalid"
+    assert got["Valid_Vx"] == 0 and got["Valid_Fy"] == 0 and got["Valid_Bank"] == 0
+    assert got["Roll"] == pytest.approx(3.2767) and got["Saturated_Roll"] == 1
+    assert got["Fx_FR"] == -20470 and got["Saturated_Fx"] == 1
+    assert got["Valid_Roll"] == 1 and got["Saturated_Vx"] == 0
+    assert got["CycleTime"] == pytest.approx(0.065535)          # clipped to its range
+    assert enc.clipped == 2 and enc.nonfinite == 2
+
+
+def test_candump_log_decodes_with_the_cantools_command_line(tmp_path):
+    """Frames written by python-can's candump logger; `python -m cantools decode` reads them."""
+    log = tmp_path / "out.log"
+    with can.Logger(str(log)) as logger:
+        for fd in (False, True):
+            enc = OutputEncoder(spec(tmp_path, fd), sample_outputs(), Valid())
+            for cycle in range(3):
+                for f in enc.encode(cycle * 0.01, ServiceStatus(overruns=2)):
+                    f.channel = "can0"
+                    logger.on_message_received(f)
+    result = subprocess.run([sys.executable, "-m", "cantools", "decode", "--single-line",
+                             str(ESTIMATOR_DBC)], stdin=log.open(), capture_output=True,
+                            text=True, timeout=120, check=True)
+    lines = [ln for ln in result.stdout.splitlines() if "::" in ln]
+    assert len(lines) == 3 * 7 + 3
+    assert sum("EST_ALL_FD(" in ln for ln in lines) == 3
+    assert sum("EST_VELOCITY(" in ln for ln in lines) == 3
+    for ln in lines:
+        if "EST_VELOCITY(" in ln or "EST_ALL_FD(" in ln:
+            vx = float(re.search(r"Vx: ([-\d.]+) m/s", ln).group(1))
+            assert vx == pytest.approx(27.777, abs=0.005)
+        if "EST_FY(" in ln or "EST_ALL_FD(" in ln:
+            assert re.search(r"Fy_FR: 3990 N", ln)
+        if "EST_STATUS(" in ln or "EST_ALL_FD(" in ln:
+            assert "Overruns: 2" in ln and "Valid_Vx: 1" in ln
+
+
+def test_output_dbc_problems_are_config_errors(tmp_path):
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(ESTIMATOR_DBC.read_text().replace(" SG_ Overruns :", " SG_ Overrunz :", 1))
+    path = write_config(tmp_path, {"outputs": {"dbc": str(bad)}})
+    with pytest.raises(ConfigError, match=r"EST_STATUS: signal Overrunz has no source"):
+        load_output_spec(read_yaml(path).section("outputs"))
+    classic_only = tmp_path / "classic.dbc"
+    text = ESTIMATOR_DBC.read_text()
+    classic_only.write_text(text.replace('BA_ "VFrameFormat" BO_ 778 14;', ""))
+    path = write_config(tmp_path, {"outputs": {"dbc": str(classic_only), "fd": True}})
+    with pytest.raises(ConfigError, match="has no CAN FD messages") as err:
+        load_output_spec(read_yaml(path).section("outputs"))
+    assert err.value.file == str(classic_only)
