@@ -1,0 +1,34 @@
+# Observer configuration: the mode to run, the fixed step, and every variant's gains.
+# Read by estimator/gains.py (load_observer_config); every gain set here is checked at dt
+# (discrete-time bounds of notes item 8, eqs. (10), (25) where parameters suffice).
+# Units SI.  See docs/estimator.md for what each gain does and how it was chosen.
+
+mode: paper          # estimator/variants/<mode>.py
+dt: 0.01             # s, fixed step (100 Hz, the sensor frames' cycle).  1 kHz works too.
+
+paper:
+  slip:
+    v_min: 1.0       # m/s, low-speed guard of slips, sideslips and beta (notes item 6)
+  wheel_force:       # eqs. (9)-(11) per wheel; omega_hat' = T/J - (l e + rho e/(|e|+eta))
+    l: 10.0          # 1/s, Luenberger gain
+    rho: 3000.0      # rad/s^2, sliding gain (> R_eff m g / (2 J_R) = 2261, eq. (10))
+    eta: 40.0        # rad/s, boundary layer: rho/eta = 75 1/s, (l + rho/eta) dt = 0.85 < 2
+    filter_time: 0.02  # s, first-order low-pass on the equivalent control (F_x read-out)
+    brake_sign_speed: 1.0  # rad/s, smoothing of sign(omega) in the brake torque
+  lateral_force:     # eq. (12) with the small-slip rule
+    sigma_min: 0.02  # -, eq. (12) trusted for |sigma| >= this (else the Dugoff factor is held)
+    relax_time: 2.0  # s, a held Dugoff factor relaxes to 1 (linear tire) with this time constant
+  roll:              # eq. (14) corrected (notes item 2)
+    poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
+  velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
+    l_x: 1.0
+    rho_x: 0.05      # m/s^2
+    eta_x: 0.1       # m/s^2
+    l_y: 0.1
+    rho_y: 0.02      # m/s^2
+    eta_y: 0.1       # m/s^2
+    l_r: 10.0        # 1/s
+    rho_r: 0.02      # rad/s^2
+    eta_r: 0.02      # rad/s
+  road_angles:
+    filter_time: 2.0 # s, low-pass on the sliding terms before asin(-u/g)

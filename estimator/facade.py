@@ -1,0 +1,143 @@
+"""The estimator facade: input buffer -> sanitising -> variant (observers in order) -> outputs.
+
+    est = Estimator(vehicle, load_observer_config(), n=1)
+    est.inputs.ax[0] = 0.3          # write inputs in place (SI, see INPUTS)
+    est.step()                      # one fixed step of config.dt
+    est.outputs.vx[0], est.valid.vx[0], est.input_fresh.ax[0]
+
+Every array is allocated here, once; a step allocates nothing.  Inputs, outputs and flags are
+each one (n, width) block with named views, so sanitising and validity take a handful of numpy
+calls whatever the number of signals:
+  * an input entry that is not finite (NaN, inf; the CAN edge writes NaN for stale or rejected
+    data) is replaced for the observers by its last finite value, ``input_fresh.<name>`` is
+    False for that vehicle (for per-wheel inputs: False if any wheel's value is bad) and
+    ``stale_count`` counts the steps;
+  * ``valid.<output>`` is True iff every input in :data:`DEPENDS` of that output was fresh at this
+    step and the output is finite.  The state keeps running on held inputs and recovers when
+    fresh inputs return (docs/estimator.md has the table and the recovery figures);
+  * if an output ever becomes non-finite (an absurd but finite input overflowing a state), the
+    variant is reset and ``resets`` is incremented, so the loop never stays poisoned.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from estimator.gains import ObserverConfig
+from estimator.params import VehicleParams
+from estimator.variants import variant_module
+
+INPUTS: tuple[tuple[str, int], ...] = (
+    ("wheel_speed", 4),           # rad/s, positive rolling forward
+    ("motor_torque", 4),          # N m at the wheel, positive driving forward
+    ("brake_pressure", 4),        # Pa, caliper pressure (0 where not mapped)
+    ("ax", 1),                    # m/s^2, longitudinal specific force
+    ("ay", 1),                    # m/s^2, lateral specific force
+    ("yaw_rate", 1),              # rad/s
+    ("roll_rate", 1),             # rad/s
+    ("steering_wheel_angle", 1),  # rad (road-wheel angle = this / steering_ratio, front)
+)
+"""Input name and width (1: shape (n,), 4: shape (n, 4) in wheel order), in block order."""
+
+OUTPUTS: tuple[tuple[str, int], ...] = (
+    ("vx", 1), ("vy", 1), ("beta", 1), ("yaw_rate", 1), ("roll", 1), ("grade", 1), ("bank", 1),
+    ("fx", 4), ("fy", 4),
+)
+"""Output name and width: m/s, m/s, rad, rad/s, rad, rad, rad, N (n, 4), N (n, 4)."""
+
+_ALL = tuple(name for name, _ in INPUTS)
+DEPENDS: dict[str, tuple[str, ...]] = {
+    "vx": _ALL, "vy": _ALL, "beta": _ALL, "yaw_rate": _ALL, "grade": _ALL, "bank": _ALL,
+    "fy": _ALL,
+    "roll": ("roll_rate", "ay"),
+    "fx": ("wheel_speed", "motor_torque", "brake_pressure"),
+}
+"""Which inputs each output depends on (the paper's chain, Figure 3): the roll observer reads
+only the roll rate and a_y, the wheel observer only wheel speeds and torques; F_y needs the
+slips (velocities, steering, yaw rate), and the velocity observer closes the loop over all."""
+
+
+class Buffer:
+    """Named views into one preallocated (n, width) array ``block``.  Attributes cannot be
+    rebound: write in place (``buf.ax[0] = 1.0``, ``buf.fx[:] = ...``)."""
+
+    def __init__(self, n: int, layout: tuple[tuple[str, int], ...], dtype=float,
+                 fill=0) -> None:
+        width = sum(k for _, k in layout)
+        block = np.full((n, width), fill, dtype=dtype)
+        starts, col = [], 0
+        object.__setattr__(self, "block", block)
+        object.__setattr__(self, "names", tuple(name for name, _ in layout))
+        for name, k in layout:
+            starts.append(col)
+            view = block[:, col] if k == 1 else block[:, col:col + k]
+            object.__setattr__(self, name, view)
+            col += k
+        object.__setattr__(self, "starts", np.array(starts, dtype=np.intp))
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"{name}: write in place, e.g. buffer.{name}[...] = value")
+
+
+class Estimator:
+    """One estimator for a batch of n vehicles running ``config.mode`` at ``config.dt``."""
+
+    def __init__(self, vehicle: VehicleParams, config: ObserverConfig, n: int = 1) -> None:
+        if n < 1:
+            raise ValueError(f"n must be >= 1, got {n}")
+        self.vehicle, self.config, self.n, self.dt = vehicle, config, n, config.dt
+        module = variant_module(config.mode)
+        depends = getattr(module, "DEPENDS", DEPENDS)
+        self.inputs = Buffer(n, INPUTS)
+        self._clean = Buffer(n, INPUTS)
+        self.outputs = Buffer(n, OUTPUTS)
+        out_names = tuple(name for name, _ in OUTPUTS)
+        in_names = tuple(name for name, _ in INPUTS)
+        self.valid = Buffer(n, tuple((name, 1) for name in out_names), dtype=bool, fill=False)
+        self.input_fresh = Buffer(n, tuple((name, 1) for name in in_names), dtype=bool,
+                                  fill=False)
+        self.stale_count = np.zeros((n, len(in_names)), dtype=np.int64)
+        """Steps at which each input (columns in INPUTS order) was not finite, per vehicle."""
+        self.resets = 0
+        self._dep = np.zeros((len(in_names), len(out_names)), dtype=bool)
+        for j, out in enumerate(out_names):
+            for name in depends[out]:
+                self._dep[in_names.index(name), j] = True
+        self._finite_in = np.zeros(self.inputs.block.shape, dtype=bool)
+        self._stale = np.zeros((n, len(in_names)), dtype=bool)
+        self._any_stale = np.zeros((n, len(out_names)), dtype=bool)
+        self._finite_out = np.zeros(self.outputs.block.shape, dtype=bool)
+        self._finite_out_each = np.zeros((n, len(out_names)), dtype=bool)
+        self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
+                                       self.outputs)
+
+    @property
+    def variant(self):
+        """The running variant (its observers are attributes, for inspection and tests)."""
+        return self._variant
+
+    def reset(self) -> None:
+        """Restart every observer; held inputs, flags and counters are cleared."""
+        self._variant.reset()
+        self._clean.block.fill(0.0)
+        self.valid.block.fill(False)
+        self.input_fresh.block.fill(False)
+        self.stale_count.fill(0)
+
+    def step(self) -> None:
+        """Sanitise the inputs, run one step of the variant, set the validity flags."""
+        fin, fresh = self._finite_in, self.input_fresh.block
+        np.isfinite(self.inputs.block, out=fin)
+        np.copyto(self._clean.block, self.inputs.block, where=fin)
+        np.logical_and.reduceat(fin, self.inputs.starts, axis=1, out=fresh)
+        np.logical_not(fresh, out=self._stale)
+        np.add(self.stale_count, self._stale, out=self.stale_count)
+        self._variant.step()
+        np.matmul(self._stale, self._dep, out=self._any_stale)
+        np.isfinite(self.outputs.block, out=self._finite_out)
+        np.logical_and.reduceat(self._finite_out, self.outputs.starts, axis=1,
+                                out=self._finite_out_each)
+        np.greater(self._finite_out_each, self._any_stale, out=self.valid.block)  # fin & ~stale
+        if not self._finite_out.all():
+            self._variant.reset()
+            self.resets += 1

@@ -1,0 +1,73 @@
+"""Observer configuration (``config/observer.yaml``): mode, step and every variant's gains.
+
+Top level: ``mode`` (a name in :data:`estimator.variants.VARIANTS`), ``dt`` (s), and one section
+per variant, each read and checked at ``dt`` by that variant's ``parse_gains`` (so every gain set
+in the file is known to be stable at the step, not only the selected one).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from estimator.errors import ConfigError
+from estimator.params import VehicleParams, load_vehicle
+from estimator.variants import VARIANTS, variant_module
+from estimator.yamlfile import read_yaml
+
+DEFAULT_OBSERVER = Path(__file__).resolve().parent.parent / "config" / "observer.yaml"
+
+DT_MIN, DT_MAX = 1e-4, 0.05
+"""Accepted fixed steps, s (10 kHz .. 20 Hz)."""
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """``mode``: the variant to run; ``dt``: fixed step, s; ``gains``: variant name -> Gains."""
+
+    mode: str
+    dt: float
+    gains: Mapping[str, Any]
+    source: str = ""
+
+    @property
+    def mode_gains(self) -> Any:
+        """The Gains of the selected mode."""
+        return self.gains[self.mode]
+
+
+def load_observer_config(path: str | Path = DEFAULT_OBSERVER,
+                         vehicle: VehicleParams | None = None, *, mode: str | None = None,
+                         dt: float | None = None) -> ObserverConfig:
+    """Read and check the observer config.
+
+    ``vehicle`` defaults to the shipped ``config/vehicle.yaml``.  ``mode`` and ``dt`` override the
+    file's values (for example ``dt=0.001`` to run at 1 kHz); the gains are checked at the dt
+    actually used.  Any problem raises ConfigError(file, key, problem).
+    """
+    sec = read_yaml(path)
+    file_mode = sec.string("mode", choices=tuple(VARIANTS))
+    file_dt = sec.number("dt", lo=DT_MIN, hi=DT_MAX, unit="s")
+    if mode is not None and mode not in VARIANTS:
+        raise ConfigError(str(path), "mode", f"must be one of {', '.join(VARIANTS)}; got {mode!r}")
+    if dt is not None and not DT_MIN <= dt <= DT_MAX:
+        raise ConfigError(str(path), "dt", f"override must be in [{DT_MIN:g}, {DT_MAX:g}] s, "
+                          f"got {dt!r}")
+    mode = file_mode if mode is None else mode
+    dt = file_dt if dt is None else float(dt)
+    if vehicle is None:
+        vehicle = load_vehicle()
+    gains: dict[str, Any] = {}
+    for name in list(sec.keys()):
+        if name in ("mode", "dt"):
+            continue
+        if name not in VARIANTS:
+            raise sec.error(name, f"unknown key (variant sections: {', '.join(VARIANTS)})")
+        gains[name] = variant_module(name).parse_gains(sec.section(name), vehicle, dt)
+    if mode not in gains:
+        raise sec.error(mode, f"required section for mode {mode!r} is missing")
+    sec.done()
+    return ObserverConfig(mode=mode, dt=dt, gains=MappingProxyType(gains), source=str(path))

@@ -1,0 +1,154 @@
+"""Velocity observer: v_x, v_y and yaw rate r, sliding-mode observer of eqs. (15)-(19).
+
+Kinematics (specific force, ISO roll phi > 0 left side up, bank phi_r > 0 left side up, grade
+theta_r > 0 nose up; see :mod:`estimator.conventions`):
+    a_x = v_x' - r v_y + g sin(theta_r)     ->  v_x' = r v_y + a_x - g sin(theta_r)
+    a_y = v_y' + r v_x + g sin(phi_r) + g sin(phi)
+                                            ->  v_y' = a_y - r v_x - g sin(phi) - g sin(phi_r)
+Erratum fix: eqs. (1), (15), (16) write "+ g sin(phi_v + phi_r)".  For roll defined as above
+the accelerometer, tilted with the body, picks up +g sin(phi) (a car standing on a left-up
+bank reads a_y = g sin(phi_r + phi) > 0 while v_y' = 0), so the term enters v_y' with a minus.
+The tires measure specific force too: F_y / m = a_y - g sin(phi) (the road reaction tilted by
+the body roll is the only other force with a lateral component in body axes) and
+F_x / m = a_x (drag included in F_x).  Hence the residuals compare like with like:
+    e_x = a_x - F_x_hat / m,    e_y = a_y - g sin(phi_hat) - F_y_hat / m,    e_r = r - r_hat
+(without the g sin(phi_hat) in e_y a steady roll would look like a force error).
+Observer, eq. (16) with sign -> sign_eq of eq. (17) and the sine of notes item 3:
+    v_x_hat' = r v_y_hat + a_x                      - l_x e_x - rho_x sign_eq(e_x, eta_x)
+    v_y_hat' = -r v_x_hat + a_y - g sin(phi_hat)    - l_y e_y - rho_y sign_eq(e_y, eta_y)
+    r_hat'   = M_z_hat / J_z                        + l_r e_r + rho_r sign_eq(e_r, eta_r)
+r in the first two lines and in the slips behind F_x_hat, F_y_hat, M_z_hat is the measured yaw
+rate; r_hat is the observer's (filtered) yaw rate.  The sliding terms
+    u_x = -l_x e_x - rho_x sign_eq(e_x),  u_y = -l_y e_y - rho_y sign_eq(e_y)
+are what stands in for the unknown inputs -g sin(theta_r), -g sin(phi_r) (eq. (20), u_1, u_2);
+:mod:`estimator.observers.road_angles` reconstructs the angles from them.
+
+Observability (notes): grade is absent from a_x - F_x/m, so v_x is corrected only through the
+drag term and, while cornering, through the slip-dependent F_y (coupled by r v_y); in straight
+driving on a grade v_x drifts.  Measured figures are in docs/estimator.md.
+
+Gain conditions (eqs. (25)-(26) and notes item 8), checked at load where parameters suffice:
+  * each smoothed switch: rho dt / eta < 2 (notes item 8);
+  * k_1 = k_x > 0 and k_2 = k_y > 0 (eq. (25), first line and positivity of A): l + rho > 0;
+  * yaw loop: (l_r + rho_r/eta_r) dt < 2; here M_z_hat uses the measured r, so the yaw-rate
+    coupling c_9 of eq. (24) is 0 and eq. (25)'s k_3 > c_9 + ... reduces to k_r > 0;
+  * lateral loop: through eq. (12), dF_y/dv_y is at most sum(C_alpha)/v_min (linear tire,
+    f <= 1, guarded speed of :mod:`estimator.model.slips`), so Euler needs
+    (l_y + rho_y/eta_y) sum(C_alpha) / (m v_min) dt < 2.
+  The remaining constants c_1..c_11 of eqs. (24)-(26) come from bounds on the error dynamics
+  at an operating point (r, v_x, the slip sensitivities) that the paper takes from [16] and does
+  not give; they cannot be checked from the parameters alone (docs/estimator.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimator.conventions import G
+from estimator.observers.discrete import check_euler_gain, check_switch
+from estimator.params import VehicleParams
+from estimator.yamlfile import Section
+
+
+@dataclass(frozen=True)
+class VelocityGains:
+    l_x: float      # -, feedback gain on a_x - F_x/m
+    rho_x: float    # m/s^2, sliding gain
+    eta_x: float    # m/s^2, sign_eq slope
+    l_y: float
+    rho_y: float
+    eta_y: float
+    l_r: float      # 1/s, feedback gain on r - r_hat
+    rho_r: float    # rad/s^2
+    eta_r: float    # rad/s
+
+
+def parse_velocity_gains(sec: Section, vehicle: VehicleParams, dt: float,
+                         v_min: float) -> VelocityGains:
+    """Read and check the gains; ``v_min`` (m/s) is the slip guard of the same variant."""
+    units = {"l_x": "", "rho_x": "m/s^2", "eta_x": "m/s^2", "l_y": "", "rho_y": "m/s^2",
+             "eta_y": "m/s^2", "l_r": "1/s", "rho_r": "rad/s^2", "eta_r": "rad/s"}
+    vals = {key: (sec.positive(key, unit=unit) if key.startswith("eta")
+                  else sec.number(key, lo=0.0, unit=unit)) for key, unit in units.items()}
+    sec.done()
+    g = VelocityGains(**vals)
+    for axis in "xyr":
+        rho, eta, l = vals[f"rho_{axis}"], vals[f"eta_{axis}"], vals[f"l_{axis}"]
+        check_switch(sec, f"rho_{axis}", rho, eta, dt)
+        if l + rho <= 0.0:
+            raise sec.error(f"l_{axis}", f"l_{axis} + rho_{axis} must be > 0 (eq. (25): k > 0)")
+    check_euler_gain(sec, "l_r", g.l_r + g.rho_r / g.eta_r, dt, "l_r + rho_r/eta_r")
+    lateral = (g.l_y + g.rho_y / g.eta_y) * float(np.sum(vehicle.cornering_stiffness)) / (
+        vehicle.mass * v_min)
+    check_euler_gain(sec, "l_y", lateral, dt,
+                     "(l_y + rho_y/eta_y) sum(C_alpha)/(m v_min), the lateral loop at v_min,")
+    return g
+
+
+def sideslip(vx: np.ndarray, vy: np.ndarray, v_min: float, out: np.ndarray,
+             tmp: np.ndarray) -> np.ndarray:
+    """beta = atan2(v_y, max(|v_x|, v_min)), rad: the low-speed guard keeps beta -> 0 at
+    standstill instead of atan2(0, 0) jumping with noise; forwards and backwards alike."""
+    np.abs(vx, out=tmp)
+    np.maximum(tmp, v_min, out=tmp)
+    return np.arctan2(vy, tmp, out=out)
+
+
+class VelocityObserver:
+    """Eqs. (16)-(19) for n vehicles.  State ``state`` (n, 3) = [v_x, v_y, r_hat] (m/s, m/s,
+    rad/s); ``vx``, ``vy``, ``r_hat`` are (n,) views and ``vx_col``, ``vy_col`` (n, 1) views of
+    it; ``sliding`` (n, 3) holds [u_x, u_y, u_r] of the last step (m/s^2, m/s^2, rad/s^2)."""
+
+    def __init__(self, vehicle: VehicleParams, gains: VelocityGains, n: int, dt: float):
+        self.gains = gains
+        self.dt = dt
+        sgn = np.array([-1.0, -1.0, 1.0])
+        self._l = sgn * np.array([gains.l_x, gains.l_y, gains.l_r])
+        self._rho = sgn * np.array([gains.rho_x, gains.rho_y, gains.rho_r])
+        self._eta = np.array([gains.eta_x, gains.eta_y, gains.eta_r])
+        self._rot_sign = np.array([1.0, -1.0])
+        self.state = np.zeros((n, 3))
+        self.sliding = np.zeros((n, 3))
+        self._meas = np.zeros((n, 3))        # [a_x, a_y - g sin(phi_hat), r]
+        self._err = np.zeros((n, 3))         # [e_x, e_y, e_r]
+        self._deriv = np.zeros((n, 3))
+        self._rot = np.zeros((n, 2))
+        s, m, e, d = self.state, self._meas, self._err, self._deriv
+        self.vx, self.vy, self.r_hat = s[:, 0], s[:, 1], s[:, 2]
+        self.vx_col, self.vy_col = s[:, 0:1], s[:, 1:2]
+        self._swapped = s[:, 1::-1]          # [v_y, v_x]
+        self._m_ax, self._m_ay, self._m_r, self._m_xy = m[:, 0], m[:, 1], m[:, 2], m[:, :2]
+        self._e_xy, self._e_r = e[:, :2], e[:, 2]
+        self._d_xy, self._d_r = d[:, :2], d[:, 2]
+
+    def reset(self) -> None:
+        self.state.fill(0.0)
+        self.sliding.fill(0.0)
+
+    def step(self, ax: np.ndarray, ay: np.ndarray, r: np.ndarray, phi: np.ndarray,
+             accel3: np.ndarray) -> None:
+        """``ax``, ``ay`` (n,) m/s^2 specific force, ``r`` (n,) measured yaw rate, ``phi`` (n,)
+        estimated roll, ``accel3`` (n, 3) = [F_x/m, F_y/m, M_z/J_z] from the current estimate
+        (model.forces with scale (1/m, 1/m, 1/J_z))."""
+        m, e, u = self._meas, self._err, self.sliding
+        np.copyto(self._m_ax, ax)
+        np.sin(phi, out=self._m_ay)
+        np.multiply(self._m_ay, -G, out=self._m_ay)
+        np.add(self._m_ay, ay, out=self._m_ay)            # a_y - g sin(phi_hat)
+        np.copyto(self._m_r, r)
+        np.subtract(self._m_xy, accel3[:, :2], out=self._e_xy)
+        np.subtract(r, self.r_hat, out=self._e_r)
+        np.abs(e, out=u)                                   # u = e (l + rho/(|e| + eta)), signed
+        np.add(u, self._eta, out=u)
+        np.divide(self._rho, u, out=u)
+        np.add(u, self._l, out=u)
+        np.multiply(u, e, out=u)
+        np.multiply(self._swapped, m[:, 2:3], out=self._rot)   # r [v_y, v_x]
+        np.multiply(self._rot, self._rot_sign, out=self._rot)  # [r v_y, -r v_x]
+        np.add(self._m_xy, self._rot, out=self._d_xy)
+        np.copyto(self._d_r, accel3[:, 2])                 # M_z / J_z
+        np.add(self._deriv, u, out=self._deriv)
+        np.multiply(self._deriv, self.dt, out=self._deriv)
+        np.add(self.state, self._deriv, out=self.state)

@@ -1,0 +1,127 @@
+"""Longitudinal tire forces from the wheel dynamics: sliding-mode observer, eqs. (7)-(11).
+
+Wheel i (eq. (7)):  J_R omega' = -R_eff F_x + T.   Observer (eq. (9)) with the smoothed switch
+of eq. (17), e = omega_hat - omega (rad/s):
+    omega_hat' = T / J_R - u,        u = l e + rho e / (|e| + eta)          (rad/s^2)
+The error x~ = omega - omega_hat obeys x~' = -R_eff F_x / J_R + u, so wherever it has settled
+(x~' = 0, the equivalent control) u = R_eff F_x / J_R exactly, and
+    F_x_raw = (J_R / R_eff) u = (J_R / R_eff) (l e + rho e / (|e| + eta)).
+Departure from eq. (11): eq. (11) keeps only the rho term because it assumes x~ -> 0 in the
+sliding mode.  With the boundary layer eta (forced by notes item 8: rho*dt/eta < 2) x~ stays of
+order eta and dropping l*e would bias F_x by the factor l / (l + rho/eta).  Keeping it makes the
+read-out the exact equivalent injection.
+
+Filter (notes item 8: the equivalent control is the low-frequency part of the switching term):
+F_x = first-order low-pass of F_x_raw with time constant ``filter_time`` tau, discretised as
+F += a (F_raw - F), a = dt / (tau + dt).  The whole chain from the true force to F_x is then a
+first-order lag 1/(1 + s/K) (K = l + rho/eta near e = 0) followed by 1/(1 + tau s).
+
+Wheel torque (the paper assumes T known):  T = T_motor - k_b p sign_s(omega), the friction brake
+(gain k_b N m/Pa per wheel from the vehicle file, caliper pressure p) opposing the rotation, with
+sign_s(omega) = omega / (|omega| + omega_b) smoothed over ``brake_sign_speed`` omega_b (rad/s).
+
+Discrete-time checks at load: rho dt / eta < 2 and (l + rho/eta) dt < 2 (notes item 8), and the
+reaching condition of eq. (10) at x~ = 0, rho > R_eff |F_x|max / J_R, with |F_x|max = m g / 2
+(one wheel carrying half the car at mu = 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimator.conventions import G
+from estimator.observers.discrete import check_euler_gain, check_switch
+from estimator.params import VehicleParams
+from estimator.yamlfile import Section
+
+
+@dataclass(frozen=True)
+class WheelForceGains:
+    l: float                  # 1/s, Luenberger gain of eq. (9)
+    rho: float                # rad/s^2, sliding-mode gain of eq. (9)
+    eta: float                # rad/s, boundary layer of eq. (11)/(17)
+    filter_time: float        # s, time constant of the low-pass on F_x_raw (0: none)
+    brake_sign_speed: float   # rad/s, omega_b of the smoothed brake-torque sign
+
+
+def parse_wheel_force_gains(sec: Section, vehicle: VehicleParams, dt: float) -> WheelForceGains:
+    g = WheelForceGains(
+        l=sec.number("l", lo=0.0, unit="1/s"),
+        rho=sec.positive("rho", unit="rad/s^2"),
+        eta=sec.positive("eta", unit="rad/s"),
+        filter_time=sec.number("filter_time", lo=0.0, hi=10.0, unit="s"),
+        brake_sign_speed=sec.positive("brake_sign_speed", unit="rad/s"),
+    )
+    sec.done()
+    check_switch(sec, "rho", g.rho, g.eta, dt)
+    check_euler_gain(sec, "l", g.l + g.rho / g.eta, dt, "l + rho/eta")
+    rho_min = vehicle.effective_radius * vehicle.mass * G / 2 / vehicle.wheel_inertia
+    if g.rho <= rho_min:
+        raise sec.error("rho", f"must exceed R_eff*(m g/2)/J_R = {rho_min:.0f} rad/s^2 "
+                        "(eq. (10) at zero error: the switch must dominate the largest force)")
+    return g
+
+
+def wheel_torque(motor: np.ndarray, brake_pressure: np.ndarray, omega: np.ndarray,
+                 brake_gain: np.ndarray, sign_speed: float, out: np.ndarray,
+                 tmp: np.ndarray) -> np.ndarray:
+    """Net wheel torque T (n, 4), N m: motor torque minus the brake torque opposing rotation."""
+    np.abs(omega, out=tmp)
+    np.add(tmp, sign_speed, out=tmp)
+    np.divide(omega, tmp, out=tmp)               # sign_s(omega)
+    np.multiply(tmp, brake_pressure, out=tmp)
+    np.multiply(tmp, brake_gain, out=tmp)        # k_b p sign_s(omega)
+    np.subtract(motor, tmp, out=out)
+    return out
+
+
+class WheelForceObserver:
+    """Eqs. (9)-(11) for n vehicles x 4 wheels.  After :meth:`step`, ``fx`` (n, 4) holds the
+    filtered longitudinal force of each tire in its own frame, N."""
+
+    def __init__(self, vehicle: VehicleParams, gains: WheelForceGains, n: int, dt: float):
+        self.gains = gains
+        self.dt = dt
+        j, radius = vehicle.wheel_inertia, vehicle.effective_radius
+        self._dt_over_j = dt / j
+        a = dt / (gains.filter_time + dt)
+        self._a_force = a * j / radius            # a * J_R / R_eff
+        self._keep = 1.0 - a
+        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float)
+        self.omega_hat = np.zeros((n, 4))
+        self.fx = np.zeros((n, 4))
+        self.torque = np.zeros((n, 4))
+        self._e = np.zeros((n, 4))
+        self._k = np.zeros((n, 4))
+        self._primed = False
+
+    def reset(self) -> None:
+        self.omega_hat.fill(0.0)
+        self.fx.fill(0.0)
+        self._primed = False
+
+    def step(self, omega: np.ndarray, motor: np.ndarray, brake_pressure: np.ndarray) -> None:
+        """One step of dt: wheel speeds omega (n, 4) rad/s, motor torque (n, 4) N m, brake
+        pressure (n, 4) Pa.  The first step after construction or reset starts at omega_hat =
+        omega."""
+        g, e, k = self.gains, self._e, self._k
+        if not self._primed:
+            np.copyto(self.omega_hat, omega)
+            self._primed = True
+        wheel_torque(motor, brake_pressure, omega, self._brake_gain, g.brake_sign_speed,
+                     self.torque, k)
+        np.subtract(self.omega_hat, omega, out=e)          # e = omega_hat - omega
+        np.abs(e, out=k)
+        np.add(k, g.eta, out=k)
+        np.divide(g.rho, k, out=k)
+        np.add(k, g.l, out=k)
+        np.multiply(k, e, out=k)                           # u = l e + rho e/(|e| + eta)
+        np.multiply(self.fx, self._keep, out=self.fx)      # F += a (J/R u - F)
+        np.multiply(k, self._a_force, out=e)
+        np.add(self.fx, e, out=self.fx)
+        np.multiply(k, -self.dt, out=k)                    # omega_hat += dt (T/J - u)
+        np.multiply(self.torque, self._dt_over_j, out=e)
+        np.add(k, e, out=k)
+        np.add(self.omega_hat, k, out=self.omega_hat)

@@ -1,0 +1,149 @@
+"""The ``paper`` mode: the paper's observers in the order of its Figure 3.
+
+Per step (fixed dt):
+  1. steering: front road-wheel angle = steering-wheel angle / ratio, rear 0 (model.slips);
+  2. wheel forces F_x, eqs. (9)-(11), from wheel speeds and net torques (observers.wheel_force);
+  3. slips from the current velocity estimate and the measured yaw rate (notes item 6);
+  4. lateral forces F_y, eq. (12) with the small-slip rule (observers.lateral_force);
+  5. total forces and yaw moment, eqs. (2)-(3), drag as notes item 5 (model.forces);
+  6. roll angle, eq. (14) corrected (observers.roll);
+  7. velocities and yaw rate, eqs. (16)-(19) corrected (observers.velocity);
+  8. grade and bank from the sliding terms (observers.road_angles), beta from the velocities.
+First step after construction or reset: v_x starts at R_eff * mean(omega) (free-rolling
+estimate), v_y at 0, r_hat at the measured yaw rate; the wheel observer at omega_hat = omega.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimator.model.forces import body_forces, force_matrix, total_forces
+from estimator.model.slips import slips, steering_angles, wheel_velocities
+from estimator.observers.lateral_force import (
+    LateralForceGains,
+    LateralForceObserver,
+    parse_lateral_force_gains,
+)
+from estimator.observers.road_angles import (
+    RoadAngleGains,
+    RoadAngleObserver,
+    parse_road_angle_gains,
+)
+from estimator.observers.roll import RollGains, RollObserver, parse_roll_gains
+from estimator.observers.velocity import (
+    VelocityGains,
+    VelocityObserver,
+    parse_velocity_gains,
+    sideslip,
+)
+from estimator.observers.wheel_force import (
+    WheelForceGains,
+    WheelForceObserver,
+    parse_wheel_force_gains,
+)
+from estimator.params import VehicleParams
+from estimator.yamlfile import Section
+
+
+@dataclass(frozen=True)
+class Gains:
+    v_min: float                 # m/s, low-speed guard of slips and beta
+    wheel_force: WheelForceGains
+    lateral_force: LateralForceGains
+    roll: RollGains
+    velocity: VelocityGains
+    road_angles: RoadAngleGains
+
+
+def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
+    """Read the ``paper:`` section of config/observer.yaml and check it at ``dt``."""
+    slip = section.section("slip")
+    v_min = slip.positive("v_min", hi=10.0, unit="m/s")
+    slip.done()
+    gains = Gains(
+        v_min=v_min,
+        wheel_force=parse_wheel_force_gains(section.section("wheel_force"), vehicle, dt),
+        lateral_force=parse_lateral_force_gains(section.section("lateral_force"), vehicle, dt),
+        roll=parse_roll_gains(section.section("roll"), vehicle, dt),
+        velocity=parse_velocity_gains(section.section("velocity"), vehicle, dt, v_min),
+        road_angles=parse_road_angle_gains(section.section("road_angles"), vehicle, dt),
+    )
+    section.done()
+    return gains
+
+
+class Variant:
+    """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``."""
+
+    def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
+                 outputs) -> None:
+        self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
+        self.inputs, self.outputs = inputs, outputs
+        self.wheel = WheelForceObserver(vehicle, gains.wheel_force, n, dt)
+        self.lateral = LateralForceObserver(vehicle, gains.lateral_force, n, dt)
+        self.roll = RollObserver(vehicle, gains.roll, n, dt)
+        self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
+        self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
+        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float)
+        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float)
+        self._w = force_matrix(self._wheel_x, self._wheel_y,
+                               (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
+        self._drag = vehicle.drag_coefficient / vehicle.mass
+        self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
+        z4 = lambda: np.zeros((n, 4))  # noqa: E731
+        self._cos_d, self._sin_d = np.ones((n, 4)), z4()
+        self._delta_front = np.zeros((n, 2))
+        self._cos_front, self._sin_front = self._cos_d[:, :2], self._sin_d[:, :2]
+        self._vwx, self._vwy, self._u, self._w4, self._t4 = z4(), z4(), z4(), z4(), z4()
+        self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
+        self._body = np.zeros((n, 2, 4))
+        self._body8 = self._body.reshape(n, 8)
+        self._accel3 = np.zeros((n, 3))
+        self._tmp_n = np.zeros(n)
+        self._swa_col = inputs.steering_wheel_angle[:, None]
+        self._r_col = inputs.yaw_rate[:, None]
+        self._sliding_xy = self.velocity.sliding[:, :2]
+        self._primed = False
+
+    def reset(self) -> None:
+        for obs in (self.wheel, self.lateral, self.roll, self.velocity, self.road):
+            obs.reset()
+        self._primed = False
+
+    def _prime(self) -> None:
+        i, v = self.inputs, self.velocity
+        np.matmul(i.wheel_speed, self._mean_speed, out=v.vx)
+        v.vy.fill(0.0)
+        np.copyto(v.r_hat, i.yaw_rate)
+        self._primed = True
+
+    def step(self) -> None:
+        i, o, v, wheel, lat = self.inputs, self.outputs, self.velocity, self.wheel, self.lateral
+        if not self._primed:
+            self._prime()
+        steering_angles(self._swa_col, self.vehicle.steering_ratio, self._delta_front)
+        np.cos(self._delta_front, out=self._cos_front)
+        np.sin(self._delta_front, out=self._sin_front)
+        wheel.step(i.wheel_speed, i.motor_torque, i.brake_pressure)
+        wheel_velocities(v.vx_col, v.vy_col, self._r_col, self._wheel_x, self._wheel_y,
+                         self._cos_d, self._sin_d, self._vwx, self._vwy, self._u, self._w4,
+                         self._t4)
+        slips(i.wheel_speed, self._vwx, self._vwy, self.vehicle.effective_radius,
+              self.gains.v_min, self._sigma, self._tan_alpha, self._den)
+        lat.step(wheel.fx, self._sigma, self._tan_alpha)
+        body_forces(wheel.fx, lat.fy, self._cos_d, self._sin_d, self._body, self._t4)
+        total_forces(self._body8, self._w, v.vx, self._drag, self._accel3, self._tmp_n)
+        self.roll.step(i.roll_rate, i.ay)
+        v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
+        self.road.step(self._sliding_xy)
+        np.copyto(o.vx, v.vx)
+        np.copyto(o.vy, v.vy)
+        np.copyto(o.yaw_rate, v.r_hat)
+        np.copyto(o.roll, self.roll.phi)
+        np.copyto(o.grade, self.road.grade)
+        np.copyto(o.bank, self.road.bank)
+        np.copyto(o.fx, wheel.fx)
+        np.copyto(o.fy, lat.fy)
+        sideslip(v.vx, v.vy, self.gains.v_min, o.beta, self._tmp_n)
