@@ -111,6 +111,10 @@ class BusLink:
     def last_error(self) -> str:
         return self._last_error
 
+    def retry_in(self) -> float:
+        """Seconds until the next reopen attempt (0 when up or due)."""
+        return 0.0 if self.bus is not None else max(0.0, self._next_attempt - self.clock())
+
     def open(self) -> bool:
         """Try to open the bus now (if down); True when it is up afterwards."""
         if self.bus is not None:

@@ -1,0 +1,105 @@
+"""``estimator replay LOG``: the service on a recorded CAN log, in the log's time.
+
+Writes one CSV row of estimates per cycle (docs/service.md has the columns); with ``--truth``
+prints the RMS and maximum errors; with ``--plot`` draws them (needs the ``plots`` extra).
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+from estimator.config import DEFAULT_SERVICE
+from estimator.errors import ConfigError
+
+log = logging.getLogger("estimator.replay")
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("replay", help="run the service on a CAN log (candump .log, .asc, .blf)",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("log", metavar="LOG", help="CAN log in any format python-can reads")
+    p.add_argument("--config", default=str(DEFAULT_SERVICE), metavar="FILE",
+                   help="service config (default: the reference car's, config/service.yaml)")
+    p.add_argument("--out", required=True, metavar="CSV", help="estimates, one row per cycle")
+    p.add_argument("--truth", metavar="CSV",
+                   help="truth with a 't' column and estimate columns (vx, vy, beta, ...): "
+                        "print the errors")
+    p.add_argument("--skip", type=float, default=1.0, metavar="S",
+                   help="seconds at the start left out of the errors (default 1)")
+    p.add_argument("--plot", metavar="PNG", help="plot estimates (and truth) to a PNG")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from estimator.config import load_service_config
+    from estimator.service.estimates import error_table, format_error_table
+    from estimator.service.replay import Progress, open_log, replay
+
+    if args.plot:
+        _require_matplotlib()
+    config = load_service_config(args.config)
+    truth = _read_truth(args.truth) if args.truth else None
+    open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read
+    progress = None if args.no_progress else Progress(Path(args.log).stat().st_size)
+    result = replay(args.log, config, progress=progress)
+    result.recorder.write_csv(args.out)
+    dec = result.service.dec.stats
+    print(f"{result.frames} frames, {result.cycles} cycles over {result.log_seconds:.2f} s of "
+          f"log in {result.wall_seconds:.2f} s ({result.speed:.0f}x real time); "
+          f"accepted {dec.accepted}, rejected {dec.rejected}, unmapped {dec.unmapped}")
+    print(f"estimates written to {args.out}")
+    est = result.recorder.arrays()
+    if truth is not None:
+        print(format_error_table(error_table(est, truth, skip=args.skip)))
+    if args.plot:
+        plot_estimates(est, truth, args.plot)
+        print(f"plot written to {args.plot}")
+    return 0
+
+
+def _read_truth(path: str) -> dict:
+    from estimator.service.estimates import read_csv
+
+    try:
+        truth = read_csv(path)
+    except (OSError, ValueError, StopIteration) as exc:
+        raise ConfigError(path, "", f"truth file unreadable ({exc})") from None
+    if "t" not in truth:
+        raise ConfigError(path, "t", "truth file needs a 't' column (s)")
+    return truth
+
+
+def _require_matplotlib() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        print("error: --plot needs matplotlib: pip install 'vse4wid[plots]'", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+def plot_estimates(est: dict, truth: dict | None, path: str) -> None:
+    """Velocities, sideslip, yaw rate and roll against time (and the truth), one PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows = (("vx", "v_x [m/s]", 1.0), ("vy", "v_y [m/s]", 1.0),
+            ("beta", "beta [deg]", 180 / np.pi), ("yaw_rate", "r [deg/s]", 180 / np.pi),
+            ("roll", "roll [deg]", 180 / np.pi))
+    fig, axes = plt.subplots(len(rows), 1, figsize=(9, 2.2 * len(rows)), sharex=True)
+    for ax, (key, label, scale) in zip(axes, rows, strict=True):
+        if truth is not None and key in truth:
+            ax.plot(truth["t"], truth[key] * scale, color="black", lw=1.8, label="truth")
+        ax.plot(est["t"], est[key] * scale, lw=1.0, label="estimate")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("log time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,348 @@
+"""The service: CAN frames in -> estimator step at a fixed rate -> CAN frames out.
+
+One :class:`Service` owns one estimator (facade), its input decoder and output encoder, and a
+:class:`~estimator.service.bus.BusLink`.  Timing is all it adds:
+
+* **live** (:meth:`Service.run`): deadlines ``t0 + k / rate_hz`` on ``time.monotonic``
+  (:class:`~estimator.service.ratekeeper.RateKeeper`, no drift).  Between deadlines the loop
+  drains the bus (``recv`` with a timeout up to the deadline) into the decoder; at each deadline
+  it runs :meth:`Service.cycle` with ``now = time.time()`` (the clock python-can stamps received
+  frames with, so that input ages are frame-time differences);
+* **frame time** (:meth:`Service.play`, :meth:`Service.run_frame_time`, and replay): the
+  frames' own timestamps are the clock.  Deadlines are ``t_first + k / rate_hz`` (k >= 1, with
+  ``t_first`` the first frame's timestamp); a frame stamped ``t`` is fed after every cycle whose
+  deadline is earlier than ``t``, so a frame stamped exactly on a deadline counts for it.  The
+  same frames in the same order give the same cycles, bit for bit, whether they come from a
+  log or over a bus.
+
+:meth:`Service.cycle` is the one place a step happens: ``dec.publish(now)``, ``est.step()``,
+the status, ``enc.encode(now, status)``, send.  Nothing raises out of it: a failing step is
+counted (``step_errors``), logged once per state change, and makes the service unhealthy.
+
+**Healthy** (the watchdog's condition; ``WATCHDOG=1`` is sent from the loop itself, so a hung
+loop stops it by construction): since the last ping, every estimator step ran without raising
+and fewer than half of the deadlines due were missed.  A bus that is down does *not* make the
+service unhealthy: the link reopens it with backoff, the inputs go stale and the estimates are
+flagged invalid meanwhile, and a systemd restart would do no better.  STATUS= says so.
+
+**Garbage collection**: after start-up the loop runs ``gc.collect()``, ``gc.freeze()`` (every
+object alive then is moved out of the collector's sight) and ``gc.disable()``.  The loop makes
+no reference cycles in normal operation (frames, dicts and floats are freed by reference
+counting), so automatic collections would only add pauses at moments the allocator chooses,
+possibly just before a deadline.  Instead the loop collects explicitly once per second, right
+after a cycle and only when more than half a period of slack is left, which bounds what cyclic
+garbage a rare exception or a bus reconnect leaves.  ``run`` restores the collector on exit.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterable
+
+import can
+
+from estimator.canbus.decoder import InputDecoder
+from estimator.canbus.encoder import OutputEncoder, ServiceStatus
+from estimator.canbus.mapping import INPUT_BIT
+from estimator.config import ServiceConfig
+from estimator.facade import Estimator
+from estimator.service.bus import BusLink
+from estimator.service.ratekeeper import RateKeeper
+from estimator.service.sdnotify import Notifier
+
+log = logging.getLogger("estimator.service")
+
+BusLike = can.BusABC | Callable[[], can.BusABC] | BusLink | None
+
+STATUS_EVERY = 1.0
+"""Seconds between STATUS= updates and health checks of the loop."""
+
+REPORT_EVERY = 10.0
+"""Seconds between log lines about rejected frames (a summary, never one per frame)."""
+
+MAX_GAP = 5.0
+"""Frame time: a gap between frames longer than this (s) is skipped, not stepped through."""
+
+
+class Service:
+    """The estimator between two CAN edges, stepped at ``config.rate_hz``.
+
+    ``bus``: an open python-can bus, a function that opens one (then the service reopens it
+    after a failure), a ready :class:`BusLink`, or None (no bus: replay; frames are encoded
+    and dropped).  ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.
+    """
+
+    def __init__(self, config: ServiceConfig, bus: BusLike = None, *,
+                 stop: threading.Event | None = None, notifier: Notifier | None = None,
+                 name: str = "") -> None:
+        self.config = config
+        self.period = 1.0 / config.rate_hz
+        self.stop = stop if stop is not None else threading.Event()
+        self.est = Estimator(config.vehicle, config.observer, n=1)
+        self.dec = InputDecoder(config.inputs, self.est.inputs)
+        self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid)
+        self.status = ServiceStatus()
+        self.notifier = notifier if notifier is not None else Notifier({})
+        self.link = _link(bus, self.dec.can_filters, self.stop, name)
+        self.keeper: RateKeeper | None = None
+        self.on_cycle: list[Callable[[float], None]] = []
+        """Called after every cycle with its ``now`` (replay and demo record estimates here)."""
+        self.cycles = 0
+        self.step_errors = 0
+        self.encode_errors = 0
+        self.sent = 0
+        self.last_work = 0.0
+        # frame-time schedule
+        self._t_first: float | None = None
+        self._k = 1
+        # state-change logging and health
+        self._stale_logged = 0
+        self._rejected_logged = 0
+        self._rejected_at = -float("inf")
+        self._bits = [(n, 1 << INPUT_BIT[n]) for n in self.dec.names]
+        self.gaps = 0
+        self._step_failing = False
+        self._health_step_errors = 0
+        self._health_missed = 0
+        self._health_due = 0
+
+    # -- one cycle ------------------------------------------------------------------------
+
+    def feed(self, msg: can.Message) -> None:
+        """Give one received frame to the decoder (never raises)."""
+        self.dec.feed(msg)
+
+    def cycle(self, now: float) -> None:
+        """One deadline at ``now`` (s, frame clock): publish, step, encode, send."""
+        started = time.perf_counter()
+        dec = self.dec
+        dec.publish(now)
+        try:
+            self.est.step()
+        except Exception:  # noqa: BLE001 - the loop must outlive a failing observer
+            self.step_errors += 1
+            if not self._step_failing:
+                log.exception("estimator step failed (outputs hold their last values)")
+                self._step_failing = True
+        else:
+            if self._step_failing:
+                log.info("estimator step runs again after %d failures", self.step_errors)
+                self._step_failing = False
+        st = self.status
+        st.rejected_frames = dec.stats.rejected
+        st.stale_inputs = dec.stale_mask
+        keeper = self.keeper
+        if keeper is not None:
+            st.overruns = keeper.overruns + keeper.missed
+            st.late_cycles = keeper.late
+        link = self.link
+        if link is not None:
+            st.send_errors = link.send_errors
+        st.cycle_time_s = self.last_work
+        try:
+            frames = self.enc.encode(now, st)
+        except Exception:  # noqa: BLE001 - never seen; counted and logged if it happens
+            self.encode_errors += 1
+            if self.encode_errors == 1:
+                log.exception("encoding the outputs failed")
+            frames = ()
+        if link is not None:
+            for frame in frames:
+                if link.send(frame):
+                    self.sent += 1
+        self.cycles += 1
+        for callback in self.on_cycle:
+            callback(now)
+        self.last_work = time.perf_counter() - started
+        if dec.stale_mask != self._stale_logged:
+            self._log_stale()
+
+    # -- frame time (replay, simulated-time demo) ------------------------------------------
+
+    def play(self, msg: can.Message) -> None:
+        """Run every cycle due before ``msg.timestamp``, then feed ``msg`` (frame time)."""
+        t = msg.timestamp
+        if self._t_first is None:
+            self._t_first = t
+        period, t_first = self.period, self._t_first
+        if t - (t_first + self._k * period) > MAX_GAP:
+            skip = int((t - (t_first + self._k * period)) / period) - 1
+            self._k += skip
+            self.gaps += 1
+            log.info("gap of %.3g s in the frames: %d cycles skipped", skip * period, skip)
+        while t_first + self._k * period < t:
+            self.cycle(t_first + self._k * period)
+            self._k += 1
+        self.feed(msg)
+
+    def finish(self, t_end: float | None = None) -> None:
+        """Run the cycles due up to ``t_end`` (s, frame time; inclusive)."""
+        if self._t_first is None or t_end is None:
+            return
+        while self._t_first + self._k * self.period <= t_end:
+            self.cycle(self._t_first + self._k * self.period)
+            self._k += 1
+
+    def play_all(self, frames: Iterable[can.Message]) -> float | None:
+        """:meth:`play` every frame, then run the cycles due up to the last one; its time."""
+        last = None
+        for msg in frames:
+            self.play(msg)
+            last = msg.timestamp
+        self.finish(last)
+        return last
+
+    def run_frame_time(self, done: threading.Event, poll: float = 0.05) -> None:
+        """Receive from the bus, clocked by the frames' timestamps, until ``stop`` is set or
+        ``done`` is set and no frame came for ``poll`` s; then run the cycles still due."""
+        link = self._require_link()
+        link.open()
+        last = None
+        while not self.stop.is_set():
+            msg = link.recv(poll)
+            if msg is None:
+                if done.is_set():
+                    break
+                continue
+            self.play(msg)
+            last = msg.timestamp
+        self.finish(last)
+
+    # -- live -----------------------------------------------------------------------------
+
+    def run(self) -> None:
+        """The live loop on absolute monotonic deadlines until ``stop`` is set."""
+        link = self._require_link()
+        stop, notifier = self.stop, self.notifier
+        while not link.open():
+            if stop.wait(link.retry_in()):
+                notifier.stopping()
+                return
+        notifier.ready(self._status_line())
+        log.info("running at %g Hz, %d mapped messages", self.config.rate_hz,
+                 len(self.dec.can_filters))
+        gc_was_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        keeper = self.keeper = RateKeeper(self.config.rate_hz)
+        clock = keeper.clock
+        wall = time.time
+        dec_feed = self.dec.feed
+        recv = link.recv
+        ping_every = notifier.watchdog_interval
+        next_ping = clock() if ping_every is not None else float("inf")
+        next_status = clock() + STATUS_EVERY
+        gc_every = max(1, int(round(self.config.rate_hz)))
+        try:
+            while not stop.is_set():
+                remaining = keeper.remaining()
+                while remaining > 0:
+                    msg = recv(remaining)
+                    if msg is not None:
+                        dec_feed(msg)
+                    remaining = keeper.remaining()
+                keeper.start_cycle()
+                self.cycle(wall())
+                keeper.end_cycle()
+                now = clock()
+                if now >= next_ping:
+                    if self._healthy():
+                        notifier.watchdog()
+                    next_ping = now + ping_every
+                if now >= next_status:
+                    notifier.status(self._status_line())
+                    self._log_rejected(now)
+                    next_status = now + STATUS_EVERY
+                if keeper.cycles % gc_every == 0 and keeper.remaining() > 0.5 * self.period:
+                    gc.collect()
+        finally:
+            notifier.stopping(self._status_line())
+            link.shutdown()
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
+            log.info("stopped after %d cycles (%d missed deadlines, %d late, %d overruns)",
+                     keeper.cycles, keeper.missed, keeper.late, keeper.overruns)
+
+    # -- health, status and logging -------------------------------------------------------
+
+    def _healthy(self) -> bool:
+        """See the module docstring; also moves the window to now."""
+        keeper = self.keeper
+        due = keeper.cycles + keeper.missed
+        window_due = due - self._health_due
+        window_missed = keeper.missed - self._health_missed
+        ok = self.step_errors == self._health_step_errors and window_missed * 2 < max(
+            window_due, 1)
+        self._health_due, self._health_missed = due, keeper.missed
+        self._health_step_errors = self.step_errors
+        return ok
+
+    def _status_line(self) -> str:
+        link, st, k = self.link, self.status, self.keeper
+        bus = "bus up" if link is not None and link.up else "bus down, reconnecting"
+        stale = bin(self.dec.stale_mask).count("1")
+        missed = f", missed {k.missed}, late {k.late}" if k is not None else ""
+        return (f"{bus}; {self.config.rate_hz:g} Hz, {self.cycles} cycles{missed}; "
+                f"stale inputs {stale}/{len(self.dec.names)}; rejected {st.rejected_frames}; "
+                f"send errors {st.send_errors}")
+
+    def _log_stale(self) -> None:
+        mask = self.dec.stale_mask
+        went = [n for n, b in self._bits if mask & b and not self._stale_logged & b]
+        back = [n for n, b in self._bits if not mask & b and self._stale_logged & b]
+        if went and self.cycles <= 1:
+            log.info("waiting for inputs: %s", ", ".join(went))
+        elif went:
+            log.warning("inputs stale: %s", ", ".join(went))
+        if back:
+            log.info("inputs fresh again: %s", ", ".join(back))
+        self._stale_logged = mask
+
+    def _log_rejected(self, now: float) -> None:
+        stats = self.dec.stats
+        if stats.rejected == self._rejected_logged:
+            return
+        if now - self._rejected_at >= REPORT_EVERY:
+            counts = {r: getattr(stats, r) for r in ("length", "checksum", "counter", "range",
+                                                     "nonfinite", "decode")}
+            log.warning("rejected %d frames so far (%s)", stats.rejected,
+                        ", ".join(f"{r} {n}" for r, n in counts.items() if n))
+            self._rejected_logged = stats.rejected
+            self._rejected_at = now
+
+    def _require_link(self) -> BusLink:
+        if self.link is None:
+            raise ValueError("this service has no bus (give bus= to run it live)")
+        return self.link
+
+    def close(self) -> None:
+        if self.link is not None:
+            self.link.shutdown()
+
+
+def _link(bus: BusLike, filters, stop, name) -> BusLink | None:
+    if bus is None or isinstance(bus, BusLink):
+        if isinstance(bus, BusLink):
+            bus.filters = filters
+            bus.stop = stop
+        return bus
+    if isinstance(bus, can.BusABC):
+        opened = bus
+
+        def reuse() -> can.BusABC:
+            nonlocal opened
+            if opened is None:
+                raise can.CanOperationError("this bus was given open and cannot be reopened")
+            b, opened = opened, None
+            return b
+
+        return BusLink(reuse, filters, stop=stop, name=name or str(bus.channel_info))
+    return BusLink(bus, filters, stop=stop, name=name)
+
+
+__all__ = ["Service"]
