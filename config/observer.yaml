@@ -32,3 +32,34 @@ paper:
     eta_r: 0.02      # rad/s
   road_angles:
     filter_time: 2.0 # s, low-pass on the sliding terms before asin(-u/g)
+
+ekf:                 # estimator/variants/ekf.py: EKF, random-walk forces (ref. [6]); docs/accuracy.md
+  q_accel: 0.3       # m/s^(3/2), process noise of v_x, v_y (accelerometer noise + model)
+  q_yaw: 0.5         # rad/s^(3/2), process noise of r
+  q_omega: 2.0       # rad/s^(3/2), process noise of the wheel speeds (eq. (7) model error)
+  q_fx: 5000.0       # N/sqrt(s), random walk of each F_x
+  q_fy: 10000.0      # N/sqrt(s), random walk of each axle's F_y
+  q_road: 0.01       # rad/sqrt(s), random walk of grade and bank
+  q_roll: 0.5        # rad/s^(3/2), process noise of the roll acceleration (eq. (13))
+  r_omega: 0.05      # rad/s, wheel-speed noise (incl. DBC quantization)
+  r_accel: 0.2       # m/s^2, accelerometer noise in the force balances
+  r_yaw: 0.005       # rad/s, yaw-rate gyro noise
+  r_roll_rate: 0.005 # rad/s, roll-rate gyro noise
+  slip_std: 0.05     # m/s, slip pseudo-measurement base std
+  slip_rel: 0.5      # -, relative error of the linear slip model
+  lat_std: 0.05      # m/s, lateral pseudo-measurement base std
+  lat_rel: 0.5       # -, relative error of the linear cornering model
+  gate: 4.0          # -, innovation gate of the pseudo-measurements, in standard deviations
+
+wheel:               # estimator/variants/wheel.py: production-ESC baseline; docs/accuracy.md
+  k_wheel: 5.0       # 1/s, wheel-speed correction of v_x (k dt <= 1)
+  slip_speed: 0.3    # m/s, slip when |v_ref - v_x| > slip_speed + slip_ratio |v_x|
+  slip_ratio: 0.03   # -
+  slip_accel: 1.5    # m/s^2, slip when the reference's acceleration departs from a_x
+  slip_hold: 0.3     # s, correction off this long after the slip ends
+  torque_band: 50.0  # N m, |sum T| below this: mean of the middle two wheels
+  tau_vy: 1.0        # s, leak of the lateral integration
+  tau_roll: 0.5      # s, roll complementary filter (gyro vs eq. (13) steady state)
+  tau_road: 1.0      # s, low-pass of grade and bank
+  tau_force: 0.05    # s, low-pass of the wheel acceleration in F_x = (T - J domega/dt)/R
+  tau_deriv: 0.1     # s, low-pass of the reference acceleration

@@ -22,6 +22,8 @@ from types import ModuleType
 
 VARIANTS: dict[str, str] = {
     "paper": "estimator.variants.paper",
+    "ekf": "estimator.variants.ekf",
+    "wheel": "estimator.variants.wheel",
 }
 """Mode name (``mode:`` in config/observer.yaml) -> module implementing it."""
 

@@ -38,13 +38,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import IS_FRONT, G
+from estimator.observers.velocity import sideslip
+from estimator.observers.wheel_force import wheel_torque
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
 """Low-speed guard, m/s (lateral pseudo-measurement and beta)."""
-OMEGA_BRAKE = 0.5
-"""Angular speed below which the brake torque's sign is smoothed (tanh), rad/s."""
+OMEGA_BRAKE = 1.0
+"""omega_b of the smoothed brake-torque sign (observers.wheel_force.wheel_torque), rad/s."""
 
 VX, VY, R = 0, 1, 2
 W = 3          # omega_1..4 at 3..6
@@ -178,14 +180,6 @@ class Variant:
         F[:, R, FYR] = -dt * p.l_rear / p.yaw_inertia
 
     # -- pieces --------------------------------------------------------------------------------
-
-    def _wheel_torque(self) -> None:
-        """T_i = motor - brake_gain*p*tanh(omega/OMEGA_BRAKE), N m (brake opposes rotation)."""
-        np.divide(self.inp.wheel_speed, OMEGA_BRAKE, out=self.w4)
-        np.tanh(self.w4, out=self.w4)
-        np.multiply(self.w4, self.inp.brake_pressure, out=self.w4)
-        np.multiply(self.w4, self.brake_gain, out=self.w4)
-        np.subtract(self.inp.motor_torque, self.w4, out=self.torque)
 
     def _start(self) -> None:
         """First step of a vehicle: v_x from the mean wheel speed, omega from the sensors."""
@@ -425,7 +419,8 @@ class Variant:
         np.multiply(inp.steering_wheel_angle[:, None], self.steer_gain, out=self.delta)
         np.cos(self.delta, out=self.cd)
         np.sin(self.delta, out=self.sd)
-        self._wheel_torque()
+        wheel_torque(self.inp.motor_torque, self.inp.brake_pressure, self.inp.wheel_speed,
+                     self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
         self._start()
         self._predict()
         self._update()
@@ -438,9 +433,7 @@ class Variant:
         x, out = self.x, self.out
         np.copyto(out.vx, x[:, VX])
         np.copyto(out.vy, x[:, VY])
-        np.abs(x[:, VX], out=self.a)
-        np.maximum(self.a, V_MIN, out=self.a)
-        np.arctan2(x[:, VY], self.a, out=out.beta)
+        sideslip(x[:, VX], x[:, VY], V_MIN, out.beta, self.a)
         np.copyto(out.yaw_rate, x[:, R])
         np.copyto(out.roll, x[:, PHI])
         np.copyto(out.grade, x[:, GRADE])

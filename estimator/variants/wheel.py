@@ -24,7 +24,7 @@ Road angles (as an ESC does, from the steady-state residuals, first-order low-pa
 Forces (no tire model): F_x,i = (T_i - J_R*domega_i/dt)/R_eff, eq. (7) solved for the force with
     a filtered derivative (tau_force); F_y from the static axle split of m*(a_y - g sin(phi_hat)),
     F_y,front = m*a_lat*l_R/L and F_y,rear = m*a_lat*l_F/L, halved per wheel.
-Wheel torque: T_i = motor torque - brake_gain*brake_pressure*tanh(omega_i/omega_brake).
+Wheel torque: observers.wheel_force.wheel_torque (brake torque opposing the rotation).
 """
 
 from __future__ import annotations
@@ -34,13 +34,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import IS_FRONT, G
+from estimator.observers.velocity import sideslip
+from estimator.observers.wheel_force import wheel_torque
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
 """Low-speed guard for beta = atan2(v_y, max(|v_x|, V_MIN)), m/s."""
-OMEGA_BRAKE = 0.5
-"""Angular speed below which the brake torque's sign is smoothed (tanh), rad/s."""
+OMEGA_BRAKE = 1.0
+"""omega_b of the smoothed brake-torque sign (observers.wheel_force.wheel_torque), rad/s."""
 
 
 @dataclass(frozen=True)
@@ -143,14 +145,6 @@ class Variant:
 
     # -- helpers (all in place) --------------------------------------------------------------
 
-    def _wheel_torque(self) -> None:
-        """T_i = motor - brake_gain*p*tanh(omega/OMEGA_BRAKE), N m (brake opposes rotation)."""
-        np.divide(self.inp.wheel_speed, OMEGA_BRAKE, out=self.w4)
-        np.tanh(self.w4, out=self.w4)
-        np.multiply(self.w4, self.inp.brake_pressure, out=self.w4)
-        np.multiply(self.w4, self.brake_gain, out=self.w4)
-        np.subtract(self.inp.motor_torque, self.w4, out=self.torque)
-
     def step(self) -> None:
         inp, g, dt, p = self.inp, self.g, self.dt, self.p
         r = inp.yaw_rate
@@ -174,7 +168,8 @@ class Variant:
         np.subtract(self.vmid, self.vmin, out=self.vmid)
         np.subtract(self.vmid, self.vmax, out=self.vmid)
         np.multiply(self.vmid, 0.5, out=self.vmid)
-        self._wheel_torque()
+        wheel_torque(self.inp.motor_torque, self.inp.brake_pressure, self.inp.wheel_speed,
+                     self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
         np.sum(self.torque, axis=1, out=self.tsum)
         np.copyto(self.vref, self.vmid)
         np.greater(self.tsum, g.torque_band, out=self.mask)
@@ -183,7 +178,7 @@ class Variant:
         np.copyto(self.vref, self.vmax, where=self.mask)
         # first step: start from the reference
         np.logical_not(self.started, out=self.mask)
-        np.copyto(self.vx, self.vref, where=self.mask)
+        np.copyto(self.vx, self.vmid, where=self.mask)
         np.copyto(self.vref_prev, self.vref, where=self.mask)
         np.copyto(self.omega_prev, inp.wheel_speed, where=self.mask[:, None])
         self.started[...] = True
@@ -274,9 +269,7 @@ class Variant:
         # outputs
         np.copyto(out.vx, self.vx)
         np.copyto(out.vy, self.vy)
-        np.abs(self.vx, out=self.c)
-        np.maximum(self.c, V_MIN, out=self.c)
-        np.arctan2(self.vy, self.c, out=out.beta)
+        sideslip(self.vx, self.vy, V_MIN, out.beta, self.c)
         np.copyto(out.yaw_rate, r)
         np.copyto(out.roll, self.roll)
         np.arcsin(self.sin_grade, out=out.grade)

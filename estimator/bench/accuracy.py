@@ -1,0 +1,179 @@
+"""accuracy: RMS and max error of every variant on every manoeuvre, through the CAN path.
+
+Every manoeuvre of ``sim/maneuvers/`` is simulated with a fixed seed; its frames (DBC
+quantization, cycle times, counters, checksums) are decoded by the real CAN edge with the mapping
+of ``config/service.yaml`` into the facade's inputs, and the facade steps at the observer config's
+``dt`` in the frames' time, once per variant.  Errors are taken against the simulator's truth
+interpolated to the step times, after ``SETTLE_S`` (``SETTLE_ROAD_S`` for grade and bank: "once
+converged").  Units: m/s, N, and degrees (deg/s for the yaw rate).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+SIGNALS = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")
+"""Signal names of the JSON and the table, in order."""
+ANGLES = frozenset({"beta", "yaw_rate", "roll", "grade", "bank"})
+"""Signals reported in degrees (deg/s for the yaw rate)."""
+UNITS = {"vx": "m/s", "vy": "m/s", "beta": "deg", "yaw_rate": "deg/s", "roll": "deg",
+         "fx": "N", "fy": "N", "grade": "deg", "bank": "deg"}
+SETTLE_S = 1.0
+"""Start-up time left out of every error, s (the filters start from the first wheel speeds)."""
+SETTLE_ROAD_S = 3.0
+"""Time left out of the grade and bank errors, s ("once converged")."""
+SEED = 0
+QUICK_MANEUVERS = ("paper_sudden_steer", "paper_slalom")
+QUICK_SECONDS = 8.0
+DEFAULT_SERVICE = Path(__file__).resolve().parents[2] / "config" / "service.yaml"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    parser.add_argument("--plots", metavar="DIR", help="write PNG figures (needs matplotlib)")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"only {', '.join(QUICK_MANEUVERS)}, first {QUICK_SECONDS:g} s")
+    parser.add_argument("--seed", type=int, default=SEED, help="simulator seed (default 0)")
+    parser.add_argument("--maneuver", action="append", help="only this manoeuvre (repeatable)")
+    parser.add_argument("--variant", action="append", help="only this variant (repeatable)")
+    parser.add_argument("--config", default=str(DEFAULT_SERVICE),
+                        help="service config with the CAN mapping (default config/service.yaml)")
+
+
+# -- running the estimator on frames ------------------------------------------------------------
+
+def estimate_from_frames(frames, service, mode: str, duration: float | None = None) -> dict:
+    """Decode ``frames`` through the CAN edge and step the facade in the frames' time.
+
+    Returns ``{"t": (k,), SIGNAL: (k,) or (k, 4)}`` in SI, one row per estimator step."""
+    from estimator.canbus.decoder import InputDecoder
+    from estimator.facade import Estimator
+
+    config = dataclasses.replace(service.observer, mode=mode)
+    est = Estimator(service.vehicle, config, n=1)
+    dec = InputDecoder(service.inputs, est.inputs)
+    dt = config.dt
+    end = frames[-1].timestamp if duration is None else min(duration, frames[-1].timestamp)
+    steps = int(math.floor(end / dt))
+    out = {"t": np.arange(1, steps + 1) * dt}
+    for key in SIGNALS:
+        shape = (steps, 4) if key in ("fx", "fy") else (steps,)
+        out[key] = np.empty(shape)
+    i, nf = 0, len(frames)
+    for k in range(steps):
+        now = (k + 1) * dt
+        while i < nf and frames[i].timestamp <= now:
+            dec.feed(frames[i])
+            i += 1
+        dec.publish(now)
+        est.step()
+        for key in SIGNALS:
+            out[key][k] = getattr(est.outputs, key)[0]
+    return out
+
+
+def truth_at(truth: dict, t: np.ndarray) -> dict:
+    """The simulator's truth signals linearly interpolated to the estimator's step times."""
+    res = {}
+    for key in SIGNALS:
+        src = truth[key]
+        if src.ndim == 2:
+            res[key] = np.stack([np.interp(t, truth["t"], src[:, j]) for j in range(4)], axis=1)
+        else:
+            res[key] = np.interp(t, truth["t"], src)
+    return res
+
+
+def errors(t: np.ndarray, est: dict, truth: dict) -> dict:
+    """{SIGNAL: {"rms": x, "max": x}} over the settled part; angles in degrees."""
+    res = {}
+    for key in SIGNALS:
+        start = SETTLE_ROAD_S if key in ("grade", "bank") else SETTLE_S
+        keep = t >= start
+        err = est[key][keep] - truth[key][keep]
+        if key in ANGLES:
+            err = np.degrees(err)
+        finite = np.isfinite(err)
+        if not finite.all():
+            res[key] = {"rms": math.inf, "max": math.inf}
+            continue
+        res[key] = {"rms": float(np.sqrt(np.mean(err ** 2))), "max": float(np.max(np.abs(err)))}
+    return res
+
+
+def mean_speed(truth: dict, t: np.ndarray) -> float:
+    keep = t >= SETTLE_S
+    return float(np.mean(np.abs(truth["vx"][keep])))
+
+
+# -- presentation -------------------------------------------------------------------------------
+
+def markdown_table(results: dict) -> str:
+    """One row per manoeuvre and variant, RMS / max per signal."""
+    head = "| manoeuvre | variant | " + " | ".join(
+        f"{s} [{UNITS[s]}] rms / max" for s in SIGNALS) + " |"
+    lines = [head, "|" + "---|" * (len(SIGNALS) + 2)]
+    for man, by_variant in results.items():
+        for variant, sig in by_variant.items():
+            cells = []
+            for s in SIGNALS:
+                v = sig[s]
+                fmt = "{:.0f}" if s in ("fx", "fy") else "{:.3f}"
+                cells.append(f"{fmt.format(v['rms'])} / {fmt.format(v['max'])}")
+            lines.append(f"| {man} | {variant} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    from sim.run import simulate
+
+    from estimator.config import load_service_config
+    from estimator.variants import VARIANTS
+    from sim.maneuver import list_maneuvers
+
+    service = load_service_config(args.config)
+    maneuvers = args.maneuver or (list(QUICK_MANEUVERS) if args.quick else list_maneuvers())
+    variants = args.variant or list(VARIANTS)
+    duration = QUICK_SECONDS if args.quick else None
+    results: dict = {}
+    speeds: dict = {}
+    for man in maneuvers:
+        sim = simulate(man, seed=args.seed)
+        frames = sim.frames
+        by_variant = {}
+        estimates = {}
+        t = None
+        truth = None
+        for variant in variants:
+            est = estimate_from_frames(frames, service, variant, duration)
+            if truth is None:
+                t = est["t"]
+                truth = truth_at(sim.truth, t)
+            by_variant[variant] = errors(t, est, truth)
+            estimates[variant] = est
+            print(f"{man} {variant}: vx rms {by_variant[variant]['vx']['rms']:.3f} m/s",
+                  file=sys.stderr)
+        results[man] = by_variant
+        speeds[man] = mean_speed(truth, t)
+        if args.plots:
+            from estimator.plots import plot_errors, plot_maneuver
+            out_dir = Path(args.plots)
+            plot_maneuver(man, t, truth, estimates, out_dir)
+            plot_errors(man, t, truth, estimates, out_dir)
+    print(f"Errors against the simulator's truth (seed {args.seed}): RMS / max; SI units, angles "
+          f"in deg, yaw rate in deg/s; grade and bank after {SETTLE_ROAD_S:g} s, the rest after "
+          f"{SETTLE_S:g} s.")
+    print()
+    print(markdown_table(results))
+    if args.json:
+        doc = {"results": results, "mean_speed_mps": speeds, "seed": args.seed,
+               "quick": bool(args.quick), "units": UNITS}
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+    return 0
