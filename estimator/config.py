@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from estimator.canbus.mapping import InputMapping, OutputSpec, load_input_mapping, load_output_spec
+from estimator.gains import ObserverConfig, load_observer_config
 from estimator.params import VehicleParams, load_vehicle
 from estimator.yamlfile import Section, read_yaml
 
@@ -28,7 +29,7 @@ class ServiceConfig:
     """Everything the service needs, loaded and checked."""
 
     vehicle: VehicleParams
-    observer: Any               # estimator.gains.ObserverConfig (.mode, .dt, gains)
+    observer: ObserverConfig    # .mode, .dt, per-variant gains (checked at dt for this vehicle)
     rate_hz: float              # estimator steps per second = 1 / observer.dt
     bus: dict[str, Any]         # python-can keyword arguments (interface, channel, fd, ...)
     inputs: InputMapping
@@ -38,16 +39,14 @@ class ServiceConfig:
 
 def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
     """Read and check a service config and every file it names (paths relative to it)."""
-    from estimator.gains import load_observer_config  # the core's module
-
     sec = read_yaml(path)
     base = Path(sec.file).resolve().parent
     vehicle = load_vehicle(_path(base, sec.string("vehicle")))
-    observer = load_observer_config(_path(base, sec.string("observer")))
-    rate_hz = _rate(sec, float(observer.dt))
     bus = _bus(sec.section("bus", None))
     inputs = load_input_mapping(sec.section("inputs"), vehicle.effective_radius)
     outputs = load_output_spec(sec.section("outputs"))
+    observer = load_observer_config(_path(base, sec.string("observer")), vehicle)
+    rate_hz = _rate(sec, float(observer.dt))
     sec.done()
     return ServiceConfig(vehicle=vehicle, observer=observer, rate_hz=rate_hz, bus=bus,
                          inputs=inputs, outputs=outputs, source=str(path))

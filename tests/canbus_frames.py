@@ -1,18 +1,15 @@
 """Helpers of the CAN edge tests: real frames encoded through real DBC files, a test DBC with
 what dbc/vehicle.dbc lacks (an extended-ID CAN FD message, a float signal, a narrow range, a
-multiplexed message), service configs written to a temporary directory, and input/output
-buffers shaped like the facade's (plain numpy arrays: the interface, no logic)."""
+multiplexed message), service configs written to a temporary directory, and the real facade
+whose input/output buffers the decoder and encoder bind to."""
 
 from __future__ import annotations
 
 import copy
-import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
 import cantools
-import numpy as np
 import yaml
 
 from estimator.canbus.e2e import CHECKSUMS
@@ -123,53 +120,11 @@ def load_dbc(path) -> cantools.database.can.Database:
     return cantools.database.load_file(str(path))
 
 
-def _z(shape):
-    return field(default_factory=lambda: np.zeros(shape))
+def estimator(n: int = 1):
+    """The real facade (estimator.facade.Estimator) of the reference car, n vehicles."""
+    from estimator.facade import Estimator
+    from estimator.gains import load_observer_config
+    from estimator.params import load_vehicle
 
-
-@dataclass
-class Inputs:
-    """Arrays of the facade's ``est.inputs`` (docs/architecture.md), n = 1."""
-
-    wheel_speed: np.ndarray = _z((1, 4))
-    motor_torque: np.ndarray = _z((1, 4))
-    brake_pressure: np.ndarray = field(default_factory=lambda: np.full((1, 4), math.nan))
-    ax: np.ndarray = _z(1)
-    ay: np.ndarray = _z(1)
-    yaw_rate: np.ndarray = _z(1)
-    roll_rate: np.ndarray = _z(1)
-    steering_wheel_angle: np.ndarray = _z(1)
-
-
-@dataclass
-class Outputs:
-    """Arrays of the facade's ``est.outputs``, n = 1."""
-
-    vx: np.ndarray = _z(1)
-    vy: np.ndarray = _z(1)
-    beta: np.ndarray = _z(1)
-    yaw_rate: np.ndarray = _z(1)
-    roll: np.ndarray = _z(1)
-    grade: np.ndarray = _z(1)
-    bank: np.ndarray = _z(1)
-    fx: np.ndarray = _z((1, 4))
-    fy: np.ndarray = _z((1, 4))
-
-
-def _t(shape):
-    return field(default_factory=lambda: np.ones(shape, dtype=bool))
-
-
-@dataclass
-class Valid:
-    """Arrays of the facade's ``est.valid``, n = 1."""
-
-    vx: np.ndarray = _t(1)
-    vy: np.ndarray = _t(1)
-    beta: np.ndarray = _t(1)
-    yaw_rate: np.ndarray = _t(1)
-    roll: np.ndarray = _t(1)
-    grade: np.ndarray = _t(1)
-    bank: np.ndarray = _t(1)
-    fx: np.ndarray = _t(1)
-    fy: np.ndarray = _t(1)
+    vehicle = load_vehicle()
+    return Estimator(vehicle, load_observer_config(vehicle=vehicle), n=n)

@@ -12,7 +12,7 @@ from canbus_frames import (
     EXTRA_ID,
     SERVICE_YAML,
     VEHICLE_DBC,
-    Inputs,
+    estimator,
     extra_mapping,
     frame,
     load_dbc,
@@ -46,7 +46,7 @@ def extra(tmp_path_factory):
 
 
 def test_reference_frames_decode_to_si_values():
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(reference_mapping(), inputs)
     frames = [
         frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 600.0, "WheelSpeed_FR": -12.3}),
@@ -79,7 +79,7 @@ def test_km_h_wheel_speed_uses_the_effective_radius(tmp_path):
     d["inputs"]["signals"]["wheel_speed_fl"]["unit"] = "km/h"
     d["inputs"]["signals"]["wheel_speed_fr"].update(unit="m/s", scale=2.0, offset=1.0)
     mapping = load_input_mapping(read_yaml(write_config(tmp_path, d)).section("inputs"), R_EFF)
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(mapping, inputs)
     dec.feed(frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 72.0, "WheelSpeed_FR": 10.0}))
     dec.publish(0.0)
@@ -89,7 +89,8 @@ def test_km_h_wheel_speed_uses_the_effective_radius(tmp_path):
 
 def test_extended_fd_float_and_multiplexed_inputs(extra):
     mapping, xdb = extra
-    inputs = Inputs()
+    inputs = estimator().inputs
+    inputs.brake_pressure[:] = math.nan
     dec = InputDecoder(mapping, inputs)
     f = frame(xdb, "INV_FD_STATUS", {"TorqueFloat": 123.5, "YawNarrow": 10.0}, algorithm="xor8")
     assert f.is_extended_id and f.is_fd and len(f.data) == 12 and f.arbitration_id == EXTRA_ID
@@ -116,7 +117,7 @@ def _rejects(dec, f, reason):
 
 def test_every_rejection_reason_with_real_frames(extra):
     mapping, xdb = extra
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(mapping, inputs)
 
     def fd(counter, torque=50.0, yaw=5.0, t=0.0):
@@ -155,7 +156,7 @@ def test_every_rejection_reason_with_real_frames(extra):
 
 
 def test_feed_survives_objects_that_are_not_frames():
-    dec = InputDecoder(reference_mapping(), Inputs())
+    dec = InputDecoder(reference_mapping(), estimator().inputs)
     f = frame(VEH, "IMU_RATES", {"YawRate": 1, "RollRate": 1, "PitchRate": 0})
     f.data = None
     dec.feed(f)
@@ -166,7 +167,7 @@ def test_feed_survives_objects_that_are_not_frames():
 
 
 def test_timeout_flags_stale_writes_nan_and_recovers():
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(reference_mapping(), inputs)
     dec.publish(0.0)                                  # nothing received yet
     assert all(dec.stale.values()) and np.isnan(inputs.ax[0])
@@ -188,7 +189,7 @@ def test_timeout_flags_stale_writes_nan_and_recovers():
 
 def test_can_filters_pass_only_mapped_frames_on_a_real_bus(extra):
     mapping, xdb = extra
-    dec = InputDecoder(mapping, Inputs())
+    dec = InputDecoder(mapping, estimator().inputs)
     ids = {(f["can_id"], f["extended"]) for f in dec.can_filters}
     assert (EXTRA_ID, True) in ids and (0xB0, False) in ids and len(ids) == len(mapping.messages)
     with can.Bus(interface="virtual", channel="edge-filters", fd=True) as rx, \
@@ -203,6 +204,45 @@ def test_can_filters_pass_only_mapped_frames_on_a_real_bus(extra):
         while (m := rx.recv(timeout=0.2)) is not None:
             got.append((m.arbitration_id, m.is_extended_id))
     assert got == [(EXTRA_ID, True), (0xB0, False)]
+
+
+def _all_frames(counter, t):
+    frames = [frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 500.0, "WheelSpeed_FR": 500.0}),
+              frame(VEH, "WHEEL_SPEED_REAR", {"WheelSpeed_RL": 500.0, "WheelSpeed_RR": 500.0}),
+              frame(VEH, "STEERING", {"SteeringWheelAngle": 0.0, "SteeringWheelSpeed": 0}),
+              frame(VEH, "BRAKE_PRESSURE", {f"BrakePressure_{w}": 0.0
+                                            for w in ("FL", "FR", "RL", "RR")}),
+              frame(VEH, "IMU_ACCEL", {"AccelX": 0.0, "AccelY": 0.0, "AccelZ": 9.8}),
+              frame(VEH, "IMU_RATES", {"YawRate": 0.0, "RollRate": 0.0, "PitchRate": 0})]
+    frames += [frame(VEH, f"INVERTER_{w}_STATUS", {f"InvTorqueActual_{w}": 20.0,
+                                                   f"InvMotorSpeed_{w}": 0, f"InvState_{w}": 2})
+               for w in ("FL", "FR", "RL", "RR")]
+    for f in frames:
+        f.data[1] = (f.data[1] & 0xF0) | counter
+        f.data[0] = crc8_j1850_id(f.arbitration_id, f.data, 0)
+        f.timestamp = t
+    return frames
+
+
+def test_stale_input_marks_the_dependent_estimates_invalid_and_they_recover():
+    """Through the real facade: IMU_RATES stops -> roll_rate, yaw_rate stale -> roll invalid;
+    wheel forces (which do not read the IMU) stay valid; frames return -> valid again."""
+    est = estimator()
+    dec = InputDecoder(reference_mapping(), est.inputs)
+    for k in range(300):
+        t = k * 0.01
+        for f in _all_frames(k % 16, t):
+            if not (100 <= k < 150 and f.arbitration_id == 0x151):   # IMU_RATES lost 0.5 s
+                dec.feed(f)
+        dec.publish(t + 0.005)
+        est.step()
+        if k == 99:
+            assert est.valid.roll[0] and est.valid.fx[0] and not dec.stale_mask
+        if k == 149:
+            assert dec.stale["roll_rate"] and dec.stale["yaw_rate"]
+            assert not est.valid.roll[0] and not est.valid.vx[0] and est.valid.fx[0]
+    assert dec.stats.rejected == 0 and not dec.stale_mask
+    assert est.valid.roll[0] and est.valid.vx[0] and est.valid.fx[0]
 
 
 # ---------------------------------------------------------------------------- fuzzing
@@ -230,7 +270,7 @@ _frame_st = st.builds(
 @given(st.lists(st.tuples(_frame_st, st.integers(1, 20)), min_size=1, max_size=30),
        st.floats(0, 12, allow_nan=False))
 def test_fuzz_feed_never_raises_and_counters_add_up(burst_list, now):
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(FUZZ_MAPPING, inputs)
     sent = 0
     for ((fid, ext), fd, data, t), repeat in burst_list:
@@ -256,7 +296,7 @@ def test_fuzz_feed_never_raises_and_counters_add_up(burst_list, now):
 def test_fuzz_valid_and_corrupted_frames_of_mapped_messages(items):
     """Well-formed frames with random counters and values, some corrupted: every frame is
     counted once, and an accepted value is always the one of an accepted frame."""
-    inputs = Inputs()
+    inputs = estimator().inputs
     dec = InputDecoder(FUZZ_MAPPING, inputs)
     for k, (name, counter, value, corrupt) in enumerate(items):  # value: share of max
         msg = VEH.get_message_by_name(name)

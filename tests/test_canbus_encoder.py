@@ -11,7 +11,7 @@ import sys
 import can
 import cantools
 import pytest
-from canbus_frames import ESTIMATOR_DBC, VEHICLE_DBC, Outputs, Valid, write_config
+from canbus_frames import ESTIMATOR_DBC, VEHICLE_DBC, estimator, write_config
 
 from estimator.canbus.e2e import CHECKSUMS
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
@@ -28,12 +28,15 @@ def spec(tmp_path, fd=False):
 
 
 def sample_outputs():
-    out = Outputs()
+    """The real facade with outputs written in place and every estimate valid."""
+    est = estimator()
+    est.valid.block[:] = True
+    out = est.outputs
     out.vx[0], out.vy[0], out.beta[0], out.yaw_rate[0] = 27.777, -0.4321, -0.0155, 0.3333
     out.roll[0], out.grade[0], out.bank[0] = 0.0523, -0.0349, 0.0611
     out.fx[0] = [1234.0, -2345.0, 15.0, 0.0]
     out.fy[0] = [-4000.0, 3990.0, 2500.0, -2510.0]
-    return out
+    return est
 
 
 def decode_all(frames):
@@ -73,7 +76,8 @@ def test_estimator_dbc_is_documented_and_apart_from_the_vehicle_ids():
 @pytest.mark.parametrize("fd", [False, True])
 def test_frames_decode_to_the_estimates_with_counters_and_checksums(tmp_path, fd):
     sp = spec(tmp_path, fd)
-    enc = OutputEncoder(sp, sample_outputs(), Valid())
+    est = sample_outputs()
+    enc = OutputEncoder(sp, est.outputs, est.valid)
     status = ServiceStatus(cycle_time_s=0.000731, overruns=3, late_cycles=258,
                            rejected_frames=7, send_errors=1,
                            stale_inputs=1 << INPUT_BIT["yaw_rate"])
@@ -98,7 +102,8 @@ def test_frames_decode_to_the_estimates_with_counters_and_checksums(tmp_path, fd
 
 
 def test_nan_is_the_invalid_pattern_and_clipping_is_flagged(tmp_path):
-    out, valid = sample_outputs(), Valid()
+    est = sample_outputs()
+    out, valid = est.outputs, est.valid
     out.vx[0] = math.nan
     out.fy[0, 2] = math.inf
     out.roll[0] = 4.0                  # beyond +-3.2767 rad
@@ -129,7 +134,8 @@ def test_candump_log_decodes_with_the_cantools_command_line(tmp_path):
     log = tmp_path / "out.log"
     with can.Logger(str(log)) as logger:
         for fd in (False, True):
-            enc = OutputEncoder(spec(tmp_path, fd), sample_outputs(), Valid())
+            est = sample_outputs()
+            enc = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid)
             for cycle in range(3):
                 for f in enc.encode(cycle * 0.01, ServiceStatus(overruns=2)):
                     f.channel = "can0"

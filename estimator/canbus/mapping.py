@@ -190,7 +190,7 @@ def _loads_non_strict(path: Path) -> bool:
 
 def _resolve(sec: Section, raw: str) -> Path:
     p = Path(raw)
-    return p if p.is_absolute() else Path(sec.file).resolve().parent / p
+    return p if p.is_absolute() else (Path(sec.file).resolve().parent / p).resolve()
 
 
 # ---------------------------------------------------------------------------- inputs
