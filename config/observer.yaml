@@ -21,13 +21,13 @@ paper:
   roll:              # eq. (14) corrected (notes item 2)
     poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
   velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
-    l_x: 1.0
+    l_x: 10.0
     rho_x: 0.05      # m/s^2
     eta_x: 0.1       # m/s^2
-    l_y: 0.1
-    rho_y: 0.02      # m/s^2
+    l_y: 0.05
+    rho_y: 0.005     # m/s^2
     eta_y: 0.1       # m/s^2
-    l_r: 10.0        # 1/s
+    l_r: 30.0        # 1/s
     rho_r: 0.02      # rad/s^2
     eta_r: 0.02      # rad/s
   road_angles:
@@ -63,3 +63,39 @@ wheel:               # estimator/variants/wheel.py: production-ESC baseline; doc
   tau_road: 1.0      # s, low-pass of grade and bank
   tau_force: 0.05    # s, low-pass of the wheel acceleration in F_x = (T - J domega/dt)/R
   tau_deriv: 0.1     # s, low-pass of the reference acceleration
+
+fused:               # estimator/variants/fused.py: the paper chain + additions; docs/accuracy.md
+  base:              # the paper chain's gains, same keys and checks as paper:
+    slip:
+      v_min: 1.0
+    wheel_force:
+      l: 10.0
+      rho: 3000.0
+      eta: 40.0
+      filter_time: 0.02
+      brake_sign_speed: 1.0
+    lateral_force:
+      sigma_min: 0.02
+      relax_time: 2.0
+    roll:
+      poles: [-8.0, -10.0]
+    velocity:
+      l_x: 1.0
+      rho_x: 0.05
+      eta_x: 0.1
+      l_y: 0.1
+      rho_y: 0.02
+      eta_y: 0.1
+      l_r: 10.0
+      rho_r: 0.02
+      eta_r: 0.02
+    road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
+      filter_time: 2.0
+  wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
+    grade_poles: [-1.0, -1.5]   # 1/s: k_v = 2.5 1/s, k_grade = 1.5 1/s^2
+    util_max: 0.6    # -, wheel used while |F|/(mu_ref F_z) < util_max
+    mu_ref: 1.0      # -
+    gate_speed: 0.5  # m/s, residual gate
+    gate_ratio: 0.05 # -
+  road:              # addition 3: bank by integral action on u_y
+    k_bank: 0.5      # 1/s

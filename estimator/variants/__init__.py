@@ -24,6 +24,7 @@ VARIANTS: dict[str, str] = {
     "paper": "estimator.variants.paper",
     "ekf": "estimator.variants.ekf",
     "wheel": "estimator.variants.wheel",
+    "fused": "estimator.variants.fused",
 }
 """Mode name (``mode:`` in config/observer.yaml) -> module implementing it."""
 

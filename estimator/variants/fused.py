@@ -1,0 +1,187 @@
+"""``fused`` mode: the paper's observer chain plus what the accuracy benchmark shows is missing.
+
+Base: the ``paper`` chain exactly (estimator.variants.paper: wheel forces eqs. (9)-(11), lateral
+forces eq. (12), roll eq. (14), velocities eqs. (16)-(19)), run first in every step.  Then, as a
+second (Lie-split) Euler step on the same velocity state, the additions below.  Each one closes
+an observability gap of eq. (16) that the notes describe and docs/accuracy.md measures:
+
+1. Slip-corrected wheel speeds as a v_x measurement.  Eq. (16) corrects v_x only through drag
+   and cornering slip, so on a grade or with an accelerometer bias it drifts.  Per wheel, the
+   slip that the estimated force implies (Dugoff eq. (4) in its linear range, f(lambda) = 1:
+   F_x = C_sigma sigma/(1 + sigma), so R*omega/(1 + sigma) = R*omega*(1 - F_x/C_sigma)) gives the
+   wheel-centre speed, projected to the CoG as in notes item 6:
+       v_x,i = (R omega_i (1 - F_xi/C_sigma,i) - (v_y + r x_i) sin d_i) / cos d_i + r y_i.
+   A wheel is used only while its friction use |F_i|/(mu_ref F_zi) (F_z from eq. (6)) is below
+   ``util_max`` and its residual is within ``gate_speed + gate_ratio*|v_x|`` (wheel spin or lock
+   beyond the tire model).  The mean residual eps of the used wheels drives
+       v_x += dt*(k_v*eps - g*sin(theta_hat)),    g*sin(theta_hat) += -dt*k_grade*eps,
+   a second-order loop s^2 + k_v s + k_grade (poles ``grade_poles``); with no usable wheel the
+   correction is off and v_x integrates a_x with the last grade (as an ESC does while slipping).
+2. Road grade from that loop: the integral term is g*sin(theta_r) ("grade from a_x minus
+   dv_x/dt", but through the observer instead of a differentiated speed).  The paper's
+   reconstruction from u_x (observers.road_angles) cannot work: grade is absent from
+   a_x - F_x/m (notes); u_x keeps its job of rejecting accelerometer bias and noise.
+3. Road bank by integral action on the lateral sliding term.  In eq. (16) v_y' lacks the
+   -g sin(phi_r) of the kinematics (conventions), so on a bank u_y must carry it and e_y stays
+   off zero, i.e. F_y_hat and v_y are biased.  With
+       g*sin(phi_r_hat) += -dt*k_bank*u_y,    v_y += -dt*g*sin(phi_r_hat)
+   the steady state has u_y = 0 and the bank in its own state.
+Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
+paper chain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimator.conventions import G, IS_FRONT
+from estimator.model.loads import normal_load_coefficients, normal_loads
+from estimator.observers.velocity import sideslip
+from estimator.params import VehicleParams
+from estimator.variants import paper
+from estimator.yamlfile import Section
+
+
+@dataclass(frozen=True)
+class Gains:
+    base: paper.Gains      # the paper chain's gains (section ``fused.base``, same keys as paper)
+    k_v: float             # 1/s, wheel-speed residual into v_x
+    k_grade: float         # 1/s^2, wheel-speed residual into g sin(grade)
+    k_bank: float          # 1/s, lateral sliding term into g sin(bank)
+    util_max: float        # -, friction use above which a wheel is not used
+    mu_ref: float          # -, friction coefficient for the friction use
+    gate_speed: float      # m/s, residual gate of a wheel
+    gate_ratio: float      # -, residual gate relative to |v_x|
+
+
+def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
+    """Read the ``fused:`` section; the added loops are checked for Euler stability at ``dt``."""
+    base = paper.parse_gains(section.section("base"), vehicle, dt)
+    ws = section.section("wheel_speed")
+    poles = ws.items("grade_poles")
+    if len(poles) != 2 or not all(isinstance(p, (int, float)) and p < 0 for p in poles):
+        raise ws.error("grade_poles", "must be two negative real poles, 1/s")
+    p1, p2 = float(poles[0]), float(poles[1])
+    k_v, k_grade = -(p1 + p2), p1 * p2           # s^2 + k_v s + k_grade = (s - p1)(s - p2)
+    util_max = ws.number("util_max", lo=0.0, lo_open=True, hi=1.0)
+    mu_ref = ws.number("mu_ref", lo=0.05, hi=1.5)
+    gate_speed = ws.positive("gate_speed", unit="m/s")
+    gate_ratio = ws.number("gate_ratio", lo=0.0, hi=1.0)
+    ws.done()
+    road = section.section("road")
+    k_bank = road.positive("k_bank", unit="1/s")
+    road.done()
+    section.done()
+    for p in (p1, p2):                           # Euler: |1 + p dt| < 1
+        if abs(1.0 + p * dt) >= 1.0:
+            raise ws.error("grade_poles", f"pole {p:g} 1/s is unstable under Euler at dt={dt:g}")
+    # bank loop: with the lateral gain k_y = l_y + rho_y/eta_y near e = 0 the integral adds the
+    # pole -k_bank*k_y...; bounded by the same Euler condition on k_bank*k_y.
+    k_y = base.velocity.l_y + base.velocity.rho_y / base.velocity.eta_y
+    if k_bank * k_y * dt >= 1.0:
+        raise road.error("k_bank", f"k_bank*(l_y + rho_y/eta_y)*dt = {k_bank * k_y * dt:.3g} "
+                         "must be < 1")
+    return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
+                 mu_ref=mu_ref, gate_speed=gate_speed, gate_ratio=gate_ratio)
+
+
+class Variant:
+    """The paper chain (``self.base``) plus the corrections of the module docstring."""
+
+    def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
+                 outputs) -> None:
+        self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
+        self.inp, self.out = inputs, outputs
+        self.base = paper.Variant(vehicle, gains.base, n, dt, inputs, outputs)
+        self._xw = np.asarray(vehicle.wheel_x, dtype=float)
+        self._yw = np.asarray(vehicle.wheel_y, dtype=float)
+        self._steer = IS_FRONT.astype(float) / vehicle.steering_ratio
+        self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
+        self._loads = normal_load_coefficients(vehicle)
+        z4 = lambda: np.zeros((n, 4))  # noqa: E731
+        self._d, self._c, self._s = z4(), z4(), z4()
+        self._vxi, self._t4, self._fz, self._use4 = z4(), z4(), z4(), z4()
+        self._ok4 = np.zeros((n, 4), dtype=bool)
+        self.sin_grade = np.zeros(n)
+        self.sin_bank = np.zeros(n)
+        self.eps = np.zeros(n)
+        """Mean slip-corrected wheel-speed residual of the used wheels, m/s (0 if none)."""
+        self.used = np.zeros(n)
+        """Number of wheels used as v_x measurement at the last step."""
+        self._a, self._b = np.zeros(n), np.zeros(n)
+        self._has = np.zeros(n, dtype=bool)
+
+    def reset(self) -> None:
+        self.base.reset()
+        self.sin_grade.fill(0.0)
+        self.sin_bank.fill(0.0)
+        self.eps.fill(0.0)
+
+    def _wheel_residual(self) -> None:
+        """eps (n,): mean over usable wheels of v_x,i - v_x (addition 1 of the module doc)."""
+        inp, v, g = self.inp, self.base.velocity, self.g
+        fx, fy = self.base.wheel.fx, self.base.lateral.fy
+        t4, vxi = self._t4, self._vxi
+        r = inp.yaw_rate[:, None]
+        np.multiply(inp.steering_wheel_angle[:, None], self._steer, out=self._d)
+        np.cos(self._d, out=self._c)
+        np.sin(self._d, out=self._s)
+        # slip-corrected wheel-centre speed R omega (1 - F_x/C_sigma), projected to the CoG
+        np.multiply(fx, self._inv_cs, out=t4)
+        np.subtract(1.0, t4, out=t4)
+        np.multiply(t4, inp.wheel_speed, out=vxi)
+        np.multiply(vxi, self.p.effective_radius, out=vxi)
+        np.multiply(r, self._xw, out=t4)
+        np.add(t4, v.vy_col, out=t4)
+        np.multiply(t4, self._s, out=t4)
+        np.subtract(vxi, t4, out=vxi)
+        np.divide(vxi, self._c, out=vxi)
+        np.multiply(r, self._yw, out=t4)
+        np.add(vxi, t4, out=vxi)
+        np.subtract(vxi, v.vx_col, out=vxi)                  # residual per wheel
+        # usable: friction use below util_max and residual inside the gate
+        normal_loads(self._loads, inp.ax[:, None], inp.ay[:, None], self._fz, t4)
+        np.maximum(self._fz, 100.0, out=self._fz)
+        np.hypot(fx, fy, out=t4)
+        np.divide(t4, self._fz, out=t4)
+        np.less(t4, g.util_max * g.mu_ref, out=self._ok4)
+        np.copyto(self._use4, self._ok4)
+        np.abs(v.vx, out=self._a)
+        np.multiply(self._a, g.gate_ratio, out=self._a)
+        np.add(self._a, g.gate_speed, out=self._a)
+        np.abs(vxi, out=t4)
+        np.less(t4, self._a[:, None], out=self._ok4)
+        np.multiply(self._use4, self._ok4, out=self._use4)
+        np.sum(self._use4, axis=1, out=self.used)
+        np.multiply(vxi, self._use4, out=t4)
+        np.sum(t4, axis=1, out=self.eps)
+        np.maximum(self.used, 1.0, out=self._a)
+        np.divide(self.eps, self._a, out=self.eps)
+
+    def step(self) -> None:
+        g, dt, v, out = self.g, self.dt, self.base.velocity, self.out
+        self.base.step()
+        self._wheel_residual()
+        # v_x += dt (k_v eps - g sin(grade));  g sin(grade) += -dt k_grade eps
+        np.multiply(self.sin_grade, -G, out=self._a)
+        np.multiply(self.eps, g.k_v, out=self._b)
+        np.add(self._a, self._b, out=self._a)
+        np.multiply(self._a, dt, out=self._a)
+        np.add(v.vx, self._a, out=v.vx)
+        np.multiply(self.eps, -dt * g.k_grade / G, out=self._a)
+        np.add(self.sin_grade, self._a, out=self.sin_grade)
+        np.clip(self.sin_grade, -0.5, 0.5, out=self.sin_grade)
+        # g sin(bank) += -dt k_bank u_y;  v_y += -dt g sin(bank)
+        np.multiply(v.sliding[:, 1], -dt * g.k_bank / G, out=self._a)
+        np.add(self.sin_bank, self._a, out=self.sin_bank)
+        np.clip(self.sin_bank, -0.5, 0.5, out=self.sin_bank)
+        np.multiply(self.sin_bank, -dt * G, out=self._a)
+        np.add(v.vy, self._a, out=v.vy)
+        # outputs (the paper chain wrote the rest)
+        np.copyto(out.vx, v.vx)
+        np.copyto(out.vy, v.vy)
+        sideslip(v.vx, v.vy, g.base.v_min, out.beta, self._a)
+        np.arcsin(self.sin_grade, out=out.grade)
+        np.arcsin(self.sin_bank, out=out.bank)
