@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator.conventions import G, IS_FRONT
+from estimator.conventions import IS_FRONT, G
 from estimator.model.loads import normal_load_coefficients, normal_loads
 from estimator.observers.velocity import sideslip
 from estimator.params import VehicleParams
