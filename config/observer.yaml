@@ -13,7 +13,7 @@ paper:
     l: 10.0          # 1/s, Luenberger gain
     rho: 3000.0      # rad/s^2, sliding gain (> R_eff m g / (2 J_R) = 2261, eq. (10))
     eta: 40.0        # rad/s, boundary layer: rho/eta = 75 1/s, (l + rho/eta) dt = 0.85 < 2
-    filter_time: 0.02  # s, first-order low-pass on the equivalent control (F_x read-out)
+    filter_time: 0.01  # s, first-order low-pass on the equivalent control (F_x read-out)
     brake_sign_speed: 1.0  # rad/s, smoothing of sign(omega) in the brake torque
   lateral_force:     # eq. (12) with the small-slip rule
     sigma_min: 0.02  # -, eq. (12) trusted for |sigma| >= this (else the Dugoff factor is held)
