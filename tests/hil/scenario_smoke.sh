@@ -2,6 +2,7 @@
 # HIL smoke scenario: can-utils and python-can only (no estimator code), on a real kernel's CAN.
 #   scenario_smoke.sh prepare OUTDIR    on the host, before the VM boots: writes the replay log
 #   scenario_smoke.sh guest OUTDIR      inside the VM (or on a gateway): HIL_CHANNEL, default vcan0
+#   scenario_smoke.sh verify OUTDIR     on the host afterwards: nothing to do (checked in guest)
 # Exit 0 when every check passed; each check prints "smoke: ok|FAIL <what> <measured>".
 set -u
 phase=$1
@@ -18,6 +19,7 @@ if [ "$phase" = prepare ]; then
     done >"$out/replay.log"
     exit 0
 fi
+[ "$phase" = verify ] && exit 0
 
 fails=0
 ok() { echo "smoke: ok   $*"; }

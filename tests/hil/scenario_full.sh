@@ -1,0 +1,135 @@
+#!/bin/sh
+# HIL scenario: the daemon under test on real SocketCAN, with can-utils as its peers.
+#
+#   scenario_full.sh prepare OUTDIR   host: `estimator sim` writes the drive (candump log) and
+#                                     its truth; the CAN FD variant of the service config
+#   scenario_full.sh guest OUTDIR     VM or gateway (HIL_CHANNEL, default vcan0): canplayer
+#                                     plays the drive in real time to `estimator run`
+#                                     (socketcan, kernel receive filters) while candump -l
+#                                     records; faults: error frames, link down/up, a one-frame
+#                                     txqueue under a cangen flood; then the FD variant
+#   scenario_full.sh verify OUTDIR    host: tests/hil/verify.py decodes the recordings with
+#                                     cantools and compares them with the truth
+#
+# Every step appends "<name> <unix time>" to OUTDIR/events.txt for verify.py.
+# HIL_MANEUVER (default paper_slalom) and HIL_SECONDS (default 12) choose the drive; HIL_FD=0
+# leaves out the CAN FD part (a gateway without an FD controller).
+set -u
+phase=$1
+out=$2
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+py=${HIL_PYTHON:-python3}
+config=${HIL_CONFIG:-$repo/config/service.yaml}
+
+case "$phase" in
+prepare)
+    set -e
+    cd "$repo"
+    "$py" -m estimator sim "${HIL_MANEUVER:-paper_slalom}" --duration "${HIL_SECONDS:-12}" \
+        --log "$out/drive.log" --truth "$out/truth.csv"
+    "$py" "$here/verify.py" fd-config "$config" "$out/service-fd.yaml"
+    echo "$config" >"$out/config.txt"
+    exit 0 ;;
+verify)
+    exec "$py" "$here/verify.py" check "$out" ;;
+guest) ;;
+*)
+    echo "usage: scenario_full.sh prepare|guest|verify OUTDIR" >&2; exit 2 ;;
+esac
+
+ch=${HIL_CHANNEL:-vcan0}
+ev="$out/events.txt"
+: >"$ev"
+event() { echo "$1 $(date +%s.%N)" >>"$ev"; echo "full: $(date +%T.%N | cut -c1-12) $1"; }
+fails=0
+bad() { echo "full: FAIL $*"; fails=$((fails + 1)); }
+logif=$(awk 'NR==1{print $2}' "$out/drive.log")     # interface name written by estimator sim
+
+# start_daemon CONFIG NAME: `estimator run` in the background, recording with candump -l into
+# OUTDIR/rec-NAME (error frames included: error mask FFFFFFFF); waits for its first EST_STATUS.
+start_daemon() {
+    mkdir -p "$out/rec-$2"
+    (cd "$out/rec-$2" && exec candump -D -l "$ch,0:0,#FFFFFFFF") >/dev/null 2>&1 &
+    dump=$!
+    event "$2-start"
+    "$py" -m estimator run --interface socketcan --channel "$ch" --config "$1" \
+        >"$out/daemon-$2.log" 2>&1 &
+    daemon=$!
+    if timeout 120 candump -n 1 "$ch,305:7FF,30A:7FF" >/dev/null 2>&1; then
+        event "$2-ready"
+    else
+        bad "$2: no EST_STATUS from the daemon within 120 s"; tail -20 "$out/daemon-$2.log"
+    fi
+    for f in fil sff eff all err; do
+        cp "/proc/net/can/rcvlist_$f" "$out/rcvlist_$f-$2.txt" 2>/dev/null
+    done
+}
+# stop_daemon NAME: SIGTERM; it must exit 0 within 20 s (the VM runs Python ~10x slower)
+stop_daemon() {
+    event "$1-sigterm"
+    kill -TERM "$daemon" 2>/dev/null
+    i=0
+    while kill -0 "$daemon" 2>/dev/null && [ $i -lt 200 ]; do sleep 0.1; i=$((i + 1)); done
+    if kill -0 "$daemon" 2>/dev/null; then
+        bad "$1: daemon still running 20 s after SIGTERM"; kill -KILL "$daemon"
+    fi
+    wait "$daemon"; rc=$?
+    echo "$rc" >"$out/daemon-$1.rc"
+    event "$1-exited"
+    [ "$rc" = 0 ] || bad "$1: daemon exit code $rc"
+    sleep 0.2
+    kill -TERM "$dump" 2>/dev/null; wait "$dump" 2>/dev/null
+}
+play() {  # play NAME: the drive in real time, from the first frame's timestamp on
+    event "$1-play"
+    canplayer -I "$out/drive.log" "$ch=$logif" || bad "$1: canplayer exit code $?"
+    event "$1-played"
+}
+
+# ---- 1. classic outputs: the drive, error frames during it, then link and queue faults ------
+start_daemon "$(cat "$out/config.txt")" classic
+( sleep 4; for i in 1 2 3; do                       # controller error frames (RX warning)
+      echo "error-frame $(date +%s.%N)" >>"$ev"; cansend "$ch" 20000004#0004000000000000
+      sleep 0.5; done ) &
+errs=$!
+play classic
+wait $errs
+
+sleep 1
+event link-down
+ip link set "$ch" down
+sleep 2
+ip link set "$ch" up
+event link-up
+sleep 6                                                 # reopen backoff is at most 5 s
+
+event flood-start
+"$here/txqueue.sh" "$ch" full >"$out/txqueue-full.txt" 2>&1 || bad "txqueue.sh full failed"
+cangen "$ch" -g 0 -i -I 7FF -L 8 >/dev/null 2>&1 &
+flood=$!
+sleep 3
+kill $flood; wait $flood 2>/dev/null
+cat "$out/txqueue-full.txt"
+tc -s qdisc show dev "$ch" | tr '\n' ' ' >"$out/txqueue-after.txt"; echo >>"$out/txqueue-after.txt"
+"$here/txqueue.sh" "$ch" normal >/dev/null 2>&1
+event flood-end
+sleep 2
+stop_daemon classic
+
+# ---- 2. CAN FD variant of the outputs (vcan at mtu 72) -----------------------------------
+if [ "${HIL_FD:-1}" = 0 ]; then
+    event fd-skipped
+    echo "full: guest part done without FD, $fails failure(s); daemon log: $out/daemon-classic.log"
+    [ "$fails" = 0 ]; exit
+fi
+case "$ch" in vcan*)
+    ip link set "$ch" down && ip link set "$ch" mtu 72 && ip link set "$ch" up ;;
+esac
+start_daemon "$out/service-fd.yaml" fd
+play fd
+sleep 1
+stop_daemon fd
+
+echo "full: guest part done, $fails failure(s); daemon logs: $out/daemon-*.log"
+[ "$fails" = 0 ]
