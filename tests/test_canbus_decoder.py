@@ -247,46 +247,45 @@ def test_stale_input_marks_the_dependent_estimates_invalid_and_they_recover():
 
 # ---------------------------------------------------------------------------- fuzzing
 
-def _fuzz_ids(mapping):
-    return [(s.frame_id, s.extended) for s in mapping.messages.values()]
-
-
 FUZZ_MAPPING = reference_mapping()
-MAPPED = _fuzz_ids(FUZZ_MAPPING)
+MAPPED = [(s.frame_id, s.extended) for s in FUZZ_MAPPING.messages.values()] + [(EXTRA_ID, True),
+                                                                             (300, False)]
 
-_frame_st = st.builds(
-    lambda pick, other, ext, fd, data, t: (pick if pick is not None else (other, ext), fd,
-                                           data, t),
-    st.one_of(st.none(), st.sampled_from(MAPPED)),
-    st.integers(0, 0x7FF), st.booleans(), st.booleans(),
-    st.one_of(st.binary(min_size=0, max_size=8), st.binary(min_size=0, max_size=64),
-              st.sampled_from([8, 12, 64]).flatmap(lambda n: st.binary(min_size=n,
-                                                                       max_size=n))),
-    st.floats(0, 10, allow_nan=False),
-)
+_ids = st.one_of(st.sampled_from(MAPPED),                          # among the mapped IDs
+                 st.tuples(st.integers(0, 0x7FF), st.just(False)),  # beside them, standard
+                 st.tuples(st.integers(0, 0x1FFFFFFF), st.just(True)))  # and extended
+_payloads = st.one_of(st.binary(max_size=8), st.binary(max_size=64),
+                      st.sampled_from([8, 12, 64]).flatmap(lambda n: st.binary(min_size=n,
+                                                                               max_size=n)))
+_frames = st.tuples(_ids, st.booleans(), _payloads, st.floats(0, 10, allow_nan=False),
+                    st.integers(1, 20))                          # repeat: a burst of the frame
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(_frame_st, st.integers(1, 20)), min_size=1, max_size=30),
-       st.floats(0, 12, allow_nan=False))
-def test_fuzz_feed_never_raises_and_counters_add_up(burst_list, now):
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(which=st.sampled_from(["reference", "extra"]),
+       frames=st.lists(_frames, min_size=1, max_size=30), now=st.floats(0, 12, allow_nan=False))
+def test_fuzz_feed_never_raises_and_counters_add_up(extra, which, frames, now):
+    mapping = FUZZ_MAPPING if which == "reference" else extra[0]
     inputs = estimator().inputs
-    dec = InputDecoder(FUZZ_MAPPING, inputs)
+    dec = InputDecoder(mapping, inputs)
     sent = 0
-    for ((fid, ext), fd, data, t), repeat in burst_list:
-        if ext is False and fid > 0x7FF:
-            fid &= 0x7FF
+    for (fid, ext), fd, data, t, repeat in frames:
         msg = can.Message(timestamp=t, arbitration_id=fid, is_extended_id=ext, is_fd=fd,
                           data=data, check=False)
-        for _ in range(repeat):                       # a burst of the same frame
+        for _ in range(repeat):
             dec.feed(msg)
             sent += 1
     dec.publish(now)
     s = dec.stats
     assert s.frames == sent == s.unmapped + s.accepted + s.rejected
-    # every input is either a finite SI value or NaN (stale); never garbage
-    for arr in (inputs.wheel_speed, inputs.motor_torque, inputs.ax, inputs.yaw_rate):
-        assert np.all(np.isfinite(arr) | np.isnan(arr))
+    # a stale input reads NaN, a fresh one a finite SI value from an accepted frame
+    for name, sig in mapping.signals.items():
+        arr = getattr(inputs, sig.kind.attribute)
+        v = arr[0] if sig.kind.wheel is None else arr[0, sig.kind.wheel]
+        assert np.isnan(v) if dec.stale[name] else np.isfinite(v)
+    if s.accepted == 0:
+        assert all(dec.stale.values())
 
 
 @settings(max_examples=40, deadline=None)
