@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 
 TARGETS: tuple[str, ...] = (
+    "canbus",
 )
 
 
