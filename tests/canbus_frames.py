@@ -41,6 +41,11 @@ BO_ 300 MUXED_ACCEL: 8 A
  SG_ Temp m0 : 32|16@1- (0.1,0) [-50|200] "degC" EST
  SG_ Volt m1 : 32|16@1+ (0.01,0) [0|600] "V" EST
 
+BO_ 512 MOTOROLA_RATES: 8 IMU
+ SG_ RollRateBE : 7|16@0- (0.01,0) [-300|300] "deg/s" EST
+ SG_ MR_Counter : 51|4@0+ (1,0) [0|15] "" EST
+ SG_ MR_Checksum : 63|8@0+ (1,0) [0|255] "" EST
+
 BA_DEF_ BO_ "VFrameFormat" ENUM "StandardCAN","ExtendedCAN","reserved","J1939PG","reserved",\
 "reserved","reserved","reserved","reserved","reserved","reserved","reserved","reserved",\
 "reserved","StandardCAN_FD","ExtendedCAN_FD";
@@ -69,7 +74,9 @@ def frame(db, message: str, values: dict, counter: int = 0, timestamp: float = 0
     data = bytearray(msg.encode(full, strict=False))
     fn = CHECKSUMS[algorithm]
     if fn is not None:
-        data[0] = fn(msg.frame_id, data, 0)
+        cs = next(s for s in msg.signals if s.name.endswith("_Checksum"))
+        byte = cs.start // 8          # Intel: start bit 8k; Motorola: MSB bit 8k+7
+        data[byte] = fn(msg.frame_id, data, byte)
     return can.Message(timestamp=timestamp, arbitration_id=msg.frame_id,
                        is_extended_id=msg.is_extended_frame, is_fd=bool(msg.is_fd),
                        data=data, check=False)
@@ -95,7 +102,8 @@ def write_config(tmp_path: Path, d: dict, name: str = "service.yaml") -> Path:
 
 def extra_mapping(tmp_path: Path) -> dict:
     """The reference inputs section plus the test DBC: motor_torque_fl from a float FD signal,
-    yaw_rate from a narrow-range FD signal, ax (in g) from a multiplexed message; no brakes."""
+    yaw_rate from a narrow-range FD signal, ax (in g) from a multiplexed message, roll_rate
+    from a Motorola (big-endian) message with its checksum in byte 7; no brakes."""
     extra = tmp_path / "extra.dbc"
     extra.write_text(EXTRA_DBC)
     inputs = copy.deepcopy(service_dict()["inputs"])
@@ -105,6 +113,7 @@ def extra_mapping(tmp_path: Path) -> dict:
         del sig[k]
     del inputs["messages"]["BRAKE_PRESSURE"]
     del inputs["messages"]["INVERTER_FL_STATUS"]        # its one input is remapped
+    del inputs["messages"]["IMU_RATES"]                 # both its inputs are remapped
     sig["motor_torque_fl"] = {"message": "INV_FD_STATUS", "signal": "TorqueFloat",
                               "unit": "N*m", "timeout": 0.05}
     sig["yaw_rate"] = {"message": "INV_FD_STATUS", "signal": "YawNarrow", "unit": "deg/s",
@@ -113,6 +122,10 @@ def extra_mapping(tmp_path: Path) -> dict:
     inputs["messages"]["INV_FD_STATUS"] = {"counter": "FD_Counter", "checksum": "FD_Checksum",
                                            "algorithm": "xor8", "max_delta": 2}
     inputs["messages"]["MUXED_ACCEL"] = {"checksum": "MX_Checksum", "algorithm": "crc8_j1850_id"}
+    sig["roll_rate"] = {"message": "MOTOROLA_RATES", "signal": "RollRateBE", "unit": "deg/s",
+                        "timeout": 0.05}
+    inputs["messages"]["MOTOROLA_RATES"] = {"counter": "MR_Counter", "checksum": "MR_Checksum",
+                                            "algorithm": "crc8_j1850_id"}
     return inputs
 
 

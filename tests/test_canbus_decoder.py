@@ -96,8 +96,16 @@ def test_extended_fd_float_and_multiplexed_inputs(extra):
     assert f.is_extended_id and f.is_fd and len(f.data) == 12 and f.arbitration_id == EXTRA_ID
     dec.feed(f)
     dec.feed(frame(xdb, "MUXED_ACCEL", {"AccelG": 0.5, "Volt": 12.0}, page=1))
-    assert dec.stats.accepted == 2
+    be = frame(xdb, "MOTOROLA_RATES", {"RollRateBE": -12.34}, counter=5)
+    assert be.data[7] == crc8_j1850_id(be.arbitration_id, be.data, 7) and be.data[6] == 5
+    assert mapping.messages["MOTOROLA_RATES"].checksum_byte == 7
+    dec.feed(be)
+    assert dec.stats.accepted == 3
+    be.data[1] ^= 0x01
+    dec.feed(be)
+    assert dec.stats.checksum == 1
     dec.publish(0.0)
+    assert inputs.roll_rate[0] == pytest.approx(-12.34 * DEG)
     assert inputs.motor_torque[0, 0] == pytest.approx(123.5)
     assert inputs.yaw_rate[0] == pytest.approx(-10.0 * DEG)        # sign: -1
     assert inputs.ax[0] == pytest.approx(0.5 * G)
@@ -315,3 +323,20 @@ def test_fuzz_valid_and_corrupted_frames_of_mapped_messages(items):
               if n == "WHEEL_SPEED_FRONT" and c == 0]
     if np.isfinite(got):      # fresh: it is the value of an intact frame, never a corrupted one
         assert min(abs(got - v) for v in intact) < 0.051 * RPM   # within one step
+
+
+def test_a_signal_without_dbc_range_is_not_range_checked(tmp_path):
+    legacy = tmp_path / "legacy.dbc"
+    legacy.write_text('VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: A\n\nBO_ 1280 LEGACY: 8 A\n'
+                      ' SG_ Speed : 0|16@1+ (0.01,0) [0|0] "km/h" Vector__XXX\n')
+    d = {"inputs": read_yaml(SERVICE_YAML).raw("inputs")}
+    d["inputs"]["dbc"] = [{"path": str(VEHICLE_DBC)}, {"path": str(legacy)}]
+    d["inputs"]["signals"]["wheel_speed_rr"] = {"message": "LEGACY", "signal": "Speed",
+                                                "unit": "km/h", "timeout": 0.1}
+    mapping = load_input_mapping(read_yaml(write_config(tmp_path, d)).section("inputs"), R_EFF)
+    assert mapping.signals["wheel_speed_rr"].minimum is None        # DBC [0|0]: no range
+    inputs = estimator().inputs
+    dec = InputDecoder(mapping, inputs)
+    dec.feed(frame(load_dbc(legacy), "LEGACY", {"Speed": 600.0}, algorithm="none"))
+    dec.publish(0.0)
+    assert dec.stats.accepted == 1 and inputs.wheel_speed[0, 3] == pytest.approx(600 / 3.6 / R_EFF)
