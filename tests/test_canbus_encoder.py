@@ -170,3 +170,21 @@ def test_output_dbc_problems_are_config_errors(tmp_path):
     with pytest.raises(ConfigError, match="has no CAN FD messages") as err:
         load_output_spec(read_yaml(path).section("outputs"))
     assert err.value.file == str(classic_only)
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_integer_packing_gives_the_bytes_cantools_gives(tmp_path, fd):
+    """The encoder packs Intel integer signals itself; a DBC with other signals (Motorola,
+    float, multiplexed) goes through cantools.encode.  Both give the same bytes."""
+    est = sample_outputs()
+    est.outputs.vx[0] = math.nan
+    est.outputs.fx[0, 3] = 1e9
+    fast = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid)
+    slow = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid)
+    assert all(f.fields is not None for f in fast._frames)
+    for f in slow._frames:
+        f.fields = None
+    status = ServiceStatus(cycle_time_s=0.002, overruns=300, stale_inputs=0b1010101)
+    for _ in range(3):
+        a, b = fast.encode(1.0, status), slow.encode(1.0, status)
+        assert [bytes(x.data) for x in a] == [bytes(y.data) for y in b]

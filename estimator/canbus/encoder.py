@@ -50,7 +50,7 @@ class _Frame:
     """One output message: its signal plan and alive counter."""
 
     __slots__ = ("spec", "names", "counter", "counter_mod", "checksum_fn", "checksum_byte",
-                 "frame_id", "extended", "fd")
+                 "frame_id", "extended", "fd", "length", "fields")
 
     def __init__(self, msg) -> None:
         self.spec = msg.dbc
@@ -62,6 +62,14 @@ class _Frame:
         self.frame_id = msg.dbc.frame_id
         self.extended = msg.dbc.is_extended_frame
         self.fd = bool(msg.dbc.is_fd)
+        self.length = msg.dbc.length
+        # Intel integer signals pack as (raw & mask) << start into one little-endian integer;
+        # a message with any other kind of signal goes through cantools instead.
+        simple = all(sg.byte_order == "little_endian" and not sg.is_float
+                     and not sg.is_multiplexer and not sg.multiplexer_ids
+                     for sg in msg.dbc.signals)
+        self.fields = tuple((sg.name, (1 << sg.length) - 1, sg.start)
+                            for sg in msg.dbc.signals) if simple else None
 
 
 class OutputEncoder:
@@ -108,7 +116,7 @@ class OutputEncoder:
         bad: dict[str, bool] = {}
         sat: dict[str, bool] = {}
         for name, arr, idx, scale, offset, lo, hi, invalid, group in self._estimates:
-            v = float(arr[idx])
+            v = arr.item(idx)
             if math.isfinite(v):
                 r = round((v - offset) / scale)
                 if r < lo or r > hi:
@@ -121,7 +129,7 @@ class OutputEncoder:
                 self.nonfinite += 1
             raw[name] = r
         for group, arr, vi in self._flags:
-            raw[f"Valid_{group}"] = int(bool(arr[vi]) and group not in bad)
+            raw[f"Valid_{group}"] = int(arr.item(vi) and group not in bad)
             raw[f"Saturated_{group}"] = int(group in sat)
         for name, attr, scale, offset, hi, clip in self._status:
             v = getattr(status, attr)
@@ -138,8 +146,14 @@ class OutputEncoder:
         for k, f in enumerate(self._frames):
             raw[f.counter] = self._alive[k]
             self._alive[k] = (self._alive[k] + 1) % f.counter_mod
-            data = bytearray(f.spec.encode({n: raw.get(n, 0) for n in f.names},
-                                           scaling=False, padding=False, strict=False))
+            if f.fields is not None:
+                word = 0
+                for name, mask, start in f.fields:
+                    word |= (raw.get(name, 0) & mask) << start
+                data = bytearray(word.to_bytes(f.length, "little"))
+            else:
+                data = bytearray(f.spec.encode({n: raw.get(n, 0) for n in f.names},
+                                               scaling=False, padding=False, strict=False))
             if f.checksum_fn is not None:
                 data[f.checksum_byte] = f.checksum_fn(f.frame_id, data, f.checksum_byte)
             frames.append(can.Message(timestamp=now, arbitration_id=f.frame_id,
