@@ -180,3 +180,13 @@ def test_check_config_prints_the_mapping():
 def test_every_required_input_is_in_the_reference_config():
     d = copy.deepcopy(service_dict())
     assert set(d["inputs"]["signals"]) == set(INPUTS)
+
+
+def test_check_config_warns_where_the_unit_differs_from_the_dbc(tmp_path):
+    from estimator.cli.check_config import describe
+
+    d = service_dict()
+    d["inputs"]["signals"]["wheel_speed_fl"]["unit"] = "rad/s"      # the DBC says rpm
+    cfg = load_service_config(write_config(tmp_path, d))
+    text = describe(cfg)
+    assert "warnings:\n  wheel_speed_fl: the config says unit 'rad/s', the DBC writes 'rpm'" in text
