@@ -36,12 +36,12 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     import can
-    from sim.maneuver import list_maneuvers
-    from sim.run import simulate
 
     from estimator.config import load_service_config
     from estimator.service.demo import run_demo
     from estimator.service.estimates import format_error_table, write_columns
+    from sim.maneuver import list_maneuvers
+    from sim.run import simulate
 
     if args.list:
         for name in list_maneuvers():

@@ -20,6 +20,7 @@ import itertools
 import os
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,10 +58,6 @@ class OutputListener:
         self.rows: dict[float, dict[str, float]] = {}
         self.frames = 0
         self.decode_errors = 0
-
-    @property
-    def filters(self) -> list[dict]:
-        return [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in sorted(self.ids)]
 
     def add(self, msg: can.Message) -> None:
         if msg.arbitration_id not in self.ids:
@@ -120,11 +117,13 @@ def truth_table(truth: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 def run_demo(config: ServiceConfig, frames: list[can.Message], truth: dict[str, np.ndarray],
              *, maneuver: str = "", realtime: bool = False, skip: float = 1.0,
-             log_path: str | Path | None = None) -> DemoResult:
+             log_path: str | Path | None = None,
+             on_service: Callable[[Service], None] | None = None) -> DemoResult:
     """Play ``frames`` to the service over a fresh ``virtual`` channel; decode; compare.
 
     ``skip``: seconds of start-up transient left out of the errors.  ``log_path``: also write
     the service's output frames as a python-can log (any suffix :class:`can.Logger` knows).
+    ``on_service``: called with the service before it runs (to attach ``on_cycle`` recorders).
     """
     channel = f"estimator-demo-{os.getpid()}-{next(_channels)}"
     keep = not realtime
@@ -133,9 +132,11 @@ def run_demo(config: ServiceConfig, frames: list[can.Message], truth: dict[str, 
                                               preserve_timestamps=keep),
                       stop=stop, name="demo")
     listener = OutputListener(config.outputs.path)
-    listen = can.Bus(interface="virtual", channel=channel, can_filters=listener.filters)
+    listen = can.Bus(interface="virtual", channel=channel)     # sees inputs too: add() filters
     player = can.Bus(interface="virtual", channel=channel, preserve_timestamps=keep)
     writer = can.Logger(str(log_path)) if log_path is not None else None
+    if on_service is not None:
+        on_service(service)
     service.link.open()
     t_wall0 = time.time() + 0.05
 

@@ -342,7 +342,7 @@ def _link(bus: BusLike, filters, stop, name) -> BusLink | None:
             return b
 
         return BusLink(reuse, filters, stop=stop, name=name or str(bus.channel_info))
-    return BusLink(bus, filters, stop=stop, name=name)
+    return BusLink(bus, filters, stop=stop, name=name or "can")
 
 
 __all__ = ["Service"]

@@ -1,0 +1,156 @@
+"""Service loop at 100 Hz and 1 kHz on a virtual bus: CPU share, lateness, missed deadlines.
+
+For each rate the live loop (:meth:`Service.run`, monotonic deadlines) runs ``--seconds`` s on
+a python-can ``virtual`` bus that a feeder thread fills at the vehicle's real rates: the
+simulator's frames of one manoeuvre (every ``dbc/vehicle.dbc`` message each 10 ms, 1000
+frames/s), sent on the wall clock and looped.  The feeder also drains the service's outputs,
+as a consumer would.  Figures:
+
+``cpu_share``        CPU time of the service thread / wall time (1.0 = one core);
+``lateness_*_ms``    cycle start minus its deadline (p50, p99, max), ms;
+``missed_fraction``  deadlines skipped because the loop was a period or more behind / due;
+``late_cycles``, ``overruns``, ``cycles``, ``rejected_frames`` (counter resyncs at each loop of
+the manoeuvre), ``send_errors``.
+
+"100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
+candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers at dt = 1 ms.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import can
+
+RATES = (100, 1000)
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--seconds", type=float, default=60.0, metavar="S",
+                        help="live run per rate, s (default 60)")
+    parser.add_argument("--rates", default=",".join(map(str, RATES)), metavar="HZ,HZ",
+                        help="loop rates to run (default 100,1000)")
+    parser.add_argument("--maneuver", default="paper_slalom", metavar="NAME",
+                        help="simulator manoeuvre whose frames feed the bus")
+    parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+
+
+def at_rate(config, rate_hz: float):
+    """``config`` with the loop and the observers at ``rate_hz`` (gains re-checked at 1/rate)."""
+    from estimator.gains import load_observer_config
+
+    observer = load_observer_config(config.observer.source, config.vehicle,
+                                    mode=config.observer.mode, dt=1.0 / rate_hz)
+    return dataclasses.replace(config, observer=observer, rate_hz=float(rate_hz))
+
+
+def measure_live(config, frames: list[can.Message], seconds: float) -> dict:
+    """Run the live service ``seconds`` s on a virtual bus fed with ``frames`` in real time."""
+    from estimator.service.loop import Service
+
+    channel = f"bench-loop-{time.monotonic_ns()}"
+    stop = threading.Event()
+    service = Service(config, lambda: can.Bus(interface="virtual", channel=channel),
+                      stop=stop, name="bench")
+    feeder_bus = can.Bus(interface="virtual", channel=channel)
+    span = frames[-1].timestamp - frames[0].timestamp + 0.01
+    cpu = {}
+
+    def feed() -> None:
+        t_start = time.monotonic()
+        rounds = 0
+        while not stop.is_set():
+            base = t_start + rounds * span - frames[0].timestamp
+            for f in frames:
+                delay = base + f.timestamp - time.monotonic()
+                if delay > 0:
+                    if stop.wait(delay):
+                        return
+                    while feeder_bus.recv(0.0) is not None:   # drain the outputs
+                        pass
+                feeder_bus.send(f)
+            rounds += 1
+
+    def serve() -> None:
+        t = time.thread_time()
+        service.run()
+        cpu["service"] = time.thread_time() - t
+
+    feeder = threading.Thread(target=feed, name="bench-feeder", daemon=True)
+    server = threading.Thread(target=serve, name="bench-service", daemon=True)
+    server.start()
+    feeder.start()
+    started = time.monotonic()
+    time.sleep(seconds)
+    stop.set()
+    server.join(10.0)
+    wall = time.monotonic() - started
+    feeder.join(5.0)
+    feeder_bus.shutdown()
+    k = service.keeper
+    return {
+        "rate_hz": config.rate_hz,
+        "seconds": round(wall, 3),
+        "cpu_share": cpu.get("service", float("nan")) / wall,
+        "lateness_p50_ms": k.percentile(50) * 1e3,
+        "lateness_p99_ms": k.percentile(99) * 1e3,
+        "lateness_max_ms": k.max_lateness * 1e3,
+        "missed_fraction": k.missed_fraction,
+        "cycles": k.cycles,
+        "missed": k.missed,
+        "late_cycles": k.late,
+        "overruns": k.overruns,
+        "lateness_samples": k.samples,
+        "frames_in": service.dec.stats.frames,
+        "rejected_frames": service.dec.stats.rejected,
+        "send_errors": service.link.send_errors,
+    }
+
+
+def measure_replay(config, frames: list[can.Message]) -> dict:
+    from estimator.service.replay import replay
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.log"
+        with can.Logger(str(path)) as writer:
+            for f in frames:
+                writer(f)
+        result = replay(path, config)
+    return {"replay_speed": result.speed, "replay_log_seconds": result.log_seconds,
+            "replay_wall_seconds": result.wall_seconds}
+
+
+def run(args) -> int:
+    from estimator.config import load_service_config
+    from sim.run import simulate
+
+    base = load_service_config()
+    frames = simulate(args.maneuver, seed=0).frames
+    rates = [int(r) for r in args.rates.split(",") if r.strip()]
+    results: dict[str, dict] = {}
+    for rate in rates:
+        config = at_rate(base, rate)
+        print(f"loop at {rate} Hz for {args.seconds:g} s ...", file=sys.stderr, flush=True)
+        r = measure_live(config, frames, args.seconds)
+        if rate == 100:
+            r.update(measure_replay(config, frames))
+        results[str(rate)] = r
+    print(f"{'rate':>6} {'cpu %':>7} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
+          f"{'missed %':>9} {'late':>6} {'cycles':>8}")
+    for key, r in results.items():
+        print(f"{key:>6} {r['cpu_share'] * 100:7.2f} {r['lateness_p50_ms']:8.3f} "
+              f"{r['lateness_p99_ms']:8.3f} {r['lateness_max_ms']:8.3f} "
+              f"{r['missed_fraction'] * 100:9.4f} {r['late_cycles']:6d} {r['cycles']:8d}")
+    if "100" in results and "replay_speed" in results["100"]:
+        r = results["100"]
+        print(f"replay of a 100 Hz log: {r['replay_speed']:.0f}x real time "
+              f"({r['replay_log_seconds']:.1f} s of log in {r['replay_wall_seconds']:.2f} s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0

@@ -1,0 +1,261 @@
+"""The service end to end in one process, on the real simulator, DBCs, facade and virtual bus.
+
+sim -> frames (dbc/vehicle.dbc) -> virtual bus -> Service -> frames (dbc/estimator.dbc) ->
+cantools -> compared with the truth; replay of a log == the live run on the same frames;
+stale inputs flag and recover; a bus failing on send and receive does not stop the service.
+"""
+
+import dataclasses
+import errno
+import math
+import threading
+import time
+from functools import lru_cache
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pytest
+
+from estimator.canbus.mapping import INPUT_BIT
+from estimator.config import load_service_config
+from estimator.service.demo import run_demo
+from estimator.service.estimates import EstimateRecorder
+from estimator.service.loop import Service
+from estimator.service.replay import replay
+from sim.maneuver import Sine, load_maneuver
+from sim.run import simulate
+
+SECONDS = 6.0
+VEHICLE_DBC = str(Path(__file__).resolve().parents[1] / "dbc" / "vehicle.dbc")
+
+
+@lru_cache(maxsize=1)
+def weave():
+    """6 s at 20 m/s with a 1 Hz, 40 deg steering-wheel weave from 1 s to 5 s (flat road)."""
+    man = dataclasses.replace(load_maneuver("coast_down"), name="weave", duration=SECONDS,
+                              initial_speed=20.0,
+                              steering_wheel=Sine(math.radians(40.0), 1.0, 1.0, 5.0))
+    return simulate(man, seed=3)
+
+
+@lru_cache(maxsize=1)
+def config():
+    return load_service_config()
+
+
+def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
+    sim = weave()
+    demo = run_demo(config(), sim.frames, sim.truth, skip=1.0)
+    svc = demo.service
+    # every input frame reached the decoder and was accepted; one output set per cycle
+    assert svc.dec.stats.frames == len(sim.frames)
+    assert svc.dec.stats.accepted == len(sim.frames)
+    n_msgs = len(config().outputs.messages)
+    assert svc.cycles == pytest.approx(SECONDS * 100, abs=2)
+    assert demo.listener.frames == svc.cycles * n_msgs
+    assert demo.listener.decode_errors == 0 and svc.link.send_errors == 0
+    out = demo.outputs
+    assert np.all(np.diff(out["t"]) > 0)
+    # after the first second every estimate is flagged valid (no input was stale)
+    late = out["t"] > 1.0
+    for flag in ("vx", "vy", "yaw_rate", "roll", "fx", "fy"):
+        assert out[f"valid_{flag}"][late].all(), flag
+    errors = {name: (rms, mx) for name, _, rms, mx, _ in demo.errors}
+    # Bounds: about twice the RMS errors measured with the shipped config (paper mode) on this
+    # weave: yaw rate 0.030 rad/s (the estimate lags the gyro by ~30 ms: up to one 10 ms cycle
+    # of input age plus the observer), roll 0.00066 rad, v_y 0.16 m/s, v_x 1.9 m/s (the
+    # paper's v_x observability, docs/estimator.md).  They catch a broken chain (units, signs,
+    # wheel order, time base), not the observers' tuning.
+    assert errors["yaw_rate"][0] < 0.06
+    assert errors["roll"][0] < 0.0015
+    assert errors["vy"][0] < 0.35
+    assert errors["vx"][0] < 4.0
+
+
+def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution():
+    sim = weave()
+    cfg = config()
+    svc_rec = {}
+
+    def attach(service):
+        rec = EstimateRecorder(service.est)
+        service.on_cycle.append(rec)
+        svc_rec["rec"] = rec
+
+    demo = run_demo(cfg, sim.frames, sim.truth, skip=1.0, on_service=attach)
+    est = svc_rec["rec"].arrays()
+    out = demo.outputs
+    assert np.allclose(est["t"], out["t"], rtol=0, atol=1e-6)   # the listener keys by µs
+    db = cantools.database.load_file(cfg.outputs.path)
+    def scale(message, signal):
+        return db.get_message_by_name(message).get_signal_by_name(signal).scale
+
+    res = {"vx": scale("EST_VELOCITY", "Vx"), "yaw_rate": scale("EST_VELOCITY", "YawRate"),
+           "roll": scale("EST_BODY", "Roll"), "fx_fl": scale("EST_FX", "Fx_FL")}
+    for name, scale in res.items():
+        ok = np.isfinite(est[name])
+        assert np.max(np.abs(out[name][ok] - est[name][ok])) <= scale / 2 + 1e-12, name
+
+
+def _log_frames(tmp_path, suffix):
+    path = tmp_path / f"run{suffix}"
+    with can.Logger(str(path)) as writer:
+        for f in weave().frames:
+            writer(f)
+    return path
+
+
+@pytest.mark.parametrize("suffix", [".log", ".blf", ".asc"])
+def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(tmp_path,
+                                                                                  suffix):
+    path = _log_frames(tmp_path, suffix)
+    frames = list(can.LogReader(str(path)))
+    assert len(frames) == len(weave().frames)
+    # live: the frames over a virtual bus, the service clocked by their timestamps
+    channel = f"replay-live-{suffix}"
+    live = Service(config(), lambda: can.Bus(interface="virtual", channel=channel,
+                                             preserve_timestamps=True))
+    rec_live = EstimateRecorder(live.est)
+    live.on_cycle.append(rec_live)
+    live.link.open()
+    player = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    done = threading.Event()
+    for f in frames:
+        player.send(f)
+    done.set()
+    live.run_frame_time(done, poll=0.05)
+    player.shutdown()
+    live.close()
+    # replay: the same log file through can.LogReader
+    result = replay(path, config())
+    assert result.frames == len(frames)
+    assert len(rec_live.rows) == len(result.recorder.rows) > 500
+    assert rec_live.rows == result.recorder.rows          # every float, bit for bit
+    a = result.recorder.arrays()
+    assert np.isfinite(a["vx"]).all() and a["valid_vx"][-100:].all()
+
+
+def test_replay_csv_round_trips_bit_for_bit(tmp_path):
+    from estimator.service.estimates import read_csv
+
+    result = replay(_log_frames(tmp_path, ".log"), config())
+    out = tmp_path / "est.csv"
+    result.recorder.write_csv(out)
+    back = read_csv(out)
+    mine = result.recorder.arrays()
+    for name in ("t", "vx", "vy", "roll", "fx_fl", "fy_rr"):
+        assert np.array_equal(back[name], mine[name]), name
+
+
+def _without(frames, message_id, t0, t1):
+    return [f for f in frames if not (f.arbitration_id == message_id and t0 <= f.timestamp < t1)]
+
+
+def test_stale_input_flags_dependent_estimates_and_they_recover():
+    cfg = config()
+    imu_rates = cantools.database.load_file(VEHICLE_DBC).get_message_by_name("IMU_RATES").frame_id
+    frames = _without(weave().frames, imu_rates, 2.0, 3.0)     # the gyro drops out for 1 s
+    svc = Service(cfg, None)
+    rows = []
+
+    def record(now):
+        rows.append((now, svc.dec.stale_mask, bool(svc.est.valid.roll[0]),
+                     bool(svc.est.valid.fx[0])))
+
+    svc.on_cycle.append(record)
+    svc.play_all(frames)
+    t = np.array([r[0] for r in rows])
+    yaw_bit = 1 << INPUT_BIT["yaw_rate"]
+    roll_bit = 1 << INPUT_BIT["roll_rate"]
+    stale = np.array([bool(r[1] & yaw_bit) and bool(r[1] & roll_bit) for r in rows])
+    roll_valid = np.array([r[2] for r in rows])
+    fx_valid = np.array([r[3] for r in rows])
+    timeout = cfg.inputs.signals["yaw_rate"].timeout
+    inside = (t > 2.0 + timeout + 0.02) & (t < 2.99)
+    after = t > 3.1
+    before = (t > 1.0) & (t < 1.99)
+    assert stale[inside].all() and not stale[before].any() and not stale[after].any()
+    assert not roll_valid[inside].any()          # roll needs the roll rate
+    assert fx_valid[inside].all()                # F_x does not (wheel speeds and torques)
+    assert roll_valid[after].all()               # recovered
+    assert svc.dec.stats.rejected == 0
+
+
+class FlakyBus(can.BusABC):
+    """The virtual bus, failing on command: ENOBUFS on send, ENETDOWN on receive."""
+
+    def __init__(self, channel, faults):
+        self.inner = can.Bus(interface="virtual", channel=channel)
+        self.faults = faults
+        self.channel_info = f"flaky {channel}"
+        faults["opens"] = faults.get("opens", 0) + 1
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        if self.faults.get("recv"):
+            raise can.CanOperationError("Failed to receive: Network is down", errno.ENETDOWN)
+        return self.inner._recv_internal(timeout)
+
+    def send(self, msg, timeout=None):
+        if self.faults.get("send"):
+            raise can.CanOperationError("Failed to transmit: No buffer space available",
+                                        errno.ENOBUFS)
+        self.inner.send(msg, timeout)
+
+    def shutdown(self):
+        super().shutdown()
+        self.inner.shutdown()
+
+
+def test_live_loop_survives_send_and_receive_failures_and_recovers():
+    frames = weave().frames
+    channel = "flaky-live"
+    faults = {}
+    stop = threading.Event()
+    svc = Service(config(), lambda: FlakyBus(channel, faults), stop=stop)
+    svc.link.backoff_initial = svc.link._backoff = 0.05
+    player = can.Bus(interface="virtual", channel=channel)
+    listen = can.Bus(interface="virtual", channel=channel)
+    runner = threading.Thread(target=svc.run)
+    runner.start()
+    try:
+        t0 = time.monotonic()
+        timeline = []
+        for f in frames:
+            if f.timestamp > 4.0:
+                break
+            delay = t0 + f.timestamp - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            el = time.monotonic() - t0
+            faults["send"] = 1.0 <= el < 1.5       # the transmit queue is full for 0.5 s
+            faults["recv"] = 2.0 <= el < 2.3       # the interface is down for 0.3 s
+            player.send(f)
+            timeline.append((el, svc.dec.stale_mask, bool(svc.est.valid.vx[0]),
+                             bool(svc.est.valid.roll[0])))
+        time.sleep(0.2)
+        assert runner.is_alive()                    # nothing ended the loop
+    finally:
+        stop.set()
+        runner.join(2.0)
+    assert not runner.is_alive()
+    st = svc.status
+    assert svc.link.send_errors > 0 and st.send_errors == svc.link.send_errors
+    assert svc.link.send_retries_done > 0
+    assert svc.link.reconnects >= 1 and faults["opens"] >= 2
+    assert svc.link.recv_errors >= 1
+    # inputs went stale while the bus was down and fresh again afterwards
+    assert any(row[1] for row in timeline if 2.2 < row[0] < 2.3)
+    assert not any(row[2] for row in timeline if 2.2 < row[0] < 2.3)
+    end = [row for row in timeline if 3.7 < row[0]]
+    assert end and all(row[1] == 0 and row[2] and row[3] for row in end)
+    # outputs flowed again after the faults: the listener got frames stamped after 2.5 s
+    got = []
+    while (m := listen.recv(0.0)) is not None:
+        if m.arbitration_id >= 0x300:
+            got.append(m.timestamp)
+    assert got and max(got) - min(got) > 3.0
+    player.shutdown()
+    listen.shutdown()
