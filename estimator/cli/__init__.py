@@ -15,6 +15,9 @@ from estimator.errors import EXIT_CONFIG, ConfigError
 SUBCOMMANDS: tuple[str, ...] = (
     "bench",
     "check_config",
+    "demo",
+    "run",
+    "replay",
 )
 """Module names under ``estimator.cli``, in the order ``--help`` lists them."""
 

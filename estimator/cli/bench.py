@@ -9,6 +9,8 @@ from __future__ import annotations
 import importlib
 
 TARGETS: tuple[str, ...] = (
+    "loop",
+    "accuracy",
     "canbus",
 )
 
