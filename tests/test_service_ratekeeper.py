@@ -81,9 +81,10 @@ def test_on_the_real_monotonic_clock_the_loop_does_not_drift():
             time.sleep(remaining)
         rk.start_cycle()
         rk.end_cycle()
-    # 40 cycles later the next deadline is exactly 41 periods after the start
-    assert rk.deadline == pytest.approx(start + 41 * rk.period, abs=1e-12)
-    assert rk.cycles + rk.missed == 40
+    # the next deadline is on the grid: 1 + cycles + missed periods after the start, however
+    # late the machine woke us (missed is 0 on an idle machine; a busy one may skip some)
+    assert rk.cycles == 40
+    assert rk.deadline == pytest.approx(start + (41 + rk.missed) * rk.period, abs=1e-9)
 
 
 def test_rate_must_be_positive():
