@@ -1,0 +1,54 @@
+"""Road: grade and bank as functions of distance travelled, friction mu per wheel as a function
+of the distance each wheel has travelled.
+
+All six channels (grade, bank, mu at FL, FR, RL, RR) are piecewise-linear tables held in one
+stacked table, each channel shifted by its own offset along the distance axis, so that one
+``np.interp`` call per integration step looks up every channel of every vehicle.  Outside a
+table's distance range the end value holds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_SPAN = 1.0e6      # m, a channel's table is valid for |distance| < _SPAN
+_OFFSET = 4.0e6    # m, shift between channels in the stacked table
+
+
+@dataclass(frozen=True)
+class Table:
+    """Piecewise-linear function: ``x`` increasing (m or s), ``y`` values (SI)."""
+
+    x: np.ndarray
+    y: np.ndarray
+
+    @classmethod
+    def constant(cls, value: float) -> Table:
+        return cls(np.array([0.0]), np.array([float(value)]))
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.interp(x, self.x, self.y)
+
+
+class Road:
+    """Grade (rad, nose up positive), bank (rad, left side up positive) and mu per wheel."""
+
+    def __init__(self, grade: Table, bank: Table, mu: tuple[Table, Table, Table, Table]) -> None:
+        self.grade, self.bank, self.mu = grade, bank, mu
+        xs, ys = [], []
+        for k, tab in enumerate((grade, bank) + tuple(mu)):
+            base = k * _OFFSET
+            xs += [base - _SPAN, *(base + tab.x), base + _SPAN]
+            ys += [tab.y[0], *tab.y, tab.y[-1]]
+        self._x = np.array(xs)
+        self._y = np.array(ys)
+        self._offset = np.arange(6) * _OFFSET
+
+    def lookup(self, distance: np.ndarray, wheel_x: np.ndarray) -> np.ndarray:
+        """(n, 6) [grade, bank, mu_fl, mu_fr, mu_rl, mu_rr] at CoG distance ``distance`` (n,) m;
+        each wheel is ``wheel_x`` (4,) m ahead of the CoG."""
+        q = distance[:, None] + np.concatenate([[0.0, 0.0], wheel_x])
+        np.clip(q, -0.9 * _SPAN, 0.9 * _SPAN, out=q)
+        return np.interp(q + self._offset, self._x, self._y)

@@ -1,0 +1,164 @@
+"""Magic Formula tire (Pacejka, *Tire and Vehicle Dynamics*, 2006, MF 5.2 without shifts, camber
+and turn slip) with combined slip and load dependence, evaluated for all four wheels at once.
+
+Longitudinal and lateral channels are stacked along the last axis (8 = 4 x kappa, 4 x alpha) so
+that one numpy call serves both.  Pure slip (Pacejka eq. 4.E9 / 4.E19):
+
+    F0 = D sin(C atan(B s - E (B s - atan(B s)))),   D = mu F_z (p_D1 + p_D2 dfz),
+    dfz = F_z / F_z0 - 1,  B = K / (C D),  E = p_E1 + p_E2 dfz  (<= 1)
+    K_x = F_z (p_Kx1 + p_Kx2 dfz) exp(p_Kx3 dfz)              (eq. 4.E15)
+    K_y = p_Ky1 F_z0 sin(2 atan(F_z / (p_Ky2 F_z0)))          (eq. 4.E25, no camber)
+
+Combined slip weights (eq. 4.E50-4.E67, no shifts), F_x = G_x F_x0, F_y = G_y F_y0:
+
+    G_x = cos(r_Cx1 atan(B_xa alpha)),  B_xa = r_Bx1 cos(atan(r_Bx2 kappa))
+    G_y = cos(r_Cy1 atan(B_yk kappa)),  B_yk = r_By1 cos(atan(r_By2 alpha))
+
+Signs ISO: F_x > 0 for kappa > 0 (driving), F_y > 0 for alpha > 0 with
+alpha = delta - atan(v_wy / v_wx) (paper-notes erratum 6).  The slip-angle input is the relaxed
+tangent slip of :mod:`sim.vehicle` (tan alpha); it differs from alpha by < 1.5 % up to 0.2 rad,
+where the curve already saturates.  Aligning moment is not modelled.
+
+The load-dependent factors (B, D, E) are computed by :meth:`MagicFormula.bind_coefficients` and
+the curve by :meth:`MagicFormula.bind` (both bound once to fixed buffers), so that the plant
+can hold the coefficients over the four RK4 stages of one step (see :mod:`sim.vehicle`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.plant_params import TireParams
+
+SWAP = np.array([4, 5, 6, 7, 0, 1, 2, 3])
+"""Column permutation [kappa, alpha] -> [alpha, kappa] of the stacked slip."""
+
+
+class MagicFormula:
+    """Stacked MF coefficients of the four wheels (wheel order of estimator.conventions)."""
+
+    def __init__(self, p: TireParams) -> None:
+        self.p = p
+        self.fz0 = np.asarray(p.fz0, dtype=float)
+        self.inv_fz0 = 1.0 / np.concatenate([self.fz0, self.fz0])
+        self.c = np.repeat([p.pcx1, p.pcy1], 4)
+        self.pd1 = np.repeat([p.pdx1, p.pdy1], 4)
+        self.pd2 = np.repeat([p.pdx2, p.pdy2], 4)
+        self.pe1 = np.repeat([p.pex1, p.pey1], 4)
+        self.pe2 = np.repeat([p.pex2, p.pey2], 4)
+        self.rb1 = np.repeat([p.rbx1, p.rby1], 4)
+        self.rb2 = np.repeat([p.rbx2, p.rby2], 4)
+        self.rc = np.repeat([p.rcx1, p.rcy1], 4)
+        self.pkx1 = np.asarray(p.pkx1, dtype=float)
+        self.ky_peak = np.asarray(p.pky1, dtype=float) * self.fz0
+        self.ky_load = 1.0 / (p.pky2 * self.fz0)
+
+    def stiffness(self, fz: np.ndarray) -> np.ndarray:
+        """[K_x (4), K_y (4)] at wheel loads ``fz`` (..., 4) N -> (..., 8), N/unit slip, N/rad."""
+        p = self.p
+        dfz = fz / self.fz0 - 1.0
+        kx = fz * (self.pkx1 + p.pkx2 * dfz) * np.exp(p.pkx3 * dfz)
+        ky = self.ky_peak * np.sin(2.0 * np.arctan(fz * self.ky_load))
+        return np.concatenate([kx, ky], axis=-1)
+
+    def coefficients(self, fz: np.ndarray, mu: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(B, D, E, K), each (n, 8), for loads ``fz`` (n, 4) N and road friction ``mu`` (n, 4)."""
+        fz = np.array(np.atleast_2d(fz), dtype=float)
+        mu = np.array(np.broadcast_to(mu, fz.shape), dtype=float)
+        b, d, e, k = (np.zeros((fz.shape[0], 8)) for _ in range(4))
+        self.bind_coefficients(fz, mu, b, d, e, k)()
+        return b, d, e, k
+
+    def bind_coefficients(self, fz: np.ndarray, mu: np.ndarray, b: np.ndarray, d: np.ndarray,
+                          e: np.ndarray, k: np.ndarray):
+        """A no-argument function writing :meth:`coefficients` of ``fz``, ``mu`` (n, 4) into
+        ``b``, ``d``, ``e``, ``k`` (n, 8), with every array bound once (same equations)."""
+        n = fz.shape[0]
+        p = self.p
+        fz8, mu8, dfz, t = (np.zeros((n, 8)) for _ in range(4))
+        fzx, fzy, dfx, tx, ty = fz8[:, :4], fz8[:, 4:], dfz[:, :4], t[:, :4], t[:, 4:]
+        kx, ky = k[:, :4], k[:, 4:]
+        inv_fz0, pd2, c, pe1, pe2 = self.inv_fz0, self.pd2 / self.pd1, self.c, self.pe1, self.pe2
+        pd1 = self.pd1
+        pkx1, pkx2, pkx3, ky_peak, ky_load = self.pkx1, p.pkx2, p.pkx3, self.ky_peak, self.ky_load
+        const_e = not np.any(pe2)
+        e[:] = np.minimum(pe1, 1.0)
+        mul, add, copyto, exp, atan, sin = np.multiply, np.add, np.copyto, np.exp, np.arctan, np.sin
+        div, minimum = np.divide, np.minimum
+
+        def run() -> None:
+            copyto(fzx, fz)
+            copyto(fzy, fz)
+            copyto(mu8[:, :4], mu)
+            copyto(mu8[:, 4:], mu)
+            mul(fz8, inv_fz0, out=dfz)
+            add(dfz, -1.0, out=dfz)                       # dfz
+            mul(dfz, pd2, out=t)
+            add(t, 1.0, out=t)
+            mul(t, pd1, out=t)
+            mul(t, fz8, out=t)
+            mul(t, mu8, out=d)                            # D = mu F_z (p_D1 + p_D2 dfz)
+            mul(dfx, pkx2, out=tx)
+            add(tx, pkx1, out=tx)
+            mul(tx, fz, out=tx)
+            mul(dfx, pkx3, out=kx)
+            exp(kx, out=kx)
+            mul(kx, tx, out=kx)                           # K_x, eq. 4.E15
+            mul(fz, ky_load, out=ty)
+            atan(ty, out=ty)
+            mul(ty, 2.0, out=ty)
+            sin(ty, out=ty)
+            mul(ty, ky_peak, out=ky)                      # K_y, eq. 4.E25
+            mul(d, c, out=t)
+            add(t, 1e-3, out=t)
+            div(k, t, out=b)                              # B = K / (C D)
+            if not const_e:
+                mul(dfz, pe2, out=e)
+                add(e, pe1, out=e)
+                minimum(e, 1.0, out=e)
+
+        return run
+
+    def bind(self, slip: np.ndarray, b: np.ndarray, d: np.ndarray, e: np.ndarray,
+             out: np.ndarray):
+        """A no-argument function computing :meth:`evaluate` on these fixed buffers (n, 8).
+
+        Same operations as :meth:`evaluate`, with every array and ufunc bound once: at N = 1 the
+        plant is dominated by Python call overhead, not arithmetic."""
+        n = slip.shape[0]
+        bs, t, g = np.zeros((n, 8)), np.zeros((n, 8)), np.zeros((n, 8))
+        c, rb1, rb2, rc = self.c, self.rb1, self.rb2, self.rc
+        mul, sub, atan, sin, cos = np.multiply, np.subtract, np.arctan, np.sin, np.cos
+        take, swap = slip.take, SWAP
+
+        def run() -> None:
+            mul(b, slip, out=bs)
+            atan(bs, out=t)
+            sub(bs, t, out=t)
+            mul(e, t, out=t)
+            sub(bs, t, out=t)
+            atan(t, out=t)
+            mul(c, t, out=t)
+            sin(t, out=t)
+            mul(d, t, out=out)
+            mul(rb2, slip, out=t)
+            atan(t, out=t)
+            cos(t, out=t)
+            mul(rb1, t, out=t)
+            take(swap, axis=1, out=g)
+            mul(t, g, out=g)
+            atan(g, out=g)
+            mul(rc, g, out=g)
+            cos(g, out=g)
+            mul(out, g, out=out)
+
+        return run
+
+    def forces(self, slip: np.ndarray, fz: np.ndarray, mu: np.ndarray) -> np.ndarray:
+        """[F_x (4), F_y (4)] (n, 8) N for slip (n, 8) = [kappa, tan alpha], fz, mu (n, 4)."""
+        slip = np.array(np.atleast_2d(slip), dtype=float)
+        b, d, e, _ = self.coefficients(np.broadcast_to(fz, slip.shape[:1] + (4,)), mu)
+        out = np.zeros(slip.shape)
+        self.bind(slip, b, d, e, out)()
+        return out

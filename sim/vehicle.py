@@ -1,0 +1,368 @@
+"""Batched 4WID vehicle dynamics: state layout, equations of motion and the derivative for RK4.
+
+Model (all in the road plane, body axes x forward / y left / z up, ISO 8855; wheels 0 FL, 1 FR,
+2 RL, 3 RR).  The reference point is the vehicle CoG with the body upright; the sprung mass rolls
+about a roll axis h_roll below its CoG.
+
+    m (dv_x/dt - r v_y) = sum F_xb - C_x v_x |v_x| - m g sin(theta_r)
+    m (dv_y/dt + r v_x) - m_s h phi'' = sum F_yb - m g cos(theta_r) sin(phi_r)
+    (J_x + m_s h^2) phi'' - m_s h (dv_y/dt + r v_x)
+                          = -K_roll phi - C_roll phi' + m_s g h sin(phi + phi_r)
+    J_z dr/dt = sum (x_i F_yb,i - y_i F_xb,i)
+    J_w domega_i/dt = T_motor,i - T_brake,i - R F_x,i - f_r R F_z,i tanh(R omega_i / v_rr)
+
+(the paper's eq. (1)-(3) as the truth model, with the roll-lateral coupling, the gravity moment
+m_s g h sin(phi + phi_r) that eq. (1) omits, rolling resistance and gravity on grade and bank;
+the two coupled lateral/roll equations are solved with cos(phi) = 1 in the coupling term, an
+error below 0.4 % up to 5 deg of roll).  Tire slips relax to their kinematic values
+(Pacejka 2006, eq. 7.9):
+
+    sigma_k dkappa'/dt + |u| kappa' = R omega - u,    sigma_a dt'/dt + |u| t' = -v
+
+with (u, v) the wheel-centre velocity in the wheel frame, so kappa' -> (R omega - u)/|u| and
+t' -> -v/|u| = tan(alpha); at standstill they integrate slip velocity like a tire spring.  Below
+``tire.low_speed`` contact damping is added.  F_z from static load, longitudinal transfer
+(m h a_x / L), the roll moment K phi + C phi' (split front/rear) and the roll-centre and
+unsprung parts of the lateral transfer, driven by the specific forces through a first-order
+``suspension.load_lag``.  Quasi-static pitch theta_p = m_s h_p a_x / K_pitch (nose up positive,
+like the grade).  Motors: first-order lag to the saturated command.  Brakes: first-order pressure
+lag and an elasto-plastic (stick-slip) pad friction of capacity brake_gain * p.
+
+Speed: the right-hand side is linear in a feature vector (the state plus a few nonlinear terms),
+so one batched matmul with a constant matrix assembles it.  Quantities that move slowly within one
+1 ms step are held over the four RK4 stages and refreshed in :meth:`Plant.prepare`: the road
+(grade, bank, mu at each wheel), the steering angles, the F_z-dependent tire coefficients (F_z
+moves through the 20 ms load lag), the brake capacity, the motor limit and the low-speed damping
+fade.  The mechanical states (velocities, roll, wheel speeds, slips, torques) are pure RK4.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from estimator.conventions import G
+from estimator.params import VehicleParams
+from sim.plant_params import PlantParams
+from sim.tire import MagicFormula
+
+# --- state layout (columns of the state array, shape (n, NS)) -------------------------------------
+VX, VY, R, PHI, PHID, S, AXF, AYF = range(8)
+OMEGA = slice(8, 12)
+KAPPA = slice(12, 16)
+ALPHA = slice(16, 20)      # relaxed tan(alpha)
+SLIP = slice(12, 20)
+TM = slice(20, 24)         # actual motor torque, N m
+P = slice(24, 28)          # caliper pressure, Pa
+Z = slice(28, 32)          # brake stiction deflection, rad
+NS = 32
+
+# --- extra features after the state (columns NS.. of the feature array) ---------------------------
+SFX, SFY, MZ, DRAG, RVX, RVY, SINROLL, SINGRADE, GLAT = range(NS, NS + 9)
+TCMD = slice(41, 45)
+PCMD = slice(45, 49)
+F8 = slice(49, 57)         # tire forces [F_x (4), F_y (4)] in the wheel frames
+FXW = slice(49, 53)
+TB = slice(57, 61)         # brake friction torque, positive opposing forward rotation
+RR = slice(61, 65)         # rolling-resistance moment
+NF = 65
+
+PER_VEHICLE = ("mass", "yaw_inertia", "roll_inertia", "roll_stiffness", "roll_damping",
+               "drag_coefficient", "mu_scale")
+"""Names of the vehicle quantities :class:`Plant` accepts as per-vehicle overrides (shape (n,))."""
+
+
+def steering_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float) -> np.ndarray:
+    """Road-wheel angles (..., 4) rad from the steering-wheel angle (...,) rad.
+
+    Mean front angle swa / steering_ratio; the inner wheel turns more by ``ackermann`` times the
+    full-Ackermann difference, tan(delta_in/out) = L tan(delta) / (L -/+ b/2 tan(delta)).
+    """
+    d = np.asarray(swa, dtype=float) / vehicle.steering_ratio
+    L, hb = vehicle.wheelbase, vehicle.track_front / 2
+    t = np.tan(d)
+    left = np.arctan2(L * t, L - hb * t)
+    right = np.arctan2(L * t, L + hb * t)
+    out = np.zeros(d.shape + (4,))
+    out[..., 0] = d + ackermann * (left - d)
+    out[..., 1] = d + ackermann * (right - d)
+    return out
+
+
+def wheel_matrices(delta: np.ndarray, vehicle: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Kinematic and force matrices for road-wheel angles ``delta`` (..., 4).
+
+    Returns (kin (..., 3, 16), force (..., 8, 3)): [v_x, v_y, r] @ kin = [-u (4), -v (4), u, u]
+    (the omega part of the slip velocity R omega - u is added by the plant), and
+    [F_x (4), F_y (4)] @ force = [sum F_xb, sum F_yb, M_z].
+    """
+    cd, sd = np.cos(delta), np.sin(delta)
+    x, y = vehicle.wheel_x, vehicle.wheel_y
+    mu_r = x * sd - y * cd          # d u / d r   and  d M_z / d F_x
+    mv_r = x * cd + y * sd          # d v / d r   and  d M_z / d F_y
+    kin = np.concatenate([
+        np.stack([-cd, -sd, -mu_r], axis=-2),
+        np.stack([sd, -cd, -mv_r], axis=-2),
+        np.stack([cd, sd, mu_r], axis=-2),
+        np.stack([cd, sd, mu_r], axis=-2)], axis=-1)
+    force = np.concatenate([
+        np.stack([cd, sd, mu_r], axis=-1),
+        np.stack([-sd, cd, mv_r], axis=-1)], axis=-2)
+    return kin, force
+
+
+class Plant:
+    """n vehicles of one type: parameters, state (n, NS) and the derivative for RK4.
+
+    ``overrides`` maps names of :data:`PER_VEHICLE` to arrays of shape (n,).  Extra mass is
+    sprung mass (payload).
+    """
+
+    def __init__(self, vehicle: VehicleParams, plant: PlantParams, n: int = 1,
+                 overrides: dict[str, np.ndarray] | None = None) -> None:
+        self.vehicle, self.plant, self.n = vehicle, plant, n
+        self.tire = MagicFormula(plant.tire)
+        ov = dict(overrides or {})
+        unknown = set(ov) - set(PER_VEHICLE)
+        if unknown:
+            raise KeyError(f"unknown per-vehicle overrides: {sorted(unknown)}")
+
+        def per(name: str, default: float) -> np.ndarray:
+            value = np.asarray(ov.get(name, default), dtype=float)
+            return np.broadcast_to(value, (n,)).astype(float)
+
+        v, p = vehicle, plant
+        self.mass = per("mass", v.mass)
+        self.sprung_mass = v.sprung_mass + (self.mass - v.mass)
+        self.yaw_inertia = per("yaw_inertia", v.yaw_inertia)
+        self.roll_inertia = per("roll_inertia", v.roll_inertia)
+        self.roll_stiffness = per("roll_stiffness", v.roll_stiffness)
+        self.roll_damping = per("roll_damping", v.roll_damping)
+        self.drag = per("drag_coefficient", v.drag_coefficient)
+        self.mu_scale = per("mu_scale", 1.0)[:, None]
+        self.radius = v.effective_radius
+        self.h_roll = v.roll_arm
+        self._build_matrices()
+
+        # state, the RK4 stage lives in the first NS columns of the feature array
+        self.y = np.zeros((n, NS))
+        self.feat = np.zeros((n, NF))
+        self.ys = self.feat[:, :NS]
+        self.dy = np.zeros((n, NS))
+        self._feat3 = self.feat[:, None, :]
+        self._dy3 = self.dy[:, None, :]
+        self._kin = np.zeros((NS, 16))
+        self._kin[OMEGA, 0:4] = np.eye(4) * self.radius
+        self._force = np.zeros((8, 3))
+        self._q = np.zeros((n, 16))        # [R omega - u, -v, u, u]
+        self._au8 = np.zeros((n, 8))
+        self._t8 = np.zeros((n, 8))
+        self._seff = np.zeros((n, 8))
+        self._work = np.zeros((3, n, 8))
+        self._t4 = np.zeros((n, 4))
+        self._t1 = np.zeros((n, 1))
+        tp = p.tire
+        self._inv_sigma8 = np.repeat([1.0 / tp.relaxation_long, 1.0 / tp.relaxation_lat], 4)
+        self._damp8 = np.repeat([tp.damping_long, tp.damping_lat], 4)
+        # held over one step (refreshed by prepare)
+        self.fz = np.zeros((n, 4))
+        self.mu = np.ones((n, 4))
+        self.road = np.zeros((n, 6))       # grade, bank, mu x 4 at the wheels
+        self.delta = np.zeros((1, 4))
+        self._b = np.zeros((n, 8))
+        self._d = np.zeros((n, 8))
+        self._e = np.zeros((n, 8))
+        self._k = np.ones((n, 8))
+        self._dampc = np.zeros((n, 8))
+        self._rr = np.zeros((n, 4))
+        self._tcap = np.zeros((n, 4))
+        self._ntcap = np.zeros((n, 4))
+        self._rr_gain = p.tire.rolling_resistance * self.radius
+        self._rr_omega = self.radius / p.tire.rolling_speed
+        self._bank = np.zeros((n, 1))
+        self.derivative = self._make_derivative()
+        self._prepare = self._make_prepare()
+
+    # -- construction ------------------------------------------------------------------------------
+    def _build_matrices(self) -> None:
+        """Feature -> derivative matrix A (n, NF, NS); state -> wheel load matrix (n, NS, 4)."""
+        v, p, n = self.vehicle, self.plant, self.n
+        m, ms, h = self.mass, self.sprung_mass, self.h_roll
+        K, C = self.roll_stiffness, self.roll_damping
+        jr = self.roll_inertia + ms * h * h          # roll inertia about the roll axis
+        msh = ms * h
+        det = m * jr - msh * msh
+        tau = p.load_lag
+        A = np.zeros((n, NF, NS))
+        # longitudinal, eq. (2) first line with drag C_x v_x |v_x| (erratum 5) and grade
+        A[:, SFX, VX] = 1.0 / m
+        A[:, DRAG, VX] = -self.drag / m
+        A[:, SINGRADE, VX] = -G
+        A[:, RVY, VX] = 1.0
+        # lateral and roll, coupled: [m, -msh; -msh, jr] [a_y, phi''] = [rhs1, rhs2]
+        for col, c1, c2 in ((VY, jr / det, msh / det), (PHID, msh / det, m / det)):
+            A[:, SFY, col] = c1
+            A[:, GLAT, col] = -m * G * c1
+            A[:, PHI, col] = -K * c2
+            A[:, PHID, col] = -C * c2
+            A[:, SINROLL, col] = ms * G * h * c2
+        A[:, RVX, VY] = -1.0
+        A[:, MZ, R] = 1.0 / self.yaw_inertia
+        A[:, PHID, PHI] = 1.0
+        A[:, VX, S] = 1.0
+        A[:, SFX, AXF] = 1.0 / (m * tau)
+        A[:, DRAG, AXF] = -self.drag / (m * tau)
+        A[:, AXF, AXF] = -1.0 / tau
+        A[:, SFY, AYF] = 1.0 / (m * tau)
+        A[:, AYF, AYF] = -1.0 / tau
+        J, Rw = v.wheel_inertia, v.effective_radius
+        for i in range(4):
+            w, tm, pp, z = 8 + i, 20 + i, 24 + i, 28 + i
+            A[:, tm, w] = 1.0 / J
+            A[:, FXW.start + i, w] = -Rw / J
+            A[:, TB.start + i, w] = -1.0 / J
+            A[:, RR.start + i, w] = -1.0 / J
+            A[:, TCMD.start + i, tm] = 1.0 / p.motor_lag
+            A[:, tm, tm] = -1.0 / p.motor_lag
+            A[:, PCMD.start + i, pp] = 1.0 / p.brake_lag
+            A[:, pp, pp] = -1.0 / p.brake_lag
+            A[:, w, z] = 1.0
+        self.A = A
+        # wheel loads: static part times cos(grade) cos(bank), plus the dynamic part (state @ Fzm)
+        L = v.wheelbase
+        share = np.array([v.l_rear, v.l_rear, v.l_front, v.l_front]) / L
+        self.fz_static = (m * G / 2)[:, None] * share
+        side = np.array([1.0, -1.0, 1.0, -1.0])
+        track = np.array([v.track_front, v.track_front, v.track_rear, v.track_rear])
+        lam = np.array([p.roll_stiffness_front] * 2 + [1.0 - p.roll_stiffness_front] * 2)
+        mu_wheel = (m - ms)[:, None] / 4.0                   # unsprung mass per wheel
+        h_rc, h_u = v.roll_centre_height, v.effective_radius
+        Fzm = np.zeros((n, NS, 4))
+        Fzm[:, AXF, :] = (m * v.cog_height / (2 * L))[:, None] * np.array([-1, -1, 1, 1.0])
+        Fzm[:, AYF, :] = -side * ((ms[:, None] * share * h_rc + 2 * mu_wheel * h_u) / track)
+        Fzm[:, PHI, :] = -side * lam / track * K[:, None]
+        Fzm[:, PHID, :] = -side * lam / track * C[:, None]
+        self.Fzm = Fzm
+        self.pitch_gain = ms * p.pitch_arm / p.pitch_stiffness     # rad per m/s^2, nose up
+
+    # -- per step ----------------------------------------------------------------------------------
+    def prepare(self, road: np.ndarray, delta: np.ndarray, kin: np.ndarray, force: np.ndarray,
+                tcmd: np.ndarray, pcmd: np.ndarray) -> None:
+        """Refresh what is held over one step.  ``road`` (n, 6) [grade, bank, mu x 4] rad / -,
+        ``delta`` (4,) rad, ``kin``/``force`` from :func:`wheel_matrices` for ``delta``,
+        ``tcmd`` (n, 4) N m motor torque command, ``pcmd`` (n, 4) Pa brake pressure command."""
+        self._prepare(road, delta, kin, force, tcmd, pcmd)
+
+    def _make_prepare(self):
+        """Bind :meth:`prepare`'s arrays and ufuncs once (see :meth:`_make_derivative`)."""
+        f, y, n = self.feat, self.y, self.n
+        road_h, mu, fz, q = self.road, self.mu, self.fz, self._q
+        grade, bank, mu_road = road_h[:, 0:1], road_h[:, 1:2], road_h[:, 2:6]
+        c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
+        sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
+        kin_h, force_h, mu_scale = self._kin[0:3], self._force, self.mu_scale
+        y3, fzm, t4_3, t4 = y[:, None, :], self.Fzm, self._t4[:, None, :], self._t4
+        fz_static, bank_h = self.fz_static, self._bank
+        coefficients = self.tire.bind_coefficients(fz, mu, self._b, self._d, self._e, self._k)
+        damp_over_k, dampc, fade = np.zeros((n, 8)), self._dampc, np.zeros((n, 4))
+        damp8, k8, inv_vlow = self._damp8, self._k, 1.0 / self.plant.tire.low_speed
+        au, y3v, kin_u = q[:, 8:12], y[:, 0:3], kin_h[:, 8:12]
+        rr, rr_gain = self._rr, self._rr_gain
+        omega, pres, tcmd_h, pcmd_h = y[:, OMEGA], y[:, P], f[:, TCMD], f[:, PCMD]
+        pm = self.plant
+        tmax, pmax, lim, nlim = pm.motor_max_torque, pm.motor_max_power, t4.copy(), t4.copy()
+        tcap, ntcap, gain = self._tcap, self._ntcap, self.vehicle.brake_gain
+        mul, add, div, mm, copyto = np.multiply, np.add, np.divide, np.matmul, np.copyto
+        absolute, sin, cos, minimum, maximum, negative = (np.abs, np.sin, np.cos, np.minimum,
+                                                          np.maximum, np.negative)
+
+        def prepare(road, delta, kin, force, tcmd, pcmd) -> None:
+            copyto(road_h, road)
+            sin(grade, out=sing)
+            cos(grade, out=c1)
+            sin(bank, out=c2)
+            mul(c1, c2, out=glat)                 # cos(theta_r) sin(phi_r)
+            cos(bank, out=c3)
+            mul(c1, c3, out=c3)                   # cos(theta_r) cos(phi_r)
+            copyto(bank_h, bank)
+            copyto(kin_h, kin)
+            copyto(force_h, force)
+            mul(mu_road, mu_scale, out=mu)
+            mm(y3, fzm, out=t4_3)                 # load transfer
+            mul(fz_static, c3, out=fz)
+            add(fz, t4, out=fz)
+            maximum(fz, 0.0, out=fz)
+            coefficients()
+            mm(y3v, kin_u, out=au)                # wheel-centre speed u: low-speed fade
+            absolute(au, out=fade)
+            mul(fade, -inv_vlow, out=fade)
+            add(fade, 1.0, out=fade)
+            maximum(fade, 0.0, out=fade)
+            div(damp8, k8, out=damp_over_k)
+            mul(damp_over_k[:, :4], fade, out=dampc[:, :4])
+            mul(damp_over_k[:, 4:], fade, out=dampc[:, 4:])
+            mul(fz, rr_gain, out=rr)
+            absolute(omega, out=lim)
+            add(lim, 1e-3, out=lim)
+            div(pmax, lim, out=lim)
+            minimum(lim, tmax, out=lim)           # torque and power limit
+            negative(lim, out=nlim)
+            minimum(tcmd, lim, out=tcmd_h)
+            maximum(tcmd_h, nlim, out=tcmd_h)
+            copyto(pcmd_h, pcmd)
+            mul(pres, gain, out=tcap)             # brake capacity brake_gain * p
+            negative(tcap, out=ntcap)
+
+        return prepare
+
+    def project(self) -> None:
+        """After a step: the stiction deflection stays within the brake capacity."""
+        zmax = self._tcap / self.plant.brake_stiffness
+        np.clip(self.y[:, Z], -zmax, zmax, out=self.y[:, Z])
+
+    # -- per RK4 stage -----------------------------------------------------------------------------
+    def _make_derivative(self):
+        """Bind :meth:`derivative`'s arrays, views and ufuncs once (closure locals are the
+        fastest lookups in CPython; at N = 1 the step is call-overhead bound)."""
+        f, ys, q, t8, dy = self.feat, self.ys, self._q, self._t8, self.dy
+        kin, force, A, feat3, dy3 = self._kin, self._force, self.A, self._feat3, self._dy3
+        slip, sv, u2 = ys[:, SLIP], q[:, 0:8], q[:, 8:16]
+        seff, dampc, au, inv_sigma = self._seff, self._dampc, self._au8, self._inv_sigma8
+        f8, sums = f[:, F8], f[:, SFX:SFX + 3]
+        vx, r, vxy, phi = ys[:, VX:VX + 1], ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
+        drag, rv, sinroll = f[:, DRAG:DRAG + 1], f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
+        z, omega, tb, rr, t4 = ys[:, Z], ys[:, OMEGA], f[:, TB], f[:, RR], self._t4
+        bank = self._bank
+        tcap, ntcap, rrc = self._tcap, self._ntcap, self._rr
+        k_b, c_b, w_rr = self.plant.brake_stiffness, self.plant.brake_damping, self._rr_omega
+        tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
+        mul, add, sub, mm = np.multiply, np.add, np.subtract, np.matmul
+        absolute, sin, tanh, minimum, maximum = np.abs, np.sin, np.tanh, np.minimum, np.maximum
+        slip_dy = dy[:, SLIP]
+
+        def derivative() -> np.ndarray:
+            mm(ys, kin, out=q)                   # slip velocities [R omega - u, -v] and u
+            mul(sv, dampc, out=seff)
+            add(seff, slip, out=seff)            # slip with low-speed contact damping
+            tire()                               # MF forces in the wheel frames
+            mm(f8, force, out=sums)              # sum F_xb, sum F_yb, M_z
+            absolute(vx, out=drag)
+            mul(drag, vx, out=drag)              # v_x |v_x| (erratum 5)
+            mul(r, vxy, out=rv)                  # r v_x, r v_y
+            add(phi, bank, out=sinroll)
+            sin(sinroll, out=sinroll)            # sin(phi + phi_r)
+            mul(z, k_b, out=tb)
+            mul(omega, c_b, out=t4)
+            add(tb, t4, out=tb)
+            minimum(tb, tcap, out=tb)
+            maximum(tb, ntcap, out=tb)           # elasto-plastic pad friction
+            mul(omega, w_rr, out=t4)
+            tanh(t4, out=t4)
+            mul(t4, rrc, out=rr)                 # rolling-resistance moment
+            mm(feat3, A, out=dy3)                # everything linear in the features
+            absolute(u2, out=au)                 # slip relaxation, Pacejka 2006 eq. 7.9
+            mul(au, slip, out=t8)
+            sub(sv, t8, out=t8)
+            mul(t8, inv_sigma, out=slip_dy)
+            return dy
+
+        return derivative

@@ -1,0 +1,16 @@
+"""The plant imports nothing of the estimator but its data, conventions and checksum modules."""
+
+import subprocess
+import sys
+
+ALLOWED = {"estimator", "estimator.params", "estimator.conventions", "estimator.canbus",
+           "estimator.canbus.e2e", "estimator.yamlfile", "estimator.errors"}
+
+
+def test_sim_imports_only_allowed_estimator_modules():
+    code = ("import sys, sim.run, sim.truth, sim.maneuver; "
+            "print('\\n'.join(m for m in sys.modules if m.split('.')[0] == 'estimator'))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    loaded = set(out.stdout.split())
+    assert "estimator.params" in loaded          # the check sees estimator modules at all
+    assert loaded <= ALLOWED, f"sim pulled in {sorted(loaded - ALLOWED)}"
