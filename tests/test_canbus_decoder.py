@@ -171,7 +171,12 @@ def test_feed_survives_objects_that_are_not_frames():
     f2 = frame(VEH, "IMU_RATES", {"YawRate": 1, "RollRate": 1, "PitchRate": 0})
     f2.timestamp = "soon"
     dec.feed(f2)
-    assert dec.stats.decode == 2 and dec.stats.frames == 2
+    f3 = frame(VEH, "IMU_RATES", {"YawRate": 1, "RollRate": 1, "PitchRate": 0})
+    f3.timestamp = math.nan                          # would never age out
+    dec.feed(f3)
+    assert dec.stats.decode == 3 and dec.stats.frames == 3
+    dec.publish(0.0)
+    assert dec.stale["yaw_rate"]
 
 
 def test_timeout_flags_stale_writes_nan_and_recovers():

@@ -6,7 +6,8 @@ reason, on the first failure:
 
 ``length``    payload length differs from the DBC message length (classic and FD alike);
 ``checksum``  the checksum byte differs from the configured algorithm's value;
-``decode``    cantools could not decode it (or anything else went wrong with the frame);
+``decode``    cantools could not decode it, its timestamp is not finite, or anything else
+              went wrong with the frame object;
 ``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
 ``nonfinite`` a mapped signal decodes to NaN or inf (float signals);
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
@@ -151,6 +152,8 @@ class InputDecoder:
                 h.checksum_fn(h.frame_id, data, h.checksum_byte) != data[h.checksum_byte]:
             return "checksum"
         t = float(msg.timestamp)
+        if not math.isfinite(t):
+            return "decode"                 # an age from it would never run out
         try:
             values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
         except Exception:  # noqa: BLE001 - cantools raises several kinds
