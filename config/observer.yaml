@@ -8,7 +8,7 @@ dt: 0.01             # s, fixed step (100 Hz, the sensor frames' cycle).  1 kHz 
 
 paper:
   slip:
-    v_min: 1.0       # m/s, low-speed guard of slips, sideslips and beta (notes item 6)
+    v_min: 0.3       # m/s, low-speed guard of slips, sideslips and beta (notes item 6)
   wheel_force:       # eqs. (9)-(11) per wheel; omega_hat' = T/J - (l e + rho e/(|e|+eta))
     l: 10.0          # 1/s, Luenberger gain
     rho: 3000.0      # rad/s^2, sliding gain (> R_eff m g / (2 J_R) = 2261, eq. (10))
@@ -34,22 +34,25 @@ paper:
     filter_time: 2.0 # s, low-pass on the sliding terms before asin(-u/g)
 
 ekf:                 # estimator/variants/ekf.py: EKF, random-walk forces (ref. [6]); docs/accuracy.md
-  q_accel: 0.3       # m/s^(3/2), process noise of v_x, v_y (accelerometer noise + model)
+  q_accel: 0.1       # m/s^(3/2), process noise of v_x, v_y (accelerometer noise + model)
   q_yaw: 0.5         # rad/s^(3/2), process noise of r
   q_omega: 2.0       # rad/s^(3/2), process noise of the wheel speeds (eq. (7) model error)
   q_fx: 5000.0       # N/sqrt(s), random walk of each F_x
   q_fy: 10000.0      # N/sqrt(s), random walk of each axle's F_y
-  q_road: 0.01       # rad/sqrt(s), random walk of grade and bank
+  q_road: 0.002      # rad/sqrt(s), random walk of grade and bank
   q_roll: 0.5        # rad/s^(3/2), process noise of the roll acceleration (eq. (13))
   r_omega: 0.05      # rad/s, wheel-speed noise (incl. DBC quantization)
   r_accel: 0.2       # m/s^2, accelerometer noise in the force balances
   r_yaw: 0.005       # rad/s, yaw-rate gyro noise
   r_roll_rate: 0.005 # rad/s, roll-rate gyro noise
-  slip_std: 0.05     # m/s, slip pseudo-measurement base std
+  slip_std: 0.2      # m/s, slip pseudo-measurement base std
   slip_rel: 0.5      # -, relative error of the linear slip model
   lat_std: 0.05      # m/s, lateral pseudo-measurement base std
   lat_rel: 0.5       # -, relative error of the linear cornering model
   gate: 4.0          # -, innovation gate of the pseudo-measurements, in standard deviations
+  util_max: 0.5      # -, pseudo-measurements skipped above this friction use |F|/(mu_max F_z)
+  mu_max: 1.0        # -, friction coefficient of the friction use (dry asphalt)
+  slip_max: 0.05     # -, slip pseudo-measurement skipped above this measured slip
 
 wheel:               # estimator/variants/wheel.py: production-ESC baseline; docs/accuracy.md
   k_wheel: 5.0       # 1/s, wheel-speed correction of v_x (k dt <= 1)
@@ -80,8 +83,8 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     roll:
       poles: [-8.0, -10.0]
     velocity:
-      l_x: 1.0
-      rho_x: 0.05
+      l_x: 0.0      # the a_x - F_x/m residual carries the rolling resistance the model lacks
+      rho_x: 0.001  #   (docs/accuracy.md): v_x is corrected by the wheel speeds instead
       eta_x: 0.1
       l_y: 0.1
       rho_y: 0.02

@@ -49,34 +49,33 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 # -- running the estimator on frames ------------------------------------------------------------
 
-def estimate_from_frames(frames, service, mode: str, duration: float | None = None) -> dict:
-    """Decode ``frames`` through the CAN edge and step the facade in the frames' time.
+def estimate_from_frames(frames, service, mode: str) -> dict:
+    """Run ``frames`` through the service's frame-time path (estimator.service.loop.Service with
+    no bus: the CAN edge decodes, the facade steps at every deadline, the outputs are encoded)
+    with the observer ``mode``.
 
-    Returns ``{"t": (k,), SIGNAL: (k,) or (k, 4)}`` in SI, one row per estimator step."""
-    from estimator.canbus.decoder import InputDecoder
-    from estimator.facade import Estimator
+    Returns ``{"t": (k,), SIGNAL: (k,) or (k, 4)}`` in SI, one row per estimator cycle."""
+    from estimator.service.loop import Service
 
-    config = dataclasses.replace(service.observer, mode=mode)
-    est = Estimator(service.vehicle, config, n=1)
-    dec = InputDecoder(service.inputs, est.inputs)
-    dt = config.dt
-    end = frames[-1].timestamp if duration is None else min(duration, frames[-1].timestamp)
-    steps = int(math.floor(end / dt))
-    out = {"t": np.arange(1, steps + 1) * dt}
+    config = dataclasses.replace(service, observer=dataclasses.replace(service.observer,
+                                                                       mode=mode))
+    svc = Service(config, None)
+    out = svc.est.outputs
+    times: list[float] = []
+    rows = {key: [] for key in SIGNALS}
+    reads = [(rows[key], getattr(out, key)) for key in SIGNALS]
+
+    def record(now: float) -> None:
+        times.append(now)
+        for row, arr in reads:
+            row.append(arr[0].copy() if arr.ndim == 2 else float(arr[0]))
+
+    svc.on_cycle.append(record)
+    svc.play_all(frames)
+    res = {"t": np.asarray(times)}
     for key in SIGNALS:
-        shape = (steps, 4) if key in ("fx", "fy") else (steps,)
-        out[key] = np.empty(shape)
-    i, nf = 0, len(frames)
-    for k in range(steps):
-        now = (k + 1) * dt
-        while i < nf and frames[i].timestamp <= now:
-            dec.feed(frames[i])
-            i += 1
-        dec.publish(now)
-        est.step()
-        for key in SIGNALS:
-            out[key][k] = getattr(est.outputs, key)[0]
-    return out
+        res[key] = np.asarray(rows[key])
+    return res
 
 
 def truth_at(truth: dict, t: np.ndarray) -> dict:
@@ -132,27 +131,29 @@ def markdown_table(results: dict) -> str:
 
 
 def run(args) -> int:
-    from sim.run import simulate
-
     from estimator.config import load_service_config
     from estimator.variants import VARIANTS
-    from sim.maneuver import list_maneuvers
+    from sim.maneuver import list_maneuvers, load_maneuver
+    from sim.run import simulate
 
     service = load_service_config(args.config)
     maneuvers = args.maneuver or (list(QUICK_MANEUVERS) if args.quick else list_maneuvers())
     variants = args.variant or list(VARIANTS)
-    duration = QUICK_SECONDS if args.quick else None
     results: dict = {}
     speeds: dict = {}
     for man in maneuvers:
-        sim = simulate(man, seed=args.seed)
+        maneuver = load_maneuver(man)
+        if args.quick:
+            maneuver = dataclasses.replace(maneuver, duration=min(maneuver.duration,
+                                                                  QUICK_SECONDS))
+        sim = simulate(maneuver, seed=args.seed)
         frames = sim.frames
         by_variant = {}
         estimates = {}
         t = None
         truth = None
         for variant in variants:
-            est = estimate_from_frames(frames, service, variant, duration)
+            est = estimate_from_frames(frames, service, variant)
             if truth is None:
                 t = est["t"]
                 truth = truth_at(sim.truth, t)

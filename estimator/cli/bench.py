@@ -12,6 +12,7 @@ TARGETS: tuple[str, ...] = (
     "loop",
     "accuracy",
     "canbus",
+    "sim",
 )
 
 

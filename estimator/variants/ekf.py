@@ -14,6 +14,8 @@ Process (explicit Euler of step dt; forces and road angles are random walks):
     dr/dt   = M_z(F_x, F_y, delta)/J_z                             eqs. (1)-(2)
     domega_i/dt = (T_i - R_eff*F_xi)/J_R                           eq. (7)
     dphi/dt = phi_dot; dphi_dot/dt = (-C_roll*phi_dot - K_roll*phi + m_s*h_roll*a_y)/J_x  eq. (13)
+A braked wheel turning slower than OMEGA_BRAKE is locked: the static brake torque is unknown, so
+its eq. (7) neither predicts nor corrects (its omega state is set to the sensor's).
 Measurements (processed one scalar at a time; with diagonal R this equals the joint update, and
 it needs no matrix inverse, only a division by the scalar innovation variance):
     omega_i (wheel speed sensors; through eq. (7) they observe F_xi), yaw rate r, roll rate,
@@ -27,8 +29,11 @@ v_x and v_y are unobservable, as the notes explain for eq. (16)); each is in m/s
              |v_x|_g*F_yR/(2 C_alpha,R) + v_y - l_R*r = 0       (eq. (4) linearised, multiplied by
              the guarded speed |v_x|_g = max(|v_x|, V_MIN) so it stays well-posed at standstill)
              std = lat_std + lat_rel*|F_y|/(2 C_alpha)*|v_x|_g
-A pseudo-measurement whose innovation exceeds ``gate`` standard deviations is skipped for that
-step (tire saturation, wheel spin or lock), so the filter integrates a_x through high slip.
+A pseudo-measurement is skipped for the step where its innovation exceeds ``gate`` standard
+deviations, the tire's friction use |F|/(mu_max F_z) (F_z from eq. (6)) exceeds ``util_max``,
+or (slip only) the slip measured against the current estimate exceeds ``slip_max``
+(tire saturation, wheel spin or lock: the linear model is wrong there), so the filter integrates
+a_x through high slip.  Grade and bank are bounded to +-MAX_ROAD.
 """
 
 from __future__ import annotations
@@ -38,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import IS_FRONT, G
+from estimator.model.loads import normal_load_coefficients, normal_loads
 from estimator.observers.velocity import sideslip
 from estimator.observers.wheel_force import wheel_torque
 from estimator.params import VehicleParams
@@ -54,6 +60,8 @@ FX = 7         # F_x1..4 at 7..10
 FYF, FYR = 11, 12
 GRADE, BANK, PHI, PHID = 13, 14, 15, 16
 K = 17
+MAX_ROAD = 0.35
+"""Bound of the grade and bank states, rad (20 deg; roads are steeper nowhere)."""
 
 
 @dataclass(frozen=True)
@@ -76,12 +84,17 @@ class Gains:
     lat_std: float       # m/s, base std of the lateral pseudo-measurement
     lat_rel: float       # -, relative error of the linear cornering model
     gate: float          # -, innovation gate of the pseudo-measurements, standard deviations
+    util_max: float      # -, friction use above which a pseudo-measurement is skipped
+    slip_max: float      # -, measured slip above which the slip pseudo-measurement is skipped
+    mu_max: float        # -, friction coefficient of the friction use
 
 
 def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     """Read the ``ekf:`` section and check that the Euler prediction is stable at ``dt``."""
     names = Gains.__dataclass_fields__
     g = Gains(**{name: section.positive(name) for name in names})
+    if g.util_max > 1.0:
+        raise section.error("util_max", f"must be <= 1 (a friction use), got {g.util_max:g}")
     section.done()
     # The only stable mode of the process model is the roll oscillator of eq. (13); its explicit
     # Euler step must have spectral radius < 1 (the other modes are integrators).
@@ -139,6 +152,12 @@ class Variant:
         self.a = np.zeros(n)
         self.b = np.zeros(n)
         self.ok = np.zeros(n, dtype=bool)
+        self.use = np.zeros(n, dtype=bool)
+        self.locked = np.zeros((n, 4), dtype=bool)
+        self.unlocked = np.zeros((n, 4), dtype=bool)
+        self.fz = np.zeros((n, 4))
+        self.util = np.zeros((n, 4))
+        self._loads = normal_load_coefficients(vehicle)
         self.okf = np.zeros(n)
         self.delta = np.zeros((n, 4))
         self.cd = np.zeros((n, 4))
@@ -193,9 +212,11 @@ class Variant:
         self.started[...] = True
 
     def _scalar_update(self, e: np.ndarray, var: np.ndarray, gated: bool,
-                       unit: int | None = None) -> None:
+                       unit: int | None = None, use: np.ndarray | None = None) -> None:
         """Kalman update with one scalar measurement per vehicle: innovation ``e`` (n,),
-        variance ``var`` (n,), Jacobian row ``self.h`` (or the unit vector ``unit``)."""
+        variance ``var`` (n,), Jacobian row ``self.h`` (or the unit vector ``unit``).  ``gated``:
+        skipped where the innovation is outside the gate or ``self.use`` is False; ``use``
+        (n,) bool: skipped where False."""
         if unit is None:
             np.matmul(self.P, self.h[:, :, None], out=self.PHt[:, :, None])
             np.multiply(self.h, self.PHt, out=self.hk)
@@ -209,7 +230,11 @@ class Variant:
             np.multiply(e, e, out=self.a)
             np.multiply(self.S, self.g.gate ** 2, out=self.b)
             np.less_equal(self.a, self.b, out=self.ok)
+            np.logical_and(self.ok, self.use, out=self.ok)
             np.copyto(self.okf, self.ok)
+            np.multiply(self.gain, self.okf[:, None], out=self.gain)
+        if use is not None:
+            np.copyto(self.okf, use)
             np.multiply(self.gain, self.okf[:, None], out=self.gain)
         np.multiply(self.gain, e[:, None], out=self.hk)
         np.add(self.x, self.hk, out=self.x)
@@ -253,6 +278,8 @@ class Variant:
         np.multiply(fx, p.effective_radius, out=self.w4)
         np.subtract(self.torque, self.w4, out=xd[:, W:W + 4])
         np.divide(xd[:, W:W + 4], p.wheel_inertia, out=xd[:, W:W + 4])
+        np.logical_not(self.locked, out=self.unlocked)
+        np.multiply(xd[:, W:W + 4], self.unlocked, out=xd[:, W:W + 4])
         np.copyto(xd[:, PHI], x[:, PHID])
         np.multiply(x[:, PHID], -p.roll_damping, out=xd[:, PHID])
         np.multiply(x[:, PHI], p.roll_stiffness, out=self.a)
@@ -288,7 +315,8 @@ class Variant:
         var[...] = g.r_omega ** 2
         for i in range(4):
             np.subtract(inp.wheel_speed[:, i], x[:, W + i], out=e)
-            self._scalar_update(e, var, False, unit=W + i)
+            np.logical_not(self.locked[:, i], out=self.use)
+            self._scalar_update(e, var, False, unit=W + i, use=self.use)
         var[...] = g.r_yaw ** 2
         np.subtract(inp.yaw_rate, r, out=e)
         self._scalar_update(e, var, False, unit=R)
@@ -340,6 +368,12 @@ class Variant:
         np.add(self.a, self.b, out=self.a)
         np.subtract(inp.ay, self.a, out=e)
         self._scalar_update(e, var, False)
+        # friction use |F_x|/(mu_max F_z), F_z from eq. (6): the linear tire holds below util_max
+        normal_loads(self._loads, inp.ax[:, None], inp.ay[:, None], self.fz, self.w4)
+        np.maximum(self.fz, 100.0, out=self.fz)
+        np.abs(x[:, FX:FX + 4], out=self.util)
+        np.divide(self.util, self.fz, out=self.util)
+        np.multiply(self.util, 1.0 / g.mu_max, out=self.util)
         # slip pseudo-measurements: 0 = R omega - v_wx - |v_wx| F_x/C_sigma   (eq. (4) linear)
         for i in range(4):
             xi, yi = self.xw[i], self.yw[i]
@@ -382,6 +416,15 @@ class Variant:
             np.multiply(h[:, R], self.S, out=h[:, R])
             np.negative(h[:, R], out=h[:, R])
             np.multiply(self.b, -self.inv_cs[i], out=h[:, FX + i])
+            np.less(self.util[:, i], g.util_max, out=self.use)
+            # measured slip |R omega - v_wx| / max(|v_wx|, V_MIN) beyond slip_max: lock or spin
+            np.multiply(x[:, W + i], p.effective_radius, out=self.a)
+            np.subtract(self.a, v, out=self.a)
+            np.abs(self.a, out=self.a)
+            np.maximum(self.b, V_MIN, out=self.S)
+            np.multiply(self.S, g.slip_max, out=self.S)
+            np.less(self.a, self.S, out=self.ok)
+            np.logical_and(self.use, self.ok, out=self.use)
             self._scalar_update(e, var, True)
         # lateral pseudo-measurements (eq. (4) linear, times the guarded speed)
         np.abs(vx, out=self.vxg)
@@ -412,6 +455,11 @@ class Variant:
             np.multiply(var, self.vxg, out=var)
             np.add(var, g.lat_std, out=var)
             np.multiply(var, var, out=var)
+            j = 0 if axle == FYF else 2
+            np.add(self.fz[:, j], self.fz[:, j + 1], out=self.a)
+            np.multiply(self.a, g.mu_max * g.util_max, out=self.a)
+            np.abs(x[:, axle], out=self.S)
+            np.less(self.S, self.a, out=self.use)
             self._scalar_update(e, var, True)
 
     def step(self) -> None:
@@ -422,8 +470,16 @@ class Variant:
         wheel_torque(self.inp.motor_torque, self.inp.brake_pressure, self.inp.wheel_speed,
                      self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
         self._start()
+        # a braked wheel at |omega| < OMEGA_BRAKE is held by an unknown static brake torque:
+        # eq. (7) says nothing there; its omega state follows the sensor, F_x is not updated
+        np.abs(inp.wheel_speed, out=self.w4)
+        np.less(self.w4, OMEGA_BRAKE, out=self.locked)
+        np.greater(inp.brake_pressure, 0.0, out=self.unlocked)
+        np.logical_and(self.locked, self.unlocked, out=self.locked)
+        np.copyto(self.x[:, W:W + 4], inp.wheel_speed, where=self.locked)
         self._predict()
         self._update()
+        np.clip(self.x[:, GRADE:BANK + 1], -MAX_ROAD, MAX_ROAD, out=self.x[:, GRADE:BANK + 1])
         # keep P symmetric against round-off: P = (P + P^T)/2
         np.add(self.P, self.P.transpose(0, 2, 1), out=self.FP)
         np.multiply(self.FP, 0.5, out=self.P)
