@@ -40,8 +40,3 @@ MIN_RATE_SHARE = 0.9
 """Share of the cycles due at rate_hz that must show up on the bus in each checked window."""
 RECONNECT_S = 6.0
 """s after `ip link set up` by which the outputs must be back (reopen backoff is at most 5 s)."""
-
-WHEELS = ("fl", "fr", "rl", "rr")
-TRUTH = {name: name for name in BOUNDS} | {
-    f"{f}_{w}": f"{f}_{w}" for f in ("fx", "fy") for w in WHEELS}
-"""Estimate column -> column of the simulator's truth CSV."""

@@ -13,7 +13,8 @@
 #
 # Every step appends "<name> <unix time>" to OUTDIR/events.txt for verify.py.
 # HIL_MANEUVER (default paper_slalom) and HIL_SECONDS (default 12) choose the drive; HIL_FD=0
-# leaves out the CAN FD part (a gateway without an FD controller).
+# leaves out the CAN FD part (a gateway without an FD controller); HIL_DAEMON is the daemon's
+# command before its arguments (default: "$HIL_PYTHON -m estimator run").
 set -u
 phase=$1
 out=$2
@@ -26,8 +27,11 @@ case "$phase" in
 prepare)
     set -e
     cd "$repo"
-    "$py" -m estimator sim "${HIL_MANEUVER:-paper_slalom}" --duration "${HIL_SECONDS:-12}" \
-        --log "$out/drive.log" --truth "$out/truth.csv"
+    "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-paper_slalom}" \
+        --log "$out/drive-whole.log" --truth "$out/truth.csv"
+    # the first HIL_SECONDS of it: enough for the checks, and the VM runs Python slowly
+    awk -F'[()]' -v end="${HIL_SECONDS:-12}" '$2 + 0 <= end + 0' "$out/drive-whole.log" \
+        >"$out/drive.log"
     "$py" "$here/verify.py" fd-config "$config" "$out/service-fd.yaml"
     echo "$config" >"$out/config.txt"
     exit 0 ;;
@@ -53,7 +57,7 @@ start_daemon() {
     (cd "$out/rec-$2" && exec candump -D -l "$ch,0:0,#FFFFFFFF") >/dev/null 2>&1 &
     dump=$!
     event "$2-start"
-    "$py" -m estimator run --interface socketcan --channel "$ch" --config "$1" \
+    ${HIL_DAEMON:-"$py" -m estimator run} --interface socketcan --channel "$ch" --config "$1" \
         >"$out/daemon-$2.log" 2>&1 &
     daemon=$!
     if timeout 120 candump -n 1 "$ch,305:7FF,30A:7FF" >/dev/null 2>&1; then
@@ -97,9 +101,10 @@ play classic
 wait $errs
 
 sleep 1
-event link-down
-ip link set "$ch" down
+ip link set "$ch" down                                 # events after the fact: the link
+event link-down                                        # is down at link-down for sure
 sleep 2
+event link-up-cmd
 ip link set "$ch" up
 event link-up
 sleep 6                                                 # reopen backoff is at most 5 s

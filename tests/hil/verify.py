@@ -13,7 +13,6 @@ error bounds of tests/hil/bounds.py.  Each check prints "verify: ok|FAIL <what> 
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 import sys
@@ -81,13 +80,6 @@ def read_events(path: Path) -> dict[str, list[float]]:
         name, t = line.split()
         events.setdefault(name, []).append(float(t))
     return events
-
-
-def read_truth(path: Path) -> dict[str, np.ndarray]:
-    with path.open(newline="") as f:
-        rows = list(csv.reader(f))
-    head, body = rows[0], np.array(rows[1:], dtype=float)
-    return {name: body[:, i] for i, name in enumerate(head)}
 
 
 # -- decoding the outputs ----------------------------------------------------------------------
@@ -183,10 +175,10 @@ def accuracy(label: str, est: dict[str, np.ndarray], truth: dict[str, np.ndarray
     for name, bound in bounds.BOUNDS.items():
         settle = bounds.SETTLE_ROAD_S if name in ("grade", "bank") else bounds.SETTLE_S
         keep = (t_sim >= settle) & (t_sim <= t_end)
-        cols = [name] if est[name].ndim == 1 else [f"{name}_{w}" for w in bounds.WHEELS]
         e = est[name].reshape(len(t_sim), -1)[keep]
-        ref = np.stack([np.interp(t_sim[keep], truth["t"], truth[bounds.TRUTH[c]])
-                        for c in cols], axis=1)
+        true = truth[name].reshape(len(truth["t"]), -1)          # (samples, 1 or 4 wheels)
+        ref = np.stack([np.interp(t_sim[keep], truth["t"], true[:, i])
+                        for i in range(true.shape[1])], axis=1)
         valid = np.isfinite(e)
         share = valid.mean() if valid.size else 0.0
         err = np.abs(e - ref)[valid]
@@ -229,12 +221,13 @@ def mapped_ids(config) -> set[int]:
 
 def run_check(outdir: Path) -> int:
     from estimator.config import load_service_config
+    from sim.truth import read_truth
 
     config = load_service_config(Path((outdir / "config.txt").read_text().strip()))
     rate_hz = float(config.rate_hz)
     period = 1.0 / rate_hz
     ev = read_events(outdir / "events.txt")
-    truth = read_truth(outdir / "truth.csv")
+    truth = read_truth(outdir / "truth.csv")          # the simulator's own reader
     drive = read_candump(outdir / "drive.log")
     ids_in = {f.can_id for f in drive}
     t_drive = drive[-1].t - drive[0].t
