@@ -100,5 +100,6 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     mu_ref: 1.0      # -
     gate_speed: 0.5  # m/s, residual gate
     gate_ratio: 0.05 # -
-  road:              # addition 3: bank by integral action on u_y
-    k_bank: 0.5      # 1/s
+  road:              # additions 0 and 3
+    k_bank: 0.5      # 1/s, bank by integral action on u_y
+    mu_max: 1.0      # -, friction bound |F| <= mu_max F_z on eq. (12)'s lateral forces

@@ -6,8 +6,9 @@
     est.outputs.vx[0], est.valid.vx[0], est.input_fresh.ax[0]
 
 Every array is allocated here, once; a step allocates nothing.  Inputs, outputs and flags are
-each one (n, width) block with named views, so sanitising and validity take a handful of numpy
-calls whatever the number of signals:
+each one (width, n) block with named views (a per-vehicle signal is a contiguous row (n,), a
+per-wheel one four rows seen as (n, 4)), so sanitising and validity take a handful of numpy
+calls whatever the number of signals, and no call needs an iterator buffer:
   * an input entry that is not finite (NaN, inf; the CAN edge writes NaN for stale or rejected
     data) is replaced for the observers by its last finite value, ``input_fresh.<name>`` is
     False for that vehicle (for per-wheel inputs: False if any wheel's value is bad) and
@@ -16,7 +17,8 @@ calls whatever the number of signals:
     step and the output is finite.  The state keeps running on held inputs and recovers when
     fresh inputs return (docs/estimator.md has the table and the recovery figures);
   * if an output ever becomes non-finite (an absurd but finite input overflowing a state), the
-    variant is reset and ``resets`` is incremented, so the loop never stays poisoned.
+    variant restarts those vehicles (its optional ``reset_vehicles(mask)``, else ``reset()``)
+    and ``resets`` is incremented, so the loop never stays poisoned.
 """
 
 from __future__ import annotations
@@ -58,19 +60,20 @@ slips (velocities, steering, yaw rate), and the velocity observer closes the loo
 
 
 class Buffer:
-    """Named views into one preallocated (n, width) array ``block``.  Attributes cannot be
+    """Named views into one preallocated (width, n) array ``block``: a width-1 signal is the
+    row ``block[c]`` (n,), a width-4 one ``block[c:c+4].T`` (n, 4).  Attributes cannot be
     rebound: write in place (``buf.ax[0] = 1.0``, ``buf.fx[:] = ...``)."""
 
     def __init__(self, n: int, layout: tuple[tuple[str, int], ...], dtype=float,
                  fill=0) -> None:
         width = sum(k for _, k in layout)
-        block = np.full((n, width), fill, dtype=dtype)
+        block = np.full((width, n), fill, dtype=dtype)
         starts, col = [], 0
         object.__setattr__(self, "block", block)
         object.__setattr__(self, "names", tuple(name for name, _ in layout))
         for name, k in layout:
             starts.append(col)
-            view = block[:, col] if k == 1 else block[:, col:col + k]
+            view = block[col] if k == 1 else block[col:col + k].T
             object.__setattr__(self, name, view)
             col += k
         object.__setattr__(self, "starts", np.array(starts, dtype=np.intp))
@@ -96,18 +99,20 @@ class Estimator:
         self.valid = Buffer(n, tuple((name, 1) for name in out_names), dtype=bool, fill=False)
         self.input_fresh = Buffer(n, tuple((name, 1) for name in in_names), dtype=bool,
                                   fill=False)
-        self.stale_count = np.zeros((n, len(in_names)), dtype=np.int64)
-        """Steps at which each input (columns in INPUTS order) was not finite, per vehicle."""
+        self._stale_count = np.zeros((len(in_names), n), dtype=np.int64)
+        self.stale_count = self._stale_count.T
+        """(n, len(INPUTS)): steps at which each input (INPUTS order) was not finite."""
         self.resets = 0
-        self._dep = np.zeros((len(in_names), len(out_names)), dtype=bool)
+        """Times the variant was reset because an output became non-finite."""
+        self._dep = np.zeros((len(out_names), len(in_names)), dtype=bool)
         for j, out in enumerate(out_names):
             for name in depends[out]:
-                self._dep[in_names.index(name), j] = True
+                self._dep[j, in_names.index(name)] = True
         self._finite_in = np.zeros(self.inputs.block.shape, dtype=bool)
-        self._stale = np.zeros((n, len(in_names)), dtype=bool)
-        self._any_stale = np.zeros((n, len(out_names)), dtype=bool)
+        self._stale = np.zeros((len(in_names), n), dtype=bool)
+        self._any_stale = np.zeros((len(out_names), n), dtype=bool)
         self._finite_out = np.zeros(self.outputs.block.shape, dtype=bool)
-        self._finite_out_each = np.zeros((n, len(out_names)), dtype=bool)
+        self._finite_out_each = np.zeros((len(out_names), n), dtype=bool)
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
                                        self.outputs)
 
@@ -122,22 +127,27 @@ class Estimator:
         self._clean.block.fill(0.0)
         self.valid.block.fill(False)
         self.input_fresh.block.fill(False)
-        self.stale_count.fill(0)
+        self._stale_count.fill(0)
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags."""
         fin, fresh = self._finite_in, self.input_fresh.block
         np.isfinite(self.inputs.block, out=fin)
         np.copyto(self._clean.block, self.inputs.block, where=fin)
-        np.logical_and.reduceat(fin, self.inputs.starts, axis=1, out=fresh)
+        np.logical_and.reduceat(fin, self.inputs.starts, axis=0, out=fresh)
         np.logical_not(fresh, out=self._stale)
-        np.add(self.stale_count, self._stale, out=self.stale_count)
+        np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
-        np.matmul(self._stale, self._dep, out=self._any_stale)
+        np.matmul(self._dep, self._stale, out=self._any_stale)
         np.isfinite(self.outputs.block, out=self._finite_out)
-        np.logical_and.reduceat(self._finite_out, self.outputs.starts, axis=1,
+        np.logical_and.reduceat(self._finite_out, self.outputs.starts, axis=0,
                                 out=self._finite_out_each)
         np.greater(self._finite_out_each, self._any_stale, out=self.valid.block)  # fin & ~stale
-        if not self._finite_out.all():
-            self._variant.reset()
+        if not self._finite_out.all():                     # rare path: may allocate
+            bad = ~self._finite_out.all(axis=0)
+            per_vehicle = getattr(self._variant, "reset_vehicles", None)
+            if per_vehicle is not None:
+                per_vehicle(bad)
+            else:
+                self._variant.reset()
             self.resets += 1

@@ -44,3 +44,147 @@ def test_steady_cruise_holds_speed_and_reads_valid():
     assert est.outputs.vx[0] == pytest.approx(20.0, abs=0.05)
     assert abs(est.outputs.vy[0]) < 1e-6
     assert all(getattr(est.valid, name)[0] for name, _ in OUTPUTS)
+
+
+def _turning(est: Estimator, rng=None) -> None:
+    """Inputs of a moderate left turn (not exactly consistent; enough to excite every path)."""
+    _cruise(est, 15.0)
+    est.inputs.steering_wheel_angle[:] = np.radians(45)
+    est.inputs.yaw_rate[:] = 0.26
+    est.inputs.ay[:] = 4.0
+    est.inputs.motor_torque[:] = 30.0
+    if rng is not None:
+        est.inputs.wheel_speed[:] += rng.normal(0, 0.05, est.inputs.wheel_speed.shape)
+        est.inputs.ay[:] += rng.normal(0, 0.1, est.inputs.ay.shape)
+
+
+def test_nan_input_is_flagged_held_and_the_estimate_recovers():
+    ref, est = Estimator(VEHICLE, CONFIG, 1), Estimator(VEHICLE, CONFIG, 1)
+    for e in (ref, est):
+        _turning(e)
+    for k in range(400):
+        for e in (ref, est):
+            e.step()
+        if k == 199:                                   # 1 s of NaN yaw rate, inf a_x
+            est.inputs.yaw_rate[0] = np.nan
+            est.inputs.ax[0] = np.inf
+        if 200 <= k < 300:
+            assert not est.input_fresh.yaw_rate[0] and not est.input_fresh.ax[0]
+            assert est.input_fresh.wheel_speed[0] and est.input_fresh.roll_rate[0]
+            assert not est.valid.vx[0] and not est.valid.beta[0] and not est.valid.fy[0]
+            assert est.valid.fx[0] and est.valid.roll[0]   # they do not read r or a_x
+            assert np.all(np.isfinite(est.outputs.block))
+        if k == 299:
+            est.inputs.yaw_rate[0] = 0.26
+            est.inputs.ax[0] = 0.0
+    assert all(getattr(est.valid, name)[0] for name, _ in OUTPUTS)
+    # the held values equal the true constant inputs here, so the state never left
+    np.testing.assert_allclose(est.outputs.block, ref.outputs.block, rtol=1e-12, atol=1e-12)
+    assert est.stale_count[0, [n for n, _ in INPUTS].index("yaw_rate")] == 100
+
+
+def test_state_recovers_after_held_inputs_went_wrong():
+    """A NaN wheel speed held while the car brakes: the wheel-force estimate is wrong during
+    the outage and returns to the reference within 0.5 s of fresh data."""
+    ref, est = Estimator(VEHICLE, CONFIG, 1), Estimator(VEHICLE, CONFIG, 1)
+    for e in (ref, est):
+        _cruise(e)
+    for k in range(500):
+        for e in (ref, est):
+            e.inputs.motor_torque[:] = -200.0 if 100 <= k < 220 else 30.0
+            e.inputs.wheel_speed[:] -= 0.3 if 100 <= k < 220 else 0.0     # -30 rad/s^2
+        if 120 <= k < 200:
+            est.inputs.wheel_speed[0] = np.nan
+        elif k == 200:
+            est.inputs.wheel_speed[0] = ref.inputs.wheel_speed[0]
+        for e in (ref, est):
+            e.step()
+        if k == 199:
+            assert not est.valid.fx[0]
+            assert np.max(np.abs(est.outputs.fx - ref.outputs.fx)) > 100.0
+    assert est.valid.fx[0] and est.valid.vx[0]
+    np.testing.assert_allclose(est.outputs.fx, ref.outputs.fx, atol=1.0)
+
+
+def test_batch_rows_equal_a_batch_of_one_and_do_not_interact():
+    """Identical vehicles give bitwise identical columns; they equal a batch of one to rounding
+    (BLAS picks a different kernel for the (3, 8) x (8, n) product at n = 1, last-bit level);
+    garbage in one vehicle leaves the others bitwise unchanged."""
+    n = 6
+    rng = np.random.default_rng(7)
+    one, clean, dirty = (Estimator(VEHICLE, CONFIG, k) for k in (1, n, n))
+    _turning(one, rng)
+    for name, _ in INPUTS:
+        for e in (clean, dirty):
+            getattr(e.inputs, name)[:] = getattr(one.inputs, name)[0]
+    for k in range(300):
+        if k == 50:                                    # vehicle 3 gets garbage from now on
+            dirty.inputs.ay[3] = np.nan
+            dirty.inputs.wheel_speed[3, 1] = np.inf
+            dirty.inputs.yaw_rate[3] = 1e3
+        for e in (one, clean, dirty):
+            e.step()
+    out = clean.outputs.block                          # (signal, vehicle)
+    assert np.array_equal(out, np.repeat(out[:, :1], n, axis=1))
+    np.testing.assert_allclose(out, np.repeat(one.outputs.block, n, axis=1), rtol=1e-12,
+                               atol=1e-9)
+    others = [i for i in range(n) if i != 3]
+    assert np.array_equal(dirty.outputs.block[:, others], out[:, others])
+    assert np.array_equal(dirty.valid.block[:, others], clean.valid.block[:, others])
+    assert not dirty.valid.vx[3] and dirty.valid.vx[0]
+    assert not np.array_equal(dirty.outputs.block[:, 3], out[:, 3])
+
+
+def test_one_kilohertz_gives_the_same_cruise():
+    fast = load_observer_config(vehicle=VEHICLE, dt=0.001)
+    est = Estimator(VEHICLE, fast, 1)
+    assert est.dt == 0.001
+    _cruise(est)
+    for _ in range(3000):
+        est.step()
+    assert est.outputs.vx[0] == pytest.approx(20.0, abs=0.05)
+    assert all(getattr(est.valid, name)[0] for name, _ in OUTPUTS)
+
+
+def test_absurd_finite_input_cannot_poison_the_state():
+    est = Estimator(VEHICLE, CONFIG, 1)
+    _cruise(est)
+    est.inputs.ax[0] = 1e308
+    for _ in range(5):
+        est.step()
+    assert est.resets >= 1
+    _cruise(est)
+    for _ in range(300):
+        est.step()
+    assert np.all(np.isfinite(est.outputs.block))
+    assert est.outputs.vx[0] == pytest.approx(20.0, abs=0.1)
+
+
+def test_reset_restarts_from_the_inputs():
+    est = Estimator(VEHICLE, CONFIG, 1)
+    _cruise(est)
+    for _ in range(10):
+        est.step()
+    est.reset()
+    assert not est.valid.vx[0]
+    _cruise(est, 10.0)
+    est.step()
+    assert est.outputs.vx[0] == pytest.approx(10.0, abs=0.01)
+
+
+def test_steps_allocate_nothing_at_ten_thousand_vehicles():
+    import tracemalloc
+
+    est = Estimator(VEHICLE, CONFIG, 10_000)
+    _turning(est, np.random.default_rng(0))
+    est.step()                                         # first step primes the observers
+    tracemalloc.start()
+    try:
+        before, _ = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        for _ in range(100):
+            est.step()
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak - before < 4096

@@ -11,13 +11,13 @@ P = load_vehicle()
 
 
 def _totals(fx, fy, delta, vx):
-    d = np.array([[delta, delta, 0.0, 0.0]])
-    body, tmp, out3 = np.zeros((1, 2, 4)), np.zeros((1, 4)), np.zeros((1, 3))
-    body_forces(np.array([fx], float), np.array([fy], float), np.cos(d), np.sin(d), body, tmp)
+    col = lambda a: np.asarray(a, float).reshape(4, 1)  # noqa: E731
+    d = col([delta, delta, 0.0, 0.0])
+    body, tmp, out3 = np.zeros((8, 1)), np.zeros((4, 1)), np.zeros((3, 1))
+    body_forces(col(fx), col(fy), np.cos(d), np.sin(d), body, tmp)
     w = force_matrix(P.wheel_x, P.wheel_y)
-    total_forces(body.reshape(1, 8), w, np.array([vx], float), P.drag_coefficient, out3,
-                 np.zeros(1))
-    return out3[0]
+    total_forces(body, w, np.array([vx], float), P.drag_coefficient, out3, np.zeros(1))
+    return out3[:, 0]
 
 
 def test_matches_eq2_eq3_written_out():
@@ -46,4 +46,5 @@ def test_drag_opposes_motion_both_ways_and_left_force_turns_right():
 def test_scaled_matrix_gives_accelerations():
     w = force_matrix(P.wheel_x, P.wheel_y, (1 / P.mass, 1 / P.mass, 1 / P.yaw_inertia))
     unscaled = force_matrix(P.wheel_x, P.wheel_y)
-    np.testing.assert_allclose(w, unscaled * [1 / P.mass, 1 / P.mass, 1 / P.yaw_inertia])
+    np.testing.assert_allclose(w, unscaled * np.array([[1 / P.mass], [1 / P.mass],
+                                                        [1 / P.yaw_inertia]]))

@@ -17,16 +17,18 @@ DT = 0.01
 
 
 def _dugoff(sigma, tan_a, fz, mu):
-    args = [np.full((1, 4), x, dtype=float) for x in (sigma, tan_a, fz)]
-    fx, fy = np.zeros((1, 4)), np.zeros((1, 4))
-    scratch = [np.zeros((1, 4)) for _ in range(4)] + [np.zeros((1, 4), bool)]
-    dugoff_forces(*args, mu, P.long_stiffness, P.cornering_stiffness, fx, fy, *scratch)
-    return fx, fy
+    """Dugoff forces of the four tires (rows) of one vehicle, wheel-major (4, 1)."""
+    args = [np.full((4, 1), x, dtype=float) for x in (sigma, tan_a, fz)]
+    fx, fy = np.zeros((4, 1)), np.zeros((4, 1))
+    scratch = [np.zeros((4, 1)) for _ in range(4)] + [np.zeros((4, 1), bool)]
+    dugoff_forces(*args, mu, P.long_stiffness.reshape(4, 1),
+                  P.cornering_stiffness.reshape(4, 1), fx, fy, *scratch)
+    return fx[:, 0], fy[:, 0]
 
 
 def _step(obs, fx, sigma, tan_a):
-    obs.step(np.broadcast_to(fx, (1, 4)).astype(float), np.full((1, 4), sigma, float),
-             np.full((1, 4), tan_a, float))
+    obs.step(np.broadcast_to(np.reshape(fx, (-1, 1)), (4, 1)).astype(float),
+             np.full((4, 1), sigma, float), np.full((4, 1), tan_a, float))
     return obs.fy[0].copy()
 
 
@@ -39,9 +41,9 @@ def test_eq12_gives_back_the_dugoff_lateral_force(sigma, tan_a, fz, mu):
     fx, fy = _dugoff(sigma, tan_a, fz, mu)
     obs = LateralForceObserver(P, GAINS, 1, DT)
     got = _step(obs, fx, sigma, tan_a)
-    np.testing.assert_allclose(got, fy[0], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(got, fy, rtol=1e-9, atol=1e-9)
     # and it is literally eq. (12): C_alpha tan(alpha) / (C_sigma sigma) F_x
-    eq12 = P.cornering_stiffness * tan_a / (P.long_stiffness * sigma) * fx[0]
+    eq12 = P.cornering_stiffness * tan_a / (P.long_stiffness * sigma) * fx
     np.testing.assert_allclose(got, eq12, rtol=1e-9, atol=1e-9)
 
 
@@ -51,16 +53,16 @@ def test_free_rolling_uses_the_linear_tire_scaled_by_the_held_factor():
     np.testing.assert_allclose(got, P.cornering_stiffness * 0.05)
     fx, fy = _dugoff(-0.1, 0.05, 3000.0, 0.5)     # braking on a slippery road: f < 1
     got = _step(obs, fx, -0.1, 0.05)
-    np.testing.assert_allclose(got, fy[0], rtol=1e-9)
-    f_braking = obs.factor[0].copy()
+    np.testing.assert_allclose(got, fy, rtol=1e-9)
+    f_braking = obs.factor[:, 0].copy()
     assert np.all(f_braking < 0.9)
     got = _step(obs, 0.0, 0.0, 0.05)              # back to free rolling: held, relaxing to 1
     a = DT / GAINS.relax_time
-    np.testing.assert_allclose(obs.factor[0], f_braking * (1 - a) + a)
-    np.testing.assert_allclose(got, P.cornering_stiffness * 0.05 * obs.factor[0])
+    np.testing.assert_allclose(obs.factor[:, 0], f_braking * (1 - a) + a)
+    np.testing.assert_allclose(got, P.cornering_stiffness * 0.05 * obs.factor[:, 0])
     for _ in range(int(5 * GAINS.relax_time / DT)):
         _step(obs, 0.0, 0.0, 0.05)
-    np.testing.assert_allclose(obs.factor[0], 1.0, atol=0.01)
+    np.testing.assert_allclose(obs.factor, 1.0, atol=0.01)
 
 
 def test_zero_speed_gives_zero_and_finite_forces():
@@ -74,16 +76,16 @@ def test_full_braking_locked_wheel_is_finite_and_equals_dugoff():
     obs = LateralForceObserver(P, GAINS, 1, DT)
     got = _step(obs, fx, -1.0, 0.08)
     assert np.all(np.isfinite(got))
-    np.testing.assert_allclose(got, fy[0], rtol=1e-6)
-    expected = P.cornering_stiffness * 0.08 * fx[0] / (P.long_stiffness * -1.0)
+    np.testing.assert_allclose(got, fy, rtol=1e-6)
+    expected = P.cornering_stiffness * 0.08 * fx / (P.long_stiffness * -1.0)
     np.testing.assert_allclose(got, expected, rtol=1e-9)
 
 
 def test_inconsistent_or_tiny_slip_is_not_trusted():
     obs = LateralForceObserver(P, GAINS, 1, DT)
     got = _step(obs, -800.0, 0.05, 0.05)          # force and slip disagree in sign: held f
-    np.testing.assert_allclose(obs.factor[0], 1.0)
+    np.testing.assert_allclose(obs.factor, 1.0)
     np.testing.assert_allclose(got, P.cornering_stiffness * 0.05 / 1.05)
     got = _step(obs, 400.0, GAINS.sigma_min / 2, 0.05)   # huge ratio at tiny slip: ignored
-    assert np.all(obs.factor[0] <= 1.0)
+    assert np.all(obs.factor <= 1.0)
     assert math.isfinite(float(np.sum(got)))

@@ -27,14 +27,14 @@ def _run(force, force_integral, dt, t_end, torque=400.0, omega0=60.0):
     steps = int(round(t_end / dt))
     t = np.arange(steps) * dt
     est = np.zeros(steps)
-    motor = np.full((1, 4), torque)
-    brake = np.zeros((1, 4))
-    omega = np.zeros((1, 4))
+    motor = np.full((4, 1), torque)                 # wheel-major: (4 wheels, 1 vehicle)
+    brake = np.zeros((4, 1))
+    omega = np.zeros((4, 1))
     for k in range(steps):
         omega[:] = omega0 + (torque * t[k] - R * force_integral(t[k])) / J
         obs.step(omega, motor, brake)
-        assert np.all(obs.fx[0] == obs.fx[0, 0])
-        est[k] = obs.fx[0, 0]
+        assert np.all(obs.fx[0] == obs.fx[0, 0])       # fx: the (n, 4) view of force
+        est[k] = obs.force[0, 0]
     return t, np.array([force(x) for x in t]), est
 
 
@@ -83,8 +83,8 @@ def test_batch_of_vehicles_gives_identical_rows():
     obsn = WheelForceObserver(VEHICLE, GAINS, n, 0.01)
     rng = np.random.default_rng(1)
     for _ in range(50):
-        omega = rng.uniform(40, 60, (1, 4))
-        motor = rng.uniform(-300, 300, (1, 4))
-        obs1.step(omega, motor, np.zeros((1, 4)))
-        obsn.step(np.repeat(omega, n, 0), np.repeat(motor, n, 0), np.zeros((n, 4)))
+        omega = rng.uniform(40, 60, (4, 1))
+        motor = rng.uniform(-300, 300, (4, 1))
+        obs1.step(omega, motor, np.zeros((4, 1)))
+        obsn.step(np.repeat(omega, n, 1), np.repeat(motor, n, 1), np.zeros((4, n)))
     assert np.array_equal(obsn.fx, np.repeat(obs1.fx, n, 0))

@@ -23,11 +23,11 @@ def dugoff_forces(sigma: np.ndarray, tan_alpha: np.ndarray, fz: np.ndarray, mu,
                   c_sigma: np.ndarray, c_alpha: np.ndarray, out_fx: np.ndarray,
                   out_fy: np.ndarray, tmp_s: np.ndarray, tmp_q: np.ndarray,
                   tmp_lam: np.ndarray, tmp_g: np.ndarray, tmp_mask: np.ndarray) -> None:
-    """Eqs. (4)-(5): F_x, F_y (n, 4), N, in each wheel's frame.
+    """Eqs. (4)-(5): F_x, F_y per wheel, N, in each wheel's frame.
 
-    ``sigma`` (-) and ``tan_alpha`` (-) (n, 4); ``fz`` (n, 4) N; ``mu`` scalar or (n, 1) or
-    (n, 4); ``c_sigma`` N and ``c_alpha`` N/rad, (4,).  Scratch arrays are (n, 4) (``tmp_mask``
-    of dtype bool).
+    ``sigma`` (-), ``tan_alpha`` (-) and ``fz`` (N) per wheel ((4, n), or (n, 4)); ``mu`` a
+    scalar or broadcastable; ``c_sigma`` N and ``c_alpha`` N/rad per wheel ((4, 1), or (4,)).
+    Scratch arrays have the per-wheel shape (``tmp_mask`` of dtype bool).
     """
     np.multiply(sigma, c_sigma, out=out_fx)            # C_sigma sigma
     np.multiply(tan_alpha, c_alpha, out=out_fy)        # C_alpha tan(alpha)

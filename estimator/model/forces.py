@@ -9,9 +9,9 @@ and, with the wheel at (x_i, y_i) from the CoG,
 With delta_3 = delta_4 = 0, delta_1 = delta_2 = delta, x = (l_F, l_F, -l_R, -l_R) and
 y = (b_F, -b_F, b_R, -b_R)/2 this is term by term the paper's eq. (2)-(3).
 
-The three sums are one matrix product: the body forces are stored as an (n, 2, 4) block
-[X; Y] seen as (n, 8), times the (8, 3) matrix of :func:`force_matrix`, which can also scale
-the columns (for example by 1/m, 1/m, 1/J_z to give accelerations directly).
+Wheel-major layout: the body forces are one (8, n) block [X_1..X_4; Y_1..Y_4], and the three
+sums are one matrix product with the (3, 8) matrix of :func:`force_matrix`, which can also
+scale the rows (for example by 1/m, 1/m, 1/J_z to give accelerations directly).
 """
 
 from __future__ import annotations
@@ -21,20 +21,21 @@ import numpy as np
 
 def force_matrix(wheel_x: np.ndarray, wheel_y: np.ndarray,
                  scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> np.ndarray:
-    """(8, 3) matrix W with [X_1..X_4, Y_1..Y_4] @ W = [F_x, F_y, M_z] * scale (no drag)."""
-    w = np.zeros((8, 3))
-    w[:4, 0] = 1.0
-    w[4:, 1] = 1.0
-    w[:4, 2] = -np.asarray(wheel_y)
-    w[4:, 2] = np.asarray(wheel_x)
-    w *= np.asarray(scale)
+    """(3, 8) matrix W with W @ [X_1..X_4, Y_1..Y_4] = [F_x, F_y, M_z] * scale (no drag)."""
+    x, y = np.ravel(wheel_x), np.ravel(wheel_y)
+    w = np.zeros((3, 8))
+    w[0, :4] = 1.0
+    w[1, 4:] = 1.0
+    w[2, :4] = -y
+    w[2, 4:] = x
+    w *= np.asarray(scale, dtype=float)[:, None]
     return w
 
 
 def body_forces(fx: np.ndarray, fy: np.ndarray, cos_d: np.ndarray, sin_d: np.ndarray,
                 out_xy: np.ndarray, tmp: np.ndarray) -> np.ndarray:
-    """Per-wheel forces in body axes into ``out_xy`` (n, 2, 4): [:, 0] = X_i, [:, 1] = Y_i, N."""
-    x, y = out_xy[:, 0, :], out_xy[:, 1, :]
+    """Per-wheel forces (4, n) in body axes into ``out_xy`` (8, n): rows 0-3 X_i, 4-7 Y_i, N."""
+    x, y = out_xy[:4], out_xy[4:]
     np.multiply(fx, cos_d, out=x)
     np.multiply(fy, sin_d, out=tmp)
     np.subtract(x, tmp, out=x)
@@ -44,17 +45,16 @@ def body_forces(fx: np.ndarray, fy: np.ndarray, cos_d: np.ndarray, sin_d: np.nda
     return out_xy
 
 
-def total_forces(body_xy8: np.ndarray, w: np.ndarray, vx: np.ndarray, drag_scaled: float,
+def total_forces(body_xy: np.ndarray, w: np.ndarray, vx: np.ndarray, drag_scaled: float,
                  out3: np.ndarray, tmp: np.ndarray) -> np.ndarray:
-    """Eqs. (2)-(3): ``out3`` (n, 3) = [F_x, F_y, M_z] * scale, drag included in column 0.
+    """Eqs. (2)-(3): ``out3`` (3, n) = [F_x, F_y, M_z] * scale, drag included in row 0.
 
-    ``body_xy8`` is the (n, 8) view of :func:`body_forces`' output; ``w`` from
-    :func:`force_matrix`; ``vx`` (n,) m/s; ``drag_scaled`` = C_x * scale[0]; ``tmp`` (n,).
+    ``body_xy`` (8, n) from :func:`body_forces`; ``w`` from :func:`force_matrix`; ``vx`` (n,)
+    m/s; ``drag_scaled`` = C_x * scale[0]; ``tmp`` (n,).
     """
-    np.matmul(body_xy8, w, out=out3)
+    np.matmul(w, body_xy, out=out3)
     np.abs(vx, out=tmp)
     np.multiply(tmp, vx, out=tmp)
     np.multiply(tmp, drag_scaled, out=tmp)
-    fx_total = out3[:, 0]
-    np.subtract(fx_total, tmp, out=fx_total)
+    np.subtract(out3[0], tmp, out=out3[0])
     return out3

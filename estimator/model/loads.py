@@ -9,7 +9,8 @@ from estimator.params import VehicleParams
 
 
 def normal_load_coefficients(p: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coefficients (c0, c_ax, c_ay), each shape (4,), of F_z = c0 + c_ax*a_x + c_ay*a_y, N.
+    """Coefficients (c0, c_ax, c_ay), each shape (4,), of F_z = c0 + c_ax*a_x + c_ay*a_y, N
+    (reshape to (4, 1) for the wheel-major layout).
 
     Eq. (6), with L = l_F + l_R and h the CoG height:
         F_z1,2 = (m g l_R - m a_x h) / (2L)  -+  m a_y l_R h / (L b_F)
@@ -28,7 +29,8 @@ def normal_load_coefficients(p: VehicleParams) -> tuple[np.ndarray, np.ndarray, 
 
 def normal_loads(coef: tuple[np.ndarray, np.ndarray, np.ndarray], ax: np.ndarray,
                  ay: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> np.ndarray:
-    """Eq. (6): F_z (n, 4), N, from a_x, a_y given as (n, 1) views, m/s^2 (specific force)."""
+    """Eq. (6): F_z, N, from a_x, a_y in m/s^2 (specific force), by broadcasting: (4, n) from
+    (n,) accelerations and (4, 1) coefficients, or (n, 4) from (n, 1) and (4,)."""
     c0, c_ax, c_ay = coef
     np.multiply(ax, c_ax, out=out)
     np.multiply(ay, c_ay, out=tmp)

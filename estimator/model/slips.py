@@ -27,8 +27,8 @@ import numpy as np
 
 def steering_angles(swa: np.ndarray, steering_ratio: float, out_delta_front: np.ndarray,
                     ) -> np.ndarray:
-    """Front road-wheel angle, rad, into ``out_delta_front`` (n, 2), from the steering-wheel
-    angle ``swa`` as an (n, 1) view, rad.  Rear wheels are not steered (delta = 0)."""
+    """Front road-wheel angle, rad, into ``out_delta_front`` ((2, n) rows, or (n, 2) with an
+    (n, 1) ``swa``) from the steering-wheel angle ``swa``, rad.  Rear wheels: delta = 0."""
     return np.multiply(swa, 1.0 / steering_ratio, out=out_delta_front)
 
 
@@ -36,10 +36,10 @@ def wheel_velocities(vx: np.ndarray, vy: np.ndarray, r: np.ndarray, wheel_x: np.
                      wheel_y: np.ndarray, cos_d: np.ndarray, sin_d: np.ndarray,
                      out_vwx: np.ndarray, out_vwy: np.ndarray,
                      tmp_u: np.ndarray, tmp_w: np.ndarray, tmp: np.ndarray) -> None:
-    """Wheel-centre velocity in each wheel's frame, m/s, (n, 4) each.
+    """Wheel-centre velocity in each wheel's frame, m/s, per wheel (4, n) each.
 
-    ``vx, vy`` (m/s) and ``r`` (rad/s) are (n, 1) views; ``wheel_x, wheel_y`` (4,) m;
-    ``cos_d, sin_d`` (n, 4) of the wheel steering angles.
+    ``vx, vy`` (m/s) and ``r`` (rad/s) are (n,); ``wheel_x, wheel_y`` (4, 1) m; ``cos_d, sin_d``
+    (4, n) of the wheel steering angles.  (Vehicle-major: (n, 1), (4,) and (n, 4).)
     """
     np.multiply(r, wheel_y, out=tmp_u)
     np.subtract(vx, tmp_u, out=tmp_u)          # u = v_x - r y_i
@@ -55,7 +55,7 @@ def wheel_velocities(vx: np.ndarray, vy: np.ndarray, r: np.ndarray, wheel_x: np.
 
 def slips(omega: np.ndarray, vwx: np.ndarray, vwy: np.ndarray, radius: float, v_min: float,
           out_sigma: np.ndarray, out_tan_alpha: np.ndarray, tmp_den: np.ndarray) -> None:
-    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, (n, 4), with the guard.
+    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, per wheel, with the guard.
 
     ``omega`` wheel speed, rad/s; ``vwx, vwy`` from :func:`wheel_velocities`; ``radius`` R_eff, m.
     """

@@ -44,28 +44,35 @@ def parse_lateral_force_gains(sec: Section, vehicle: VehicleParams,
 
 
 class LateralForceObserver:
-    """After :meth:`step`, ``fy`` (n, 4) holds the lateral force of each tire in its own frame,
-    N, and ``factor`` (n, 4) the Dugoff factor estimate f_hat in (0, 1]."""
+    """Wheel-major.  After :meth:`step`, ``force`` (4, n) holds the lateral force of each tire
+    in its own frame, N (``fy``: the same seen as (n, 4)), and ``factor`` (4, n) the Dugoff
+    factor estimate f_hat in (0, 1]."""
 
     def __init__(self, vehicle: VehicleParams, gains: LateralForceGains, n: int, dt: float):
         self.gains = gains
-        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float)
-        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float)
+        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4, 1)
+        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4, 1)
         self._relax = dt / gains.relax_time
-        self.factor = np.ones((n, 4))
-        self.fy = np.zeros((n, 4))
-        self._ratio = np.zeros((n, 4))     # F_x / (C_sigma sigma) where trusted
-        self._one_plus = np.ones((n, 4))
-        self._tmp = np.zeros((n, 4))
-        self._trusted = np.zeros((n, 4), dtype=bool)
-        self._positive = np.zeros((n, 4), dtype=bool)
+        self.factor = np.ones((4, n))
+        self.force = np.zeros((4, n))
+        self.fy = self.force.T
+        self._ratio = np.zeros((4, n))     # F_x / (C_sigma sigma) where trusted
+        self._one_plus = np.ones((4, n))
+        self._tmp = np.zeros((4, n))
+        self._trusted = np.zeros((4, n), dtype=bool)
+        self._positive = np.zeros((4, n), dtype=bool)
 
     def reset(self) -> None:
         self.factor.fill(1.0)
-        self.fy.fill(0.0)
+        self.force.fill(0.0)
+
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True."""
+        self.factor[:, mask] = 1.0
+        self.force[:, mask] = 0.0
 
     def step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray) -> None:
-        """``fx`` (n, 4) N (from the wheel observer), ``sigma``, ``tan_alpha`` (n, 4)."""
+        """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha``, each (4, n)."""
         t, ratio, ok, pos = self._tmp, self._ratio, self._trusted, self._positive
         np.abs(sigma, out=t)
         np.greater_equal(t, self.gains.sigma_min, out=ok)
@@ -81,5 +88,5 @@ class LateralForceObserver:
         np.add(self.factor, self._relax, out=self.factor)
         np.copyto(self.factor, t, where=ok)
         np.divide(self.factor, self._one_plus, out=t)      # g = f / (1 + sigma)
-        np.multiply(tan_alpha, self._c_alpha, out=self.fy)
-        np.multiply(self.fy, t, out=self.fy)               # eq. (4): C_alpha tan(alpha) g
+        np.multiply(tan_alpha, self._c_alpha, out=self.force)
+        np.multiply(self.force, t, out=self.force)         # eq. (4): C_alpha tan(alpha) g

@@ -39,17 +39,22 @@ class RoadAngleObserver:
         a = dt / (gains.filter_time + dt)
         self._keep = 1.0 - a
         self._gain = -a / G
-        self._lp = np.zeros((n, 2))       # -LP(u) / g, i.e. the sines
-        self._tmp = np.zeros((n, 2))
-        self.angles = np.zeros((n, 2))
-        self.grade, self.bank = self.angles[:, 0], self.angles[:, 1]
+        self._lp = np.zeros((2, n))       # -LP(u) / g, i.e. the sines
+        self._tmp = np.zeros((2, n))
+        self.angles = np.zeros((2, n))
+        self.grade, self.bank = self.angles[0], self.angles[1]
 
     def reset(self) -> None:
         self._lp.fill(0.0)
         self.angles.fill(0.0)
 
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True."""
+        self._lp[:, mask] = 0.0
+        self.angles[:, mask] = 0.0
+
     def step(self, sliding_xy: np.ndarray) -> None:
-        """``sliding_xy`` (n, 2) = [u_x, u_y] of the velocity observer, m/s^2."""
+        """``sliding_xy`` (2, n) = [u_x; u_y] of the velocity observer, m/s^2."""
         np.multiply(self._lp, self._keep, out=self._lp)
         np.multiply(sliding_xy, self._gain, out=self._tmp)
         np.add(self._lp, self._tmp, out=self._lp)

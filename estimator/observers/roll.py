@@ -14,7 +14,7 @@ Poles p1, p2 (both in the left half plane) give
     k_varphi = -(p1 + p2) > 0,      k_phi = -p1 p2 J_x / K_roll < 0   (the negative one).
 Discrete time: explicit Euler, so the error matrix is I + A dt with eigenvalues 1 + p dt;
 stable iff |1 + p dt| < 1, checked at load.  The step is the linear map
-x_{k+1} = [varphi, a_y, phi_hat, varphi_hat]_k @ W (one matrix product per step).
+x_{k+1} = W @ [varphi, a_y, phi_hat, varphi_hat]_k (one matrix product per step).
 """
 
 from __future__ import annotations
@@ -79,22 +79,24 @@ class RollObserver:
         c = vehicle.roll_damping / vehicle.roll_inertia
         k = vehicle.roll_stiffness / vehicle.roll_inertia
         b = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_inertia
-        self._w = np.array([[dt * (1.0 + kp), dt * (kv - c)],
-                            [0.0, dt * b],
-                            [1.0, -dt * k],
-                            [-dt * kp, 1.0 - dt * kv]])
-        self._z = np.zeros((n, 4))             # [varphi, a_y, phi_hat, varphi_hat]
-        self._new = np.zeros((n, 2))
-        self._z_rate, self._z_ay, self._z_state = self._z[:, 0], self._z[:, 1], self._z[:, 2:]
-        self.phi = self._z[:, 2]
-        self.roll_rate_hat = self._z[:, 3]
+        # [phi_hat, varphi_hat]_{k+1} = W @ [varphi, a_y, phi_hat, varphi_hat]_k
+        self._w = np.array([[dt * (1.0 + kp), 0.0, 1.0, -dt * kp],
+                            [dt * (kv - c), dt * b, -dt * k, 1.0 - dt * kv]])
+        self._z = np.zeros((4, n))
+        self._new = np.zeros((2, n))
+        self.phi = self._z[2]
+        self.roll_rate_hat = self._z[3]
 
     def reset(self) -> None:
         self._z.fill(0.0)
 
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True."""
+        self._z[:, mask] = 0.0
+
     def step(self, roll_rate: np.ndarray, ay: np.ndarray) -> None:
         """Measured roll rate (n,) rad/s and lateral specific force (n,) m/s^2."""
-        np.copyto(self._z_rate, roll_rate)
-        np.copyto(self._z_ay, ay)
-        np.matmul(self._z, self._w, out=self._new)
-        np.copyto(self._z_state, self._new)
+        np.copyto(self._z[0], roll_rate)
+        np.copyto(self._z[1], ay)
+        np.matmul(self._w, self._z, out=self._new)
+        np.copyto(self._z[2:], self._new)

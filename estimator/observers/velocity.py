@@ -97,58 +97,61 @@ def sideslip(vx: np.ndarray, vy: np.ndarray, v_min: float, out: np.ndarray,
 
 
 class VelocityObserver:
-    """Eqs. (16)-(19) for n vehicles.  State ``state`` (n, 3) = [v_x, v_y, r_hat] (m/s, m/s,
-    rad/s); ``vx``, ``vy``, ``r_hat`` are (n,) views and ``vx_col``, ``vy_col`` (n, 1) views of
-    it; ``sliding`` (n, 3) holds [u_x, u_y, u_r] of the last step (m/s^2, m/s^2, rad/s^2)."""
+    """Eqs. (16)-(19) for n vehicles.  State ``rows`` (3, n) = [v_x; v_y; r_hat] (m/s, m/s,
+    rad/s) with (n,) views ``vx``, ``vy``, ``r_hat``; ``state`` is the same seen as (n, 3) and
+    ``vx_col``, ``vy_col`` as (n, 1).  ``sliding_rows`` (3, n) holds [u_x; u_y; u_r] of the last
+    step (m/s^2, m/s^2, rad/s^2), ``sliding`` the same seen as (n, 3)."""
 
     def __init__(self, vehicle: VehicleParams, gains: VelocityGains, n: int, dt: float):
         self.gains = gains
         self.dt = dt
-        sgn = np.array([-1.0, -1.0, 1.0])
-        self._l = sgn * np.array([gains.l_x, gains.l_y, gains.l_r])
-        self._rho = sgn * np.array([gains.rho_x, gains.rho_y, gains.rho_r])
-        self._eta = np.array([gains.eta_x, gains.eta_y, gains.eta_r])
-        self._rot_sign = np.array([1.0, -1.0])
-        self.state = np.zeros((n, 3))
-        self.sliding = np.zeros((n, 3))
-        self._meas = np.zeros((n, 3))        # [a_x, a_y - g sin(phi_hat), r]
-        self._err = np.zeros((n, 3))         # [e_x, e_y, e_r]
-        self._deriv = np.zeros((n, 3))
-        self._rot = np.zeros((n, 2))
-        s, m, e, d = self.state, self._meas, self._err, self._deriv
-        self.vx, self.vy, self.r_hat = s[:, 0], s[:, 1], s[:, 2]
-        self.vx_col, self.vy_col = s[:, 0:1], s[:, 1:2]
-        self._swapped = s[:, 1::-1]          # [v_y, v_x]
-        self._m_ax, self._m_ay, self._m_r, self._m_xy = m[:, 0], m[:, 1], m[:, 2], m[:, :2]
-        self._e_xy, self._e_r = e[:, :2], e[:, 2]
-        self._d_xy, self._d_r = d[:, :2], d[:, 2]
+        sgn = np.array([[-1.0], [-1.0], [1.0]])
+        self._l = sgn * np.array([[gains.l_x], [gains.l_y], [gains.l_r]])
+        self._rho = sgn * np.array([[gains.rho_x], [gains.rho_y], [gains.rho_r]])
+        self._eta = np.array([[gains.eta_x], [gains.eta_y], [gains.eta_r]])
+        self.rows = np.zeros((3, n))
+        self.sliding_rows = np.zeros((3, n))
+        self.state, self.sliding = self.rows.T, self.sliding_rows.T
+        self.vx, self.vy, self.r_hat = self.rows[0], self.rows[1], self.rows[2]
+        self.vx_col, self.vy_col = self.state[:, 0:1], self.state[:, 1:2]
+        self._meas = np.zeros((3, n))        # [a_x; a_y - g sin(phi_hat); r]
+        self._err = np.zeros((3, n))         # [e_x; e_y; e_r]
+        self._deriv = np.zeros((3, n))
+        self._rot = np.zeros((2, n))         # [r v_x; r v_y]
 
     def reset(self) -> None:
-        self.state.fill(0.0)
-        self.sliding.fill(0.0)
+        self.rows.fill(0.0)
+        self.sliding_rows.fill(0.0)
+
+    def reset_vehicles(self, mask: np.ndarray, vx: np.ndarray, r: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True at v_x = ``vx``, v_y = 0, r = ``r``."""
+        self.rows[0, mask] = vx[mask]
+        self.rows[1, mask] = 0.0
+        self.rows[2, mask] = r[mask]
+        self.sliding_rows[:, mask] = 0.0
 
     def step(self, ax: np.ndarray, ay: np.ndarray, r: np.ndarray, phi: np.ndarray,
              accel3: np.ndarray) -> None:
         """``ax``, ``ay`` (n,) m/s^2 specific force, ``r`` (n,) measured yaw rate, ``phi`` (n,)
-        estimated roll, ``accel3`` (n, 3) = [F_x/m, F_y/m, M_z/J_z] from the current estimate
+        estimated roll, ``accel3`` (3, n) = [F_x/m; F_y/m; M_z/J_z] from the current estimate
         (model.forces with scale (1/m, 1/m, 1/J_z))."""
-        m, e, u = self._meas, self._err, self.sliding
-        np.copyto(self._m_ax, ax)
-        np.sin(phi, out=self._m_ay)
-        np.multiply(self._m_ay, -G, out=self._m_ay)
-        np.add(self._m_ay, ay, out=self._m_ay)            # a_y - g sin(phi_hat)
-        np.copyto(self._m_r, r)
-        np.subtract(self._m_xy, accel3[:, :2], out=self._e_xy)
-        np.subtract(r, self.r_hat, out=self._e_r)
+        m, e, u, d, rot = self._meas, self._err, self.sliding_rows, self._deriv, self._rot
+        np.copyto(m[0], ax)
+        np.sin(phi, out=m[1])
+        np.multiply(m[1], -G, out=m[1])
+        np.add(m[1], ay, out=m[1])                         # a_y - g sin(phi_hat)
+        np.copyto(m[2], r)
+        np.subtract(m[:2], accel3[:2], out=e[:2])          # e_x, e_y
+        np.subtract(r, self.r_hat, out=e[2])               # e_r
         np.abs(e, out=u)                                   # u = e (l + rho/(|e| + eta)), signed
         np.add(u, self._eta, out=u)
         np.divide(self._rho, u, out=u)
         np.add(u, self._l, out=u)
         np.multiply(u, e, out=u)
-        np.multiply(self._swapped, m[:, 2:3], out=self._rot)   # r [v_y, v_x]
-        np.multiply(self._rot, self._rot_sign, out=self._rot)  # [r v_y, -r v_x]
-        np.add(self._m_xy, self._rot, out=self._d_xy)
-        np.copyto(self._d_r, accel3[:, 2])                 # M_z / J_z
-        np.add(self._deriv, u, out=self._deriv)
-        np.multiply(self._deriv, self.dt, out=self._deriv)
-        np.add(self.state, self._deriv, out=self.state)
+        np.multiply(self.rows[:2], r, out=rot)             # [r v_x; r v_y]
+        np.add(m[0], rot[1], out=d[0])                     # a_x + r v_y
+        np.subtract(m[1], rot[0], out=d[1])                # a_y - g sin(phi) - r v_x
+        np.copyto(d[2], accel3[2])                         # M_z / J_z
+        np.add(d, u, out=d)
+        np.multiply(d, self.dt, out=d)
+        np.add(self.rows, d, out=self.rows)

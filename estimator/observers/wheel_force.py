@@ -67,7 +67,8 @@ def parse_wheel_force_gains(sec: Section, vehicle: VehicleParams, dt: float) -> 
 def wheel_torque(motor: np.ndarray, brake_pressure: np.ndarray, omega: np.ndarray,
                  brake_gain: np.ndarray, sign_speed: float, out: np.ndarray,
                  tmp: np.ndarray) -> np.ndarray:
-    """Net wheel torque T (n, 4), N m: motor torque minus the brake torque opposing rotation."""
+    """Net wheel torque T, N m, per wheel: motor torque minus the brake torque opposing
+    rotation.  Arrays per wheel ((4, n) with ``brake_gain`` (4, 1), or (n, 4) with (4,))."""
     np.abs(omega, out=tmp)
     np.add(tmp, sign_speed, out=tmp)
     np.divide(omega, tmp, out=tmp)               # sign_s(omega)
@@ -78,8 +79,9 @@ def wheel_torque(motor: np.ndarray, brake_pressure: np.ndarray, omega: np.ndarra
 
 
 class WheelForceObserver:
-    """Eqs. (9)-(11) for n vehicles x 4 wheels.  After :meth:`step`, ``fx`` (n, 4) holds the
-    filtered longitudinal force of each tire in its own frame, N."""
+    """Eqs. (9)-(11) for n vehicles x 4 wheels, wheel-major.  After :meth:`step`, ``force``
+    (4, n) holds the filtered longitudinal force of each tire in its own frame, N; ``fx`` is
+    the same array seen as (n, 4)."""
 
     def __init__(self, vehicle: VehicleParams, gains: WheelForceGains, n: int, dt: float):
         self.gains = gains
@@ -89,24 +91,29 @@ class WheelForceObserver:
         a = dt / (gains.filter_time + dt)
         self._a_force = a * j / radius            # a * J_R / R_eff
         self._keep = 1.0 - a
-        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float)
-        self.omega_hat = np.zeros((n, 4))
-        self.fx = np.zeros((n, 4))
-        self.torque = np.zeros((n, 4))
-        self._e = np.zeros((n, 4))
-        self._k = np.zeros((n, 4))
+        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float).reshape(4, 1)
+        self.omega_hat = np.zeros((4, n))
+        self.force = np.zeros((4, n))
+        self.fx = self.force.T
+        self.torque = np.zeros((4, n))
+        self._e = np.zeros((4, n))
+        self._k = np.zeros((4, n))
         self._primed = False
 
     def reset(self) -> None:
         self.omega_hat.fill(0.0)
-        self.fx.fill(0.0)
+        self.force.fill(0.0)
         self._primed = False
 
+    def reset_vehicles(self, mask: np.ndarray, omega: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True at omega_hat = ``omega`` (4, n)."""
+        self.omega_hat[:, mask] = omega[:, mask]
+        self.force[:, mask] = 0.0
+
     def step(self, omega: np.ndarray, motor: np.ndarray, brake_pressure: np.ndarray) -> None:
-        """One step of dt: wheel speeds omega (n, 4) rad/s, motor torque (n, 4) N m, brake
-        pressure (n, 4) Pa.  The first step after construction or reset starts at omega_hat =
-        omega."""
-        g, e, k = self.gains, self._e, self._k
+        """One step of dt: wheel speeds omega rad/s, motor torque N m, brake pressure Pa, each
+        (4, n).  The first step after construction or reset starts at omega_hat = omega."""
+        g, e, k, f = self.gains, self._e, self._k, self.force
         if not self._primed:
             np.copyto(self.omega_hat, omega)
             self._primed = True
@@ -118,9 +125,9 @@ class WheelForceObserver:
         np.divide(g.rho, k, out=k)
         np.add(k, g.l, out=k)
         np.multiply(k, e, out=k)                           # u = l e + rho e/(|e| + eta)
-        np.multiply(self.fx, self._keep, out=self.fx)      # F += a (J/R u - F)
+        np.multiply(f, self._keep, out=f)                  # F += a (J/R u - F)
         np.multiply(k, self._a_force, out=e)
-        np.add(self.fx, e, out=self.fx)
+        np.add(f, e, out=f)
         np.multiply(k, -self.dt, out=k)                    # omega_hat += dt (T/J - u)
         np.multiply(self.torque, self._dt_over_j, out=e)
         np.add(k, e, out=k)

@@ -75,7 +75,11 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
 
 
 class Variant:
-    """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``."""
+    """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``.
+
+    Internally wheel-major: per-wheel arrays are (4, n), so every numpy call runs over
+    contiguous rows (``inputs.wheel_speed.T`` is such a view when the facade's buffers are
+    used; any (n, 4) arrays work, only slower)."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
@@ -86,25 +90,26 @@ class Variant:
         self.roll = RollObserver(vehicle, gains.roll, n, dt)
         self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float)
-        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float)
+        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4, 1)
+        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4, 1)
         self._w = force_matrix(self._wheel_x, self._wheel_y,
                                (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
         self._drag = vehicle.drag_coefficient / vehicle.mass
         self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
-        z4 = lambda: np.zeros((n, 4))  # noqa: E731
-        self._cos_d, self._sin_d = np.ones((n, 4)), z4()
-        self._delta_front = np.zeros((n, 2))
-        self._cos_front, self._sin_front = self._cos_d[:, :2], self._sin_d[:, :2]
+        z4 = lambda: np.zeros((4, n))  # noqa: E731
+        self._cos_d, self._sin_d = np.ones((4, n)), z4()
+        self._delta_front = np.zeros((2, n))
+        self._cos_front, self._sin_front = self._cos_d[:2], self._sin_d[:2]
         self._vwx, self._vwy, self._u, self._w4, self._t4 = z4(), z4(), z4(), z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
-        self._body = np.zeros((n, 2, 4))
-        self._body8 = self._body.reshape(n, 8)
-        self._accel3 = np.zeros((n, 3))
+        self._body = np.zeros((8, n))
+        self._accel3 = np.zeros((3, n))
         self._tmp_n = np.zeros(n)
-        self._swa_col = inputs.steering_wheel_angle[:, None]
-        self._r_col = inputs.yaw_rate[:, None]
-        self._sliding_xy = self.velocity.sliding[:, :2]
+        i, o = inputs, outputs
+        self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
+                                                 i.brake_pressure.T)
+        self._out_fx, self._out_fy = o.fx.T, o.fy.T
+        self._sliding_xy = self.velocity.sliding_rows[:2]
         self._primed = False
 
     def reset(self) -> None:
@@ -112,29 +117,39 @@ class Variant:
             obs.reset()
         self._primed = False
 
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart only the vehicles where ``mask`` (n,) is True, from the current inputs
+        (used by the facade when a vehicle's state became non-finite; allocates, rare path)."""
+        vx = self._mean_speed @ self._omega
+        self.wheel.reset_vehicles(mask, self._omega)
+        self.lateral.reset_vehicles(mask)
+        self.roll.reset_vehicles(mask)
+        self.velocity.reset_vehicles(mask, vx, np.asarray(self.inputs.yaw_rate))
+        self.road.reset_vehicles(mask)
+
     def _prime(self) -> None:
-        i, v = self.inputs, self.velocity
-        np.matmul(i.wheel_speed, self._mean_speed, out=v.vx)
+        v = self.velocity
+        np.matmul(self._mean_speed, self._omega, out=v.vx)
         v.vy.fill(0.0)
-        np.copyto(v.r_hat, i.yaw_rate)
+        np.copyto(v.r_hat, self.inputs.yaw_rate)
         self._primed = True
 
     def step(self) -> None:
         i, o, v, wheel, lat = self.inputs, self.outputs, self.velocity, self.wheel, self.lateral
         if not self._primed:
             self._prime()
-        steering_angles(self._swa_col, self.vehicle.steering_ratio, self._delta_front)
+        steering_angles(i.steering_wheel_angle, self.vehicle.steering_ratio, self._delta_front)
         np.cos(self._delta_front, out=self._cos_front)
         np.sin(self._delta_front, out=self._sin_front)
-        wheel.step(i.wheel_speed, i.motor_torque, i.brake_pressure)
-        wheel_velocities(v.vx_col, v.vy_col, self._r_col, self._wheel_x, self._wheel_y,
+        wheel.step(self._omega, self._motor, self._brake)
+        wheel_velocities(v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
                          self._cos_d, self._sin_d, self._vwx, self._vwy, self._u, self._w4,
                          self._t4)
-        slips(i.wheel_speed, self._vwx, self._vwy, self.vehicle.effective_radius,
+        slips(self._omega, self._vwx, self._vwy, self.vehicle.effective_radius,
               self.gains.v_min, self._sigma, self._tan_alpha, self._den)
-        lat.step(wheel.fx, self._sigma, self._tan_alpha)
-        body_forces(wheel.fx, lat.fy, self._cos_d, self._sin_d, self._body, self._t4)
-        total_forces(self._body8, self._w, v.vx, self._drag, self._accel3, self._tmp_n)
+        lat.step(wheel.force, self._sigma, self._tan_alpha)
+        body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body, self._t4)
+        total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._tmp_n)
         self.roll.step(i.roll_rate, i.ay)
         v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         self.road.step(self._sliding_xy)
@@ -144,6 +159,6 @@ class Variant:
         np.copyto(o.roll, self.roll.phi)
         np.copyto(o.grade, self.road.grade)
         np.copyto(o.bank, self.road.bank)
-        np.copyto(o.fx, wheel.fx)
-        np.copyto(o.fy, lat.fy)
+        np.copyto(self._out_fx, wheel.force)
+        np.copyto(self._out_fy, lat.force)
         sideslip(v.vx, v.vy, self.gains.v_min, o.beta, self._tmp_n)
