@@ -2,6 +2,7 @@
 
 import os
 import socket
+import time
 import uuid
 
 import pytest
@@ -68,3 +69,13 @@ def test_a_vanished_socket_does_not_raise(tmp_path):
     assert n.enabled
     assert not n.ready()
     assert not n.watchdog()
+
+
+def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
+    path, sock = path_socket        # bound, never read: its queue fills after ~10 datagrams
+    n = Notifier({"NOTIFY_SOCKET": path})
+    t = time.monotonic()
+    sent = [n.watchdog() for _ in range(50)]
+    assert time.monotonic() - t < 0.5
+    assert sent[0] and not all(sent)        # the first fit, the overflow was dropped
+    assert sock.recv(4096) == b"WATCHDOG=1"

@@ -19,6 +19,12 @@ One :class:`Service` owns one estimator (facade), its input decoder and output e
 the status, ``enc.encode(now, status)``, send.  Nothing raises out of it: a failing step is
 counted (``step_errors``), logged once per state change, and makes the service unhealthy.
 
+**Start-up and outages**: the observers initialise from their first step's inputs (v_x from
+the wheel speeds), so the loop does not step the estimator until every mapped input has been
+fresh at once (or :data:`START_GRACE` after the first one was); until then the outputs go out
+flagged invalid.  When no input at all has been fresh for :data:`RESTART_AFTER`, the estimator
+is reset and starts again by the same rule: a state held through a long silence is stale.
+
 **Healthy** (the watchdog's condition; ``WATCHDOG=1`` is sent from the loop itself, so a hung
 loop stops it by construction): since the last ping, every estimator step ran without raising
 and fewer than half of the deadlines due were missed.  A bus that is down does *not* make the
@@ -63,6 +69,14 @@ STATUS_EVERY = 1.0
 REPORT_EVERY = 10.0
 """Seconds between log lines about rejected frames (a summary, never one per frame)."""
 
+START_GRACE = 1.0
+"""s: the estimator starts once every mapped input is fresh, or this long after the first one
+is (a mapped input that never comes must not keep it from starting)."""
+
+RESTART_AFTER = 1.0
+"""s: with no input fresh for longer than this (bus down, ECUs off), the estimator is reset
+and starts again by the start-up rule when inputs return."""
+
 MAX_GAP = 5.0
 """Frame time: a gap between frames longer than this (s) is skipped, not stepped through."""
 
@@ -91,6 +105,9 @@ class Service:
         self.on_cycle: list[Callable[[float], None]] = []
         """Called after every cycle with its ``now`` (replay and demo record estimates here)."""
         self.cycles = 0
+        self.steps = 0
+        """Estimator steps run (cycles while waiting for inputs run none)."""
+        self.restarts = 0
         self.step_errors = 0
         self.encode_errors = 0
         self.sent = 0
@@ -103,6 +120,10 @@ class Service:
         self._rejected_logged = 0
         self._rejected_at = -float("inf")
         self._bits = [(n, 1 << INPUT_BIT[n]) for n in self.dec.names]
+        self._all_stale = sum(b for _, b in self._bits)
+        self._waiting = True
+        self._waiting_since: float | None = None
+        self._silent_since: float | None = None
         self.gaps = 0
         self._step_failing = False
         self._health_step_errors = 0
@@ -120,17 +141,19 @@ class Service:
         started = time.perf_counter()
         dec = self.dec
         dec.publish(now)
-        try:
-            self.est.step()
-        except Exception:  # noqa: BLE001 - the loop must outlive a failing observer
-            self.step_errors += 1
-            if not self._step_failing:
-                log.exception("estimator step failed (outputs hold their last values)")
-                self._step_failing = True
-        else:
-            if self._step_failing:
-                log.info("estimator step runs again after %d failures", self.step_errors)
-                self._step_failing = False
+        if self._ready_to_step(now, dec.stale_mask):
+            try:
+                self.est.step()
+            except Exception:  # noqa: BLE001 - the loop must outlive a failing observer
+                self.step_errors += 1
+                if not self._step_failing:
+                    log.exception("estimator step failed (outputs hold their last values)")
+                    self._step_failing = True
+            else:
+                self.steps += 1
+                if self._step_failing:
+                    log.info("estimator step runs again after %d failures", self.step_errors)
+                    self._step_failing = False
         st = self.status
         st.rejected_frames = dec.stats.rejected
         st.stale_inputs = dec.stale_mask
@@ -159,6 +182,33 @@ class Service:
         self.last_work = time.perf_counter() - started
         if dec.stale_mask != self._stale_logged:
             self._log_stale()
+
+    def _ready_to_step(self, now: float, mask: int) -> bool:
+        """The start-up rule (module docstring): False while waiting for inputs."""
+        if mask == self._all_stale:
+            if self._silent_since is None:
+                self._silent_since = now
+            elif not self._waiting and now - self._silent_since > RESTART_AFTER:
+                self._waiting = True
+                self._waiting_since = None
+                log.warning("no input for %.3g s: the estimator restarts when inputs return",
+                            now - self._silent_since)
+        else:
+            self._silent_since = None
+        if not self._waiting:
+            return True
+        if mask != self._all_stale and self._waiting_since is None:
+            self._waiting_since = now
+        if mask == 0 or (self._waiting_since is not None
+                         and now - self._waiting_since >= START_GRACE):
+            self._waiting = False
+            if self.steps:
+                self.est.reset()
+                self.restarts += 1
+            missing = [n for n, b in self._bits if mask & b]
+            log.info("estimator started%s", f" without {', '.join(missing)}" if missing else "")
+            return True
+        return False
 
     # -- frame time (replay, simulated-time demo) ------------------------------------------
 

@@ -6,6 +6,9 @@ leading ``@`` (sent as a leading NUL byte).  Without it (not started by systemd 
 be this process) gives the watchdog timeout; the service pings at half of it.
 
 A failing send is logged once and otherwise ignored: the notifier never stops the service.
+Sends never block (``MSG_DONTWAIT``): a unix datagram queue holds only
+``net.unix.max_dgram_qlen`` (10) datagrams, and a reader that falls behind must not stall the
+loop; a datagram that does not fit is dropped.
 """
 
 from __future__ import annotations
@@ -42,7 +45,8 @@ class Notifier:
         if self._sock is None:
             return False
         try:
-            self._sock.sendto("\n".join(lines).encode("utf-8", "replace"), self.address)
+            self._sock.sendto("\n".join(lines).encode("utf-8", "replace"), socket.MSG_DONTWAIT,
+                              self.address)
         except OSError as exc:
             if not self._warned:
                 log.warning("sd_notify to %r failed: %s (further failures not logged)",

@@ -1,0 +1,219 @@
+"""`estimator run` as a real process: bad configs exit 2; across processes over udp_multicast
+with sd_notify on a real unix datagram socket; SIGTERM ends it with code 0 within a second.
+
+The udp_multicast bus (python-can) sends to an IPv4 multicast group; for the datagrams to
+stay on this machine the group must route over loopback.  The fixture adds
+``ip route add 224.0.0.0/4 dev lo`` when no such route exists (that needs root or
+CAP_NET_ADMIN) and skips, saying why, only when it cannot.
+"""
+
+import math
+import os
+import random
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pytest
+import yaml
+
+from estimator.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+SERVICE_YAML = ROOT / "config" / "service.yaml"
+ESTIMATOR_DBC = ROOT / "dbc" / "estimator.dbc"
+
+
+def write_config(tmp_path: Path, edit=None, name="service.yaml") -> Path:
+    """The shipped service config with absolute paths, changed by ``edit(dict)``."""
+    data = yaml.safe_load(SERVICE_YAML.read_text())
+    base = SERVICE_YAML.parent
+    data["vehicle"] = str(base / data["vehicle"])
+    data["observer"] = str(base / data["observer"])
+    for entry in data["inputs"]["dbc"]:
+        entry["path"] = str((base / entry["path"]).resolve())
+    data["outputs"]["dbc"] = str((base / data["outputs"]["dbc"]).resolve())
+    if edit is not None:
+        edit(data)
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def _drop_observer(d):
+    del d["observer"]
+
+
+def _unknown_signal(d):
+    d["inputs"]["signals"]["ax"]["signal"] = "AccelXX"
+
+
+def _bad_unit(d):
+    d["inputs"]["signals"]["ax"]["unit"] = "furlong"
+
+
+def _broken_dbc(d, tmp_path):
+    bad = tmp_path / "broken.dbc"
+    bad.write_text('VERSION ""\n\nBO_ oops BROKEN: 8 X\n')      # a syntax error
+    d["inputs"]["dbc"][0]["path"] = str(bad)
+
+
+@pytest.mark.parametrize("edit, file_part, key_part, problem_part", [
+    (_drop_observer, "service.yaml", "observer", "missing"),
+    (_unknown_signal, "service.yaml", "inputs.signals.ax", "AccelXX"),
+    (_bad_unit, "service.yaml", "inputs.signals.ax.unit", "furlong"),
+    ("dbc", "broken.dbc", "", "does not load"),
+])
+def test_bad_config_exits_2_naming_file_key_and_problem(tmp_path, caplog, edit, file_part,
+                                                        key_part, problem_part):
+    if edit == "dbc":
+        path = write_config(tmp_path, lambda d: _broken_dbc(d, tmp_path))
+    else:
+        path = write_config(tmp_path, edit)
+    rc = main(["run", "--config", str(path), "--interface", "virtual", "--channel", "x"])
+    assert rc == 2
+    line = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"][-1]
+    assert file_part in line and key_part in line and problem_part in line, line
+
+
+def test_unknown_interface_exits_2(tmp_path, caplog):
+    rc = main(["run", "--config", str(write_config(tmp_path)), "--interface", "nosuchbus"])
+    assert rc == 2
+    assert "bus.interface" in caplog.text and "nosuchbus" in caplog.text
+
+
+def test_bad_config_exit_code_of_the_real_process(tmp_path):
+    path = write_config(tmp_path, _unknown_signal)
+    out = subprocess.run([sys.executable, "-m", "estimator", "run", "--config", str(path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "inputs.signals.ax" in out.stderr and "AccelXX" in out.stderr
+
+
+# ------------------------------------------------------------------ across processes
+
+
+def _routes_multicast_over_lo(group: str) -> bool:
+    out = subprocess.run(["ip", "route", "get", group], capture_output=True, text=True)
+    return out.returncode == 0 and " dev lo " in out.stdout + " "
+
+
+@pytest.fixture(scope="module")
+def multicast_group():
+    if shutil.which("ip") is None:
+        pytest.skip("iproute2 ('ip') is not installed: cannot check the multicast route")
+    group = f"239.74.163.{random.randint(20, 250)}"
+    if not _routes_multicast_over_lo(group):
+        add = subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"],
+                             capture_output=True, text=True)
+        if not _routes_multicast_over_lo(group):
+            pytest.skip("IPv4 multicast does not route over loopback and "
+                        f"'ip route add 224.0.0.0/4 dev lo' failed: {add.stderr.strip()}")
+    return group
+
+
+@pytest.fixture
+def notify_socket(tmp_path):
+    path = str(tmp_path / "notify.sock")
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(path)
+    yield path, sock
+    sock.close()
+
+
+def _messages(sock, until, wanted):
+    """Notify datagrams until one contains ``wanted`` or ``until`` (monotonic) passes."""
+    got = []
+    while time.monotonic() < until:
+        sock.settimeout(max(0.01, until - time.monotonic()))
+        try:
+            got.append(sock.recv(4096).decode())
+        except TimeoutError:
+            break
+        if wanted in got[-1]:
+            break
+    return got
+
+
+def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket):
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_service_loop import weave
+
+    sim = weave()
+    log = tmp_path / "vehicle.log"
+    with can.Logger(str(log)) as writer:
+        for f in sim.frames:
+            writer(f)
+    path, sock = notify_socket
+    env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000",
+               CAN_INTERFACE="virtual")          # the flags below must win over this
+    env.pop("WATCHDOG_PID", None)
+    daemon = subprocess.Popen(
+        [sys.executable, "-m", "estimator", "run", "--config", str(SERVICE_YAML),
+         "--interface", "udp_multicast", "--channel", multicast_group],
+        env=env, stderr=subprocess.PIPE, text=True)
+    listen = None
+    player = None
+    try:
+        first = _messages(sock, time.monotonic() + 30.0, "READY=1")
+        assert first and "READY=1" in first[-1], (first, daemon.poll())
+        listen = can.Bus(interface="udp_multicast", channel=multicast_group)
+        player = subprocess.Popen([sys.executable, "-m", "can.player", "-i", "udp_multicast",
+                                   "-c", multicast_group, str(log)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        db = cantools.database.load_file(str(ESTIMATOR_DBC))
+        ids = {m.frame_id for m in db.messages}
+        rows = []
+        t_end = time.monotonic() + 30.0
+        sock.setblocking(False)
+        notes = []
+        while player.poll() is None and time.monotonic() < t_end:
+            try:
+                notes.append(sock.recv(4096).decode())
+            except BlockingIOError:
+                pass
+            msg = listen.recv(0.1)
+            if msg is not None and msg.arbitration_id in ids:
+                rows.append((msg.timestamp, msg.arbitration_id,
+                             db.decode_message(msg.arbitration_id, msg.data,
+                                               decode_choices=False)))
+        assert player.returncode == 0, player.stderr.read()
+        t0 = time.monotonic()
+        daemon.send_signal(signal.SIGTERM)
+        rc = daemon.wait(5.0)
+        stop_time = time.monotonic() - t0
+        notes += _messages(sock, time.monotonic() + 0.5, "STOPPING=1")
+    finally:
+        for p in (player, daemon):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.wait()
+        if listen is not None:
+            listen.shutdown()
+    stderr = daemon.stderr.read()
+    assert rc == 0, stderr
+    assert stop_time < 1.0, stop_time
+    joined = "\n".join(first + notes)
+    assert "WATCHDOG=1" in joined and "STATUS=" in joined and "STOPPING=1" in joined
+    assert "bus up" in joined
+    # plain log lines with levels on stderr
+    assert any(ln.startswith("INFO estimator") for ln in stderr.splitlines())
+    # the outputs decoded by cantools from our DBC alone: the estimates follow the truth
+    status = [v for _, fid, v in rows if fid == db.get_message_by_name("EST_STATUS").frame_id]
+    vel = [(t, v) for t, fid, v in rows if fid == db.get_message_by_name("EST_VELOCITY").frame_id]
+    assert len(vel) > 400, stderr                   # ~100 Hz for ~6 s
+    valid = [s["Valid_Vx"] for s in status]
+    assert np.mean(valid) > 0.8                     # valid once the inputs flowed
+    vx = np.array([v["Vx"] for _, v in vel if v["Vx"] > -300])
+    truth_vx = sim.truth["vx"]
+    assert abs(np.median(vx) - np.median(truth_vx)) < 4.0
+    yaw = np.array([v["YawRate"] for _, v in vel])
+    peak = np.max(np.abs(sim.truth["yaw_rate"]))
+    assert math.isclose(np.max(np.abs(yaw)), peak, rel_tol=0.3)
