@@ -6,7 +6,7 @@
     est.outputs.vx[0], est.valid.vx[0], est.input_fresh.ax[0]
 
 Every array is allocated here, once; a step allocates nothing.  Inputs, outputs and flags are
-each one (width, n) block with named views (a per-vehicle signal is a contiguous row (n,), a
+each one (width, n) array with named views (a per-vehicle signal is a contiguous row (n,), a
 per-wheel one four rows seen as (n, 4)), so sanitising and validity take a handful of numpy
 calls whatever the number of signals, and no call needs an iterator buffer:
   * an input entry that is not finite (NaN, inf; the CAN edge writes NaN for stale or rejected
@@ -60,20 +60,22 @@ slips (velocities, steering, yaw rate), and the velocity observer closes the loo
 
 
 class Buffer:
-    """Named views into one preallocated (width, n) array ``block``: a width-1 signal is the
-    row ``block[c]`` (n,), a width-4 one ``block[c:c+4].T`` (n, 4).  Attributes cannot be
-    rebound: write in place (``buf.ax[0] = 1.0``, ``buf.fx[:] = ...``)."""
+    """Named views into one preallocated array.  Storage ``rows`` is (width, n): a width-1
+    signal is the row ``rows[c]`` (n,), a width-4 one ``rows[c:c+4].T`` (n, 4); ``block`` is
+    the same storage seen as (n, width) (vehicle i's signals are ``block[i]``, columns from
+    ``starts``).  Attributes cannot be rebound: write in place (``buf.ax[0] = 1.0``)."""
 
     def __init__(self, n: int, layout: tuple[tuple[str, int], ...], dtype=float,
                  fill=0) -> None:
         width = sum(k for _, k in layout)
-        block = np.full((width, n), fill, dtype=dtype)
+        rows = np.full((width, n), fill, dtype=dtype)
         starts, col = [], 0
-        object.__setattr__(self, "block", block)
+        object.__setattr__(self, "rows", rows)
+        object.__setattr__(self, "block", rows.T)
         object.__setattr__(self, "names", tuple(name for name, _ in layout))
         for name, k in layout:
             starts.append(col)
-            view = block[col] if k == 1 else block[col:col + k].T
+            view = rows[col] if k == 1 else rows[col:col + k].T
             object.__setattr__(self, name, view)
             col += k
         object.__setattr__(self, "starts", np.array(starts, dtype=np.intp))
@@ -108,10 +110,10 @@ class Estimator:
         for j, out in enumerate(out_names):
             for name in depends[out]:
                 self._dep[j, in_names.index(name)] = True
-        self._finite_in = np.zeros(self.inputs.block.shape, dtype=bool)
+        self._finite_in = np.zeros(self.inputs.rows.shape, dtype=bool)
         self._stale = np.zeros((len(in_names), n), dtype=bool)
         self._any_stale = np.zeros((len(out_names), n), dtype=bool)
-        self._finite_out = np.zeros(self.outputs.block.shape, dtype=bool)
+        self._finite_out = np.zeros(self.outputs.rows.shape, dtype=bool)
         self._finite_out_each = np.zeros((len(out_names), n), dtype=bool)
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
                                        self.outputs)
@@ -124,25 +126,25 @@ class Estimator:
     def reset(self) -> None:
         """Restart every observer; held inputs, flags and counters are cleared."""
         self._variant.reset()
-        self._clean.block.fill(0.0)
-        self.valid.block.fill(False)
-        self.input_fresh.block.fill(False)
+        self._clean.rows.fill(0.0)
+        self.valid.rows.fill(False)
+        self.input_fresh.rows.fill(False)
         self._stale_count.fill(0)
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags."""
-        fin, fresh = self._finite_in, self.input_fresh.block
-        np.isfinite(self.inputs.block, out=fin)
-        np.copyto(self._clean.block, self.inputs.block, where=fin)
+        fin, fresh = self._finite_in, self.input_fresh.rows
+        np.isfinite(self.inputs.rows, out=fin)
+        np.copyto(self._clean.rows, self.inputs.rows, where=fin)
         np.logical_and.reduceat(fin, self.inputs.starts, axis=0, out=fresh)
         np.logical_not(fresh, out=self._stale)
         np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
         np.matmul(self._dep, self._stale, out=self._any_stale)
-        np.isfinite(self.outputs.block, out=self._finite_out)
+        np.isfinite(self.outputs.rows, out=self._finite_out)
         np.logical_and.reduceat(self._finite_out, self.outputs.starts, axis=0,
                                 out=self._finite_out_each)
-        np.greater(self._finite_out_each, self._any_stale, out=self.valid.block)  # fin & ~stale
+        np.greater(self._finite_out_each, self._any_stale, out=self.valid.rows)  # fin & ~stale
         if not self._finite_out.all():                     # rare path: may allocate
             bad = ~self._finite_out.all(axis=0)
             per_vehicle = getattr(self._variant, "reset_vehicles", None)

@@ -124,15 +124,15 @@ def test_batch_rows_equal_a_batch_of_one_and_do_not_interact():
             dirty.inputs.yaw_rate[3] = 1e3
         for e in (one, clean, dirty):
             e.step()
-    out = clean.outputs.block                          # (signal, vehicle)
-    assert np.array_equal(out, np.repeat(out[:, :1], n, axis=1))
-    np.testing.assert_allclose(out, np.repeat(one.outputs.block, n, axis=1), rtol=1e-12,
+    out = clean.outputs.block                          # (vehicle, signal)
+    assert np.array_equal(out, np.repeat(out[:1], n, axis=0))
+    np.testing.assert_allclose(out, np.repeat(one.outputs.block, n, axis=0), rtol=1e-12,
                                atol=1e-9)
     others = [i for i in range(n) if i != 3]
-    assert np.array_equal(dirty.outputs.block[:, others], out[:, others])
-    assert np.array_equal(dirty.valid.block[:, others], clean.valid.block[:, others])
+    assert np.array_equal(dirty.outputs.block[others], out[others])
+    assert np.array_equal(dirty.valid.block[others], clean.valid.block[others])
     assert not dirty.valid.vx[3] and dirty.valid.vx[0]
-    assert not np.array_equal(dirty.outputs.block[:, 3], out[:, 3])
+    assert not np.array_equal(dirty.outputs.block[3], out[3])
 
 
 def test_one_kilohertz_gives_the_same_cruise():
