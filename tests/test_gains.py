@@ -1,0 +1,84 @@
+"""Observer config: the shipped file loads at 100 Hz and 1 kHz; bad gain files are clear errors."""
+
+from pathlib import Path
+
+import pytest
+
+from estimator.errors import ConfigError
+from estimator.gains import DEFAULT_OBSERVER, load_observer_config
+from estimator.params import load_vehicle
+
+VEHICLE = load_vehicle()
+
+
+def test_shipped_config_loads_every_section_at_100_hz_and_1_khz():
+    cfg = load_observer_config(vehicle=VEHICLE)
+    assert cfg.mode == "paper" and cfg.dt == 0.01
+    assert "paper" in cfg.gains and cfg.mode_gains is cfg.gains["paper"]
+    fast = load_observer_config(vehicle=VEHICLE, dt=0.001)
+    assert fast.dt == 0.001
+    roll = cfg.mode_gains.roll
+    assert roll.poles == (-8.0, -10.0) and roll.k_phi < 0 < roll.k_varphi
+
+
+def _write(tmp_path: Path, old: str, new: str) -> Path:
+    text = DEFAULT_OBSERVER.read_text()
+    assert old in text, old
+    path = tmp_path / "observer.yaml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key", "problem"),
+    [
+        ("mode: paper", "mode: kalman", "mode", "must be one of"),
+        ("dt: 0.01 ", "dt: 0.5 ", "dt", "must be <= 0.05"),
+        ("    rho: 3000.0 ", "    rho: lots ", "paper.wheel_force.rho", "must be a number"),
+        # notes item 8: rho dt / eta < 2 for the smoothed switch
+        ("    eta: 40.0 ", "    eta: 10.0 ", "paper.wheel_force.rho", "unstable"),
+        # (l + rho/eta) dt < 2
+        ("    l: 10.0 ", "    l: 150.0 ", "paper.wheel_force.l", "unstable"),
+        # eq. (10): the switch must dominate the largest force
+        ("    rho: 3000.0 ", "    rho: 1000.0 ", "paper.wheel_force.rho", "eq. (10)"),
+        ("poles: [-8.0, -10.0]", "poles: [-8.0, 2.0]", "paper.roll.poles", "must be negative"),
+        ("poles: [-8.0, -10.0]", "poles: [-8.0, -300.0]", "paper.roll.poles",
+         "unstable in discrete time"),
+        # the lateral loop through eq. (12) at v_min
+        ("    l_y: 0.05", "    l_y: 2.0", "paper.velocity.l_y", "lateral loop"),
+        ("    l_r: 30.0 ", "    l_r: 250.0 ", "paper.velocity.l_r", "unstable"),
+        ("    eta_x: 0.1 ", "    eta_x: 0.0001 ", "paper.velocity.rho_x", "unstable"),
+        ("    eta_y: 0.1 ", "    eta_y: -0.1 ", "paper.velocity.eta_y", "must be > 0"),
+        ("    sigma_min: 0.02", "    sigma_min: 0.0", "paper.lateral_force.sigma_min", "> 0"),
+        ("    v_min: 0.3 ", "    v_minimum: 0.3 ", "paper.slip.v_min", "required key"),
+        ("  road_angles:\n    filter_time: 2.0", "  road_angles:\n    filter_time: 2.0\n"
+         "    gain: 1.0", "paper.road_angles.gain", "unknown key"),
+    ],
+)
+def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, problem):
+    path = _write(tmp_path, old, new)
+    with pytest.raises(ConfigError) as info:
+        load_observer_config(path, VEHICLE)
+    err = info.value
+    assert (err.file, err.key) == (str(path), key), str(err)
+    assert problem in err.problem, str(err)
+
+
+def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step():
+    with pytest.raises(ConfigError) as info:
+        load_observer_config(vehicle=VEHICLE, dt=0.05)
+    assert info.value.key == "paper.wheel_force.rho" and "dt = 0.05" in info.value.problem
+
+
+def test_unknown_section_missing_mode_section_and_bad_override(tmp_path):
+    path = tmp_path / "observer.yaml"
+    path.write_text("mode: paper\ndt: 0.01\nkalman: {}\n")
+    with pytest.raises(ConfigError, match="kalman: unknown key"):
+        load_observer_config(path, VEHICLE)
+    path.write_text("mode: paper\ndt: 0.01\n")
+    with pytest.raises(ConfigError, match="paper: required section"):
+        load_observer_config(path, VEHICLE)
+    with pytest.raises(ConfigError, match="mode: must be one of"):
+        load_observer_config(vehicle=VEHICLE, mode="nope")
+    with pytest.raises(ConfigError, match="dt: override"):
+        load_observer_config(vehicle=VEHICLE, dt=1.0)
