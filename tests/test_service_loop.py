@@ -259,3 +259,25 @@ def test_live_loop_survives_send_and_receive_failures_and_recovers():
     assert got and max(got) - min(got) > 3.0
     player.shutdown()
     listen.shutdown()
+
+
+def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
+    frames = weave().frames
+    steering = cantools.database.load_file(VEHICLE_DBC).get_message_by_name("STEERING").frame_id
+    frames = _without(frames, steering, 0.0, 0.5)           # steering angle comes 0.5 s late
+    frames = [f for f in frames if not 2.0 <= f.timestamp < 3.5]   # 1.5 s: nothing at all
+    svc = Service(config(), None)
+    rows = []
+    svc.on_cycle.append(lambda now: rows.append((now, svc.steps, float(svc.est.outputs.vx[0]),
+                                                 bool(svc.est.valid.vx[0]))))
+    svc.play_all(frames)
+    t, steps, vx, valid = (np.array(c) for c in zip(*rows, strict=True))
+    first_step = t[np.argmax(steps > 0)]
+    assert 0.5 <= first_step < 0.52            # no step until the steering angle arrived
+    assert not valid[t < 0.5].any()
+    assert svc.restarts == 1                   # 1.5 s without any input > RESTART_AFTER
+    truth_vx = np.interp(t, weave().truth["t"], weave().truth["vx"])
+    # restarted from the wheel speeds: right at once, not after a slow convergence
+    after = (t > 3.52) & (t < 3.7)
+    assert valid[after].all()
+    assert np.max(np.abs(vx[after] - truth_vx[after])) < 1.0
