@@ -45,6 +45,7 @@ def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
     bus = _bus(sec.section("bus", None))
     inputs = load_input_mapping(sec.section("inputs"), vehicle.effective_radius)
     outputs = load_output_spec(sec.section("outputs"))
+    _check_fd(sec, bus, inputs, outputs)
     observer = load_observer_config(_path(base, sec.string("observer")), vehicle)
     rate_hz = _rate(sec, float(observer.dt))
     sec.done()
@@ -69,6 +70,17 @@ def _rate(sec: Section, dt: float) -> float:
         raise sec.error("rate_hz", f"{rate:g} Hz does not match the observer's dt {dt:g} s "
                         f"(the estimator steps by dt; use rate_hz {1.0 / dt:g} or change dt)")
     return rate
+
+
+def _check_fd(sec: Section, bus: dict[str, Any], inputs: InputMapping,
+              outputs: OutputSpec) -> None:
+    """CAN FD frames in or out need a bus opened with ``fd: true`` (when the config says)."""
+    if bus.get("fd", True) is not False:
+        return
+    fd_in = [m.name for m in inputs.messages.values() if m.is_fd]
+    if outputs.fd or fd_in:
+        what = "outputs.fd is true" if outputs.fd else f"input messages {', '.join(fd_in)} are FD"
+        raise sec.error("bus.fd", f"must be true: {what}")
 
 
 def _bus(sec: Section) -> dict[str, Any]:

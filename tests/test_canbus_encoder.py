@@ -3,6 +3,7 @@ command line, a client we did not write) to the estimates, with counters and che
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import subprocess
@@ -12,12 +13,21 @@ import can
 import cantools
 import pytest
 from canbus_frames import ESTIMATOR_DBC, VEHICLE_DBC, estimator, write_config
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from estimator.canbus.e2e import CHECKSUMS
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
-from estimator.canbus.mapping import INPUT_BIT, INPUTS, load_output_spec, output_signal_known
+from estimator.canbus.mapping import (
+    ESTIMATE_FLAGS,
+    INPUT_BIT,
+    INPUTS,
+    load_output_spec,
+    output_signal_known,
+)
 from estimator.errors import ConfigError
-from estimator.yamlfile import read_yaml
+from estimator.facade import OUTPUTS
+from estimator.yamlfile import Section, read_yaml
 
 EST = cantools.database.load_file(str(ESTIMATOR_DBC), strict=True)
 
@@ -25,6 +35,10 @@ EST = cantools.database.load_file(str(ESTIMATOR_DBC), strict=True)
 def spec(tmp_path, fd=False):
     path = write_config(tmp_path, {"outputs": {"dbc": str(ESTIMATOR_DBC), "fd": fd}})
     return load_output_spec(read_yaml(path).section("outputs"))
+
+
+FUZZ_SPEC = load_output_spec(Section({"dbc": str(ESTIMATOR_DBC)}, str(ESTIMATOR_DBC),
+                                     "outputs"))
 
 
 def sample_outputs():
@@ -188,3 +202,42 @@ def test_integer_packing_gives_the_bytes_cantools_gives(tmp_path, fd):
     for _ in range(3):
         a, b = fast.encode(1.0, status), slow.encode(1.0, status)
         assert [bytes(x.data) for x in a] == [bytes(y.data) for y in b]
+
+
+@functools.cache
+def shared_estimator():
+    """One facade for every fuzzing example (its buffers are overwritten each time)."""
+    return estimator()
+
+
+_values = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                    st.floats(-50, 50), st.sampled_from([0.0, -0.0, 1e300, -1e-300]))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(_values, min_size=15, max_size=15), st.lists(st.booleans(), min_size=9,
+                                                             max_size=9),
+       st.integers(0, 2**40), st.floats(allow_nan=True, allow_infinity=True))
+def test_fuzz_any_estimate_encodes_to_a_decodable_in_range_or_invalid_frame(values, flags,
+                                                                           count, cycle):
+    est = shared_estimator()
+    est.outputs.block[0, :] = values
+    est.valid.block[0, :] = flags
+    enc = OutputEncoder(FUZZ_SPEC, est.outputs, est.valid)
+    status = ServiceStatus(cycle_time_s=cycle, overruns=count, late_cycles=count,
+                           rejected_frames=count, send_errors=count, stale_inputs=count)
+    for fd_frame in enc.encode(0.0, status):
+        m = EST.get_message_by_frame_id(fd_frame.arbitration_id)
+        raw = m.decode(bytes(fd_frame.data), scaling=False, decode_choices=False)
+        for s in m.signals:
+            if s.choices and raw[s.name] in s.choices:
+                continue                           # the invalid pattern
+            value = raw[s.name] * s.scale + s.offset
+            assert s.minimum - 1e-9 <= value <= s.maximum + 1e-9, (s.name, value)
+    names = [n for n, _ in OUTPUTS]
+    SUFFIX = {attr: suffix for suffix, attr in ESTIMATE_FLAGS.items()}
+    got = decode_all(enc.encode(0.0, status))
+    for j, name in enumerate(names):
+        cols = est.outputs.block[0, est.outputs.starts[j]:][:4 if name in ("fx", "fy") else 1]
+        flag = f"Valid_{SUFFIX[name]}"
+        assert got[flag] == int(flags[j] and all(math.isfinite(c) for c in cols))

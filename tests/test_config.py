@@ -101,6 +101,8 @@ def test_bad_values(tmp_path):
     assert "unsigned integer signal" in e.problem
     e = bad(tmp_path, lambda d: d["bus"].update(channel=["can0"]))
     assert e.key == "bus.channel"
+    e = bad(tmp_path, lambda d: d["outputs"].update(fd=True))     # bus: fd: false
+    assert (e.key, e.problem) == ("bus.fd", "must be true: outputs.fd is true")
 
 
 def test_dbc_that_does_not_load(tmp_path):
@@ -190,3 +192,11 @@ def test_check_config_warns_where_the_unit_differs_from_the_dbc(tmp_path):
     cfg = load_service_config(write_config(tmp_path, d))
     text = describe(cfg)
     assert "warnings:\n  wheel_speed_fl: the config says unit 'rad/s', the DBC writes 'rpm'" in text
+
+
+def test_fd_outputs_with_an_fd_bus(tmp_path):
+    d = service_dict()
+    d["bus"]["fd"] = True
+    d["outputs"]["fd"] = True
+    cfg = load_service_config(write_config(tmp_path, d))
+    assert [m.dbc.name for m in cfg.outputs.messages] == ["EST_ALL_FD"] and cfg.outputs.fd
