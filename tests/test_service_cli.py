@@ -1,0 +1,113 @@
+"""`estimator replay` and `estimator demo` from the command line; the progress bar."""
+
+import io
+import sys
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from estimator.cli import main
+from estimator.service.demo import truth_table
+from estimator.service.estimates import ESTIMATES, read_csv, write_columns
+from estimator.service.replay import Progress
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_service_loop import weave  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    d = tmp_path_factory.mktemp("replay")
+    log = d / "weave.log"
+    with can.Logger(str(log)) as writer:
+        for f in weave().frames:
+            writer(f)
+    truth = d / "truth.csv"
+    write_columns(truth, truth_table(weave().truth))
+    return log, truth
+
+
+def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, tmp_path,
+                                                                      capsys):
+    log, truth = recorded
+    out = tmp_path / "est.csv"
+    rc = main(["replay", str(log), "--out", str(out), "--truth", str(truth), "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "6010 frames, 600 cycles" in text
+    table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
+             and ln.split()[0] in ESTIMATES}
+    assert set(table) == set(ESTIMATES)
+    assert float(table["yaw_rate"][2]) < 0.06           # RMS, rad/s (as the loop test bounds)
+    est = read_csv(out)
+    assert len(est["t"]) == 600 and np.isfinite(est["vx"]).all()
+    assert est["valid_vx"][-1] == 1.0
+
+
+def test_replay_of_an_unreadable_log_exits_2(tmp_path, caplog):
+    junk = tmp_path / "junk.log"
+    junk.write_text("this is no candump log\n")
+    rc = main(["replay", str(junk), "--out", str(tmp_path / "o.csv"), "--no-progress"])
+    assert rc == 2 and "junk.log" in caplog.text
+    other = tmp_path / "drive.xyz"
+    other.write_text("x")
+    assert main(["replay", str(other), "--out", str(tmp_path / "o.csv")]) == 2
+    assert "not a log python-can reads" in caplog.text
+
+
+def test_replay_plot_needs_matplotlib(recorded, tmp_path, capsys):
+    log, truth = recorded
+    png = tmp_path / "est.png"
+    args = ["replay", str(log), "--out", str(tmp_path / "e.csv"), "--truth", str(truth),
+            "--plot", str(png), "--no-progress"]
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        with pytest.raises(SystemExit) as exc:
+            main(args)
+        assert exc.value.code == 1
+        assert "pip install 'vse4wid[plots]'" in capsys.readouterr().err
+        assert not (tmp_path / "e.csv").exists()       # said so before doing anything
+    else:
+        assert main(args) == 0
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_bar_redraws_on_a_terminal_and_writes_lines_elsewhere():
+    tty = Terminal()
+    p = Progress(1000, tty, after=0.0)
+    p.update(250, 10)
+    p.update(1000, 40)
+    p.close()
+    text = tty.getvalue()
+    assert text.startswith("\rreplay [") and "100.0 %" in text and text.endswith("\n")
+    assert "#" * 30 in text
+    pipe = io.StringIO()
+    p = Progress(1000, pipe, after=0.0)
+    for done in range(0, 1001, 50):
+        p.update(done, done)
+    lines = pipe.getvalue().splitlines()
+    assert lines[0] == "replay: 0 %, 0 frames" and lines[-1] == "replay: 100 %, 1000 frames"
+    assert len(lines) == 11                          # one line per 10 %
+    quiet = io.StringIO()
+    p = Progress(1000, quiet, after=60.0)            # a short replay shows nothing
+    p.update(500, 5)
+    assert quiet.getvalue() == ""
+
+
+def test_demo_prints_the_error_table(capsys):
+    rc = main(["demo", "--maneuver", "standstill_banked"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "errors against the truth" in out
+    rows = [ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in ESTIMATES]
+    assert len(rows) == len(ESTIMATES)
+    roll = next(r for r in rows if r[0] == "roll")
+    assert int(roll[4]) > 800 and float(roll[2]) < 0.01   # RMS rad; samples after 1 s of 10 s
