@@ -1,9 +1,16 @@
 """``fused`` mode: the paper's observer chain plus what the accuracy benchmark shows is missing.
 
-Base: the ``paper`` chain exactly (estimator.variants.paper: wheel forces eqs. (9)-(11), lateral
-forces eq. (12), roll eq. (14), velocities eqs. (16)-(19)), run first in every step.  Then, as a
-second (Lie-split) Euler step on the same velocity state, the additions below.  Each one closes
-an observability gap of eq. (16) that the notes describe and docs/accuracy.md measures:
+Base: the ``paper`` chain (the observer classes of estimator.observers in the order of
+estimator.variants.paper: wheel forces eqs. (9)-(11), lateral forces eq. (12), roll eq. (14),
+velocities eqs. (16)-(19)) with its gains in ``fused.base``.  Added inside the chain:
+
+0. Friction bound on eq. (12): |F_y,i| <= sqrt((mu_max F_z,i)^2 - F_x,i^2) (F_z from eq. (6)).
+   Eq. (12) divides by the slip; at a locked or spinning wheel, or while F_x and sigma disagree
+   in sign (held Dugoff factor over a small 1 + sigma), it returns forces no tire can carry and
+   the lateral loop of eq. (16) diverges (measured on braking_downhill, docs/accuracy.md).
+
+Then, as a second (Lie-split) Euler step on the same velocity state, the additions below.  Each
+closes an observability gap of eq. (16) that the notes describe and docs/accuracy.md measures:
 
 1. Slip-corrected wheel speeds as a v_x measurement.  Eq. (16) corrects v_x only through drag
    and cornering slip, so on a grade or with an accelerometer bias it drifts.  Per wheel, the
@@ -36,9 +43,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator.conventions import IS_FRONT, G
+from estimator.conventions import G
+from estimator.model.forces import body_forces, force_matrix, total_forces
 from estimator.model.loads import normal_load_coefficients, normal_loads
-from estimator.observers.velocity import sideslip
+from estimator.model.slips import slips, steering_angles, wheel_velocities
+from estimator.observers.lateral_force import LateralForceObserver
+from estimator.observers.roll import RollObserver
+from estimator.observers.velocity import VelocityObserver, sideslip
+from estimator.observers.wheel_force import WheelForceObserver
 from estimator.params import VehicleParams
 from estimator.variants import paper
 from estimator.yamlfile import Section
@@ -52,6 +64,7 @@ class Gains:
     k_bank: float          # 1/s, lateral sliding term into g sin(bank)
     util_max: float        # -, friction use above which a wheel is not used
     mu_ref: float          # -, friction coefficient for the friction use
+    mu_max: float          # -, friction coefficient of the bound on eq. (12)
     gate_speed: float      # m/s, residual gate of a wheel
     gate_ratio: float      # -, residual gate relative to |v_x|
 
@@ -72,6 +85,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     ws.done()
     road = section.section("road")
     k_bank = road.positive("k_bank", unit="1/s")
+    mu_max = road.number("mu_max", lo=0.1, hi=2.0)
     road.done()
     section.done()
     for p in (p1, p2):                           # Euler: |1 + p dt| < 1
@@ -84,26 +98,44 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
         raise road.error("k_bank", f"k_bank*(l_y + rho_y/eta_y)*dt = {k_bank * k_y * dt:.3g} "
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
-                 mu_ref=mu_ref, gate_speed=gate_speed, gate_ratio=gate_ratio)
+                 mu_ref=mu_ref, mu_max=mu_max, gate_speed=gate_speed, gate_ratio=gate_ratio)
 
 
 class Variant:
-    """The paper chain (``self.base``) plus the corrections of the module docstring."""
+    """The paper chain with the friction bound, then the corrections of the module docstring.
+    Wheel-major like estimator.variants.paper: per-wheel arrays are (4, n)."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
         self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
         self.inp, self.out = inputs, outputs
-        self.base = paper.Variant(vehicle, gains.base, n, dt, inputs, outputs)
-        self._xw = np.asarray(vehicle.wheel_x, dtype=float)
-        self._yw = np.asarray(vehicle.wheel_y, dtype=float)
-        self._steer = IS_FRONT.astype(float) / vehicle.steering_ratio
-        self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
-        self._loads = normal_load_coefficients(vehicle)
-        z4 = lambda: np.zeros((n, 4))  # noqa: E731
-        self._d, self._c, self._s = z4(), z4(), z4()
-        self._vxi, self._t4, self._fz, self._use4 = z4(), z4(), z4(), z4()
-        self._ok4 = np.zeros((n, 4), dtype=bool)
+        b = gains.base
+        self.wheel = WheelForceObserver(vehicle, b.wheel_force, n, dt)
+        self.lateral = LateralForceObserver(vehicle, b.lateral_force, n, dt)
+        self.roll = RollObserver(vehicle, b.roll, n, dt)
+        self.velocity = VelocityObserver(vehicle, b.velocity, n, dt)
+        self._xw = np.asarray(vehicle.wheel_x, dtype=float).reshape(4, 1)
+        self._yw = np.asarray(vehicle.wheel_y, dtype=float).reshape(4, 1)
+        self._w = force_matrix(self._xw, self._yw,
+                               (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
+        self._drag = vehicle.drag_coefficient / vehicle.mass
+        self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
+        self._inv_cs = (1.0 / np.asarray(vehicle.long_stiffness, dtype=float)).reshape(4, 1)
+        self._loads = tuple(c.reshape(4, 1) for c in normal_load_coefficients(vehicle))
+        z4 = lambda: np.zeros((4, n))  # noqa: E731
+        self._c, self._s = np.ones((4, n)), z4()
+        self._delta_front = np.zeros((2, n))
+        self._c_front, self._s_front = self._c[:2], self._s[:2]
+        self._vwx, self._vwy, self._u, self._w4, self._t4 = z4(), z4(), z4(), z4(), z4()
+        self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
+        self._vxi, self._fz, self._use4, self._fmax = z4(), z4(), z4(), z4()
+        self._ok4 = np.zeros((4, n), dtype=bool)
+        self._body = np.zeros((8, n))
+        self._accel3 = np.zeros((3, n))
+        i, o = inputs, outputs
+        self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
+                                                 i.brake_pressure.T)
+        self._out_fx, self._out_fy = o.fx.T, o.fy.T
         self.sin_grade = np.zeros(n)
         self.sin_bank = np.zeros(n)
         self.eps = np.zeros(n)
@@ -111,38 +143,69 @@ class Variant:
         self.used = np.zeros(n)
         """Number of wheels used as v_x measurement at the last step."""
         self._a, self._b = np.zeros(n), np.zeros(n)
-        self._has = np.zeros(n, dtype=bool)
+        self._primed = False
 
     def reset(self) -> None:
-        self.base.reset()
+        for obs in (self.wheel, self.lateral, self.roll, self.velocity):
+            obs.reset()
         self.sin_grade.fill(0.0)
         self.sin_bank.fill(0.0)
         self.eps.fill(0.0)
+        self._primed = False
+
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart the vehicles where ``mask`` (n,) is True (facade's rare path; allocates)."""
+        vx = self._mean_speed @ self._omega
+        self.wheel.reset_vehicles(mask, self._omega)
+        self.lateral.reset_vehicles(mask)
+        self.roll.reset_vehicles(mask)
+        self.velocity.reset_vehicles(mask, vx, np.asarray(self.inp.yaw_rate))
+        self.sin_grade[mask] = 0.0
+        self.sin_bank[mask] = 0.0
+
+    def _prime(self) -> None:
+        """First step: v_x = R_eff mean(omega), v_y = 0, r_hat = measured (as paper)."""
+        v = self.velocity
+        np.matmul(self._mean_speed, self._omega, out=v.vx)
+        v.vy.fill(0.0)
+        np.copyto(v.r_hat, self.inp.yaw_rate)
+        self._primed = True
+
+    def _friction_bound(self) -> None:
+        """Addition 0: clip F_y to the friction circle of mu_max F_z (eq. (6) loads)."""
+        fx, fy, fmax, t4 = self.wheel.force, self.lateral.force, self._fmax, self._t4
+        normal_loads(self._loads, self.inp.ax, self.inp.ay, self._fz, t4)
+        np.maximum(self._fz, 0.0, out=self._fz)
+        np.multiply(self._fz, self.g.mu_max, out=fmax)
+        np.multiply(fmax, fmax, out=fmax)
+        np.multiply(fx, fx, out=t4)
+        np.subtract(fmax, t4, out=fmax)
+        np.maximum(fmax, 0.0, out=fmax)
+        np.sqrt(fmax, out=fmax)
+        np.minimum(fy, fmax, out=fy)
+        np.negative(fmax, out=fmax)
+        np.maximum(fy, fmax, out=fy)
 
     def _wheel_residual(self) -> None:
         """eps (n,): mean over usable wheels of v_x,i - v_x (addition 1 of the module doc)."""
-        inp, v, g = self.inp, self.base.velocity, self.g
-        fx, fy = self.base.wheel.fx, self.base.lateral.fy
+        v, g = self.velocity, self.g
+        fx, fy = self.wheel.force, self.lateral.force
         t4, vxi = self._t4, self._vxi
-        r = inp.yaw_rate[:, None]
-        np.multiply(inp.steering_wheel_angle[:, None], self._steer, out=self._d)
-        np.cos(self._d, out=self._c)
-        np.sin(self._d, out=self._s)
+        r = self.inp.yaw_rate
         # slip-corrected wheel-centre speed R omega (1 - F_x/C_sigma), projected to the CoG
         np.multiply(fx, self._inv_cs, out=t4)
         np.subtract(1.0, t4, out=t4)
-        np.multiply(t4, inp.wheel_speed, out=vxi)
+        np.multiply(t4, self._omega, out=vxi)
         np.multiply(vxi, self.p.effective_radius, out=vxi)
         np.multiply(r, self._xw, out=t4)
-        np.add(t4, v.vy_col, out=t4)
+        np.add(t4, v.vy, out=t4)
         np.multiply(t4, self._s, out=t4)
         np.subtract(vxi, t4, out=vxi)
         np.divide(vxi, self._c, out=vxi)
         np.multiply(r, self._yw, out=t4)
         np.add(vxi, t4, out=vxi)
-        np.subtract(vxi, v.vx_col, out=vxi)                  # residual per wheel
+        np.subtract(vxi, v.vx, out=vxi)                      # residual per wheel
         # usable: friction use below util_max and residual inside the gate
-        normal_loads(self._loads, inp.ax[:, None], inp.ay[:, None], self._fz, t4)
         np.maximum(self._fz, 100.0, out=self._fz)
         np.hypot(fx, fy, out=t4)
         np.divide(t4, self._fz, out=t4)
@@ -152,36 +215,57 @@ class Variant:
         np.multiply(self._a, g.gate_ratio, out=self._a)
         np.add(self._a, g.gate_speed, out=self._a)
         np.abs(vxi, out=t4)
-        np.less(t4, self._a[:, None], out=self._ok4)
+        np.less(t4, self._a, out=self._ok4)
         np.multiply(self._use4, self._ok4, out=self._use4)
-        np.sum(self._use4, axis=1, out=self.used)
+        np.sum(self._use4, axis=0, out=self.used)
         np.multiply(vxi, self._use4, out=t4)
-        np.sum(t4, axis=1, out=self.eps)
+        np.sum(t4, axis=0, out=self.eps)
         np.maximum(self.used, 1.0, out=self._a)
         np.divide(self.eps, self._a, out=self.eps)
 
     def step(self) -> None:
-        g, dt, v, out = self.g, self.dt, self.base.velocity, self.out
-        self.base.step()
+        i, o, v, g, dt = self.inp, self.out, self.velocity, self.g, self.dt
+        wheel, lat = self.wheel, self.lateral
+        if not self._primed:
+            self._prime()
+        # the paper chain (order of estimator.variants.paper), with addition 0 after eq. (12)
+        steering_angles(i.steering_wheel_angle, self.p.steering_ratio, self._delta_front)
+        np.cos(self._delta_front, out=self._c_front)
+        np.sin(self._delta_front, out=self._s_front)
+        wheel.step(self._omega, self._motor, self._brake)
+        wheel_velocities(v.vx, v.vy, i.yaw_rate, self._xw, self._yw, self._c, self._s,
+                         self._vwx, self._vwy, self._u, self._w4, self._t4)
+        slips(self._omega, self._vwx, self._vwy, self.p.effective_radius, g.base.v_min,
+              self._sigma, self._tan_alpha, self._den)
+        lat.step(wheel.force, self._sigma, self._tan_alpha)
+        self._friction_bound()
+        body_forces(wheel.force, lat.force, self._c, self._s, self._body, self._t4)
+        total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._a)
+        self.roll.step(i.roll_rate, i.ay)
+        v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
+        # additions 1-3
         self._wheel_residual()
-        # v_x += dt (k_v eps - g sin(grade));  g sin(grade) += -dt k_grade eps
-        np.multiply(self.sin_grade, -G, out=self._a)
+        np.multiply(self.sin_grade, -G, out=self._a)       # v_x += dt (k_v eps - g sin(grade))
         np.multiply(self.eps, g.k_v, out=self._b)
         np.add(self._a, self._b, out=self._a)
         np.multiply(self._a, dt, out=self._a)
         np.add(v.vx, self._a, out=v.vx)
-        np.multiply(self.eps, -dt * g.k_grade / G, out=self._a)
+        np.multiply(self.eps, -dt * g.k_grade / G, out=self._a)   # g sin(grade) -= dt k eps
         np.add(self.sin_grade, self._a, out=self.sin_grade)
         np.clip(self.sin_grade, -0.5, 0.5, out=self.sin_grade)
-        # g sin(bank) += -dt k_bank u_y;  v_y += -dt g sin(bank)
-        np.multiply(v.sliding[:, 1], -dt * g.k_bank / G, out=self._a)
+        u_y = v.sliding_rows[1]
+        np.multiply(u_y, -dt * g.k_bank / G, out=self._a)  # g sin(bank) -= dt k_bank u_y
         np.add(self.sin_bank, self._a, out=self.sin_bank)
         np.clip(self.sin_bank, -0.5, 0.5, out=self.sin_bank)
-        np.multiply(self.sin_bank, -dt * G, out=self._a)
+        np.multiply(self.sin_bank, -dt * G, out=self._a)   # v_y -= dt g sin(bank)
         np.add(v.vy, self._a, out=v.vy)
-        # outputs (the paper chain wrote the rest)
-        np.copyto(out.vx, v.vx)
-        np.copyto(out.vy, v.vy)
-        sideslip(v.vx, v.vy, g.base.v_min, out.beta, self._a)
-        np.arcsin(self.sin_grade, out=out.grade)
-        np.arcsin(self.sin_bank, out=out.bank)
+        # outputs
+        np.copyto(o.vx, v.vx)
+        np.copyto(o.vy, v.vy)
+        np.copyto(o.yaw_rate, v.r_hat)
+        np.copyto(o.roll, self.roll.phi)
+        np.copyto(self._out_fx, wheel.force)
+        np.copyto(self._out_fy, lat.force)
+        sideslip(v.vx, v.vy, g.base.v_min, o.beta, self._a)
+        np.arcsin(self.sin_grade, out=o.grade)
+        np.arcsin(self.sin_bank, out=o.bank)
