@@ -8,33 +8,43 @@ from sim.vehicle import Plant
 
 
 class RK4:
-    """One RK4 step of ``dt`` s on ``plant.y`` per :meth:`step`; buffers allocated once."""
+    """One RK4 step of ``dt`` s on ``plant.y`` per :meth:`step`; buffers allocated once.
+
+    y_{k+1} = y_k + dt/6 (k1 + 2 k2 + 2 k3 + k4), k_i = f(y_k + c_i dt k_{i-1}), c = 0, 1/2, 1/2, 1;
+    after the step :meth:`sim.vehicle.Plant.project` applies the brake-stiction bound.
+    """
 
     def __init__(self, plant: Plant, dt: float) -> None:
         self.plant, self.dt = plant, dt
-        self._acc = np.zeros_like(plant.y)
-        self._tmp = np.zeros_like(plant.y)
+        self.step = self._make_step()
 
-    def step(self) -> None:
-        p, acc, tmp, h = self.plant, self._acc, self._tmp, self.dt
-        y, ys = p.y, p.ys
-        np.copyto(ys, y)
-        k = p.derivative()                       # k1
-        np.copyto(acc, k)
-        np.multiply(k, 0.5 * h, out=tmp)
-        np.add(y, tmp, out=ys)
-        k = p.derivative()                       # k2
-        np.multiply(k, 2.0, out=tmp)
-        np.add(acc, tmp, out=acc)
-        np.multiply(k, 0.5 * h, out=tmp)
-        np.add(y, tmp, out=ys)
-        k = p.derivative()                       # k3
-        np.multiply(k, 2.0, out=tmp)
-        np.add(acc, tmp, out=acc)
-        np.multiply(k, h, out=tmp)
-        np.add(y, tmp, out=ys)
-        k = p.derivative()                       # k4
-        np.add(acc, k, out=acc)
-        np.multiply(acc, h / 6.0, out=acc)
-        np.add(y, acc, out=y)
-        p.project()
+    def _make_step(self):
+        p, h = self.plant, self.dt
+        y, ys, f, project = p.y, p.ys, p.derivative, p.project
+        acc, tmp = np.zeros_like(y), np.zeros_like(y)
+        copyto, mul, add = np.copyto, np.multiply, np.add
+        half, sixth = 0.5 * h, h / 6.0
+
+        def step() -> None:
+            copyto(ys, y)
+            k = f()                              # k1 at y
+            copyto(acc, k)
+            mul(k, half, out=tmp)
+            add(y, tmp, out=ys)
+            k = f()                              # k2 at y + dt/2 k1
+            mul(k, 2.0, out=tmp)
+            add(acc, tmp, out=acc)
+            mul(k, half, out=tmp)
+            add(y, tmp, out=ys)
+            k = f()                              # k3 at y + dt/2 k2
+            mul(k, 2.0, out=tmp)
+            add(acc, tmp, out=acc)
+            mul(k, h, out=tmp)
+            add(y, tmp, out=ys)
+            k = f()                              # k4 at y + dt k3
+            add(acc, k, out=acc)
+            mul(acc, sixth, out=acc)
+            add(y, acc, out=y)
+            project()
+
+        return step

@@ -46,9 +46,29 @@ class Road:
         self._y = np.array(ys)
         self._offset = np.arange(6) * _OFFSET
 
+    def bind(self, distance: np.ndarray, wheel_x: np.ndarray, out: np.ndarray):
+        """A no-argument function writing :meth:`lookup` of the view ``distance`` (n, 1) into
+        ``out`` (n, 6), with its buffers bound once."""
+        woff = np.concatenate([[0.0, 0.0], wheel_x])
+        q = np.zeros(out.shape)
+        s = np.zeros((out.shape[0], 1))
+        x, y, offset = self._x, self._y, self._offset + woff
+        lo, hi = -0.9 * _SPAN, 0.9 * _SPAN
+        add, minimum, maximum, copyto, interp = (np.add, np.minimum, np.maximum, np.copyto,
+                                                 np.interp)
+
+        def lookup() -> None:
+            minimum(distance, hi, out=s)
+            maximum(s, lo, out=s)
+            add(s, offset, out=q)
+            copyto(out, interp(q, x, y))
+
+        return lookup
+
     def lookup(self, distance: np.ndarray, wheel_x: np.ndarray) -> np.ndarray:
         """(n, 6) [grade, bank, mu_fl, mu_fr, mu_rl, mu_rr] at CoG distance ``distance`` (n,) m;
         each wheel is ``wheel_x`` (4,) m ahead of the CoG."""
-        q = distance[:, None] + np.concatenate([[0.0, 0.0], wheel_x])
-        np.clip(q, -0.9 * _SPAN, 0.9 * _SPAN, out=q)
-        return np.interp(q + self._offset, self._x, self._y)
+        distance = np.asarray(distance, dtype=float)
+        out = np.zeros((distance.shape[0], 6))
+        self.bind(distance[:, None], np.asarray(wheel_x, dtype=float), out)()
+        return out

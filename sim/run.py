@@ -44,11 +44,12 @@ class SimResult:
     sensors: dict[str, np.ndarray]
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     frames: list[can.Message] = field(default_factory=list)
-    wall_time: float = 0.0          # s spent integrating the plant
+    wall_time: float = 0.0          # s, wall clock spent integrating the plant
+    cpu_time: float = 0.0           # s, process CPU time of the same (robust on a busy machine)
 
 
 def _run_plant(man: Maneuver, vehicle: VehicleParams, plant: PlantParams, n: int,
-               overrides: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray, float]:
+               overrides: dict[str, np.ndarray]) -> tuple[dict, np.ndarray, float, float]:
     """Integrate n vehicles; truth (n, samples[, 4]), road-frame specific force (n, samples, 3)."""
     dt, spp = plant.step, plant.steps_per_sample
     nsteps = int(round(man.duration / dt / spp)) * spp
@@ -74,32 +75,64 @@ def _run_plant(man: Maneuver, vehicle: VehicleParams, plant: PlantParams, n: int
     y[:, vm.PHI] = ms_gh * np.sin(bank0) / (pl.roll_stiffness - ms_gh)
     y[:, vm.TM] = drive[0]
     y[:, vm.P] = brake[0]
-    ff = R / 4.0 * pl.mass                        # speed controller: wheel torque per m/s^2
+    if man.initial_speed == 0.0:
+        _hold_still(pl, man, vehicle, kin[0], force[0], drive[0], brake[0])
 
     truth = {k: np.zeros((n, nsamp)) for k in SCALAR_KEYS if k not in ("ax", "ay", "az")}
     truth.update({k: np.zeros((n, nsamp, 4)) for k in WHEEL_KEYS})
     spec = np.zeros((n, nsamp, 3))
-    tcmd = np.zeros((n, 4))
+    lookup = man.road.bind(y[:, vm.S:vm.S + 1], vehicle.wheel_x, pl.road)
+    prepare, step = pl.prepare, rk.step
+    control = _speed_control(man, pl, plant, target, drive) if target is not None else None
     j = 0
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for k in range(nsteps + 1):
-        road = man.road.lookup(y[:, vm.S], vehicle.wheel_x)
-        if target is not None:
-            resist = (pl.drag * y[:, vm.VX] ** 2 + pl.mass * G * np.sin(road[:, 0])
-                      + plant.tire.rolling_resistance * pl.mass * G)
-            a_cmd = man.speed_gain * (target[k] - y[:, vm.VX]) + resist / pl.mass
-            np.add(drive[k], (ff * a_cmd)[:, None], out=tcmd)
-        else:
-            tcmd[:] = drive[k]
-        pl.prepare(road, delta[k], kin[k], force[k], tcmd, brake[k])
+        lookup()
+        prepare(kin[k], force[k], control(k) if control else drive[k], brake[k])
         if k % spp == 0:
             _record(pl, truth, spec, j, swa[k], delta[k])
             j += 1
         if k < nsteps:
-            rk.step()
-    wall = time.perf_counter() - start
+            step()
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     truth["t"] = np.broadcast_to(np.arange(nsamp) * dt * spp, (n, nsamp)).copy()
-    return truth, spec, wall
+    return truth, spec, wall, cpu
+
+
+def _hold_still(pl: vm.Plant, man: Maneuver, vehicle: VehicleParams, kin: np.ndarray,
+                force: np.ndarray, drive: np.ndarray, brake: np.ndarray) -> None:
+    """Start a standing car in static equilibrium on its slope: each tire already carries its
+    share (by load) of the gravity components along the road, F_x = F_z tan(theta_r),
+    F_y = F_z tan(phi_r) / cos(theta_r), as linear-range slip; the brake stiction spring carries
+    the wheel's torque.  (Starting with unloaded tires would make the car lurch.)"""
+    y = pl.y
+    pl.road[:] = man.road.lookup(y[:, vm.S], vehicle.wheel_x)
+    pl.prepare(kin, force, np.broadcast_to(drive, (pl.n, 4)), np.broadcast_to(brake, (pl.n, 4)))
+    grade, bank = pl.road[:, 0:1], pl.road[:, 1:2]
+    fx = pl.fz * np.tan(grade)
+    fy = pl.fz * np.tan(bank) / np.cos(grade)
+    y[:, vm.KAPPA] = fx / pl._k[:, 0:4]
+    y[:, vm.ALPHA] = fy / pl._k[:, 4:8]
+    y[:, vm.Z] = -(vehicle.effective_radius * fx - y[:, vm.TM]) / pl.plant.brake_stiffness
+
+
+def _speed_control(man: Maneuver, pl: vm.Plant, plant: PlantParams, target: np.ndarray,
+                   drive: np.ndarray):
+    """Driver speed controller: wheel torque (n, 4) N m for step k, the manoeuvre's drive torque
+    plus an equal share of m R (gain (v_target - v_x) + resistance / m), the resistance being
+    drag, rolling resistance and grade as the driver would feel them."""
+    y, road, R = pl.y, pl.road, pl.radius
+    vx, grade = y[:, vm.VX], road[:, 0]
+    m, cx, fr, gain = pl.mass, pl.drag, plant.tire.rolling_resistance, man.speed_gain
+    out = np.zeros((pl.n, 4))
+
+    def control(k: int) -> np.ndarray:
+        resist = cx * vx * np.abs(vx) + m * G * (np.sin(grade) + fr)
+        a_cmd = gain * (target[k] - vx) + resist / m
+        np.add(drive[k], (m * R / 4.0 * a_cmd)[:, None], out=out)
+        return out
+
+    return control
 
 
 def _record(pl: vm.Plant, truth: dict, spec: np.ndarray, j: int, swa: float,
@@ -108,8 +141,7 @@ def _record(pl: vm.Plant, truth: dict, spec: np.ndarray, j: int, swa: float,
     y, f = pl.y, pl.feat
     np.copyto(pl.ys, y)
     pl.derivative()
-    q = pl._q
-    u, v = q[:, 8:12], -q[:, 4:8]
+    u, v = pl.u, -pl.sv[:, 4:8]
     den = np.maximum(np.abs(u), SLIP_GUARD)
     truth["vx"][:, j] = y[:, vm.VX]
     truth["vy"][:, j] = y[:, vm.VY]
@@ -158,7 +190,7 @@ def simulate_batch(maneuver: str | Path | Maneuver, seeds: Sequence[int],
         if arr.shape != (n,) or not np.all(np.isfinite(arr)):
             raise ValueError(f"override {name!r} must be {n} finite values, got shape {arr.shape}")
         ov[name] = arr
-    truth, spec, wall = _run_plant(man, veh, pp, n, ov)
+    truth, spec, wall, cpu = _run_plant(man, veh, pp, n, ov)
     imu = imu_truth(truth, spec)
     truth.update(ax=imu["ax"], ay=imu["ay"], az=imu["az"])
     noise, bias = (0.0, 0.0) if ideal_sensors else (man.noise_scale, man.bias_scale)
@@ -170,7 +202,7 @@ def simulate_batch(maneuver: str | Path | Maneuver, seeds: Sequence[int],
         per.append(measure(one_truth, one_imu, pp, seed, noise, bias, one_ov))
     sensors = {k: np.stack([p[0][k] for p in per]) for k in per[0][0]}
     extra = {k: np.stack([p[1][k] for p in per]) for k in per[0][1]}
-    return SimResult(man.name, seeds, truth, sensors, extra, [], wall)
+    return SimResult(man.name, seeds, truth, sensors, extra, [], wall, cpu)
 
 
 def simulate(maneuver: str | Path | Maneuver, seed: int = 0, *,
@@ -188,7 +220,8 @@ def simulate(maneuver: str | Path | Maneuver, seed: int = 0, *,
     res = SimResult(batch.maneuver, int(seed),
                     {k: v[0] for k, v in batch.truth.items()},
                     {k: v[0] for k, v in batch.sensors.items()},
-                    {k: v[0] for k, v in batch.extra.items()}, [], batch.wall_time)
+                    {k: v[0] for k, v in batch.extra.items()}, [], batch.wall_time,
+                    batch.cpu_time)
     if frames:
         res.frames = encode_frames(res.truth["t"], res.sensors, res.extra, dbc)
     return res

@@ -122,36 +122,38 @@ class MagicFormula:
 
     def bind(self, slip: np.ndarray, b: np.ndarray, d: np.ndarray, e: np.ndarray,
              out: np.ndarray):
-        """A no-argument function computing :meth:`evaluate` on these fixed buffers (n, 8).
+        """A no-argument function writing [F_x, F_y] (n, 8) N into ``out`` for the slip in
+        ``slip`` (n, 8) and the coefficients ``b``, ``d``, ``e`` (n, 8), all fixed buffers.
 
-        Same operations as :meth:`evaluate`, with every array and ufunc bound once: at N = 1 the
-        plant is dominated by Python call overhead, not arithmetic."""
+        The two arctangents of each stage run in one call over (n, 16), and the cosine of the
+        weight is the sine of its angle plus pi/2, so the curve and the weight share one sine."""
         n = slip.shape[0]
-        bs, t, g = np.zeros((n, 8)), np.zeros((n, 8)), np.zeros((n, 8))
-        c, rb1, rb2, rc = self.c, self.rb1, self.rb2, self.rc
-        mul, sub, atan, sin, cos = np.multiply, np.subtract, np.arctan, np.sin, np.cos
+        w, x = np.zeros((n, 16)), np.zeros((n, 16))
+        w1, w2, x1, x2, t = w[:, :8], w[:, 8:], x[:, :8], x[:, 8:], np.zeros((n, 8))
+        g = np.zeros((n, 8))
+        rb1, rb2 = self.rb1, self.rb2
+        scale = np.concatenate([self.c, self.rc])
+        phase = np.concatenate([np.zeros(8), np.full(8, np.pi / 2)])
+        mul, sub, add, atan, sin, cos = np.multiply, np.subtract, np.add, np.arctan, np.sin, np.cos
         take, swap = slip.take, SWAP
 
         def run() -> None:
-            mul(b, slip, out=bs)
-            atan(bs, out=t)
-            sub(bs, t, out=t)
+            mul(b, slip, out=w1)                 # B s
+            mul(rb2, slip, out=w2)               # r_B2 s
+            atan(w, out=x)
+            sub(w1, x1, out=t)
             mul(e, t, out=t)
-            sub(bs, t, out=t)
-            atan(t, out=t)
-            mul(c, t, out=t)
-            sin(t, out=t)
-            mul(d, t, out=out)
-            mul(rb2, slip, out=t)
-            atan(t, out=t)
-            cos(t, out=t)
-            mul(rb1, t, out=t)
+            sub(w1, t, out=x1)                   # B s - E (B s - atan(B s))
+            cos(x2, out=t)
+            mul(rb1, t, out=t)                   # B_xa, B_yk
             take(swap, axis=1, out=g)
-            mul(t, g, out=g)
-            atan(g, out=g)
-            mul(rc, g, out=g)
-            cos(g, out=g)
-            mul(out, g, out=out)
+            mul(t, g, out=x2)                    # B_xa alpha, B_yk kappa
+            atan(x, out=x)
+            mul(x, scale, out=x)
+            add(x, phase, out=x)
+            sin(x, out=x)                        # sin(C atan(..)), cos(r_C atan(..))
+            mul(d, x1, out=out)                  # pure slip F0, eq. 4.E9 / 4.E19
+            mul(out, x2, out=out)                # times G, eq. 4.E50 / 4.E58
 
         return run
 

@@ -30,10 +30,12 @@ lag and an elasto-plastic (stick-slip) pad friction of capacity brake_gain * p.
 
 Speed: the right-hand side is linear in a feature vector (the state plus a few nonlinear terms),
 so one batched matmul with a constant matrix assembles it.  Quantities that move slowly within one
-1 ms step are held over the four RK4 stages and refreshed in :meth:`Plant.prepare`: the road
+1 ms step are held over the four RK4 stages and refreshed by ``Plant.prepare``: the road
 (grade, bank, mu at each wheel), the steering angles, the F_z-dependent tire coefficients (F_z
-moves through the 20 ms load lag), the brake capacity, the motor limit and the low-speed damping
-fade.  The mechanical states (velocities, roll, wheel speeds, slips, torques) are pure RK4.
+moves through the 20 ms load lag), the brake capacity, the motor limit, the low-speed damping
+fade, the wheel-centre speed |u| in the slip relaxation, the drag C_x v_x |v_x| and the rolling
+resistance (both change by well under 0.1 % in 1 ms).  The mechanical states (velocities, roll,
+wheel speeds, slips, torques, brake stiction) are otherwise integrated by plain RK4.
 """
 
 from __future__ import annotations
@@ -64,7 +66,8 @@ F8 = slice(49, 57)         # tire forces [F_x (4), F_y (4)] in the wheel frames
 FXW = slice(49, 53)
 TB = slice(57, 61)         # brake friction torque, positive opposing forward rotation
 RR = slice(61, 65)         # rolling-resistance moment
-NF = 65
+CSLIP = slice(65, 73)      # |u| / sigma * slip, the decay term of the slip relaxation
+NF = 73
 
 PER_VEHICLE = ("mass", "yaw_inertia", "roll_inertia", "roll_stiffness", "roll_damping",
                "drag_coefficient", "mu_scale")
@@ -91,7 +94,7 @@ def steering_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float) -
 def wheel_matrices(delta: np.ndarray, vehicle: VehicleParams) -> tuple[np.ndarray, np.ndarray]:
     """Kinematic and force matrices for road-wheel angles ``delta`` (..., 4).
 
-    Returns (kin (..., 3, 16), force (..., 8, 3)): [v_x, v_y, r] @ kin = [-u (4), -v (4), u, u]
+    Returns (kin (..., 3, 12), force (..., 8, 3)): [v_x, v_y, r] @ kin = [-u (4), -v (4), u (4)]
     (the omega part of the slip velocity R omega - u is added by the plant), and
     [F_x (4), F_y (4)] @ force = [sum F_xb, sum F_yb, M_z].
     """
@@ -102,7 +105,6 @@ def wheel_matrices(delta: np.ndarray, vehicle: VehicleParams) -> tuple[np.ndarra
     kin = np.concatenate([
         np.stack([-cd, -sd, -mu_r], axis=-2),
         np.stack([sd, -cd, -mv_r], axis=-2),
-        np.stack([cd, sd, mu_r], axis=-2),
         np.stack([cd, sd, mu_r], axis=-2)], axis=-1)
     force = np.concatenate([
         np.stack([cd, sd, mu_r], axis=-1),
@@ -150,12 +152,12 @@ class Plant:
         self.dy = np.zeros((n, NS))
         self._feat3 = self.feat[:, None, :]
         self._dy3 = self.dy[:, None, :]
-        self._kin = np.zeros((NS, 16))
+        self._kin = np.zeros((NS, 8))               # state -> slip velocity [R omega - u, -v]
         self._kin[OMEGA, 0:4] = np.eye(4) * self.radius
+        self.u = np.zeros((n, 4))                   # wheel-centre speed in the wheel frame, m/s
         self._force = np.zeros((8, 3))
-        self._q = np.zeros((n, 16))        # [R omega - u, -v, u, u]
-        self._au8 = np.zeros((n, 8))
-        self._t8 = np.zeros((n, 8))
+        self.sv = np.zeros((n, 8))         # slip velocities [R omega - u, -v], m/s
+        self._c8 = np.zeros((n, 8))        # |u| / sigma, 1/s
         self._seff = np.zeros((n, 8))
         self._work = np.zeros((3, n, 8))
         self._t4 = np.zeros((n, 4))
@@ -167,7 +169,6 @@ class Plant:
         self.fz = np.zeros((n, 4))
         self.mu = np.ones((n, 4))
         self.road = np.zeros((n, 6))       # grade, bank, mu x 4 at the wheels
-        self.delta = np.zeros((1, 4))
         self._b = np.zeros((n, 8))
         self._d = np.zeros((n, 8))
         self._e = np.zeros((n, 8))
@@ -180,7 +181,8 @@ class Plant:
         self._rr_omega = self.radius / p.tire.rolling_speed
         self._bank = np.zeros((n, 1))
         self.derivative = self._make_derivative()
-        self._prepare = self._make_prepare()
+        self.prepare = self._make_prepare()
+        self.project = self._make_project()
 
     # -- construction ------------------------------------------------------------------------------
     def _build_matrices(self) -> None:
@@ -226,6 +228,10 @@ class Plant:
             A[:, PCMD.start + i, pp] = 1.0 / p.brake_lag
             A[:, pp, pp] = -1.0 / p.brake_lag
             A[:, w, z] = 1.0
+            # slip relaxation, Pacejka 2006 eq. 7.9: dkappa'/dt = (R omega - u - |u| kappa')/sigma
+            A[:, w, 12 + i] = Rw / p.tire.relaxation_long
+            A[:, CSLIP.start + i, 12 + i] = -1.0
+            A[:, CSLIP.start + 4 + i, 16 + i] = -1.0
         self.A = A
         # wheel loads: static part times cos(grade) cos(bank), plus the dynamic part (state @ Fzm)
         L = v.wheelbase
@@ -245,38 +251,36 @@ class Plant:
         self.pitch_gain = ms * p.pitch_arm / p.pitch_stiffness     # rad per m/s^2, nose up
 
     # -- per step ----------------------------------------------------------------------------------
-    def prepare(self, road: np.ndarray, delta: np.ndarray, kin: np.ndarray, force: np.ndarray,
-                tcmd: np.ndarray, pcmd: np.ndarray) -> None:
-        """Refresh what is held over one step.  ``road`` (n, 6) [grade, bank, mu x 4] rad / -,
-        ``delta`` (4,) rad, ``kin``/``force`` from :func:`wheel_matrices` for ``delta``,
-        ``tcmd`` (n, 4) N m motor torque command, ``pcmd`` (n, 4) Pa brake pressure command."""
-        self._prepare(road, delta, kin, force, tcmd, pcmd)
-
     def _make_prepare(self):
-        """Bind :meth:`prepare`'s arrays and ufuncs once (see :meth:`_make_derivative`)."""
+        """``prepare(kin, force, tcmd, pcmd)``: refresh what is held over one step from
+        ``self.road`` (n, 6) [grade, bank, mu x 4] (rad, -; written by the caller), ``kin`` and
+        ``force`` of :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) N m motor
+        command, ``pcmd`` (n, 4) Pa brake command.  Arrays and ufuncs bound once."""
         f, y, n = self.feat, self.y, self.n
-        road_h, mu, fz, q = self.road, self.mu, self.fz, self._q
+        road_h, mu, fz, u = self.road, self.mu, self.fz, self.u
         grade, bank, mu_road = road_h[:, 0:1], road_h[:, 1:2], road_h[:, 2:6]
         c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
         sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
-        kin_h, force_h, mu_scale = self._kin[0:3], self._force, self.mu_scale
+        kin_sv, force_h, mu_scale = self._kin[0:3], self._force, self.mu_scale
+        a_relax, relax = self.A[:, 0:3, SLIP], np.zeros((3, 8))
         y3, fzm, t4_3, t4 = y[:, None, :], self.Fzm, self._t4[:, None, :], self._t4
         fz_static, bank_h = self.fz_static, self._bank
         coefficients = self.tire.bind_coefficients(fz, mu, self._b, self._d, self._e, self._k)
         damp_over_k, dampc, fade = np.zeros((n, 8)), self._dampc, np.zeros((n, 4))
         damp8, k8, inv_vlow = self._damp8, self._k, 1.0 / self.plant.tire.low_speed
-        au, y3v, kin_u = q[:, 8:12], y[:, 0:3], kin_h[:, 8:12]
-        rr, rr_gain = self._rr, self._rr_gain
+        c8, inv_sigma = self._c8, self._inv_sigma8
+        y_vel = y[:, 0:3]
+        vx, drag = y[:, VX:VX + 1], f[:, DRAG:DRAG + 1]
+        rr, rr_gain, w_rr = f[:, RR], self._rr_gain, self._rr_omega
         omega, pres, tcmd_h, pcmd_h = y[:, OMEGA], y[:, P], f[:, TCMD], f[:, PCMD]
         pm = self.plant
         tmax, pmax, lim, nlim = pm.motor_max_torque, pm.motor_max_power, t4.copy(), t4.copy()
         tcap, ntcap, gain = self._tcap, self._ntcap, self.vehicle.brake_gain
         mul, add, div, mm, copyto = np.multiply, np.add, np.divide, np.matmul, np.copyto
-        absolute, sin, cos, minimum, maximum, negative = (np.abs, np.sin, np.cos, np.minimum,
-                                                          np.maximum, np.negative)
+        absolute, sin, cos, minimum, maximum, negative, tanh = (
+            np.abs, np.sin, np.cos, np.minimum, np.maximum, np.negative, np.tanh)
 
-        def prepare(road, delta, kin, force, tcmd, pcmd) -> None:
-            copyto(road_h, road)
+        def prepare(kin, force, tcmd, pcmd) -> None:
             sin(grade, out=sing)
             cos(grade, out=c1)
             sin(bank, out=c2)
@@ -284,7 +288,9 @@ class Plant:
             cos(bank, out=c3)
             mul(c1, c3, out=c3)                   # cos(theta_r) cos(phi_r)
             copyto(bank_h, bank)
-            copyto(kin_h, kin)
+            copyto(kin_sv, kin[:, 0:8])
+            mul(kin[:, 0:8], inv_sigma, out=relax)
+            copyto(a_relax, relax)                # (R omega - u, -v) / sigma in the slip rows
             copyto(force_h, force)
             mul(mu_road, mu_scale, out=mu)
             mm(y3, fzm, out=t4_3)                 # load transfer
@@ -292,15 +298,22 @@ class Plant:
             add(fz, t4, out=fz)
             maximum(fz, 0.0, out=fz)
             coefficients()
-            mm(y3v, kin_u, out=au)                # wheel-centre speed u: low-speed fade
-            absolute(au, out=fade)
+            mm(y_vel, kin[:, 8:12], out=u)        # wheel-centre speed u
+            absolute(u, out=fade)
+            mul(fade, inv_sigma[0], out=c8[:, 0:4])
+            mul(fade, inv_sigma[4], out=c8[:, 4:8])   # |u| / sigma
             mul(fade, -inv_vlow, out=fade)
             add(fade, 1.0, out=fade)
-            maximum(fade, 0.0, out=fade)
+            maximum(fade, 0.0, out=fade)          # low-speed damping fade
             div(damp8, k8, out=damp_over_k)
             mul(damp_over_k[:, :4], fade, out=dampc[:, :4])
             mul(damp_over_k[:, 4:], fade, out=dampc[:, 4:])
-            mul(fz, rr_gain, out=rr)
+            absolute(vx, out=drag)
+            mul(drag, vx, out=drag)               # v_x |v_x| (erratum 5)
+            mul(omega, w_rr, out=t4)
+            tanh(t4, out=t4)
+            mul(t4, fz, out=rr)
+            mul(rr, rr_gain, out=rr)              # f_r R F_z tanh(R omega / v_rr)
             absolute(omega, out=lim)
             add(lim, 1e-3, out=lim)
             div(pmax, lim, out=lim)
@@ -314,39 +327,50 @@ class Plant:
 
         return prepare
 
-    def project(self) -> None:
-        """After a step: the stiction deflection stays within the brake capacity."""
-        zmax = self._tcap / self.plant.brake_stiffness
-        np.clip(self.y[:, Z], -zmax, zmax, out=self.y[:, Z])
+    def _make_project(self):
+        """After a step: the stiction deflection stays within the brake capacity |z| <= T/k."""
+        z, tcap, ntcap = self.y[:, Z], self._tcap, self._ntcap
+        inv_k = 1.0 / self.plant.brake_stiffness
+        zmax, zmin = np.zeros_like(tcap), np.zeros_like(tcap)
+        mul, minimum, maximum = np.multiply, np.minimum, np.maximum
+
+        def project() -> None:
+            mul(tcap, inv_k, out=zmax)
+            mul(ntcap, inv_k, out=zmin)
+            minimum(z, zmax, out=z)
+            maximum(z, zmin, out=z)
+
+        return project
 
     # -- per RK4 stage -----------------------------------------------------------------------------
     def _make_derivative(self):
-        """Bind :meth:`derivative`'s arrays, views and ufuncs once (closure locals are the
-        fastest lookups in CPython; at N = 1 the step is call-overhead bound)."""
-        f, ys, q, t8, dy = self.feat, self.ys, self._q, self._t8, self.dy
+        """``derivative()``: d(state)/dt (n, NS) into ``self.dy`` for the stage state in
+        ``self.ys``.  Arrays, views and ufuncs bound once (closure locals are the fastest
+        lookups in CPython; at N = 1 the step is bound by call overhead, not arithmetic)."""
+        f, ys, sv, dy = self.feat, self.ys, self.sv, self.dy
         kin, force, A, feat3, dy3 = self._kin, self._force, self.A, self._feat3, self._dy3
-        slip, sv, u2 = ys[:, SLIP], q[:, 0:8], q[:, 8:16]
-        seff, dampc, au, inv_sigma = self._seff, self._dampc, self._au8, self._inv_sigma8
+        slip = ys[:, SLIP]
+        seff, dampc, c8, cslip = self._seff, self._dampc, self._c8, f[:, CSLIP]
         f8, sums = f[:, F8], f[:, SFX:SFX + 3]
-        vx, r, vxy, phi = ys[:, VX:VX + 1], ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
-        drag, rv, sinroll = f[:, DRAG:DRAG + 1], f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
-        z, omega, tb, rr, t4 = ys[:, Z], ys[:, OMEGA], f[:, TB], f[:, RR], self._t4
+        r, vxy, phi = ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
+        rv, sinroll = f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
+        z, omega, tb, t4 = ys[:, Z], ys[:, OMEGA], f[:, TB], self._t4
         bank = self._bank
-        tcap, ntcap, rrc = self._tcap, self._ntcap, self._rr
-        k_b, c_b, w_rr = self.plant.brake_stiffness, self.plant.brake_damping, self._rr_omega
+        tcap, ntcap = self._tcap, self._ntcap
+        k_b, c_b = self.plant.brake_stiffness, self.plant.brake_damping
         tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
-        mul, add, sub, mm = np.multiply, np.add, np.subtract, np.matmul
-        absolute, sin, tanh, minimum, maximum = np.abs, np.sin, np.tanh, np.minimum, np.maximum
-        slip_dy = dy[:, SLIP]
+        mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
+        shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch
+        A2 = np.ascontiguousarray(A[0])
+        sin, minimum, maximum = np.sin, np.minimum, np.maximum
 
         def derivative() -> np.ndarray:
-            mm(ys, kin, out=q)                   # slip velocities [R omega - u, -v] and u
+            dot(ys, kin, out=sv)                 # slip velocities [R omega - u, -v]
             mul(sv, dampc, out=seff)
             add(seff, slip, out=seff)            # slip with low-speed contact damping
+            mul(c8, slip, out=cslip)             # |u| slip / sigma (relaxation decay)
             tire()                               # MF forces in the wheel frames
             mm(f8, force, out=sums)              # sum F_xb, sum F_yb, M_z
-            absolute(vx, out=drag)
-            mul(drag, vx, out=drag)              # v_x |v_x| (erratum 5)
             mul(r, vxy, out=rv)                  # r v_x, r v_y
             add(phi, bank, out=sinroll)
             sin(sinroll, out=sinroll)            # sin(phi + phi_r)
@@ -355,14 +379,10 @@ class Plant:
             add(tb, t4, out=tb)
             minimum(tb, tcap, out=tb)
             maximum(tb, ntcap, out=tb)           # elasto-plastic pad friction
-            mul(omega, w_rr, out=t4)
-            tanh(t4, out=t4)
-            mul(t4, rrc, out=rr)                 # rolling-resistance moment
-            mm(feat3, A, out=dy3)                # everything linear in the features
-            absolute(u2, out=au)                 # slip relaxation, Pacejka 2006 eq. 7.9
-            mul(au, slip, out=t8)
-            sub(sv, t8, out=t8)
-            mul(t8, inv_sigma, out=slip_dy)
+            if shared:                           # the whole right-hand side, linear in features
+                dot(f, A2, out=dy)
+            else:
+                mm(feat3, A, out=dy3)
             return dy
 
         return derivative

@@ -18,6 +18,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "demo",
     "run",
     "replay",
+    "sim",
 )
 """Module names under ``estimator.cli``, in the order ``--help`` lists them."""
 

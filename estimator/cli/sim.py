@@ -1,0 +1,65 @@
+"""``estimator sim --maneuver NAME``: run the plant simulator; frames to a bus and/or a log file.
+
+Frames go live on a python-can bus (``--interface``/``--channel``), paced to real time with
+``--realtime`` or as fast as possible, and/or to ``--log FILE`` in the format python-can picks by
+suffix (.log candump, .asc, .blf, ...).  ``--truth FILE`` writes the ground truth (.csv or .npz).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+log = logging.getLogger("estimator.sim")
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("sim", help="run the plant simulator (frames to a bus or a log)",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("--maneuver", required=True, metavar="NAME",
+                   help="manoeuvre name (sim/maneuvers/NAME.yaml) or path to a YAML file")
+    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--interface", metavar="I", help="python-can interface, e.g. socketcan, "
+                   "virtual, udp_multicast")
+    p.add_argument("--channel", metavar="C", help="python-can channel, e.g. vcan0")
+    p.add_argument("--realtime", action="store_true", help="pace frames to real time on the bus")
+    p.add_argument("--log", metavar="FILE", help="write the frames to a CAN log (by suffix)")
+    p.add_argument("--truth", metavar="FILE", help="write the ground truth (.csv or .npz)")
+    p.add_argument("--list", action="store_true", help="list the shipped manoeuvres and exit")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    import can
+
+    from sim.maneuver import list_maneuvers, load_maneuver
+    from sim.run import play, simulate
+    from sim.truth import write_truth
+
+    if args.list:
+        print("\n".join(list_maneuvers()))
+        return 0
+    if args.truth and not args.truth.endswith((".csv", ".npz")):
+        log.error("--truth must end in .csv or .npz: %s", args.truth)
+        return 2
+    man = load_maneuver(args.maneuver)
+    t0 = time.perf_counter()
+    result = simulate(man, seed=args.seed)
+    wall = time.perf_counter() - t0
+    print(f"{man.name}: {man.duration:g} s simulated, plant {result.wall_time:.2f} s "
+          f"({man.duration / result.wall_time:.1f}x real time), with frames {wall:.2f} s; "
+          f"{len(result.frames)} frames")
+    if args.truth:
+        write_truth(args.truth, result.truth)
+        print(f"truth: {args.truth}")
+    if args.log:
+        with can.Logger(args.log) as logger:
+            for msg in result.frames:
+                logger.on_message_received(msg)
+        print(f"log: {args.log}")
+    if args.interface or args.channel:
+        with can.Bus(interface=args.interface, channel=args.channel) as bus:
+            late = play(result.frames, bus, realtime=args.realtime)
+        print(f"sent {len(result.frames)} frames on {args.interface}:{args.channel}"
+              + (f", worst lateness {late * 1e3:.2f} ms" if args.realtime else ""))
+    return 0
