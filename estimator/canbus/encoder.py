@@ -117,10 +117,12 @@ class OutputEncoder:
         sat: dict[str, bool] = {}
         for name, arr, idx, scale, offset, lo, hi, invalid, group in self._estimates:
             v = arr.item(idx)
+            x = (v - offset) / scale        # raw units; inf for a huge finite v
             if math.isfinite(v):
-                r = round((v - offset) / scale)
-                if r < lo or r > hi:
-                    r = lo if r < lo else hi
+                if lo - 0.5 <= x <= hi + 0.5:
+                    r = min(max(round(x), lo), hi)
+                else:
+                    r = lo if x < lo else hi
                     sat[group] = True
                     self.clipped += 1
             else:
@@ -134,10 +136,10 @@ class OutputEncoder:
         for name, attr, scale, offset, hi, clip in self._status:
             v = getattr(status, attr)
             if clip:
-                r = round((v - offset) / scale) if math.isfinite(v) else hi
-                raw[name] = min(max(r, 0), hi)
+                x = (v - offset) / scale
+                raw[name] = min(max(round(x), 0), hi) if math.isfinite(x) else hi
             else:
-                raw[name] = int(v) % (hi + 1)
+                raw[name] = int(v) % (hi + 1) if math.isfinite(v) else hi
         mask = int(status.stale_inputs)
         for name, bit in self._stale:
             raw[name] = 1 if mask & bit else 0
