@@ -106,15 +106,30 @@ class Estimator:
         """(n, len(INPUTS)): steps at which each input (INPUTS order) was not finite."""
         self.resets = 0
         """Times the variant was reset because an output became non-finite."""
-        self._dep = np.zeros((len(out_names), len(in_names)), dtype=bool)
-        for j, out in enumerate(out_names):
-            for name in depends[out]:
-                self._dep[j, in_names.index(name)] = True
         self._finite_in = np.zeros(self.inputs.rows.shape, dtype=bool)
         self._stale = np.zeros((len(in_names), n), dtype=bool)
-        self._any_stale = np.zeros((len(out_names), n), dtype=bool)
         self._finite_out = np.zeros(self.outputs.rows.shape, dtype=bool)
-        self._finite_out_each = np.zeros((len(out_names), n), dtype=bool)
+        # per input: (fin rows, fresh row); per-wheel inputs reduce four rows
+        fresh = self.input_fresh.rows
+        self._fresh_of = [(self._finite_in[c:c + k], fresh[j], k)
+                          for j, (c, (_, k)) in enumerate(zip(self.inputs.starts, INPUTS,
+                                                              strict=True))]
+        # one 'any dependency stale' row per distinct dependency set, and per output:
+        # (finite rows of the output, its set's row, its valid row)
+        sets: dict[tuple[str, ...], int] = {}
+        for out in out_names:
+            sets.setdefault(tuple(sorted(depends[out])), len(sets))
+        self._set_masks = np.zeros((len(sets), len(in_names), 1), dtype=bool)
+        for names, k in sets.items():
+            for name in names:
+                self._set_masks[k, in_names.index(name), 0] = True
+        self._set_stale = np.zeros((len(sets), n), dtype=bool)
+        self._out_fin = np.zeros((len(out_names), n), dtype=bool)
+        self._valid_of = []
+        for j, (c, (name, k)) in enumerate(zip(self.outputs.starts, OUTPUTS, strict=True)):
+            set_row = self._set_stale[sets[tuple(sorted(depends[name]))]]
+            self._valid_of.append((self._finite_out[c:c + k], self._out_fin[j], k, set_row,
+                                   self.valid.rows[j]))
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
                                        self.outputs)
 
@@ -132,20 +147,44 @@ class Estimator:
         self._stale_count.fill(0)
 
     def step(self) -> None:
-        """Sanitise the inputs, run one step of the variant, set the validity flags."""
-        fin, fresh = self._finite_in, self.input_fresh.rows
-        np.isfinite(self.inputs.rows, out=fin)
-        np.copyto(self._clean.rows, self.inputs.rows, where=fin)
-        np.logical_and.reduceat(fin, self.inputs.starts, axis=0, out=fresh)
-        np.logical_not(fresh, out=self._stale)
-        np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
+        """Sanitise the inputs, run one step of the variant, set the validity flags.
+
+        Common path (every input and output finite): a handful of whole-block calls.  Only when
+        something is not finite are the per-input and per-output reductions done."""
+        fin, raw, clean = self._finite_in, self.inputs.rows, self._clean.rows
+        np.isfinite(raw, out=fin)
+        inputs_ok = bool(fin.all())
+        if inputs_ok:
+            np.copyto(clean, raw)
+            self.input_fresh.rows.fill(True)
+        else:
+            np.copyto(clean, raw, where=fin)
+            for rows, fresh, k in self._fresh_of:
+                if k == 1:
+                    np.copyto(fresh, rows[0])
+                else:
+                    np.logical_and.reduce(rows, axis=0, out=fresh)
+            np.logical_not(self.input_fresh.rows, out=self._stale)
+            np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
-        np.matmul(self._dep, self._stale, out=self._any_stale)
         np.isfinite(self.outputs.rows, out=self._finite_out)
-        np.logical_and.reduceat(self._finite_out, self.outputs.starts, axis=0,
-                                out=self._finite_out_each)
-        np.greater(self._finite_out_each, self._any_stale, out=self.valid.rows)  # fin & ~stale
-        if not self._finite_out.all():                     # rare path: may allocate
+        outputs_ok = bool(self._finite_out.all())
+        if inputs_ok and outputs_ok:
+            self.valid.rows.fill(True)
+            return
+        if inputs_ok:
+            self._set_stale.fill(False)
+        else:
+            for k in range(len(self._set_masks)):
+                np.logical_or.reduce(self._stale, axis=0, where=self._set_masks[k],
+                                     initial=False, out=self._set_stale[k])
+        for rows, out_fin, k, set_row, valid in self._valid_of:
+            if k == 1:
+                np.greater(rows[0], set_row, out=valid)            # finite and not stale
+            else:
+                np.logical_and.reduce(rows, axis=0, out=out_fin)
+                np.greater(out_fin, set_row, out=valid)
+        if not outputs_ok:                                 # rare path: may allocate
             bad = ~self._finite_out.all(axis=0)
             per_vehicle = getattr(self._variant, "reset_vehicles", None)
             if per_vehicle is not None:

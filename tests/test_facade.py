@@ -172,11 +172,9 @@ def test_reset_restarts_from_the_inputs():
     assert est.outputs.vx[0] == pytest.approx(10.0, abs=0.01)
 
 
-def test_steps_allocate_nothing_at_ten_thousand_vehicles():
+def _peak_over_100_steps(est: Estimator) -> int:
     import tracemalloc
 
-    est = Estimator(VEHICLE, CONFIG, 10_000)
-    _turning(est, np.random.default_rng(0))
     est.step()                                         # first step primes the observers
     tracemalloc.start()
     try:
@@ -187,4 +185,21 @@ def test_steps_allocate_nothing_at_ten_thousand_vehicles():
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert peak - before < 4096
+    return peak - before
+
+
+def test_steps_allocate_nothing_at_ten_thousand_vehicles():
+    est = Estimator(VEHICLE, CONFIG, 10_000)
+    _turning(est, np.random.default_rng(0))
+    assert _peak_over_100_steps(est) < 4096
+
+
+def test_steps_with_bad_inputs_allocate_nothing_either():
+    """The sanitising path (some inputs NaN or inf) is preallocated too."""
+    est = Estimator(VEHICLE, CONFIG, 10_000)
+    _turning(est, np.random.default_rng(0))
+    est.inputs.ax[::7] = np.nan
+    est.inputs.wheel_speed[::5, 2] = np.inf
+    assert _peak_over_100_steps(est) < 4096
+    assert est.resets == 0
+    assert not est.valid.vx[0] and est.valid.vx[1] and est.valid.roll[0]

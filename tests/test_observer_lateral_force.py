@@ -32,7 +32,7 @@ def _step(obs, fx, sigma, tan_a):
     return obs.fy[0].copy()
 
 
-slip = st.floats(-0.95, 1.0).filter(lambda s: abs(s) >= GAINS.sigma_min)
+slip = st.floats(-0.95, 1.0).filter(lambda s: abs(s) > GAINS.sigma_min)
 
 
 @settings(max_examples=80, deadline=None)
@@ -81,11 +81,20 @@ def test_full_braking_locked_wheel_is_finite_and_equals_dugoff():
     np.testing.assert_allclose(got, expected, rtol=1e-9)
 
 
+def test_locked_wheel_without_a_consistent_force_stays_bounded():
+    """sigma = -1 with F_x = 0 or driving (inconsistent): not trusted, the linear force with
+    the held factor, not f / (1 + sigma) -> infinity."""
+    obs = LateralForceObserver(P, GAINS, 1, DT)
+    for fx in (0.0, 300.0):
+        got = _step(obs, fx, -1.0, 0.05)
+        np.testing.assert_allclose(got, P.cornering_stiffness * 0.05 * obs.factor[:, 0])
+
+
 def test_inconsistent_or_tiny_slip_is_not_trusted():
     obs = LateralForceObserver(P, GAINS, 1, DT)
     got = _step(obs, -800.0, 0.05, 0.05)          # force and slip disagree in sign: held f
     np.testing.assert_allclose(obs.factor, 1.0)
-    np.testing.assert_allclose(got, P.cornering_stiffness * 0.05 / 1.05)
+    np.testing.assert_allclose(got, P.cornering_stiffness * 0.05)
     got = _step(obs, 400.0, GAINS.sigma_min / 2, 0.05)   # huge ratio at tiny slip: ignored
     assert np.all(obs.factor <= 1.0)
     assert math.isfinite(float(np.sum(got)))

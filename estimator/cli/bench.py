@@ -13,6 +13,7 @@ TARGETS: tuple[str, ...] = (
     "accuracy",
     "canbus",
     "sim",
+    "step",
 )
 
 

@@ -5,14 +5,17 @@ It divides by the slip: at free rolling it is 0/0 and with noisy slip unbounded 
 Rule used here.  The Dugoff factor f(lambda) of eq. (5) lies in (0, 1] and, by eq. (4),
     f = F_x (1 + sigma) / (C_sigma sigma).
 Per tire the observer keeps an estimate f_hat in (0, 1]:
-  * trusted slip, |sigma| >= sigma_min and F_x/(C_sigma sigma) > 0 (force and slip agree in
+  * trusted slip, |sigma| > sigma_min and F_x/(C_sigma sigma) > 0 (force and slip agree in
     sign): f_hat = min(F_x (1 + sigma) / (C_sigma sigma), 1) (eq. (4) inverted, bounded by eq. (5));
   * otherwise f_hat is held and relaxes towards 1 (the linear tire, which is what Dugoff gives
     at small slip when lambda >= 1) with time constant ``relax_time``.
-Then F_y = C_alpha tan(alpha) f_hat / (1 + sigma) (eq. (4)), which for a trusted slip below the
-bound equals eq. (12) exactly, and elsewhere is the linear lateral force scaled by the last
-trusted f.  1 + sigma is bounded below by ``_MIN_ONE_PLUS_SIGMA``; at a locked wheel
-(sigma = -1) the trusted branch gives F_y = C_alpha tan(alpha) F_x / (C_sigma sigma), finite.
+Then, trusted, F_y = C_alpha tan(alpha) f_hat / (1 + sigma) (eq. (4)), which below the bound
+is eq. (12) exactly and stays finite at a locked wheel (sigma = -1: F_y = C_alpha tan(alpha)
+F_x / (C_sigma sigma)); 1 + sigma is bounded below by ``_MIN_ONE_PLUS_SIGMA``.  Not trusted,
+F_y = C_alpha tan(alpha) f_hat, the linear lateral force scaled by the held factor: the
+1/(1 + sigma) of eq. (4) is dropped there, since either |sigma| <= sigma_min (a change of at
+most sigma_min) or force and slip disagree, and near a locked wheel 1/(1 + sigma) would be
+unbounded.  So |F_y| <= C_alpha |tan(alpha)| max(1, |F_x/(C_sigma sigma)|) always.
 """
 
 from __future__ import annotations
@@ -56,11 +59,10 @@ class LateralForceObserver:
         self.factor = np.ones((4, n))
         self.force = np.zeros((4, n))
         self.fy = self.force.T
-        self._ratio = np.zeros((4, n))     # F_x / (C_sigma sigma) where trusted
+        self._ratio = np.zeros((4, n))     # F_x / (C_sigma sigma)
+        self._weight = np.zeros((4, n))    # 1 where eq. (12) is trusted, else 0
         self._one_plus = np.ones((4, n))
         self._tmp = np.zeros((4, n))
-        self._trusted = np.zeros((4, n), dtype=bool)
-        self._positive = np.zeros((4, n), dtype=bool)
 
     def reset(self) -> None:
         self.factor.fill(1.0)
@@ -72,21 +74,35 @@ class LateralForceObserver:
         self.force[:, mask] = 0.0
 
     def step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray) -> None:
-        """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha``, each (4, n)."""
-        t, ratio, ok, pos = self._tmp, self._ratio, self._trusted, self._positive
+        """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha``, each (4, n).
+
+        Branch-free: the trust test is a 0/1 weight w from signs and the held/updated factor a
+        blend f = f_held + w (f_new - f_held), so the cost does not depend on the data."""
+        t, ratio, w, op = self._tmp, self._ratio, self._weight, self._one_plus
         np.abs(sigma, out=t)
-        np.greater_equal(t, self.gains.sigma_min, out=ok)
-        np.multiply(sigma, self._c_sigma, out=t)
-        np.divide(fx, t, out=ratio, where=ok)              # F_x / (C_sigma sigma)
-        np.greater(ratio, 0.0, out=pos)
-        np.logical_and(ok, pos, out=ok)
-        np.add(sigma, 1.0, out=self._one_plus)
-        np.maximum(self._one_plus, _MIN_ONE_PLUS_SIGMA, out=self._one_plus)
-        np.multiply(ratio, self._one_plus, out=t)          # f = F_x (1+sigma)/(C_sigma sigma)
+        np.subtract(t, self.gains.sigma_min, out=w)
+        np.sign(w, out=w)                                  # +1 where |sigma| > sigma_min
+        np.maximum(t, self.gains.sigma_min, out=t)
+        np.copysign(t, sigma, out=t)                       # sigma, kept away from 0
+        np.multiply(t, self._c_sigma, out=t)
+        np.divide(fx, t, out=ratio)                        # F_x / (C_sigma sigma)
+        np.sign(ratio, out=t)                              # +1 where force and slip agree
+        np.add(w, t, out=w)
+        np.subtract(w, 1.0, out=w)
+        np.maximum(w, 0.0, out=w)                          # w = 1: trusted, else 0
+        np.add(sigma, 1.0, out=op)
+        np.maximum(op, _MIN_ONE_PLUS_SIGMA, out=op)
+        np.multiply(ratio, op, out=t)                      # f = F_x (1+sigma)/(C_sigma sigma)
         np.minimum(t, 1.0, out=t)
-        np.multiply(self.factor, 1.0 - self._relax, out=self.factor)   # held: relax to 1
-        np.add(self.factor, self._relax, out=self.factor)
-        np.copyto(self.factor, t, where=ok)
-        np.divide(self.factor, self._one_plus, out=t)      # g = f / (1 + sigma)
+        f = self.factor
+        np.multiply(f, 1.0 - self._relax, out=f)           # held: relaxes to 1
+        np.add(f, self._relax, out=f)
+        np.subtract(t, f, out=t)
+        np.multiply(t, w, out=t)
+        np.add(f, t, out=f)                                # trusted: f = f_new
+        np.subtract(op, 1.0, out=t)                        # trusted: 1 + sigma, else 1
+        np.multiply(t, w, out=t)
+        np.add(t, 1.0, out=op)
+        np.divide(f, op, out=t)                            # g = f / (1 + sigma) or f_held
         np.multiply(tan_alpha, self._c_alpha, out=self.force)
         np.multiply(self.force, t, out=self.force)         # eq. (4): C_alpha tan(alpha) g

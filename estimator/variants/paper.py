@@ -2,6 +2,8 @@
 
 Per step (fixed dt):
   1. steering: front road-wheel angle = steering-wheel angle / ratio, rear 0 (model.slips);
+     cos(delta) as sqrt(1 - sin^2(delta)) (a road-wheel angle is below 90 deg; one
+     transcendental call instead of two);
   2. wheel forces F_x, eqs. (9)-(11), from wheel speeds and net torques (observers.wheel_force);
   3. slips from the current velocity estimate and the measured yaw rate (notes item 6);
   4. lateral forces F_y, eq. (12) with the small-slip rule (observers.lateral_force);
@@ -139,8 +141,10 @@ class Variant:
         if not self._primed:
             self._prime()
         steering_angles(i.steering_wheel_angle, self.vehicle.steering_ratio, self._delta_front)
-        np.cos(self._delta_front, out=self._cos_front)
         np.sin(self._delta_front, out=self._sin_front)
+        np.multiply(self._sin_front, self._sin_front, out=self._cos_front)
+        np.subtract(1.0, self._cos_front, out=self._cos_front)
+        np.sqrt(self._cos_front, out=self._cos_front)      # cos = sqrt(1 - sin^2), |delta| < 90 deg
         wheel.step(self._omega, self._motor, self._brake)
         wheel_velocities(v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
                          self._cos_d, self._sin_d, self._vwx, self._vwy, self._u, self._w4,
