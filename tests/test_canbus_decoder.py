@@ -151,6 +151,7 @@ def test_every_rejection_reason_with_real_frames(extra):
     _rejects(dec, fd(7, torque=math.nan, t=0.006), "nonfinite")
     _rejects(dec, fd(8, torque=math.inf, t=0.007), "nonfinite")
     _rejects(dec, fd(9, yaw=150.0, t=0.008), "range")
+    _rejects(dec, fd(10, torque=3.0e38, t=0.0085), "range")     # a finite float out of range
     # a page this DBC does not know (a newer ECU's page 5), checksum correct: cantools fails
     page5 = frame(xdb, "MUXED_ACCEL", {"AccelG": 0.1, "Temp": 0}, page=0)
     page5.data[1] = (page5.data[1] & 0xF0) | 5
@@ -345,3 +346,20 @@ def test_a_signal_without_dbc_range_is_not_range_checked(tmp_path):
     dec.feed(frame(load_dbc(legacy), "LEGACY", {"Speed": 600.0}, algorithm="none"))
     dec.publish(0.0)
     assert dec.stats.accepted == 1 and inputs.wheel_speed[0, 3] == pytest.approx(600 / 3.6 / R_EFF)
+
+
+def test_a_finite_value_that_overflows_in_si_is_nonfinite(tmp_path):
+    dbc = tmp_path / "double.dbc"
+    dbc.write_text('VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: A\n\nBO_ 1281 BRK_DOUBLE: 8 A\n'
+                   ' SG_ Pressure : 0|64@1- (1,0) [0|0] "bar" Vector__XXX\n\n'
+                   'SIG_VALTYPE_ 1281 Pressure : 2;\n')
+    d = {"inputs": read_yaml(SERVICE_YAML).raw("inputs")}
+    d["inputs"]["dbc"] = [{"path": str(VEHICLE_DBC)}, {"path": str(dbc)}]
+    d["inputs"]["signals"]["brake_pressure_rr"] = {"message": "BRK_DOUBLE", "signal": "Pressure",
+                                                   "unit": "bar", "timeout": 0.1}
+    mapping = load_input_mapping(read_yaml(write_config(tmp_path, d)).section("inputs"), R_EFF)
+    dec = InputDecoder(mapping, estimator().inputs)
+    db = load_dbc(dbc)
+    dec.feed(frame(db, "BRK_DOUBLE", {"Pressure": 2.5}, algorithm="none"))
+    _rejects(dec, frame(db, "BRK_DOUBLE", {"Pressure": 1e305}, algorithm="none"), "nonfinite")
+    assert dec.stats.accepted == 1

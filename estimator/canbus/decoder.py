@@ -63,7 +63,8 @@ class _Handler:
     """Precomputed per-ID work: the DBC message, its checks and the input slots it fills."""
 
     __slots__ = ("message", "length", "frame_id", "checksum_fn", "checksum_byte", "counter",
-                 "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots")
+                 "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots",
+                 "si")
 
     def __init__(self, spec, slots) -> None:
         self.message = spec.dbc
@@ -79,6 +80,7 @@ class _Handler:
         self.last_time = -math.inf
         # (input slot index, signal name, gain, offset, lo, hi)
         self.slots = slots
+        self.si = [0.0] * len(slots)        # SI values of the frame being checked
 
 
 class InputDecoder:
@@ -169,16 +171,18 @@ class InputDecoder:
                     h.last_counter = cur    # a jump: the new value is the next reference
                 return "counter"            # (a repeat keeps the old one)
             h.last_counter = cur
-        for _, name, _, _, lo, hi in h.slots:
+        si = h.si
+        for k, (_, name, gain, offset, lo, hi) in enumerate(h.slots):
             v = values[name]
-            if not math.isfinite(v):
+            si[k] = x = gain * v + offset     # inf when a huge float signal overflows
+            if not (math.isfinite(v) and math.isfinite(x)):
                 return "nonfinite"
             if v < lo or v > hi:
                 return "range"
         value, time = self._value, self._time
-        for i, name, gain, offset, _, _ in h.slots:
-            value[i] = gain * values[name] + offset
-            time[i] = t
+        for k, slot in enumerate(h.slots):
+            value[slot[0]] = si[k]
+            time[slot[0]] = t
         return None
 
     def publish(self, now: float) -> None:
