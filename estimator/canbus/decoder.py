@@ -9,7 +9,7 @@ reason, on the first failure:
 ``decode``    cantools could not decode it, its timestamp is not finite, or anything else
               went wrong with the frame object;
 ``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
-``nonfinite`` a mapped signal decodes to NaN or inf (float signals);
+``nonfinite`` a mapped signal decodes to NaN or inf (float signals), or its SI value overflows;
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
 
 A rejected frame changes no input: the previous good values stay and age out by their timeout.
