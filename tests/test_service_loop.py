@@ -221,6 +221,8 @@ def test_live_loop_survives_send_and_receive_failures_and_recovers():
     runner = threading.Thread(target=svc.run)
     runner.start()
     try:
+        while not svc.link.up:
+            time.sleep(0.005)
         t0 = time.monotonic()
         timeline = []
         for f in frames:

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import gc
 import logging
+import math
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -215,6 +216,9 @@ class Service:
     def play(self, msg: can.Message) -> None:
         """Run every cycle due before ``msg.timestamp``, then feed ``msg`` (frame time)."""
         t = msg.timestamp
+        if not math.isfinite(t):
+            self.feed(msg)              # the decoder rejects it; it is no clock tick
+            return
         if self._t_first is None:
             self._t_first = t
         period, t_first = self.period, self._t_first

@@ -1,0 +1,177 @@
+"""Fuzzing the service with hostile traffic: nothing escapes the loop and the counters add up;
+after start-up the loop keeps no new numpy arrays and the collector is frozen and off."""
+
+import gc
+import math
+import sys
+import threading
+import time
+import tracemalloc
+from functools import lru_cache
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from estimator.config import load_service_config
+from estimator.service.loop import Service
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_service_loop import weave  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+MAPPED = sorted(m.frame_id for m in cantools.database.load_file(
+    str(ROOT / "dbc" / "vehicle.dbc")).messages)
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+
+
+@lru_cache(maxsize=1)
+def config():
+    return load_service_config()
+
+
+def _frame(draw_id, extended, fd, data, t):
+    return can.Message(timestamp=t, arbitration_id=draw_id, is_extended_id=extended,
+                       is_fd=fd, data=data, check=False)
+
+
+@st.composite
+def hostile(draw):
+    """A stream mixing the simulator's real frames, mutated copies and random frames."""
+    real = weave().frames[:600]
+    out = []
+    t = 0.0
+    for _ in range(draw(st.integers(20, 120))):
+        kind = draw(st.sampled_from(("real", "mutated", "random", "burst")))
+        t += draw(st.sampled_from((0.0, 0.0001, 0.003, 0.011, 0.06)))
+        if kind == "real":
+            f = draw(st.sampled_from(real))
+            out.append(_frame(f.arbitration_id, False, False, bytes(f.data), t))
+        elif kind == "mutated":
+            f = draw(st.sampled_from(real))
+            data = bytearray(f.data)
+            how = draw(st.sampled_from(("flip", "shorten", "lengthen", "nan_ts", "other_id")))
+            fid, ts = f.arbitration_id, t
+            if how == "flip":
+                data[draw(st.integers(0, len(data) - 1))] ^= draw(st.integers(1, 255))
+            elif how == "shorten":
+                data = data[:draw(st.integers(0, len(data) - 1))]
+            elif how == "lengthen":
+                data += bytes(draw(st.integers(1, 8)))
+            elif how == "nan_ts":
+                ts = draw(st.sampled_from((math.nan, math.inf, -math.inf)))
+            else:
+                fid = draw(st.sampled_from(MAPPED))
+            out.append(_frame(fid, False, False, bytes(data), ts))
+        else:
+            n = 1 if kind == "random" else draw(st.integers(2, 30))
+            for _ in range(n):
+                extended = draw(st.booleans())
+                fid = draw(st.sampled_from(MAPPED)) if draw(st.booleans()) else draw(
+                    st.integers(0, 0x1FFFFFFF if extended else 0x7FF))
+                fd = draw(st.booleans())
+                size = draw(st.sampled_from(FD_LENGTHS if fd else range(9)))
+                out.append(_frame(fid, extended, fd, draw(st.binary(min_size=size,
+                                                                    max_size=size)), t))
+    return out
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(hostile())
+def test_no_exception_escapes_and_the_counters_add_up(frames):
+    svc = Service(config(), None)
+    svc.play_all(frames)
+    s = svc.dec.stats
+    assert s.frames == len(frames)
+    assert s.frames == s.unmapped + s.accepted + s.rejected
+    assert svc.step_errors == 0 and svc.encode_errors == 0
+    finite = [f.timestamp for f in frames if math.isfinite(f.timestamp)]
+    if finite:
+        span = max(finite) - finite[0]
+        assert abs(svc.cycles - span * config().rate_hz) <= 2 + svc.gaps * 5.0 * 100
+    for name in ("vx", "vy", "roll", "yaw_rate"):
+        value = float(getattr(svc.est.outputs, name)[0])
+        assert math.isfinite(value) or not bool(getattr(svc.est.valid, name)[0])
+
+
+def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus():
+    channel = "fuzz-flood"
+    stop = threading.Event()
+    svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
+    sender = can.Bus(interface="virtual", channel=channel)
+    runner = threading.Thread(target=svc.run)
+    runner.start()
+    rng = np.random.default_rng(1)
+    mapped_sent = 0
+    try:
+        while not svc.link.up:                     # frames before the bus opens are not seen
+            time.sleep(0.005)
+        for _ in range(3000):
+            size = int(rng.integers(0, 9))
+            fid = int(rng.choice(MAPPED)) if rng.random() < 0.5 else int(rng.integers(0, 0x800))
+            sender.send(can.Message(arbitration_id=fid, is_extended_id=False,
+                                    data=rng.bytes(size)))
+            mapped_sent += fid in MAPPED
+        deadline = time.monotonic() + 5.0
+        while svc.dec.stats.frames < mapped_sent and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert runner.is_alive()
+    finally:
+        stop.set()
+        runner.join(2.0)
+        sender.shutdown()
+    s = svc.dec.stats
+    # the software filter of the virtual bus dropped the unmapped IDs before the decoder
+    assert s.frames == mapped_sent and s.unmapped == 0
+    assert s.frames == s.accepted + s.rejected
+    assert s.rejected > 0 and svc.cycles > 0
+
+
+def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
+    frames = weave().frames
+    channel = "fuzz-alloc"
+    stop = threading.Event()
+    svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
+    player = can.Bus(interface="virtual", channel=channel)
+    seen = {}
+
+    def probe(now):
+        if svc.cycles == 50:
+            seen["enabled"] = gc.isenabled()
+            seen["frozen"] = gc.get_freeze_count()
+            tracemalloc.start()
+            seen["before"] = tracemalloc.take_snapshot()
+        elif svc.cycles == 150:
+            seen["after"] = tracemalloc.take_snapshot()
+            tracemalloc.stop()
+
+    svc.on_cycle.append(probe)
+    was_enabled = gc.isenabled()
+    runner = threading.Thread(target=svc.run)
+    runner.start()
+    try:
+        while not svc.link.up:
+            time.sleep(0.005)
+        t0 = time.monotonic()
+        for f in frames:
+            if f.timestamp > 3.0:
+                break
+            delay = t0 + f.timestamp - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            player.send(f)
+    finally:
+        stop.set()
+        runner.join(2.0)
+        player.shutdown()
+        if tracemalloc.is_tracing():
+            tracemalloc.stop()
+    assert seen["enabled"] is False and seen["frozen"] > 1000
+    assert gc.isenabled() == was_enabled          # restored on exit
+    domain = tracemalloc.DomainFilter(True, np.lib.tracemalloc_domain)
+    grown = [s for s in seen["after"].filter_traces([domain]).compare_to(
+        seen["before"].filter_traces([domain]), "traceback") if s.count_diff > 0]
+    assert grown == [], grown[:3]
