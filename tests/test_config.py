@@ -160,13 +160,42 @@ def run_cli(*args):
                           capture_output=True, text=True, timeout=120, cwd=ROOT)
 
 
-def test_check_config_exits_2_with_file_key_problem(tmp_path):
+def _garbage_dbc(d, tmp_path):
+    (tmp_path / "garbage.dbc").write_text("BO_ this is not a DBC\n")
+    d["inputs"]["dbc"].append({"path": str(tmp_path / "garbage.dbc")})
+
+
+def _legacy_dbc(d, tmp_path):
+    (tmp_path / "legacy.dbc").write_text(OVERLAPPING_DBC)
+    d["inputs"]["dbc"].append({"path": str(tmp_path / "legacy.dbc"), "strict": True})
+
+
+CLI_CASES = {
+    "missing key": (lambda d, tmp: d["inputs"]["signals"].pop("ay"),
+                    "{cfg}: inputs.signals.ay: required key is missing"),
+    "unknown signal": (lambda d, tmp: d["inputs"]["signals"]["ax"].update(signal="AccelQ"),
+                       "{cfg}: inputs.signals.ax.signal: no signal 'AccelQ' in message IMU_ACCEL"),
+    "unknown message": (lambda d, tmp: d["inputs"]["signals"]["ax"].update(message="IMU"),
+                        "{cfg}: inputs.signals.ax.message: no message 'IMU' in"),
+    "unit": (lambda d, tmp: d["inputs"]["signals"]["ax"].update(unit="deg"),
+             "{cfg}: inputs.signals.ax.unit: unit 'deg' (angle) does not convert to acceleration"),
+    "dbc does not load": (_garbage_dbc, "{tmp}/garbage.dbc: inputs.dbc[1].path: does not load"),
+    "strict dbc": (_legacy_dbc, "{tmp}/legacy.dbc: inputs.dbc[1].path: does not load in cantools"),
+}
+
+
+@pytest.mark.parametrize("case", list(CLI_CASES))
+def test_check_config_exits_2_with_file_key_problem(tmp_path, case):
+    change, expect = CLI_CASES[case]
     d = service_dict()
-    d["inputs"]["signals"]["ax"]["unit"] = "deg"
+    change(d, tmp_path)
     path = write_config(tmp_path, d)
     r = run_cli(str(path))
     assert r.returncode == 2 and r.stdout == ""
-    assert f"{path}: inputs.signals.ax.unit: unit 'deg' (angle) does not convert" in r.stderr
+    assert expect.format(cfg=path, tmp=tmp_path) in r.stderr, r.stderr
+    assert r.stderr.startswith("ERROR ") and "Traceback" not in r.stderr
+    if case == "strict dbc":
+        assert "it loads with strict: false" in r.stderr
 
 
 def test_check_config_prints_the_mapping():
