@@ -218,9 +218,13 @@ def test_check_config_warns_where_the_unit_differs_from_the_dbc(tmp_path):
 
     d = service_dict()
     d["inputs"]["signals"]["wheel_speed_fl"]["unit"] = "rad/s"      # the DBC says rpm
+    d["inputs"]["signals"]["ax"]["timeout"] = 0.012                # 1.2 cycles of 10 ms
     cfg = load_service_config(write_config(tmp_path, d))
     text = describe(cfg)
-    assert "warnings:\n  wheel_speed_fl: the config says unit 'rad/s', the DBC writes 'rpm'" in text
+    assert "warnings:\n" in text
+    assert "  wheel_speed_fl: the config says unit 'rad/s', the DBC writes 'rpm'" in text
+    assert "  ax: timeout 12 ms is not 2-10 cycles of IMU_ACCEL (10 ms)" in text
+    assert text.count("\n  ") - text.split("warnings:")[0].count("\n  ") == 2   # only those
 
 
 def test_fd_outputs_with_an_fd_bus(tmp_path):

@@ -52,6 +52,10 @@ def describe(cfg: ServiceConfig) -> str:
         lines.append(f"  {name:21s} <- {s.message}.{s.signal} [{s.unit}] {rng}  "
                      f"-> {SI[s.kind.quantity]} = {s.gain:.6g}*x + {s.offset:g}, "
                      f"timeout {s.timeout * 1e3:g} ms  ({_frame(spec)})")
+        cycle = (spec.dbc.cycle_time or 0) * 1e-3      # s, the DBC's GenMsgCycleTime
+        if cycle > 0 and not 2 * cycle <= s.timeout <= 10 * cycle:
+            warnings.append(f"  {name}: timeout {s.timeout * 1e3:g} ms is not 2-10 cycles of "
+                            f"{s.message} ({cycle * 1e3:g} ms); 3-5 cycles is usual")
         if s.dbc_unit and s.dbc_unit != s.unit:
             warnings.append(f"  {name}: the config says unit {s.unit!r}, the DBC writes "
                             f"{s.dbc_unit!r} for {s.signal}")
