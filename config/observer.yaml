@@ -89,7 +89,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       l_y: 0.1
       rho_y: 0.02
       eta_y: 0.1
-      l_r: 10.0
+      l_r: 100.0    # r_hat follows the gyro (M_z_hat is poor in saturation)
       rho_r: 0.02
       eta_r: 0.02
     road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
@@ -101,5 +101,6 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     gate_speed: 0.5  # m/s, residual gate
     gate_ratio: 0.05 # -
   road:              # additions 0 and 3
-    k_bank: 0.5      # 1/s, bank by integral action on u_y
+    k_bank: 4.0      # 1/s, bank by integral action on u_y
     mu_max: 1.0      # -, friction bound |F| <= mu_max F_z on eq. (12)'s lateral forces
+    rest_time: 0.5   # s, road angles relax to their static values at standstill (addition 4)

@@ -14,6 +14,8 @@ Process (explicit Euler of step dt; forces and road angles are random walks):
     dr/dt   = M_z(F_x, F_y, delta)/J_z                             eqs. (1)-(2)
     domega_i/dt = (T_i - R_eff*F_xi)/J_R                           eq. (7)
     dphi/dt = phi_dot; dphi_dot/dt = (-C_roll*phi_dot - K_roll*phi + m_s*h_roll*a_y)/J_x  eq. (13)
+Standstill (all |omega| < OMEGA_STOP, |v_x| < V_STOP, |a_x| < A_STOP): v_x = v_y = 0 is
+measured (zero-velocity update).
 A braked wheel turning slower than OMEGA_BRAKE is locked: the static brake torque is unknown, so
 its eq. (7) neither predicts nor corrects (its omega state is set to the sensor's).
 Measurements (processed one scalar at a time; with diagonal R this equals the joint update, and
@@ -60,6 +62,14 @@ FX = 7         # F_x1..4 at 7..10
 FYF, FYR = 11, 12
 GRADE, BANK, PHI, PHID = 13, 14, 15, 16
 K = 17
+OMEGA_STOP = 1.0
+"""All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""
+V_STOP = 1.0
+"""... and |v_x| estimated below this, m/s (four locked wheels at speed are a slide) ..."""
+A_STOP = 2.0
+"""... and |a_x| below this, m/s^2 (a locked slide decelerates at mu g): the car is at rest."""
+STAND_STD = 0.02
+"""m/s, std of the zero-velocity measurement at standstill."""
 MAX_ROAD = 0.35
 """Bound of the grade and bank states, rad (20 deg; roads are steeper nowhere)."""
 
@@ -153,6 +163,7 @@ class Variant:
         self.b = np.zeros(n)
         self.ok = np.zeros(n, dtype=bool)
         self.use = np.zeros(n, dtype=bool)
+        self.stand = np.zeros(n, dtype=bool)
         self.locked = np.zeros((n, 4), dtype=bool)
         self.unlocked = np.zeros((n, 4), dtype=bool)
         self.fz = np.zeros((n, 4))
@@ -317,6 +328,21 @@ class Variant:
             np.subtract(inp.wheel_speed[:, i], x[:, W + i], out=e)
             np.logical_not(self.locked[:, i], out=self.use)
             self._scalar_update(e, var, False, unit=W + i, use=self.use)
+        # standstill (zero-velocity update): all wheels stopped -> v_x = v_y = 0 measured
+        np.abs(inp.wheel_speed, out=self.w4)
+        np.max(self.w4, axis=1, out=self.a)
+        np.less(self.a, OMEGA_STOP, out=self.stand)
+        np.abs(vx, out=self.a)                       # four locked wheels at speed: a slide
+        np.less(self.a, V_STOP, out=self.ok)
+        np.logical_and(self.stand, self.ok, out=self.stand)
+        np.abs(inp.ax, out=self.a)
+        np.less(self.a, A_STOP, out=self.ok)
+        np.logical_and(self.stand, self.ok, out=self.stand)
+        var[...] = STAND_STD ** 2
+        np.negative(vx, out=e)
+        self._scalar_update(e, var, False, unit=VX, use=self.stand)
+        np.negative(vy, out=e)
+        self._scalar_update(e, var, False, unit=VY, use=self.stand)
         var[...] = g.r_yaw ** 2
         np.subtract(inp.yaw_rate, r, out=e)
         self._scalar_update(e, var, False, unit=R)

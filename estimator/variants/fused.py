@@ -33,6 +33,10 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    off zero, i.e. F_y_hat and v_y are biased.  With
        g*sin(phi_r_hat) += -dt*k_bank*u_y,    v_y += -dt*g*sin(phi_r_hat)
    the steady state has u_y = 0 and the bank in its own state.
+4. Standstill (all |omega| < OMEGA_STOP and |a_x| < A_STOP, and |v_x| < V_STOP or so for
+   T_STOP): v_x = v_y = 0 (zero-velocity update; eq. (12)'s slips are 0/0 there and the velocity
+   loop has nothing to observe), and the road angles relax with ``rest_time`` to their static
+   values sin(theta_r) = a_x/g, sin(phi_r) = a_y/g - sin(phi_hat) (specific force at rest).
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -55,6 +59,21 @@ from estimator.params import VehicleParams
 from estimator.variants import paper
 from estimator.yamlfile import Section
 
+OMEGA_STOP = 1.0
+"""All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""
+V_STOP = 1.0
+"""... and |v_x| estimated below this, m/s (four locked wheels at speed are a slide) ..."""
+A_STOP = 2.0
+"""... and |a_x| (low-passed over AX_TIME) below this, m/s^2 (a locked slide decelerates at
+mu g; slopes up to 11 deg) ..."""
+AX_TIME = 0.3
+"""s, low-pass of a_x for the standstill test (the body pitches after stopping)."""
+T_STOP = 1.0
+"""... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
+GATE_GROWTH = 2.0
+"""m/s per s without a usable wheel: the residual gate widens so that an estimate that left the
+wheels (a misjudged slide, a long spin) is caught again instead of being locked out forever."""
+
 
 @dataclass(frozen=True)
 class Gains:
@@ -65,6 +84,7 @@ class Gains:
     util_max: float        # -, friction use above which a wheel is not used
     mu_ref: float          # -, friction coefficient for the friction use
     mu_max: float          # -, friction coefficient of the bound on eq. (12)
+    rest_time: float       # s, relaxation of the road angles to their static values at rest
     gate_speed: float      # m/s, residual gate of a wheel
     gate_ratio: float      # -, residual gate relative to |v_x|
 
@@ -86,6 +106,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     road = section.section("road")
     k_bank = road.positive("k_bank", unit="1/s")
     mu_max = road.number("mu_max", lo=0.1, hi=2.0)
+    rest_time = road.number("rest_time", lo=dt, hi=100.0, unit="s")
     road.done()
     section.done()
     for p in (p1, p2):                           # Euler: |1 + p dt| < 1
@@ -98,7 +119,8 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
         raise road.error("k_bank", f"k_bank*(l_y + rho_y/eta_y)*dt = {k_bank * k_y * dt:.3g} "
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
-                 mu_ref=mu_ref, mu_max=mu_max, gate_speed=gate_speed, gate_ratio=gate_ratio)
+                 mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time, gate_speed=gate_speed,
+                 gate_ratio=gate_ratio)
 
 
 class Variant:
@@ -142,7 +164,15 @@ class Variant:
         """Mean slip-corrected wheel-speed residual of the used wheels, m/s (0 if none)."""
         self.used = np.zeros(n)
         """Number of wheels used as v_x measurement at the last step."""
+        self.unused = np.zeros(n)
+        """GATE_GROWTH times the time since a wheel was last usable, m/s."""
         self._a, self._b = np.zeros(n), np.zeros(n)
+        self._stand = np.zeros(n, dtype=bool)
+        self._ok1 = np.zeros(n, dtype=bool)
+        self._ok2 = np.zeros(n, dtype=bool)
+        self.ax_lp = np.zeros(n)
+        self.stopped = np.zeros(n)
+        """Time all wheels have been stopped with a small a_x, s."""
         self._primed = False
 
     def reset(self) -> None:
@@ -151,6 +181,9 @@ class Variant:
         self.sin_grade.fill(0.0)
         self.sin_bank.fill(0.0)
         self.eps.fill(0.0)
+        self.unused.fill(0.0)
+        self.stopped.fill(0.0)
+        self.ax_lp.fill(0.0)
         self._primed = False
 
     def reset_vehicles(self, mask: np.ndarray) -> None:
@@ -214,10 +247,14 @@ class Variant:
         np.abs(v.vx, out=self._a)
         np.multiply(self._a, g.gate_ratio, out=self._a)
         np.add(self._a, g.gate_speed, out=self._a)
+        np.add(self._a, self.unused, out=self._a)            # + GATE_GROWTH * time unused
         np.abs(vxi, out=t4)
         np.less(t4, self._a, out=self._ok4)
         np.multiply(self._use4, self._ok4, out=self._use4)
         np.sum(self._use4, axis=0, out=self.used)
+        np.add(self.unused, GATE_GROWTH * self.dt, out=self.unused)
+        np.greater(self.used, 0.5, out=self._ok1)
+        np.copyto(self.unused, 0.0, where=self._ok1)
         np.multiply(vxi, self._use4, out=t4)
         np.sum(t4, axis=0, out=self.eps)
         np.maximum(self.used, 1.0, out=self._a)
@@ -255,10 +292,42 @@ class Variant:
         np.clip(self.sin_grade, -0.5, 0.5, out=self.sin_grade)
         u_y = v.sliding_rows[1]
         np.multiply(u_y, -dt * g.k_bank / G, out=self._a)  # g sin(bank) -= dt k_bank u_y
-        np.add(self.sin_bank, self._a, out=self.sin_bank)
+        np.logical_not(self._stand, out=self._ok2)         # (while moving: last step's test)
+        np.add(self.sin_bank, self._a, out=self.sin_bank, where=self._ok2)
         np.clip(self.sin_bank, -0.5, 0.5, out=self.sin_bank)
         np.multiply(self.sin_bank, -dt * G, out=self._a)   # v_y -= dt g sin(bank)
         np.add(v.vy, self._a, out=v.vy)
+        # addition 4: standstill
+        np.abs(self._omega, out=self._t4)
+        np.max(self._t4, axis=0, out=self._a)
+        np.less(self._a, OMEGA_STOP, out=self._stand)
+        np.maximum(v.vx, 0.0, out=v.vx, where=self._stand)  # locked wheels do not reverse
+        np.subtract(i.ax, self.ax_lp, out=self._a)          # a_x low-passed over AX_TIME
+        np.multiply(self._a, dt / AX_TIME, out=self._a)
+        np.add(self.ax_lp, self._a, out=self.ax_lp)
+        np.abs(self.ax_lp, out=self._a)
+        np.less(self._a, A_STOP, out=self._ok1)
+        np.logical_and(self._stand, self._ok1, out=self._stand)
+        np.add(self.stopped, dt, out=self.stopped)         # time the two have held
+        np.multiply(self.stopped, self._stand, out=self.stopped)
+        np.abs(v.vx, out=self._a)                          # locked wheels while sliding: no
+        np.less(self._a, V_STOP, out=self._ok1)
+        np.greater(self.stopped, T_STOP, out=self._ok2)
+        np.logical_or(self._ok1, self._ok2, out=self._ok1)
+        np.logical_and(self._stand, self._ok1, out=self._stand)
+        np.copyto(v.vx, 0.0, where=self._stand)
+        np.copyto(v.vy, 0.0, where=self._stand)
+        k = dt / g.rest_time
+        np.multiply(i.ax, 1.0 / G, out=self._a)            # sin(grade) at rest = a_x/g
+        np.subtract(self._a, self.sin_grade, out=self._a)
+        np.multiply(self._a, k, out=self._a)
+        np.add(self.sin_grade, self._a, out=self.sin_grade, where=self._stand)
+        np.sin(self.roll.phi, out=self._b)                 # sin(bank) at rest = a_y/g - sin(phi)
+        np.multiply(i.ay, 1.0 / G, out=self._a)
+        np.subtract(self._a, self._b, out=self._a)
+        np.subtract(self._a, self.sin_bank, out=self._a)
+        np.multiply(self._a, k, out=self._a)
+        np.add(self.sin_bank, self._a, out=self.sin_bank, where=self._stand)
         # outputs
         np.copyto(o.vx, v.vx)
         np.copyto(o.vy, v.vy)

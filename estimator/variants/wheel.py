@@ -13,6 +13,8 @@ Velocity (longitudinal), per vehicle and step:
     exceeds slip_speed + slip_ratio*|v_x|, or the reference's acceleration differs from the
     kinematic one by more than slip_accel.  While slipping (and for slip_hold seconds after) the
     correction is off and v_x is the integral of a_x alone.
+Standstill (all |omega| < OMEGA_STOP, |v_x| < V_STOP, |a_x| < A_STOP): v_x = v_y = 0
+(zero-velocity update).
 Lateral: v_y <- v_y + dt*(a_y - r*v_x - g*sin(phi_hat) - g*sin(bank_hat) - v_y/tau_vy): the
     kinematics of eq. (1) with the sign of the gravity term for ISO roll (estimator.conventions),
     plus a leak (time constant tau_vy) that bounds the drift of an open integration.
@@ -41,6 +43,12 @@ from estimator.yamlfile import Section
 
 V_MIN = 0.5
 """Low-speed guard for beta = atan2(v_y, max(|v_x|, V_MIN)), m/s."""
+OMEGA_STOP = 1.0
+"""All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""
+V_STOP = 1.0
+"""... and |v_x| estimated below this, m/s (four locked wheels at speed are a slide) ..."""
+A_STOP = 2.0
+"""... and |a_x| below this, m/s^2 (a locked slide decelerates at mu g): the car is at rest."""
 OMEGA_BRAKE = 1.0
 """omega_b of the smoothed brake-torque sign (observers.wheel_force.wheel_torque), rad/s."""
 
@@ -215,6 +223,20 @@ class Variant:
         np.multiply(self.a, g.k_wheel * dt, out=self.a)
         np.logical_not(self.mask, out=self.mask2)
         np.add(self.vx, self.a, out=self.vx, where=self.mask2)
+        # standstill: all wheels stopped -> v_x = v_y = 0, no slip (zero-velocity update)
+        np.abs(inp.wheel_speed, out=self.w4)
+        np.max(self.w4, axis=1, out=self.c)
+        np.less(self.c, OMEGA_STOP, out=self.mask)
+        np.abs(self.vx, out=self.c)                   # four locked wheels at speed: a slide
+        np.less(self.c, V_STOP, out=self.slip)
+        np.logical_and(self.mask, self.slip, out=self.mask)
+        np.abs(inp.ax, out=self.c)
+        np.less(self.c, A_STOP, out=self.slip)
+        np.logical_and(self.mask, self.slip, out=self.mask)
+        np.copyto(self.vx, 0.0, where=self.mask)
+        np.copyto(self.vy, 0.0, where=self.mask)
+        np.copyto(self.hold, 0.0, where=self.mask)
+        np.logical_or(self.mask2, self.mask, out=self.mask2)
         # road grade while not slipping: sin = (a_x - dvref + r v_y)/g, low-pass tau_road
         np.multiply(r, self.vy, out=self.c)
         np.add(self.c, inp.ax, out=self.c)
