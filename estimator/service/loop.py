@@ -87,12 +87,13 @@ class Service:
 
     ``bus``: an open python-can bus, a function that opens one (then the service reopens it
     after a failure), a ready :class:`BusLink`, or None (no bus: replay; frames are encoded
-    and dropped).  ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.
+    and dropped).  ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.  ``encode``
+    False skips the output encoder (replay without an output log: the estimates are the same).
     """
 
     def __init__(self, config: ServiceConfig, bus: BusLike = None, *,
                  stop: threading.Event | None = None, notifier: Notifier | None = None,
-                 name: str = "") -> None:
+                 name: str = "", encode: bool = True) -> None:
         self.config = config
         self.period = 1.0 / config.rate_hz
         self.stop = stop if stop is not None else threading.Event()
@@ -100,6 +101,7 @@ class Service:
         self.dec = InputDecoder(config.inputs, self.est.inputs)
         self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid)
         self.status = ServiceStatus()
+        self.encode = encode
         self.notifier = notifier if notifier is not None else Notifier({})
         self.link = _link(bus, self.dec.can_filters, self.stop, name)
         self.keeper: RateKeeper | None = None
@@ -166,13 +168,14 @@ class Service:
         if link is not None:
             st.send_errors = link.send_errors
         st.cycle_time_s = self.last_work
-        try:
-            frames = self.enc.encode(now, st)
-        except Exception:  # noqa: BLE001 - never seen; counted and logged if it happens
-            self.encode_errors += 1
-            if self.encode_errors == 1:
-                log.exception("encoding the outputs failed")
-            frames = ()
+        frames = ()
+        if self.encode:
+            try:
+                frames = self.enc.encode(now, st)
+            except Exception:  # noqa: BLE001 - never seen; counted and logged if it happens
+                self.encode_errors += 1
+                if self.encode_errors == 1:
+                    log.exception("encoding the outputs failed")
         if link is not None:
             for frame in frames:
                 if link.send(frame):

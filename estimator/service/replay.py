@@ -3,8 +3,8 @@
 Any log python-can reads (:class:`can.LogReader`: candump ``.log``, ``.asc``, ``.blf``,
 ``.csv``, ``.trc``, ``.mf4`` with its extra) is played frame by frame through
 :meth:`Service.play <estimator.service.loop.Service.play>`, the schedule the live service uses
-in frame time, so the estimates are those of the service on the same frames.  Output frames are
-encoded (counters advance as live) and dropped.
+in frame time, so the estimates are those of the service on the same frames.  There is no bus
+to send to, so the output encoder is off (it reads the estimates and changes nothing in them).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def open_log(path: str | Path) -> can.io.MessageReader:
 def replay(log_path: str | Path, config: ServiceConfig, *,
            progress: Progress | None = None) -> ReplayResult:
     """Run the service over every frame of ``log_path``; the estimates are in ``recorder``."""
-    service = Service(config, None)
+    service = Service(config, None, encode=False)   # no bus: nothing to encode for
     recorder = EstimateRecorder(service.est)
     service.on_cycle.append(recorder)
     reader = open_log(log_path)
