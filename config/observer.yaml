@@ -21,7 +21,7 @@ paper:
   roll:              # eq. (14) corrected (notes item 2)
     poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
   velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
-    l_x: 10.0
+    l_x: 1.0
     rho_x: 0.05      # m/s^2
     eta_x: 0.1       # m/s^2
     l_y: 0.05

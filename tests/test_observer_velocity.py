@@ -132,20 +132,26 @@ def _equilibrium_error(slope_accel):
     return lo
 
 
-def test_straight_on_a_3_percent_grade_vx_settles_off_by_the_predicted_amount():
-    """Grade is not in a_x - F_x/m (notes): the only v_x feedback is the drag term, so v_x
-    settles where l_x-weighted drag error balances g sin(grade):
-    C_x (v_hat^2 - v^2)/m = e_x with e_x (l_x + rho_x/(|e_x| + eta_x)) = g sin(grade).
-    The sliding term then equals -g sin(grade): the grade estimate is right, v_x is not."""
+def test_straight_on_a_3_percent_grade_vx_drifts_to_the_predicted_equilibrium():
+    """Grade is not in a_x - F_x/m (notes): at the true speed e_x = 0 and v_x_hat' = a_x =
+    g sin(grade), so v_x starts to drift at that rate; the only feedback is the drag term, so it
+    settles where C_x (v_hat^2 - v^2)/m = e_x with e_x (l_x + rho_x/(|e_x| + eta_x)) =
+    g sin(grade).  The sliding term then equals -g sin(grade): the grade estimate is right,
+    v_x is not (docs/estimator.md has the figures)."""
     speed, grade = 20.0, math.atan(0.03)
     est = Estimator(P, CONFIG, 1)
     _steady_grade_inputs(est, speed, grade)
-    for _ in range(int(90.0 / CONFIG.dt)):
+    est.step()
+    v0 = est.outputs.vx[0]
+    for _ in range(int(1.0 / CONFIG.dt)):
+        est.step()
+    assert est.outputs.vx[0] - v0 == pytest.approx(G * math.sin(grade), rel=0.05)
+    for _ in range(int(299.0 / CONFIG.dt)):      # 4.5 drag time constants (~67 s)
         est.step()
     e_x = _equilibrium_error(G * math.sin(grade))
     predicted = math.sqrt(speed**2 + e_x * P.mass / P.drag_coefficient) - speed
     error = est.outputs.vx[0] - speed
-    assert 2.0 < predicted < 4.0
+    assert predicted > 5.0
     assert error == pytest.approx(predicted, rel=0.02)
     assert est.outputs.grade[0] == pytest.approx(grade, abs=math.radians(0.02))
 
