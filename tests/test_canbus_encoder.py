@@ -241,3 +241,20 @@ def test_fuzz_any_estimate_encodes_to_a_decodable_in_range_or_invalid_frame(valu
         cols = est.outputs.block[0, est.outputs.starts[j]:][:4 if name in ("fx", "fy") else 1]
         flag = f"Valid_{SUFFIX[name]}"
         assert got[flag] == int(flags[j] and all(math.isfinite(c) for c in cols))
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_frames_cross_a_real_python_can_bus(tmp_path, fd):
+    est = sample_outputs()
+    enc = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid)
+    with can.Bus(interface="virtual", channel=f"edge-out-{fd}", fd=fd) as rx, \
+            can.Bus(interface="virtual", channel=f"edge-out-{fd}", fd=fd) as tx:
+        sent = enc.encode(5.0, ServiceStatus())
+        for f in sent:
+            tx.send(f)
+        got = [rx.recv(timeout=1.0) for _ in sent]
+    assert [(m.arbitration_id, m.is_fd, bytes(m.data)) for m in got] == \
+        [(f.arbitration_id, f.is_fd, bytes(f.data)) for f in sent]
+    values = decode_all(got)
+    assert values["Vx"] == pytest.approx(27.777, abs=0.005)
+    assert values["Fy_FR"] == pytest.approx(3990, abs=5)
