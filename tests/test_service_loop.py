@@ -283,3 +283,18 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
     after = (t > 3.52) & (t < 3.7)
     assert valid[after].all()
     assert np.max(np.abs(vx[after] - truth_vx[after])) < 1.0
+
+
+def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():
+    sim = weave()
+    frames = [f for f in sim.frames if f.timestamp < 3.0]
+    demo = run_demo(config(), frames, sim.truth, realtime=True, skip=1.0)
+    svc = demo.service
+    assert svc.keeper is not None                       # the live loop ran
+    assert 250 <= svc.keeper.cycles + svc.keeper.missed <= 330
+    assert demo.listener.frames == svc.cycles * len(config().outputs.messages)
+    out = demo.outputs
+    span = (out["t"] > 1.0) & (out["t"] < 2.9)
+    assert span.sum() > 150 and out["valid_vx"][span].mean() > 0.95
+    yaw = next(r for r in demo.errors if r[0] == "yaw_rate")
+    assert yaw[4] > 150 and yaw[2] < 0.06

@@ -128,8 +128,10 @@ def run_demo(config: ServiceConfig, frames: list[can.Message], truth: dict[str, 
     channel = f"estimator-demo-{os.getpid()}-{next(_channels)}"
     keep = not realtime
     stop, done = threading.Event(), threading.Event()
+    # the service's frames keep the encoder's stamp (the cycle's time) in both modes, so the
+    # listener can group the messages of one cycle
     service = Service(config, lambda: can.Bus(interface="virtual", channel=channel,
-                                              preserve_timestamps=keep),
+                                              preserve_timestamps=True),
                       stop=stop, name="demo")
     listener = OutputListener(config.outputs.path)
     listen = can.Bus(interface="virtual", channel=channel)     # sees inputs too: add() filters
