@@ -30,8 +30,9 @@ SETTLE_S = 1.0
 SETTLE_ROAD_S = 3.0
 """Time left out of the grade and bank errors, s ("once converged")."""
 SEED = 0
-QUICK_MANEUVERS = ("paper_sudden_steer", "paper_slalom")
-QUICK_SECONDS = 8.0
+QUICK = {"paper_slalom": 8.0, "banked_turn": 6.0, "ice_acceleration": 6.0,
+         "braking_downhill": 6.0, "standstill_banked": 4.0}
+"""``--quick`` (and the regression test): manoeuvre -> simulated seconds, from its start."""
 DEFAULT_SERVICE = Path(__file__).resolve().parents[2] / "config" / "service.yaml"
 
 
@@ -39,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
     parser.add_argument("--plots", metavar="DIR", help="write PNG figures (needs matplotlib)")
     parser.add_argument("--quick", action="store_true",
-                        help=f"only {', '.join(QUICK_MANEUVERS)}, first {QUICK_SECONDS:g} s")
+                        help="short runs: " + ", ".join(f"{m} {s:g} s" for m, s in QUICK.items()))
     parser.add_argument("--seed", type=int, default=SEED, help="simulator seed (default 0)")
     parser.add_argument("--maneuver", action="append", help="only this manoeuvre (repeatable)")
     parser.add_argument("--variant", action="append", help="only this variant (repeatable)")
@@ -130,39 +131,48 @@ def markdown_table(results: dict) -> str:
     return "\n".join(lines)
 
 
+def evaluate(maneuver: str, variants, service, seed: int = SEED,
+             duration: float | None = None) -> tuple[dict, np.ndarray, dict, dict]:
+    """Simulate ``maneuver`` (its YAML name; cut to ``duration`` s if given) with ``seed`` and run
+    every variant on its frames.  Returns (errors by variant, step times, truth at those times,
+    estimates by variant)."""
+    from sim.maneuver import load_maneuver
+    from sim.run import simulate
+
+    man = load_maneuver(maneuver)
+    if duration is not None:
+        man = dataclasses.replace(man, duration=min(man.duration, duration))
+    sim = simulate(man, seed=seed)
+    by_variant, estimates = {}, {}
+    t = truth = None
+    for variant in variants:
+        est = estimate_from_frames(sim.frames, service, variant)
+        if truth is None:
+            t = est["t"]
+            truth = truth_at(sim.truth, t)
+        by_variant[variant] = errors(t, est, truth)
+        estimates[variant] = est
+    return by_variant, t, truth, estimates
+
+
 def run(args) -> int:
     from estimator.config import load_service_config
     from estimator.variants import VARIANTS
-    from sim.maneuver import list_maneuvers, load_maneuver
-    from sim.run import simulate
+    from sim.maneuver import list_maneuvers
 
     service = load_service_config(args.config)
-    maneuvers = args.maneuver or (list(QUICK_MANEUVERS) if args.quick else list_maneuvers())
+    if args.maneuver:
+        cases = {m: (QUICK[m] if args.quick and m in QUICK else None) for m in args.maneuver}
+    else:
+        cases = dict(QUICK) if args.quick else {m: None for m in list_maneuvers()}
     variants = args.variant or list(VARIANTS)
     results: dict = {}
     speeds: dict = {}
-    for man in maneuvers:
-        maneuver = load_maneuver(man)
-        if args.quick:
-            maneuver = dataclasses.replace(maneuver, duration=min(maneuver.duration,
-                                                                  QUICK_SECONDS))
-        sim = simulate(maneuver, seed=args.seed)
-        frames = sim.frames
-        by_variant = {}
-        estimates = {}
-        t = None
-        truth = None
-        for variant in variants:
-            est = estimate_from_frames(frames, service, variant)
-            if truth is None:
-                t = est["t"]
-                truth = truth_at(sim.truth, t)
-            by_variant[variant] = errors(t, est, truth)
-            estimates[variant] = est
-            print(f"{man} {variant}: vx rms {by_variant[variant]['vx']['rms']:.3f} m/s",
-                  file=sys.stderr)
+    for man, duration in cases.items():
+        by_variant, t, truth, estimates = evaluate(man, variants, service, args.seed, duration)
         results[man] = by_variant
         speeds[man] = mean_speed(truth, t)
+        print(f"{man}: done", file=sys.stderr)
         if args.plots:
             from estimator.plots import plot_errors, plot_maneuver
             out_dir = Path(args.plots)

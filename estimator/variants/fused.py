@@ -249,8 +249,8 @@ class Variant:
         np.add(self._a, g.gate_speed, out=self._a)
         np.add(self._a, self.unused, out=self._a)            # + GATE_GROWTH * time unused
         np.abs(vxi, out=t4)
-        np.less(t4, self._a, out=self._ok4)
-        np.multiply(self._use4, self._ok4, out=self._use4)
+        np.greater_equal(t4, self._a, out=self._ok4)          # outside the gate
+        np.copyto(self._use4, 0.0, where=self._ok4)
         np.sum(self._use4, axis=0, out=self.used)
         np.add(self.unused, GATE_GROWTH * self.dt, out=self.unused)
         np.greater(self.used, 0.5, out=self._ok1)
@@ -309,7 +309,8 @@ class Variant:
         np.less(self._a, A_STOP, out=self._ok1)
         np.logical_and(self._stand, self._ok1, out=self._stand)
         np.add(self.stopped, dt, out=self.stopped)         # time the two have held
-        np.multiply(self.stopped, self._stand, out=self.stopped)
+        np.logical_not(self._stand, out=self._ok2)
+        np.copyto(self.stopped, 0.0, where=self._ok2)
         np.abs(v.vx, out=self._a)                          # locked wheels while sliding: no
         np.less(self._a, V_STOP, out=self._ok1)
         np.greater(self.stopped, T_STOP, out=self._ok2)

@@ -45,6 +45,9 @@ V_MIN = 0.5
 """Low-speed guard for beta = atan2(v_y, max(|v_x|, V_MIN)), m/s."""
 OMEGA_STOP = 1.0
 """All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""
+RESYNC = 2.0
+"""s: a residual beyond the slip threshold for this long, with wheel accelerations that match
+a_x, re-synchronises v_x to the wheels (an ESC's reference re-initialisation)."""
 V_STOP = 1.0
 """... and |v_x| estimated below this, m/s (four locked wheels at speed are a slide) ..."""
 A_STOP = 2.0
@@ -103,15 +106,15 @@ class Variant:
         self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
         self.inp, self.out = inputs, outputs
         f = np.float64
-        self.x_pos = vehicle.wheel_x.astype(f).copy()
-        self.y_pos = vehicle.wheel_y.astype(f).copy()
-        self.front = IS_FRONT.astype(f)
-        self.brake_gain = vehicle.brake_gain.astype(f).copy()
+        self.x_pos = vehicle.wheel_x.astype(f).reshape(4, 1)
+        self.y_pos = vehicle.wheel_y.astype(f).reshape(4, 1)
+        self.front = IS_FRONT.astype(f).reshape(4, 1)
+        self.brake_gain = vehicle.brake_gain.astype(f).reshape(4, 1)
         self.steer_gain = self.front / vehicle.steering_ratio        # delta_i per rad of swa
         self.roll_gain = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness
         L = vehicle.wheelbase
         self.fy_share = np.array([vehicle.l_rear, vehicle.l_rear, vehicle.l_front,
-                                  vehicle.l_front]) / L * vehicle.mass / 2.0
+                                  vehicle.l_front]).reshape(4, 1) / L * vehicle.mass / 2.0
         # state
         self.vx = np.zeros(n)
         self.vy = np.zeros(n)
@@ -120,18 +123,18 @@ class Variant:
         self.sin_bank = np.zeros(n)
         self.vref_prev = np.zeros(n)
         self.dvref = np.zeros(n)
-        self.omega_prev = np.zeros((n, 4))
-        self.domega = np.zeros((n, 4))
+        self.omega_prev = np.zeros((4, n))
+        self.domega = np.zeros((4, n))
         self.hold = np.zeros(n)             # s left with the wheel correction off
         self.started = np.zeros(n, dtype=bool)
         # scratch
-        self.delta = np.zeros((n, 4))
-        self.cos_d = np.zeros((n, 4))
-        self.sin_d = np.zeros((n, 4))
-        self.w4 = np.zeros((n, 4))
-        self.w4b = np.zeros((n, 4))
-        self.torque = np.zeros((n, 4))
-        self.vxi = np.zeros((n, 4))
+        self.delta = np.zeros((4, n))
+        self.cos_d = np.zeros((4, n))
+        self.sin_d = np.zeros((4, n))
+        self.w4 = np.zeros((4, n))
+        self.w4b = np.zeros((4, n))
+        self.torque = np.zeros((4, n))
+        self.vxi = np.zeros((4, n))
         self.vmin = np.zeros(n)
         self.vmax = np.zeros(n)
         self.vmid = np.zeros(n)
@@ -143,42 +146,45 @@ class Variant:
         self.slip = np.zeros(n, dtype=bool)
         self.mask = np.zeros(n, dtype=bool)
         self.mask2 = np.zeros(n, dtype=bool)
+        self.resid_time = np.zeros(n)       # s the residual alone has flagged slip
+        # wheel-major views of the facade's buffers (contiguous rows, no iterator buffers)
+        self.omega, self.motor, self.brake = (inputs.wheel_speed.T, inputs.motor_torque.T,
+                                              inputs.brake_pressure.T)
+        self.out_fx, self.out_fy = outputs.fx.T, outputs.fy.T
         self.reset()
 
     def reset(self) -> None:
         for arr in (self.vx, self.vy, self.roll, self.sin_grade, self.sin_bank, self.vref_prev,
-                    self.dvref, self.omega_prev, self.domega, self.hold):
+                    self.dvref, self.omega_prev, self.domega, self.hold, self.resid_time):
             arr[...] = 0.0
         self.started[...] = False
-
-    # -- helpers (all in place) --------------------------------------------------------------
 
     def step(self) -> None:
         inp, g, dt, p = self.inp, self.g, self.dt, self.p
         r = inp.yaw_rate
         # steering angles per wheel
-        np.multiply(inp.steering_wheel_angle[:, None], self.steer_gain, out=self.delta)
+        np.multiply(inp.steering_wheel_angle, self.steer_gain, out=self.delta)
         np.cos(self.delta, out=self.cos_d)
         np.sin(self.delta, out=self.sin_d)
         # v_x,i = (R*omega - (v_y + r*x_i) sin d)/cos d + r*y_i
-        np.multiply(r[:, None], self.x_pos, out=self.w4)
-        np.add(self.w4, self.vy[:, None], out=self.w4)
+        np.multiply(r, self.x_pos, out=self.w4)
+        np.add(self.w4, self.vy, out=self.w4)
         np.multiply(self.w4, self.sin_d, out=self.w4)
-        np.multiply(inp.wheel_speed, p.effective_radius, out=self.vxi)
+        np.multiply(self.omega, p.effective_radius, out=self.vxi)
         np.subtract(self.vxi, self.w4, out=self.vxi)
         np.divide(self.vxi, self.cos_d, out=self.vxi)
-        np.multiply(r[:, None], self.y_pos, out=self.w4)
+        np.multiply(r, self.y_pos, out=self.w4)
         np.add(self.vxi, self.w4, out=self.vxi)
         # reference: slowest driving, fastest braking, middle two otherwise
-        np.min(self.vxi, axis=1, out=self.vmin)
-        np.max(self.vxi, axis=1, out=self.vmax)
-        np.sum(self.vxi, axis=1, out=self.vmid)
+        np.min(self.vxi, axis=0, out=self.vmin)
+        np.max(self.vxi, axis=0, out=self.vmax)
+        np.sum(self.vxi, axis=0, out=self.vmid)
         np.subtract(self.vmid, self.vmin, out=self.vmid)
         np.subtract(self.vmid, self.vmax, out=self.vmid)
         np.multiply(self.vmid, 0.5, out=self.vmid)
-        wheel_torque(self.inp.motor_torque, self.inp.brake_pressure, self.inp.wheel_speed,
+        wheel_torque(self.motor, self.brake, self.omega,
                      self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
-        np.sum(self.torque, axis=1, out=self.tsum)
+        np.sum(self.torque, axis=0, out=self.tsum)
         np.copyto(self.vref, self.vmid)
         np.greater(self.tsum, g.torque_band, out=self.mask)
         np.copyto(self.vref, self.vmin, where=self.mask)
@@ -188,7 +194,7 @@ class Variant:
         np.logical_not(self.started, out=self.mask)
         np.copyto(self.vx, self.vmid, where=self.mask)
         np.copyto(self.vref_prev, self.vref, where=self.mask)
-        np.copyto(self.omega_prev, inp.wheel_speed, where=self.mask[:, None])
+        np.copyto(self.omega_prev, self.omega, where=self.mask)
         self.started[...] = True
         # reference acceleration, low-passed: dvref += (dt/tau_d)*((vref - prev)/dt - dvref)
         np.subtract(self.vref, self.vref_prev, out=self.a)
@@ -209,6 +215,12 @@ class Variant:
         np.multiply(self.vmin, g.slip_ratio, out=self.vmin)
         np.add(self.vmin, g.slip_speed, out=self.vmin)
         np.greater(self.c, self.vmin, out=self.slip)
+        np.add(self.resid_time, dt, out=self.resid_time)     # a residual that persists for
+        np.logical_not(self.slip, out=self.mask)              # RESYNC s with steady wheels
+        np.copyto(self.resid_time, 0.0, where=self.mask)      # is an estimate error, not slip:
+        np.greater(self.resid_time, RESYNC, out=self.mask)    # re-synchronise to the wheels
+        np.logical_not(self.mask, out=self.mask)
+        np.logical_and(self.slip, self.mask, out=self.slip)
         np.subtract(self.dvref, self.b, out=self.c)
         np.abs(self.c, out=self.c)
         np.greater(self.c, g.slip_accel, out=self.mask)
@@ -224,8 +236,8 @@ class Variant:
         np.logical_not(self.mask, out=self.mask2)
         np.add(self.vx, self.a, out=self.vx, where=self.mask2)
         # standstill: all wheels stopped -> v_x = v_y = 0, no slip (zero-velocity update)
-        np.abs(inp.wheel_speed, out=self.w4)
-        np.max(self.w4, axis=1, out=self.c)
+        np.abs(self.omega, out=self.w4)
+        np.max(self.w4, axis=0, out=self.c)
         np.less(self.c, OMEGA_STOP, out=self.mask)
         np.abs(self.vx, out=self.c)                   # four locked wheels at speed: a slide
         np.less(self.c, V_STOP, out=self.slip)
@@ -274,20 +286,20 @@ class Variant:
         np.multiply(self.c, dt, out=self.c)
         np.add(self.vy, self.c, out=self.vy)
         # F_x from eq. (7): (T - J_R*domega/dt)/R, derivative low-passed with tau_force
-        np.subtract(inp.wheel_speed, self.omega_prev, out=self.w4)
+        np.subtract(self.omega, self.omega_prev, out=self.w4)
         np.divide(self.w4, dt, out=self.w4)
         np.subtract(self.w4, self.domega, out=self.w4)
         np.multiply(self.w4, dt / g.tau_force, out=self.w4)
         np.add(self.domega, self.w4, out=self.domega)
-        np.copyto(self.omega_prev, inp.wheel_speed)
+        np.copyto(self.omega_prev, self.omega)
         out = self.out
         np.multiply(self.domega, p.wheel_inertia, out=self.w4)
         np.subtract(self.torque, self.w4, out=self.w4)
-        np.divide(self.w4, p.effective_radius, out=out.fx)
+        np.divide(self.w4, p.effective_radius, out=self.out_fx)
         # F_y: static axle split of m*(a_y - g sin(phi))
         np.multiply(self.a, G, out=self.c)
         np.subtract(inp.ay, self.c, out=self.c)
-        np.multiply(self.c[:, None], self.fy_share, out=out.fy)
+        np.multiply(self.c, self.fy_share, out=self.out_fy)
         # outputs
         np.copyto(out.vx, self.vx)
         np.copyto(out.vy, self.vy)
