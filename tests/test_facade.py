@@ -149,7 +149,7 @@ def test_one_kilohertz_gives_the_same_cruise():
 def test_absurd_finite_input_cannot_poison_the_state():
     est = Estimator(VEHICLE, CONFIG, 1)
     _cruise(est)
-    est.inputs.ax[0] = 1e308
+    est.inputs.yaw_rate[0] = 1e300                     # finite, overflows r*v
     for _ in range(5):
         est.step()
     assert est.resets >= 1
