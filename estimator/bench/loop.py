@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
 import tempfile
 import threading
@@ -39,6 +40,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--maneuver", default="paper_slalom", metavar="NAME",
                         help="simulator manoeuvre whose frames feed the bus")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
+                        help="run the service thread under SCHED_FIFO at this priority (1-99; "
+                             "needs root or CAP_SYS_NICE), as CPUSchedulingPolicy=fifo would")
 
 
 def at_rate(config, rate_hz: float):
@@ -50,7 +54,7 @@ def at_rate(config, rate_hz: float):
     return dataclasses.replace(config, observer=observer, rate_hz=float(rate_hz))
 
 
-def measure_live(config, frames: list[can.Message], seconds: float) -> dict:
+def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 0) -> dict:
     """Run the live service ``seconds`` s on a virtual bus fed with ``frames`` in real time."""
     from estimator.service.loop import Service
 
@@ -78,6 +82,12 @@ def measure_live(config, frames: list[can.Message], seconds: float) -> dict:
             rounds += 1
 
     def serve() -> None:
+        if fifo:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo))
+                cpu["fifo"] = fifo
+            except OSError as exc:
+                print(f"SCHED_FIFO refused ({exc}); running SCHED_OTHER", file=sys.stderr)
         t = time.thread_time()
         service.run()
         cpu["service"] = time.thread_time() - t
@@ -110,6 +120,7 @@ def measure_live(config, frames: list[can.Message], seconds: float) -> dict:
         "frames_in": service.dec.stats.frames,
         "rejected_frames": service.dec.stats.rejected,
         "send_errors": service.link.send_errors,
+        "sched_fifo_priority": cpu.get("fifo", 0),
     }
 
 
@@ -137,7 +148,7 @@ def run(args) -> int:
     for rate in rates:
         config = at_rate(base, rate)
         print(f"loop at {rate} Hz for {args.seconds:g} s ...", file=sys.stderr, flush=True)
-        r = measure_live(config, frames, args.seconds)
+        r = measure_live(config, frames, args.seconds, fifo=args.fifo)
         if rate == 100:
             r.update(measure_replay(config, frames))
         results[str(rate)] = r
