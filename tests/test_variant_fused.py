@@ -1,0 +1,66 @@
+"""The ``fused`` mode: gain checks of its additions, the friction bound on eq. (12) under full
+braking, and the wheel-speed loop that makes grade observable."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from estimator.conventions import G
+from estimator.errors import ConfigError
+from estimator.facade import INPUTS, Estimator
+from estimator.gains import DEFAULT_OBSERVER, load_observer_config
+from estimator.params import load_vehicle
+from sim.maneuver import load_maneuver
+from sim.run import simulate
+
+VEHICLE = load_vehicle()
+
+
+@pytest.mark.parametrize(("old", "new", "key"), [
+    ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, 1.5]", "fused.wheel_speed.grade_poles"),
+    ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, -250.0]",
+     "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
+    ("k_bank: 4.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
+])
+def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
+    text = DEFAULT_OBSERVER.read_text()
+    assert text.count(old) == 1
+    path = tmp_path / "observer.yaml"
+    path.write_text(text.replace(old, new))
+    with pytest.raises(ConfigError) as err:
+        load_observer_config(path, VEHICLE)
+    assert err.value.key == key
+
+
+def test_lateral_forces_stay_inside_the_friction_circle_under_full_braking():
+    """braking_downhill locks the wheels; eq. (12) alone divides by 1 + sigma -> 0 there.
+    With addition 0 every |F_y| stays below mu_max times the heaviest eq. (6) load."""
+    man = dataclasses.replace(load_maneuver("braking_downhill"), duration=4.0)
+    sensors = simulate(man, seed=0, frames=False).sensors
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    mu_max = est.config.gains["fused"].mu_max
+    worst = 0.0
+    for k in range(len(sensors["ax"])):
+        for name, _ in INPUTS:
+            getattr(est.inputs, name)[0] = sensors[name][k]
+        est.step()
+        worst = max(worst, float(np.abs(est.outputs.fy).max()))
+    assert np.isfinite(worst)
+    assert worst <= mu_max * VEHICLE.mass * G         # far below: one wheel never carries m g
+
+
+def test_grade_is_reconstructed_from_the_wheel_speed_loop():
+    """Straight at 20 m/s up 4 % with consistent sensors: grade within 0.1 deg after 10 s."""
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    grade, speed = np.arctan(0.04), 20.0
+    force = (VEHICLE.mass * G * np.sin(grade) + VEHICLE.drag_coefficient * speed**2) / 4
+    est.inputs.wheel_speed[:] = speed / (1 - force / VEHICLE.long_stiffness) / (
+        VEHICLE.effective_radius)
+    est.inputs.motor_torque[:] = force * VEHICLE.effective_radius
+    est.inputs.ax[:] = G * np.sin(grade)
+    for _ in range(1000):
+        est.step()
+    assert np.degrees(est.outputs.grade[0]) == pytest.approx(np.degrees(grade), abs=0.1)
+    assert est.outputs.vx[0] == pytest.approx(speed, abs=0.05)
