@@ -111,3 +111,21 @@ def test_demo_prints_the_error_table(capsys):
     assert len(rows) == len(ESTIMATES)
     roll = next(r for r in rows if r[0] == "roll")
     assert int(roll[4]) > 800 and float(roll[2]) < 0.01   # RMS rad; samples after 1 s of 10 s
+
+
+def test_bench_loop_writes_the_figures_keyed_by_rate(tmp_path, capsys):
+    out = tmp_path / "loop.json"
+    rc = main(["bench", "loop", "--seconds", "0.5", "--rates", "100,1000",
+               "--maneuver", "standstill_banked", "--json", str(out)])
+    assert rc == 0
+    import json
+
+    data = json.loads(out.read_text())
+    assert set(data) == {"100", "1000"}
+    for rate, r in data.items():
+        for key in ("cpu_share", "lateness_p99_ms", "lateness_max_ms", "missed_fraction"):
+            assert isinstance(r[key], float) and r[key] >= 0.0, (rate, key)
+        assert 0.0 <= r["cpu_share"] <= 1.5 and 0.0 <= r["missed_fraction"] <= 1.0
+        assert r["cycles"] > 0 and r["frames_in"] > 0
+    assert data["100"]["replay_speed"] > 1.0
+    assert "replay of a 100 Hz log" in capsys.readouterr().out

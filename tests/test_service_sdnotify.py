@@ -79,3 +79,60 @@ def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
     assert time.monotonic() - t < 0.5
     assert sent[0] and not all(sent)        # the first fit, the overflow was dropped
     assert sock.recv(4096) == b"WATCHDOG=1"
+
+
+def test_the_loop_pings_only_while_healthy(path_socket):
+    """A live service whose estimator step starts raising: the loop goes on, the failures are
+    counted, WATCHDOG=1 stops (systemd would restart it) and STATUS= goes on."""
+    import threading
+
+    import can
+
+    from estimator.config import load_service_config
+    from estimator.service.loop import Service
+
+    path, sock = path_socket
+    stop = threading.Event()
+    notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "100000"})   # ping each 50 ms
+    svc = Service(load_service_config(), lambda: can.Bus(interface="virtual",
+                                                         channel="sdnotify-health"),
+                  stop=stop, notifier=notifier)
+    real_step = svc.est.step
+    failing = threading.Event()
+
+    def step():
+        if failing.is_set():
+            raise FloatingPointError("injected")
+        real_step()
+
+    svc._ready_to_step = lambda now, mask: True      # step from the first cycle, inputs or not
+    svc.est.step = step
+    runner = threading.Thread(target=svc.run)
+    runner.start()
+    sock.settimeout(0.05)
+
+    def collect(seconds):
+        got, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            try:
+                got.append(sock.recv(4096).decode())
+            except TimeoutError:
+                pass
+        return got
+
+    try:
+        healthy = collect(0.6)
+        failing.set()
+        collect(0.1)                                  # the ping in flight when it broke
+        sick = collect(1.5)
+        failing.clear()
+        again = collect(0.6)
+    finally:
+        stop.set()
+        runner.join(2.0)
+    assert not runner.is_alive()
+    assert sum(m == "WATCHDOG=1" for m in healthy) >= 5
+    assert not any(m == "WATCHDOG=1" for m in sick)
+    assert any(m.startswith("STATUS=") for m in sick)
+    assert sum(m == "WATCHDOG=1" for m in again) >= 3
+    assert svc.step_errors > 50
