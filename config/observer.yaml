@@ -16,7 +16,8 @@ paper:
     filter_time: 0.01  # s, first-order low-pass on the equivalent control (F_x read-out)
     brake_sign_speed: 1.0  # rad/s, smoothing of sign(omega) in the brake torque
   lateral_force:     # eq. (12) with the small-slip rule
-    sigma_min: 0.02  # -, eq. (12) trusted for |sigma| >= this (else the Dugoff factor is held)
+    sigma_min: 0.02  # -, eq. (12) trusted for |sigma| > this (else the Dugoff factor is held)
+    v_trust: 2.0     # m/s, ... and for a wheel-centre speed above this
     relax_time: 2.0  # s, a held Dugoff factor relaxes to 1 (linear tire) with this time constant
   roll:              # eq. (14) corrected (notes item 2)
     poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
@@ -79,6 +80,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       brake_sign_speed: 1.0
     lateral_force:
       sigma_min: 0.02
+      v_trust: 2.0
       relax_time: 2.0
     roll:
       poles: [-8.0, -10.0]

@@ -26,9 +26,10 @@ def _dugoff(sigma, tan_a, fz, mu):
     return fx[:, 0], fy[:, 0]
 
 
-def _step(obs, fx, sigma, tan_a):
+def _step(obs, fx, sigma, tan_a, speed=20.0):
     obs.step(np.broadcast_to(np.reshape(fx, (-1, 1)), (4, 1)).astype(float),
-             np.full((4, 1), sigma, float), np.full((4, 1), tan_a, float))
+             np.full((4, 1), sigma, float), np.full((4, 1), tan_a, float),
+             np.full((4, 1), speed, float))
     return obs.fy[0].copy()
 
 
@@ -67,8 +68,18 @@ def test_free_rolling_uses_the_linear_tire_scaled_by_the_held_factor():
 
 def test_zero_speed_gives_zero_and_finite_forces():
     obs = LateralForceObserver(P, GAINS, 1, DT)
-    got = _step(obs, 0.0, 0.0, 0.0)               # guarded slips at standstill are 0
+    got = _step(obs, 0.0, 0.0, 0.0, speed=0.3)    # guarded slips at standstill are 0
     assert np.all(got == 0.0)
+
+
+def test_slow_wheels_do_not_update_the_factor():
+    """Below v_trust a force/slip pair (here noise at rest: 30 N against a velocity-error
+    slip of 0.5) would drive f_hat towards 0; it is ignored."""
+    obs = LateralForceObserver(P, GAINS, 1, DT)
+    _step(obs, 30.0, 0.5, 0.1, speed=0.3)
+    np.testing.assert_allclose(obs.factor, 1.0)
+    _step(obs, 30.0, 0.5, 0.1, speed=GAINS.v_trust + 1.0)
+    assert np.all(obs.factor < 0.01)
 
 
 def test_full_braking_locked_wheel_is_finite_and_equals_dugoff():

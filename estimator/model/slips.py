@@ -55,7 +55,8 @@ def wheel_velocities(vx: np.ndarray, vy: np.ndarray, r: np.ndarray, wheel_x: np.
 
 def slips(omega: np.ndarray, vwx: np.ndarray, vwy: np.ndarray, radius: float, v_min: float,
           out_sigma: np.ndarray, out_tan_alpha: np.ndarray, tmp_den: np.ndarray) -> None:
-    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, per wheel, with the guard.
+    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, per wheel, with the guard;
+    ``tmp_den`` is left holding the guarded speed max(|v_wx|, v_min), m/s.
 
     ``omega`` wheel speed, rad/s; ``vwx, vwy`` from :func:`wheel_velocities`; ``radius`` R_eff, m.
     """

@@ -5,8 +5,10 @@ It divides by the slip: at free rolling it is 0/0 and with noisy slip unbounded 
 Rule used here.  The Dugoff factor f(lambda) of eq. (5) lies in (0, 1] and, by eq. (4),
     f = F_x (1 + sigma) / (C_sigma sigma).
 Per tire the observer keeps an estimate f_hat in (0, 1]:
-  * trusted slip, |sigma| > sigma_min and F_x/(C_sigma sigma) > 0 (force and slip agree in
-    sign): f_hat = min(F_x (1 + sigma) / (C_sigma sigma), 1) (eq. (4) inverted, bounded by eq. (5));
+  * trusted slip, |sigma| > sigma_min, F_x/(C_sigma sigma) > 0 (force and slip agree in
+    sign) and the wheel centre moves faster than ``v_trust`` (below it the slip is dominated by
+    the velocity error, and at rest a noisy F_x would drive f_hat to 0):
+    f_hat = min(F_x (1 + sigma) / (C_sigma sigma), 1) (eq. (4) inverted, bounded by eq. (5));
   * otherwise f_hat is held and relaxes towards 1 (the linear tire, which is what Dugoff gives
     at small slip when lambda >= 1) with time constant ``relax_time``.
 Then, trusted, F_y = C_alpha tan(alpha) f_hat / (1 + sigma) (eq. (4)), which below the bound
@@ -33,6 +35,7 @@ _MIN_ONE_PLUS_SIGMA = 1e-6
 @dataclass(frozen=True)
 class LateralForceGains:
     sigma_min: float    # -, smallest |slip| at which eq. (12) is trusted
+    v_trust: float      # m/s, smallest wheel-centre speed at which eq. (12) is trusted
     relax_time: float   # s, time constant of f_hat towards 1 while the slip is not trusted
 
 
@@ -40,6 +43,7 @@ def parse_lateral_force_gains(sec: Section, vehicle: VehicleParams,
                               dt: float) -> LateralForceGains:
     g = LateralForceGains(
         sigma_min=sec.number("sigma_min", lo=0.0, lo_open=True, hi=0.5),
+        v_trust=sec.number("v_trust", lo=0.0, hi=30.0, unit="m/s"),
         relax_time=sec.number("relax_time", lo=dt, unit="s"),
     )
     sec.done()
@@ -73,8 +77,10 @@ class LateralForceObserver:
         self.factor[:, mask] = 1.0
         self.force[:, mask] = 0.0
 
-    def step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray) -> None:
-        """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha``, each (4, n).
+    def step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray,
+             speed: np.ndarray) -> None:
+        """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha`` and ``speed`` (the
+        guarded |v_wx| of :func:`estimator.model.slips.slips`, m/s), each (4, n).
 
         Branch-free: the trust test is a 0/1 weight w from signs and the held/updated factor a
         blend f = f_held + w (f_new - f_held), so the cost does not depend on the data."""
@@ -88,7 +94,10 @@ class LateralForceObserver:
         np.divide(fx, t, out=ratio)                        # F_x / (C_sigma sigma)
         np.sign(ratio, out=t)                              # +1 where force and slip agree
         np.add(w, t, out=w)
-        np.subtract(w, 1.0, out=w)
+        np.subtract(speed, self.gains.v_trust, out=t)
+        np.sign(t, out=t)                                  # +1 where |v_wx| > v_trust
+        np.add(w, t, out=w)
+        np.subtract(w, 2.0, out=w)
         np.maximum(w, 0.0, out=w)                          # w = 1: trusted, else 0
         np.add(sigma, 1.0, out=op)
         np.maximum(op, _MIN_ONE_PLUS_SIGMA, out=op)

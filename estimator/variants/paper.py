@@ -151,7 +151,7 @@ class Variant:
                          self._t4)
         slips(self._omega, self._vwx, self._vwy, self.vehicle.effective_radius,
               self.gains.v_min, self._sigma, self._tan_alpha, self._den)
-        lat.step(wheel.force, self._sigma, self._tan_alpha)
+        lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body, self._t4)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._tmp_n)
         self.roll.step(i.roll_rate, i.ay)
