@@ -23,28 +23,29 @@ class RK4:
         y, ys, f, project = p.y, p.ys, p.derivative, p.project
         acc, tmp = np.zeros_like(y), np.zeros_like(y)
         copyto, mul, add = np.copyto, np.multiply, np.add
-        half, sixth = 0.5 * h, h / 6.0
+        half, sixth = np.full(y.shape, 0.5 * h), np.full(y.shape, h / 6.0)
+        two, whole = np.full(y.shape, 2.0), np.full(y.shape, h)
 
         def step() -> None:
             copyto(ys, y)
             k = f()                              # k1 at y
             copyto(acc, k)
-            mul(k, half, out=tmp)
-            add(y, tmp, out=ys)
+            mul(k, half, tmp)
+            add(y, tmp, ys)
             k = f()                              # k2 at y + dt/2 k1
-            mul(k, 2.0, out=tmp)
-            add(acc, tmp, out=acc)
-            mul(k, half, out=tmp)
-            add(y, tmp, out=ys)
+            mul(k, two, tmp)
+            add(acc, tmp, acc)
+            mul(k, half, tmp)
+            add(y, tmp, ys)
             k = f()                              # k3 at y + dt/2 k2
-            mul(k, 2.0, out=tmp)
-            add(acc, tmp, out=acc)
-            mul(k, h, out=tmp)
-            add(y, tmp, out=ys)
+            mul(k, two, tmp)
+            add(acc, tmp, acc)
+            mul(k, whole, tmp)
+            add(y, tmp, ys)
             k = f()                              # k4 at y + dt k3
-            add(acc, k, out=acc)
-            mul(acc, sixth, out=acc)
-            add(y, acc, out=y)
+            add(acc, k, acc)
+            mul(acc, sixth, acc)
+            add(y, acc, y)
             project()
 
         return step

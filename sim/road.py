@@ -60,7 +60,7 @@ class Road:
         def lookup() -> None:
             minimum(distance, hi, out=s)
             maximum(s, lo, out=s)
-            add(s, offset, out=q)
+            add(s, offset, q)
             copyto(out, interp(q, x, y))
 
         return lookup

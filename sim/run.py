@@ -88,8 +88,9 @@ def _run_plant(man: Maneuver, vehicle: VehicleParams, plant: PlantParams, n: int
     start, cpu = time.perf_counter(), time.process_time()
     for k in range(nsteps + 1):
         lookup()
-        prepare(kin[k], force[k], control(k) if control else drive[k], brake[k])
-        if k % spp == 0:
+        sample = k % spp == 0
+        prepare(kin[k], force[k], control(k) if control else drive[k], brake[k], sample)
+        if sample:
             _record(pl, truth, spec, j, swa[k], delta[k])
             j += 1
         if k < nsteps:
@@ -122,14 +123,28 @@ def _speed_control(man: Maneuver, pl: vm.Plant, plant: PlantParams, target: np.n
     plus an equal share of m R (gain (v_target - v_x) + resistance / m), the resistance being
     drag, rolling resistance and grade as the driver would feel them."""
     y, road, R = pl.y, pl.road, pl.radius
+    n = pl.n
     vx, grade = y[:, vm.VX], road[:, 0]
-    m, cx, fr, gain = pl.mass, pl.drag, plant.tire.rolling_resistance, man.speed_gain
-    out = np.zeros((pl.n, 4))
+    c_drag, c_grade = pl.drag / pl.mass, np.full(n, G)
+    c_roll = np.full(n, G * plant.tire.rolling_resistance)
+    gain, share = np.full(n, man.speed_gain), (pl.mass * R / 4.0)[:, None]
+    a, t = np.zeros(n), np.zeros(n)
+    out, tq = np.zeros((n, 4)), np.zeros((n, 1))
+    mul, add, sub, absolute, sin = np.multiply, np.add, np.subtract, np.abs, np.sin
 
     def control(k: int) -> np.ndarray:
-        resist = cx * vx * np.abs(vx) + m * G * (np.sin(grade) + fr)
-        a_cmd = gain * (target[k] - vx) + resist / m
-        np.add(drive[k], (m * R / 4.0 * a_cmd)[:, None], out=out)
+        absolute(vx, t)
+        mul(t, vx, t)
+        mul(t, c_drag, t)                       # drag / m
+        sin(grade, a)
+        mul(a, c_grade, a)
+        add(a, t, a)
+        add(a, c_roll, a)                       # + g sin(theta_r) + f_r g
+        sub(target[k], vx, t)
+        mul(t, gain, t)
+        add(a, t, a)                            # commanded acceleration
+        mul(a[:, None], share, tq)
+        add(drive[k], tq, out)
         return out
 
     return control

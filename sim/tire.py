@@ -55,11 +55,9 @@ class MagicFormula:
 
     def stiffness(self, fz: np.ndarray) -> np.ndarray:
         """[K_x (4), K_y (4)] at wheel loads ``fz`` (..., 4) N -> (..., 8), N/unit slip, N/rad."""
-        p = self.p
-        dfz = fz / self.fz0 - 1.0
-        kx = fz * (self.pkx1 + p.pkx2 * dfz) * np.exp(p.pkx3 * dfz)
-        ky = self.ky_peak * np.sin(2.0 * np.arctan(fz * self.ky_load))
-        return np.concatenate([kx, ky], axis=-1)
+        fz = np.asarray(fz, dtype=float)
+        k = self.coefficients(fz.reshape(-1, 4), 1.0)[3]
+        return k.reshape(fz.shape[:-1] + (8,))
 
     def coefficients(self, fz: np.ndarray, mu: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -67,55 +65,62 @@ class MagicFormula:
         fz = np.array(np.atleast_2d(fz), dtype=float)
         mu = np.array(np.broadcast_to(mu, fz.shape), dtype=float)
         b, d, e, k = (np.zeros((fz.shape[0], 8)) for _ in range(4))
-        self.bind_coefficients(fz, mu, b, d, e, k)()
+        fz8, mu8 = np.concatenate([fz, fz], axis=1), np.concatenate([mu, mu], axis=1)
+        self.bind_coefficients(fz8, mu8, b, d, e, k)()
         return b, d, e, k
 
-    def bind_coefficients(self, fz: np.ndarray, mu: np.ndarray, b: np.ndarray, d: np.ndarray,
+    def bind_coefficients(self, fz8: np.ndarray, mu8: np.ndarray, b: np.ndarray, d: np.ndarray,
                           e: np.ndarray, k: np.ndarray):
-        """A no-argument function writing :meth:`coefficients` of ``fz``, ``mu`` (n, 4) into
-        ``b``, ``d``, ``e``, ``k`` (n, 8), with every array bound once (same equations)."""
-        n = fz.shape[0]
+        """A no-argument function writing :meth:`coefficients` into ``b``, ``d``, ``e``, ``k``
+        (n, 8) for the loads ``fz8`` and friction ``mu8`` (n, 8), both given twice ([4 wheels,
+        the same 4 wheels]).  Every array is bound once and every constant is a full (n, 8)
+        array (numpy is fastest on equal shapes).  The equations of the module docstring,
+        rearranged: with dfz = F_z / F_z0 - 1,
+        p_D1 + p_D2 dfz = (p_D1 - p_D2) + (p_D2 / F_z0) F_z, likewise inside K_x, and
+        sin(2 atan(x)) = 2 x / (1 + x^2) in K_y."""
+        n = fz8.shape[0]
         p = self.p
-        fz8, mu8, dfz, t = (np.zeros((n, 8)) for _ in range(4))
-        fzx, fzy, dfx, tx, ty = fz8[:, :4], fz8[:, 4:], dfz[:, :4], t[:, :4], t[:, 4:]
-        kx, ky = k[:, :4], k[:, 4:]
-        inv_fz0, pd2, c, pe1, pe2 = self.inv_fz0, self.pd2 / self.pd1, self.c, self.pe1, self.pe2
-        pd1 = self.pd1
-        pkx1, pkx2, pkx3, ky_peak, ky_load = self.pkx1, p.pkx2, p.pkx3, self.ky_peak, self.ky_load
-        const_e = not np.any(pe2)
-        e[:] = np.minimum(pe1, 1.0)
-        mul, add, copyto, exp, atan, sin = np.multiply, np.add, np.copyto, np.exp, np.arctan, np.sin
-        div, minimum = np.divide, np.minimum
+
+        def full(value, width=8):
+            return np.array(np.broadcast_to(value, (n, width)), dtype=float)
+
+        fz, t, t2 = fz8[:, :4], np.zeros((n, 8)), np.zeros((n, 8))
+        tx, kx, ky = t[:, :4], k[:, :4], k[:, 4:]
+        fz0x = self.fz0
+        d0, d1 = full(self.pd1 - self.pd2), full(self.pd2 * self.inv_fz0)
+        kx0, kx1 = full(self.pkx1 - p.pkx2, 4), full(p.pkx2 / fz0x, 4)
+        ex0, ex1 = full(-p.pkx3, 4), full(p.pkx3 / fz0x, 4)
+        yl, yp2, one = full(self.ky_load, 4), full(2.0 * self.ky_peak, 4), full(1.0, 4)
+        c, eps = full(self.c), full(1e-3)
+        e0, e1 = full(self.pe1 - self.pe2), full(self.pe2 * self.inv_fz0)
+        const_e = not np.any(self.pe2)
+        e[:] = np.minimum(e0, 1.0)
+        x, xx = t2[:, :4], t2[:, 4:]
+        mul, add, exp, div, minimum = np.multiply, np.add, np.exp, np.divide, np.minimum
 
         def run() -> None:
-            copyto(fzx, fz)
-            copyto(fzy, fz)
-            copyto(mu8[:, :4], mu)
-            copyto(mu8[:, 4:], mu)
-            mul(fz8, inv_fz0, out=dfz)
-            add(dfz, -1.0, out=dfz)                       # dfz
-            mul(dfz, pd2, out=t)
-            add(t, 1.0, out=t)
-            mul(t, pd1, out=t)
-            mul(t, fz8, out=t)
-            mul(t, mu8, out=d)                            # D = mu F_z (p_D1 + p_D2 dfz)
-            mul(dfx, pkx2, out=tx)
-            add(tx, pkx1, out=tx)
-            mul(tx, fz, out=tx)
-            mul(dfx, pkx3, out=kx)
-            exp(kx, out=kx)
-            mul(kx, tx, out=kx)                           # K_x, eq. 4.E15
-            mul(fz, ky_load, out=ty)
-            atan(ty, out=ty)
-            mul(ty, 2.0, out=ty)
-            sin(ty, out=ty)
-            mul(ty, ky_peak, out=ky)                      # K_y, eq. 4.E25
-            mul(d, c, out=t)
-            add(t, 1e-3, out=t)
-            div(k, t, out=b)                              # B = K / (C D)
+            mul(fz8, d1, t)
+            add(t, d0, t)
+            mul(t, fz8, t)
+            mul(t, mu8, d)                            # D = mu F_z (p_D1 + p_D2 dfz)
+            mul(fz, kx1, tx)
+            add(tx, kx0, tx)
+            mul(tx, fz, tx)
+            mul(fz, ex1, kx)
+            add(kx, ex0, kx)
+            exp(kx, kx)
+            mul(kx, tx, kx)                           # K_x, eq. 4.E15
+            mul(fz, yl, x)
+            mul(x, x, xx)
+            add(xx, one, xx)
+            div(x, xx, x)
+            mul(x, yp2, ky)                           # K_y, eq. 4.E25
+            mul(d, c, t)
+            add(t, eps, t)
+            div(k, t, b)                              # B = K / (C D)
             if not const_e:
-                mul(dfz, pe2, out=e)
-                add(e, pe1, out=e)
+                mul(fz8, e1, e)
+                add(e, e0, e)
                 minimum(e, 1.0, out=e)
 
         return run
@@ -131,29 +136,30 @@ class MagicFormula:
         w, x = np.zeros((n, 16)), np.zeros((n, 16))
         w1, w2, x1, x2, t = w[:, :8], w[:, 8:], x[:, :8], x[:, 8:], np.zeros((n, 8))
         g = np.zeros((n, 8))
-        rb1, rb2 = self.rb1, self.rb2
-        scale = np.concatenate([self.c, self.rc])
-        phase = np.concatenate([np.zeros(8), np.full(8, np.pi / 2)])
+        rb1 = np.array(np.broadcast_to(self.rb1, (n, 8)))
+        rb2 = np.array(np.broadcast_to(self.rb2, (n, 8)))
+        scale = np.array(np.broadcast_to(np.concatenate([self.c, self.rc]), (n, 16)))
+        phase = np.array(np.broadcast_to(np.repeat([0.0, np.pi / 2], 8), (n, 16)))
         mul, sub, add, atan, sin, cos = np.multiply, np.subtract, np.add, np.arctan, np.sin, np.cos
         take, swap = slip.take, SWAP
 
         def run() -> None:
-            mul(b, slip, out=w1)                 # B s
-            mul(rb2, slip, out=w2)               # r_B2 s
-            atan(w, out=x)
-            sub(w1, x1, out=t)
-            mul(e, t, out=t)
-            sub(w1, t, out=x1)                   # B s - E (B s - atan(B s))
-            cos(x2, out=t)
-            mul(rb1, t, out=t)                   # B_xa, B_yk
+            mul(b, slip, w1)                 # B s
+            mul(rb2, slip, w2)               # r_B2 s
+            atan(w, x)
+            sub(w1, x1, t)
+            mul(e, t, t)
+            sub(w1, t, x1)                   # B s - E (B s - atan(B s))
+            cos(x2, t)
+            mul(rb1, t, t)                   # B_xa, B_yk
             take(swap, axis=1, out=g)
-            mul(t, g, out=x2)                    # B_xa alpha, B_yk kappa
-            atan(x, out=x)
-            mul(x, scale, out=x)
-            add(x, phase, out=x)
-            sin(x, out=x)                        # sin(C atan(..)), cos(r_C atan(..))
-            mul(d, x1, out=out)                  # pure slip F0, eq. 4.E9 / 4.E19
-            mul(out, x2, out=out)                # times G, eq. 4.E50 / 4.E58
+            mul(t, g, x2)                    # B_xa alpha, B_yk kappa
+            atan(x, x)
+            mul(x, scale, x)
+            add(x, phase, x)
+            sin(x, x)                        # sin(C atan(..)), cos(r_C atan(..))
+            mul(d, x1, out)                  # pure slip F0, eq. 4.E9 / 4.E19
+            mul(out, x2, out)                # times G, eq. 4.E50 / 4.E58
 
         return run
 

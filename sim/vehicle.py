@@ -32,10 +32,12 @@ Speed: the right-hand side is linear in a feature vector (the state plus a few n
 so one batched matmul with a constant matrix assembles it.  Quantities that move slowly within one
 1 ms step are held over the four RK4 stages and refreshed by ``Plant.prepare``: the road
 (grade, bank, mu at each wheel), the steering angles, the F_z-dependent tire coefficients (F_z
-moves through the 20 ms load lag), the brake capacity, the motor limit, the low-speed damping
-fade, the wheel-centre speed |u| in the slip relaxation, the drag C_x v_x |v_x| and the rolling
-resistance (both change by well under 0.1 % in 1 ms).  The mechanical states (velocities, roll,
-wheel speeds, slips, torques, brake stiction) are otherwise integrated by plain RK4.
+moves through the 20 ms load lag), the brake capacity, the wheel-centre speed |u| in the slip
+relaxation and the rolling resistance.  Slower still, refreshed once per 10 ms sensor sample: the
+gravity components of grade and bank (the car moves 0.3 m in 10 ms at 30 m/s), the drag
+C_x v_x |v_x| (changes < 0.1 % in 10 ms), the motor power limit and the low-speed damping fade.
+The mechanical states (velocities, roll, wheel speeds, slips, torques, brake stiction) are
+otherwise integrated by plain RK4.
 """
 
 from __future__ import annotations
@@ -166,8 +168,9 @@ class Plant:
         self._inv_sigma8 = np.repeat([1.0 / tp.relaxation_long, 1.0 / tp.relaxation_lat], 4)
         self._damp8 = np.repeat([tp.damping_long, tp.damping_lat], 4)
         # held over one step (refreshed by prepare)
-        self.fz = np.zeros((n, 4))
-        self.mu = np.ones((n, 4))
+        self.fz8 = np.zeros((n, 8))        # wheel loads, twice (the tire's stacked layout), N
+        self.mu8 = np.ones((n, 8))         # road friction at the wheels, twice
+        self.fz, self.mu = self.fz8[:, :4], self.mu8[:, :4]
         self.road = np.zeros((n, 6))       # grade, bank, mu x 4 at the wheels
         self._b = np.zeros((n, 8))
         self._d = np.zeros((n, 8))
@@ -179,7 +182,6 @@ class Plant:
         self._ntcap = np.zeros((n, 4))
         self._rr_gain = p.tire.rolling_resistance * self.radius
         self._rr_omega = self.radius / p.tire.rolling_speed
-        self._bank = np.zeros((n, 1))
         self.derivative = self._make_derivative()
         self.prepare = self._make_prepare()
         self.project = self._make_project()
@@ -247,83 +249,107 @@ class Plant:
         Fzm[:, AYF, :] = -side * ((ms[:, None] * share * h_rc + 2 * mu_wheel * h_u) / track)
         Fzm[:, PHI, :] = -side * lam / track * K[:, None]
         Fzm[:, PHID, :] = -side * lam / track * C[:, None]
-        self.Fzm = Fzm
+        self.Fzm = np.concatenate([Fzm, Fzm], axis=2)              # (n, NS, 8), twice
+        self.fz_static = np.concatenate([self.fz_static, self.fz_static], axis=1)
         self.pitch_gain = ms * p.pitch_arm / p.pitch_stiffness     # rad per m/s^2, nose up
 
     # -- per step ----------------------------------------------------------------------------------
     def _make_prepare(self):
-        """``prepare(kin, force, tcmd, pcmd)``: refresh what is held over one step from
+        """``prepare(kin, force, tcmd, pcmd, slow)``: refresh what is held over one step from
         ``self.road`` (n, 6) [grade, bank, mu x 4] (rad, -; written by the caller), ``kin`` and
         ``force`` of :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) N m motor
-        command, ``pcmd`` (n, 4) Pa brake command.  Arrays and ufuncs bound once."""
+        command, ``pcmd`` (n, 4) Pa brake command.  With ``slow`` (once per sensor sample, and
+        on the first call) also the slowly varying terms: gravity components of grade and bank,
+        drag, the motor torque/power limit and the low-speed damping fade.  Arrays and ufuncs
+        bound once; constants are full arrays of the operands' shape (numpy is fastest on equal
+        shapes)."""
         f, y, n = self.feat, self.y, self.n
-        road_h, mu, fz, u = self.road, self.mu, self.fz, self.u
+
+        def full(value, width):
+            return np.array(np.broadcast_to(value, (n, width)), dtype=float)
+
+        road_h, fz8, u = self.road, self.fz8, self.u
         grade, bank, mu_road = road_h[:, 0:1], road_h[:, 1:2], road_h[:, 2:6]
+        mu_a, mu_b = self.mu8[:, :4], self.mu8[:, 4:]
         c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
         sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
-        kin_sv, force_h, mu_scale = self._kin[0:3], self._force, self.mu_scale
+        kin_sv, force_h, mu_scale = self._kin[0:3], self._force, full(self.mu_scale, 4)
         a_relax, relax = self.A[:, 0:3, SLIP], np.zeros((3, 8))
-        y3, fzm, t4_3, t4 = y[:, None, :], self.Fzm, self._t4[:, None, :], self._t4
-        fz_static, bank_h = self.fz_static, self._bank
-        coefficients = self.tire.bind_coefficients(fz, mu, self._b, self._d, self._e, self._k)
-        damp_over_k, dampc, fade = np.zeros((n, 8)), self._dampc, np.zeros((n, 4))
-        damp8, k8, inv_vlow = self._damp8, self._k, 1.0 / self.plant.tire.low_speed
-        c8, inv_sigma = self._c8, self._inv_sigma8
-        y_vel = y[:, 0:3]
+        shared = bool(np.all(self.Fzm == self.Fzm[:1]))
+        fzm, fzm2, fzd = self.Fzm, np.ascontiguousarray(self.Fzm[0]), np.zeros((n, 8))
+        y3, fzd3 = y[:, None, :], fzd[:, None, :]
+        fz_static, zero8 = self.fz_static, np.zeros((n, 8))
+        coefficients = self.tire.bind_coefficients(fz8, self.mu8, self._b, self._d, self._e,
+                                                   self._k)
+        dampc, fade, t4 = self._dampc, np.zeros((n, 4)), np.zeros((n, 4))
+        damp8, k8 = full(self._damp8, 8), self._k
+        inv_vlow = full(-1.0 / self.plant.tire.low_speed, 4)
+        one4, zero4 = full(1.0, 4), full(0.0, 4)
+        c8, sig_k, sig_a = self._c8, full(self._inv_sigma8[0], 4), full(self._inv_sigma8[4], 4)
+        y_vel, u_kin = y[:, 0:3], np.zeros((3, 4))
         vx, drag = y[:, VX:VX + 1], f[:, DRAG:DRAG + 1]
-        rr, rr_gain, w_rr = f[:, RR], self._rr_gain, self._rr_omega
+        rr, rr_gain, w_rr = f[:, RR], full(self._rr_gain, 4), full(self._rr_omega, 4)
         omega, pres, tcmd_h, pcmd_h = y[:, OMEGA], y[:, P], f[:, TCMD], f[:, PCMD]
         pm = self.plant
-        tmax, pmax, lim, nlim = pm.motor_max_torque, pm.motor_max_power, t4.copy(), t4.copy()
-        tcap, ntcap, gain = self._tcap, self._ntcap, self.vehicle.brake_gain
-        mul, add, div, mm, copyto = np.multiply, np.add, np.divide, np.matmul, np.copyto
+        tmax, pmax, eps = full(pm.motor_max_torque, 4), full(pm.motor_max_power, 4), full(1e-3, 4)
+        lim, nlim = np.zeros((n, 4)), np.zeros((n, 4))
+        tcap, ntcap, gain = self._tcap, self._ntcap, full(self.vehicle.brake_gain, 4)
+        inv_sigma8 = self._inv_sigma8
+        mul, add, div, mm, dot, copyto = (np.multiply, np.add, np.divide, np.matmul, np.dot,
+                                          np.copyto)
         absolute, sin, cos, minimum, maximum, negative, tanh = (
             np.abs, np.sin, np.cos, np.minimum, np.maximum, np.negative, np.tanh)
 
-        def prepare(kin, force, tcmd, pcmd) -> None:
-            sin(grade, out=sing)
-            cos(grade, out=c1)
-            sin(bank, out=c2)
-            mul(c1, c2, out=glat)                 # cos(theta_r) sin(phi_r)
-            cos(bank, out=c3)
-            mul(c1, c3, out=c3)                   # cos(theta_r) cos(phi_r)
-            copyto(bank_h, bank)
+        def prepare(kin, force, tcmd, pcmd, slow: bool = True) -> None:
+            if slow:                              # slowly varying: once per sensor sample
+                sin(grade, sing)
+                cos(grade, c1)
+                sin(bank, c2)
+                mul(c1, c2, glat)                 # cos(theta_r) sin(phi_r)
+                cos(bank, c3)
+                mul(c1, c3, c3)                   # cos(theta_r) cos(phi_r)
+                absolute(vx, drag)
+                mul(drag, vx, drag)               # v_x |v_x| (erratum 5)
+                absolute(omega, lim)
+                add(lim, eps, lim)
+                div(pmax, lim, lim)
+                minimum(lim, tmax, out=lim)       # torque and power limit
+                negative(lim, nlim)
             copyto(kin_sv, kin[:, 0:8])
-            mul(kin[:, 0:8], inv_sigma, out=relax)
+            mul(kin_sv, inv_sigma8, relax)
             copyto(a_relax, relax)                # (R omega - u, -v) / sigma in the slip rows
             copyto(force_h, force)
-            mul(mu_road, mu_scale, out=mu)
-            mm(y3, fzm, out=t4_3)                 # load transfer
-            mul(fz_static, c3, out=fz)
-            add(fz, t4, out=fz)
-            maximum(fz, 0.0, out=fz)
+            mul(mu_road, mu_scale, mu_a)
+            copyto(mu_b, mu_a)
+            if shared:                            # load transfer from the lagged specific
+                dot(y, fzm2, fzd)                 # forces and the roll moment
+            else:
+                mm(y3, fzm, fzd3)
+            mul(fz_static, c3, fz8)
+            add(fz8, fzd, fz8)
+            maximum(fz8, zero8, out=fz8)
             coefficients()
-            mm(y_vel, kin[:, 8:12], out=u)        # wheel-centre speed u
-            absolute(u, out=fade)
-            mul(fade, inv_sigma[0], out=c8[:, 0:4])
-            mul(fade, inv_sigma[4], out=c8[:, 4:8])   # |u| / sigma
-            mul(fade, -inv_vlow, out=fade)
-            add(fade, 1.0, out=fade)
-            maximum(fade, 0.0, out=fade)          # low-speed damping fade
-            div(damp8, k8, out=damp_over_k)
-            mul(damp_over_k[:, :4], fade, out=dampc[:, :4])
-            mul(damp_over_k[:, 4:], fade, out=dampc[:, 4:])
-            absolute(vx, out=drag)
-            mul(drag, vx, out=drag)               # v_x |v_x| (erratum 5)
-            mul(omega, w_rr, out=t4)
-            tanh(t4, out=t4)
-            mul(t4, fz, out=rr)
-            mul(rr, rr_gain, out=rr)              # f_r R F_z tanh(R omega / v_rr)
-            absolute(omega, out=lim)
-            add(lim, 1e-3, out=lim)
-            div(pmax, lim, out=lim)
-            minimum(lim, tmax, out=lim)           # torque and power limit
-            negative(lim, out=nlim)
+            copyto(u_kin, kin[:, 8:12])
+            dot(y_vel, u_kin, u)                  # wheel-centre speed u
+            absolute(u, fade)
+            mul(fade, sig_k, c8[:, 0:4])
+            mul(fade, sig_a, c8[:, 4:8])          # |u| / sigma
+            if slow:
+                mul(fade, inv_vlow, fade)
+                add(fade, one4, fade)
+                maximum(fade, zero4, out=fade)    # low-speed damping fade
+                div(damp8, k8, dampc)
+                mul(dampc[:, :4], fade, dampc[:, :4])
+                mul(dampc[:, 4:], fade, dampc[:, 4:])
+            mul(omega, w_rr, t4)
+            tanh(t4, t4)
+            mul(t4, fz8[:, :4], rr)
+            mul(rr, rr_gain, rr)                  # f_r R F_z tanh(R omega / v_rr)
             minimum(tcmd, lim, out=tcmd_h)
             maximum(tcmd_h, nlim, out=tcmd_h)
             copyto(pcmd_h, pcmd)
-            mul(pres, gain, out=tcap)             # brake capacity brake_gain * p
-            negative(tcap, out=ntcap)
+            mul(pres, gain, tcap)                 # brake capacity brake_gain * p
+            negative(tcap, ntcap)
 
         return prepare
 
@@ -335,8 +361,8 @@ class Plant:
         mul, minimum, maximum = np.multiply, np.minimum, np.maximum
 
         def project() -> None:
-            mul(tcap, inv_k, out=zmax)
-            mul(ntcap, inv_k, out=zmin)
+            mul(tcap, inv_k, zmax)
+            mul(ntcap, inv_k, zmin)
             minimum(z, zmax, out=z)
             maximum(z, zmin, out=z)
 
@@ -355,9 +381,10 @@ class Plant:
         r, vxy, phi = ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
         rv, sinroll = f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
         z, omega, tb, t4 = ys[:, Z], ys[:, OMEGA], f[:, TB], self._t4
-        bank = self._bank
+        bank = self.road[:, 1:2]                 # held over the step, like the road
         tcap, ntcap = self._tcap, self._ntcap
-        k_b, c_b = self.plant.brake_stiffness, self.plant.brake_damping
+        k_b = np.full((self.n, 4), self.plant.brake_stiffness)
+        c_b = np.full((self.n, 4), self.plant.brake_damping)
         tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
         mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
         shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch
@@ -365,24 +392,24 @@ class Plant:
         sin, minimum, maximum = np.sin, np.minimum, np.maximum
 
         def derivative() -> np.ndarray:
-            dot(ys, kin, out=sv)                 # slip velocities [R omega - u, -v]
-            mul(sv, dampc, out=seff)
-            add(seff, slip, out=seff)            # slip with low-speed contact damping
-            mul(c8, slip, out=cslip)             # |u| slip / sigma (relaxation decay)
+            dot(ys, kin, sv)                 # slip velocities [R omega - u, -v]
+            mul(sv, dampc, seff)
+            add(seff, slip, seff)            # slip with low-speed contact damping
+            mul(c8, slip, cslip)             # |u| slip / sigma (relaxation decay)
             tire()                               # MF forces in the wheel frames
-            mm(f8, force, out=sums)              # sum F_xb, sum F_yb, M_z
-            mul(r, vxy, out=rv)                  # r v_x, r v_y
-            add(phi, bank, out=sinroll)
-            sin(sinroll, out=sinroll)            # sin(phi + phi_r)
-            mul(z, k_b, out=tb)
-            mul(omega, c_b, out=t4)
-            add(tb, t4, out=tb)
+            mm(f8, force, sums)              # sum F_xb, sum F_yb, M_z
+            mul(r, vxy, rv)                  # r v_x, r v_y
+            add(phi, bank, sinroll)
+            sin(sinroll, sinroll)            # sin(phi + phi_r)
+            mul(z, k_b, tb)
+            mul(omega, c_b, t4)
+            add(tb, t4, tb)
             minimum(tb, tcap, out=tb)
             maximum(tb, ntcap, out=tb)           # elasto-plastic pad friction
             if shared:                           # the whole right-hand side, linear in features
-                dot(f, A2, out=dy)
+                dot(f, A2, dy)
             else:
-                mm(feat3, A, out=dy3)
+                mm(feat3, A, dy3)
             return dy
 
         return derivative

@@ -1,8 +1,10 @@
 """Plant simulator speed: real-time factor at N = 1 per manoeuvre, and batch throughput.
 
-The figure is simulated seconds per wall-clock second of the plant integration alone (RK4 at the
-plant's step, truth recording, sensors; CAN encoding is timed separately), best of ``--repeat``
-runs, on this machine.  The issue asks for at least 10x real time at N = 1.
+The figure is simulated seconds per second of the plant integration alone (RK4 at the plant's
+step and truth recording; sensors and CAN encoding are timed separately), best of ``--repeat``
+runs, on this machine: by the wall clock, and by the process's CPU time (which a busy machine
+inflates less: compare the two to see the load).  The issue asks for at least 10x real time at
+N = 1.
 """
 
 from __future__ import annotations
@@ -26,20 +28,27 @@ def run(args) -> int:
 
     names = args.maneuver or list_maneuvers()
     figures: dict[str, dict] = {}
-    print(f"{'manoeuvre':<22}{'sim s':>7}{'plant s':>9}{'x real':>8}{'frames s':>10}")
+    print(f"{'manoeuvre':<22}{'sim s':>7}{'wall s':>8}{'x real':>8}{'cpu s':>8}{'x real':>8}"
+          f"{'frames s':>10}")
     for name in names:
         man = load_maneuver(name)
-        best = min(simulate_batch(man, [0]).wall_time for _ in range(max(args.repeat, 1)))
-        res = simulate_batch(man, [0])
+        runs = [simulate_batch(man, [0]) for _ in range(max(args.repeat, 1))]
+        wall = min(r.wall_time for r in runs)
+        cpu = min(r.cpu_time for r in runs)
+        res = runs[0]
         t0 = time.perf_counter()
         encode_frames(res.truth["t"][0], {k: v[0] for k, v in res.sensors.items()},
                       {k: v[0] for k, v in res.extra.items()})
         enc = time.perf_counter() - t0
-        figures[name] = {"simulated_s": man.duration, "plant_wall_s": best,
-                         "realtime_factor": man.duration / best, "encode_wall_s": enc}
-        print(f"{name:<22}{man.duration:>7.1f}{best:>9.3f}{man.duration / best:>8.1f}{enc:>10.3f}")
-    worst = min(f["realtime_factor"] for f in figures.values())
-    print(f"slowest manoeuvre at N=1: {worst:.1f}x real time")
+        figures[name] = {"simulated_s": man.duration, "plant_wall_s": wall, "plant_cpu_s": cpu,
+                         "realtime_factor_wall": man.duration / wall,
+                         "realtime_factor_cpu": man.duration / cpu, "encode_wall_s": enc}
+        print(f"{name:<22}{man.duration:>7.1f}{wall:>8.3f}{man.duration / wall:>8.1f}"
+              f"{cpu:>8.3f}{man.duration / cpu:>8.1f}{enc:>10.3f}")
+    worst = min(f["realtime_factor_wall"] for f in figures.values())
+    worst_cpu = min(f["realtime_factor_cpu"] for f in figures.values())
+    print(f"slowest manoeuvre at N=1: {worst:.1f}x real time by the wall clock, "
+          f"{worst_cpu:.1f}x by CPU time")
     man = load_maneuver(names[0])
     n = args.batch
     t0 = time.perf_counter()
