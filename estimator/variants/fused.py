@@ -274,7 +274,7 @@ class Variant:
                          self._vwx, self._vwy, self._u, self._w4, self._t4)
         slips(self._omega, self._vwx, self._vwy, self.p.effective_radius, g.base.v_min,
               self._sigma, self._tan_alpha, self._den)
-        lat.step(wheel.force, self._sigma, self._tan_alpha)
+        lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
         self._friction_bound()
         body_forces(wheel.force, lat.force, self._c, self._s, self._body, self._t4)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._a)
