@@ -12,6 +12,8 @@ as a consumer would.  Figures:
 ``late_cycles``, ``overruns``, ``cycles``, ``rejected_frames`` (counter resyncs at each loop of
 the manoeuvre), ``send_errors``.
 
+``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget).
+
 "100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
 candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers at dt = 1 ms.
 """
@@ -137,6 +139,58 @@ def measure_replay(config, frames: list[can.Message]) -> dict:
             "replay_wall_seconds": result.wall_seconds}
 
 
+def measure_stages(config, frames: list[can.Message]) -> dict:
+    """Single-thread cost of each stage of a cycle, us (median of 5 passes over the frames).
+
+    ``decode`` per frame; ``publish``, ``step``, ``encode`` per cycle; ``send`` and ``recv``
+    per frame through python-can's virtual bus (one receiver: its copy per send is part of it).
+    """
+    from estimator.service.loop import Service
+
+    svc = Service(config, None)
+    period = 1.0 / config.rate_hz
+    t_end = frames[-1].timestamp
+    n_cycles = int(t_end / period)
+    channel = f"bench-stages-{time.monotonic_ns()}"
+    tx = can.Bus(interface="virtual", channel=channel)
+    rx = can.Bus(interface="virtual", channel=channel)
+    out = svc.enc.encode(0.0, svc.status)
+    passes: dict[str, list[float]] = {k: [] for k in ("decode", "publish", "step", "encode",
+                                                      "send", "recv")}
+    clock = time.perf_counter
+    try:
+        for _ in range(5):
+            t = clock()
+            for f in frames:
+                svc.dec.feed(f)
+            passes["decode"].append((clock() - t) / len(frames))
+            t = clock()
+            for _ in range(n_cycles):
+                svc.dec.publish(t_end)
+            passes["publish"].append((clock() - t) / n_cycles)
+            t = clock()
+            for _ in range(n_cycles):
+                svc.est.step()
+            passes["step"].append((clock() - t) / n_cycles)
+            t = clock()
+            for k in range(n_cycles):
+                svc.enc.encode(k * period, svc.status)
+            passes["encode"].append((clock() - t) / n_cycles)
+            n = 2000
+            t = clock()
+            for k in range(n):
+                tx.send(out[k % len(out)])
+            passes["send"].append((clock() - t) / n)
+            t = clock()
+            for _ in range(n):
+                rx.recv(0.0)
+            passes["recv"].append((clock() - t) / n)
+    finally:
+        tx.shutdown()
+        rx.shutdown()
+    return {f"{k}_us": sorted(v)[len(v) // 2] * 1e6 for k, v in passes.items()}
+
+
 def run(args) -> int:
     from estimator.config import load_service_config
     from sim.run import simulate
@@ -149,6 +203,7 @@ def run(args) -> int:
         config = at_rate(base, rate)
         print(f"loop at {rate} Hz for {args.seconds:g} s ...", file=sys.stderr, flush=True)
         r = measure_live(config, frames, args.seconds, fifo=args.fifo)
+        r.update(measure_stages(config, frames))
         if rate == 100:
             r.update(measure_replay(config, frames))
         results[str(rate)] = r
@@ -158,6 +213,12 @@ def run(args) -> int:
         print(f"{key:>6} {r['cpu_share'] * 100:7.2f} {r['lateness_p50_ms']:8.3f} "
               f"{r['lateness_p99_ms']:8.3f} {r['lateness_max_ms']:8.3f} "
               f"{r['missed_fraction'] * 100:9.4f} {r['late_cycles']:6d} {r['cycles']:8d}")
+    print("cost per stage, us (single thread): decode and send/recv per frame, the rest per "
+          "cycle")
+    for key, r in results.items():
+        print(f"{key:>6}  decode {r['decode_us']:6.1f}  publish {r['publish_us']:6.1f}  "
+              f"step {r['step_us']:6.1f}  encode {r['encode_us']:6.1f}  send {r['send_us']:6.1f}"
+              f"  recv {r['recv_us']:6.1f}")
     if "100" in results and "replay_speed" in results["100"]:
         r = results["100"]
         print(f"replay of a 100 Hz log: {r['replay_speed']:.0f}x real time "
