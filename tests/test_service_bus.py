@@ -71,6 +71,18 @@ def test_cli_overrides_file_which_overrides_python_can_environment(monkeypatch):
     assert bus_settings({"interface": "virtual"})["channel"] == "239.74.163.9"
 
 
+def test_python_can_config_file_fills_what_flags_and_file_leave_open(monkeypatch, tmp_path):
+    monkeypatch.delenv("CAN_INTERFACE", raising=False)
+    monkeypatch.delenv("CAN_CHANNEL", raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    (tmp_path / ".canrc").write_text("[default]\ninterface = virtual\nchannel = from-canrc\n"
+                                     "bitrate = 500000\n")
+    s = bus_settings(None)
+    assert (s["interface"], s["channel"], s["bitrate"]) == ("virtual", "from-canrc", 500000)
+    s = bus_settings({"channel": "from-service-yaml"}, channel=None)
+    assert (s["interface"], s["channel"]) == ("virtual", "from-service-yaml")
+
+
 def test_unknown_or_missing_interface_is_a_config_error(monkeypatch, tmp_path):
     monkeypatch.delenv("CAN_INTERFACE", raising=False)
     monkeypatch.delenv("CAN_CHANNEL", raising=False)

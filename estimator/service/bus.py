@@ -3,7 +3,7 @@
 Settings, first found wins per key: command-line flags (``--interface``, ``--channel``), the
 ``bus:`` section of the service config, then python-can's own configuration
 (:func:`can.util.load_config`: ``CAN_INTERFACE`` / ``CAN_CHANNEL`` / ``CAN_BITRATE``, then
-``/etc/can.conf``, ``~/.can``, ``~/.canrc``).
+``~/can.conf``, ``/etc/can.conf``, ``~/.can``, ``~/.canrc``).
 
 :class:`BusLink` wraps whatever :func:`can.Bus` opens:
 
