@@ -71,12 +71,16 @@ def _feed(est, row, torque):
     est.step()
 
 
-def test_converges_from_2_ms_vx_and_half_ms_vy_errors_while_cornering():
+@pytest.mark.parametrize("dt", [0.01, 0.001])
+def test_converges_from_2_ms_vx_and_half_ms_vy_errors_while_cornering(dt):
     """Steady left turn (45 deg steering wheel, ~15 m/s, r ~ 0.26 rad/s, a_y ~ 4 m/s^2, linear
-    tire range); the estimate starts 2 m/s high in v_x and 0.5 m/s high in v_y."""
+    tire range); the estimate starts 2 m/s high in v_x and 0.5 m/s high in v_y.  At 100 Hz and
+    at 1 kHz (same gains, checked at that dt)."""
     torque = 30.0
-    data = _plant(25.0, lambda t: math.radians(45) * min(t / 2.0, 1.0), torque, v0=14.0)
-    est = Estimator(P, CONFIG, 1)
+    config = CONFIG if dt == CONFIG.dt else load_observer_config(vehicle=P, dt=dt)
+    data = _plant(25.0, lambda t: math.radians(45) * min(t / 2.0, 1.0), torque, v0=14.0,
+                  dt_out=dt, sub=max(1, int(round(dt / 0.001))))   # plant step 1 ms
+    est = Estimator(P, config, 1)
     err = []
     for k, row in enumerate(data):
         _feed(est, row, torque)
@@ -84,8 +88,8 @@ def test_converges_from_2_ms_vx_and_half_ms_vy_errors_while_cornering():
             est.variant.velocity.state[0, :2] += (2.0, 0.5)
         err.append((est.outputs.vx[0] - row[0], est.outputs.vy[0] - row[1]))
     err = np.abs(np.array(err))
-    assert err[100, 0] > 1.5                        # still far off after 1 s ...
-    late = err[2000:]                               # ... converged after 20 s
+    assert err[int(round(1.0 / dt)), 0] > 1.5      # still far off after 1 s ...
+    late = err[int(round(20.0 / dt)):]             # ... converged after 20 s
     assert late[:, 0].max() < 0.05
     assert late[:, 1].max() < 0.03
     assert data[-1, 2] > 0.2 and data[-1, 6] > 3.5  # it was a real turn
