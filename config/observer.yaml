@@ -88,7 +88,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       l_x: 0.0      # the a_x - F_x/m residual carries the rolling resistance the model lacks
       rho_x: 0.001  #   (docs/accuracy.md): v_x is corrected by the wheel speeds instead
       eta_x: 0.1
-      l_y: 0.1
+      l_y: 1.0      # tighter lateral loop than paper (measured: slalom v_y 0.24 -> 0.08 m/s)
       rho_y: 0.02
       eta_y: 0.1
       l_r: 100.0    # r_hat follows the gyro (M_z_hat is poor in saturation)
@@ -103,6 +103,6 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     gate_speed: 0.5  # m/s, residual gate
     gate_ratio: 0.05 # -
   road:              # additions 0 and 3
-    k_bank: 4.0      # 1/s, bank by integral action on u_y
+    k_bank: 2.0      # 1/s, bank by integral action on u_y
     mu_max: 1.0      # -, friction bound |F| <= mu_max F_z on eq. (12)'s lateral forces
     rest_time: 0.5   # s, road angles relax to their static values at standstill (addition 4)

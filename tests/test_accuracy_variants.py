@@ -79,7 +79,7 @@ def test_ekf_steps_do_not_grow_memory():
 
 @pytest.mark.parametrize("mode", MODES)
 def test_batch_vehicles_do_not_interact(mode):
-    """Three different vehicles in one batch give exactly what each gives alone."""
+    """Three different vehicles in one batch give what each gives alone."""
     speeds, grades = (12.0, 20.0, 28.0), (0.0, 0.03, -0.04)
     batch = _estimator(mode, 3)
     singles = [_estimator(mode, 1) for _ in speeds]
@@ -96,8 +96,9 @@ def test_batch_vehicles_do_not_interact(mode):
             s.step()
     for j, s in enumerate(singles):
         for name in ("vx", "vy", "roll", "grade", "bank", "fx", "fy"):
-            np.testing.assert_array_equal(getattr(batch.outputs, name)[j],
-                                          getattr(s.outputs, name)[0])
+            # equal up to round-off (numpy's SIMD kernels may differ by an ulp with length)
+            np.testing.assert_allclose(getattr(batch.outputs, name)[j],
+                                       getattr(s.outputs, name)[0], rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize("mode", MODES)

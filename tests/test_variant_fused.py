@@ -22,7 +22,7 @@ VEHICLE = load_vehicle()
     ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, 1.5]", "fused.wheel_speed.grade_poles"),
     ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, -250.0]",
      "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
-    ("k_bank: 4.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
+    ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     text = DEFAULT_OBSERVER.read_text()

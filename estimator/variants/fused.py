@@ -71,8 +71,9 @@ AX_TIME = 0.3
 T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
 GATE_GROWTH = 2.0
-"""m/s per s without a usable wheel: the residual gate widens so that an estimate that left the
-wheels (a misjudged slide, a long spin) is caught again instead of being locked out forever."""
+"""m/s per s without a usable wheel while the four wheels agree with each other: the residual
+gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
+instead of being locked out forever; spinning or locking wheels disagree and do not widen it."""
 
 
 @dataclass(frozen=True)
@@ -166,7 +167,7 @@ class Variant:
         """Number of wheels used as v_x measurement at the last step."""
         self.unused = np.zeros(n)
         """GATE_GROWTH times the time since a wheel was last usable, m/s."""
-        self._a, self._b = np.zeros(n), np.zeros(n)
+        self._a, self._b, self._c1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self._stand = np.zeros(n, dtype=bool)
         self._ok1 = np.zeros(n, dtype=bool)
         self._ok2 = np.zeros(n, dtype=bool)
@@ -252,7 +253,13 @@ class Variant:
         np.greater_equal(t4, self._a, out=self._ok4)          # outside the gate
         np.copyto(self._use4, 0.0, where=self._ok4)
         np.sum(self._use4, axis=0, out=self.used)
-        np.add(self.unused, GATE_GROWTH * self.dt, out=self.unused)
+        np.max(vxi, axis=0, out=self._b)                     # the gate grows only while
+        np.min(vxi, axis=0, out=self._c1)                    # the four wheels agree (spread
+        np.subtract(self._b, self._c1, out=self._b)          # below the gate): spinning or
+        np.subtract(self._a, self.unused, out=self._c1)      # locking wheels disagree
+        np.less(self._b, self._c1, out=self._ok1)
+        np.add(self.unused, GATE_GROWTH * self.dt, out=self._b)
+        np.copyto(self.unused, self._b, where=self._ok1)
         np.greater(self.used, 0.5, out=self._ok1)
         np.copyto(self.unused, 0.0, where=self._ok1)
         np.multiply(vxi, self._use4, out=t4)
