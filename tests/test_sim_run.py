@@ -107,3 +107,17 @@ def test_bad_manoeuvre_files_name_file_and_key(tmp_path):
         with pytest.raises(ConfigError) as err:
             load_maneuver(bad)
         assert str(bad) in str(err.value) and key in str(err.value)
+
+
+def test_paper_manoeuvres_reach_their_peaks_and_stay_in_control():
+    steer = simulate_batch("paper_sudden_steer", [0], ideal_sensors=True).truth
+    assert steer["ay"].max() > 7.5                                  # near mu g = 8.8 m/s^2
+    assert np.abs(steer["beta"]).max() < np.radians(6.0)            # no spin
+    assert np.ptp(steer["vx"]) > 8.0                                # accelerating and braking
+    assert 0.04 < np.abs(steer["grade"]).max() < 0.08 and 0.04 < np.abs(steer["bank"]).max()
+    split = simulate_batch("split_mu_braking", [0], ideal_sensors=True).truth
+    psi = np.cumsum(split["yaw_rate"][0]) * 0.01
+    assert np.radians(5) < psi[-1] < np.radians(45)                 # yaws left, no spin
+    locked = split["t"][0] > 2.0
+    assert np.all(split["slip"][0][locked & (split["vx"][0] > 3), 1] < -0.9)   # FR on ice
+    assert np.all(split["slip"][0][locked & (split["vx"][0] > 3), 0] > -0.2)   # FL on asphalt

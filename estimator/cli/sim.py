@@ -16,7 +16,7 @@ log = logging.getLogger("estimator.sim")
 def add_parser(sub) -> None:
     p = sub.add_parser("sim", help="run the plant simulator (frames to a bus or a log)",
                        description=__doc__.splitlines()[0])
-    p.add_argument("--maneuver", required=True, metavar="NAME",
+    p.add_argument("--maneuver", metavar="NAME",
                    help="manoeuvre name (sim/maneuvers/NAME.yaml) or path to a YAML file")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--interface", metavar="I", help="python-can interface, e.g. socketcan, "
@@ -39,6 +39,9 @@ def run(args) -> int:
     if args.list:
         print("\n".join(list_maneuvers()))
         return 0
+    if not args.maneuver:
+        log.error("--maneuver NAME is required (see --list)")
+        return 2
     if args.truth and not args.truth.endswith((".csv", ".npz")):
         log.error("--truth must end in .csv or .npz: %s", args.truth)
         return 2
