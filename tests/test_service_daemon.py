@@ -217,3 +217,14 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     yaw = np.array([v["YawRate"] for _, v in vel])
     peak = np.max(np.abs(sim.truth["yaw_rate"]))
     assert math.isclose(np.max(np.abs(yaw)), peak, rel_tol=0.3)
+
+
+def test_a_bus_python_can_cannot_provide_exits_2(tmp_path, caplog, monkeypatch):
+    # python-can's udp_multicast without its optional msgpack: no retry can fix that
+    import can.interfaces.udp_multicast.utils as udp_utils
+
+    monkeypatch.setattr(udp_utils, "msgpack", None)
+    rc = main(["run", "--config", str(write_config(tmp_path)), "--interface", "udp_multicast",
+               "--channel", "239.74.163.3"])
+    assert rc == 2
+    assert "bus" in caplog.text and "msgpack not installed" in caplog.text

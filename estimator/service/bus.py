@@ -115,12 +115,23 @@ class BusLink:
         """Seconds until the next reopen attempt (0 when up or due)."""
         return 0.0 if self.bus is not None else max(0.0, self._next_attempt - self.clock())
 
-    def open(self) -> bool:
-        """Try to open the bus now (if down); True when it is up afterwards."""
+    def open(self, raise_setup_errors: bool = False) -> bool:
+        """Try to open the bus now (if down); True when it is up afterwards.
+
+        ``raise_setup_errors``: let the errors that no retry can fix propagate (python-can's
+        ``CanInterfaceNotImplementedError``, a missing driver or optional package, and a
+        ``TypeError`` from arguments the interface does not take); the service turns them
+        into a configuration error at start-up.
+        """
         if self.bus is not None:
             return True
         try:
             bus = self.opener()
+        except (can.CanInterfaceNotImplementedError, TypeError) as exc:
+            if raise_setup_errors:
+                raise
+            self._down_for(f"open failed: {exc}", initial=self.opens == 0)
+            return False
         except (can.CanError, OSError, ValueError) as exc:
             self._down_for(f"open failed: {exc}", initial=self.opens == 0)
             return False

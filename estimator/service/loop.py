@@ -55,6 +55,7 @@ from estimator.canbus.decoder import InputDecoder
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.canbus.mapping import INPUT_BIT
 from estimator.config import ServiceConfig
+from estimator.errors import ConfigError
 from estimator.facade import Estimator
 from estimator.service.bus import BusLink
 from estimator.service.ratekeeper import RateKeeper
@@ -86,9 +87,9 @@ class Service:
     """The estimator between two CAN edges, stepped at ``config.rate_hz``.
 
     ``bus``: an open python-can bus, a function that opens one (then the service reopens it
-    after a failure), a ready :class:`BusLink`, or None (no bus: replay; frames are encoded
-    and dropped).  ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.  ``encode``
-    False skips the output encoder (replay without an output log: the estimates are the same).
+    after a failure), a ready :class:`BusLink`, or None (no bus: replay; frames are dropped).
+    ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.  ``encode`` False skips the
+    output encoder (replay without an output log: the estimates are the same).
     """
 
     def __init__(self, config: ServiceConfig, bus: BusLike = None, *,
@@ -274,10 +275,16 @@ class Service:
         """The live loop on absolute monotonic deadlines until ``stop`` is set."""
         link = self._require_link()
         stop, notifier = self.stop, self.notifier
-        while not link.open():
+        try:
+            opened = link.open(raise_setup_errors=True)
+        except (can.CanInterfaceNotImplementedError, TypeError) as exc:
+            raise ConfigError(self.config.source, "bus",
+                              f"python-can cannot open this bus: {exc}") from None
+        while not opened:
             if stop.wait(link.retry_in()):
                 notifier.stopping()
                 return
+            opened = link.open()
         notifier.ready(self._status_line())
         log.info("running at %g Hz, %d mapped messages", self.config.rate_hz,
                  len(self.dec.can_filters))
