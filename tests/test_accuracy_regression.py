@@ -1,0 +1,75 @@
+"""Accuracy regression guard: the benchmark's quick subset (``estimator bench accuracy --quick``:
+short runs of five manoeuvres, seed 0, through the simulator's CAN frames, the real CAN edge and
+the service's frame-time loop) must not get worse for any variant.
+
+LIMITS are the RMS errors measured on 2026-12-14 (``estimator bench accuracy --quick --json``)
+times 1.25 (1.5 for ``paper``, whose figures are kept as measured: it is the reference, good or
+bad) plus a small floor per signal; units as the benchmark (m/s, N, deg, deg/s).  A change that
+makes an estimate better passes; re-measure and lower the limits when it does.
+"""
+
+import pytest
+
+from estimator.bench.accuracy import QUICK, SIGNALS, evaluate
+from estimator.config import load_service_config
+from estimator.variants import VARIANTS
+
+SIGNAL_ORDER = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")
+LIMITS = {
+    'paper_slalom': {
+        'paper': (1.06, 1.1, 3.28, 2.62, 0.155, 74.3, 4.11e+03, 2.72, 2.64),
+        'ekf': (0.0397, 0.127, 0.356, 0.25, 0.371, 43.7, 279, 1.24, 1.39),
+        'wheel': (0.0455, 0.273, 0.777, 0.251, 0.393, 62.8, 312, 0.49, 1.68),
+        'fused': (0.0732, 0.127, 0.354, 0.172, 0.131, 63, 292, 0.817, 1.24),
+    },
+    'banked_turn': {
+        'paper': (0.376, 1.57, 5.72, 5.04, 0.386, 73.1, 4.03e+03, 0.303, 5.89),
+        'ekf': (0.0182, 0.0602, 0.2, 0.158, 0.938, 42.2, 170, 0.0439, 3.1),
+        'wheel': (0.0217, 0.303, 1.07, 0.16, 0.866, 62.5, 171, 0.385, 2.11),
+        'fused': (0.0207, 0.0273, 0.0821, 0.141, 0.323, 61.6, 171, 0.0338, 0.776),
+    },
+    'ice_acceleration': {
+        'paper': (0.554, 0.0384, 0.202, 0.0902, 0.0142, 84.5, 15.2, 0.579, 0.0232),
+        'ekf': (0.415, 0.0105, 0.0237, 0.153, 0.0171, 62.3, 42.4, 0.454, 0.0588),
+        'wheel': (0.0592, 0.0129, 0.0446, 0.156, 0.0174, 82.7, 37.8, 0.375, 0.0738),
+        'fused': (0.31, 0.061, 0.33, 0.152, 0.0135, 75.2, 26, 0.279, 0.238),
+    },
+    'braking_downhill': {
+        'paper': (18.9, 0.0644, 0.157, 0.215, 0.0142, 3.93e+03, 20.3, 36.4, 0.0254),
+        'ekf': (0.621, 0.0112, 0.0345, 0.153, 0.0179, 3.25e+03, 42.2, 0.058, 0.0812),
+        'wheel': (1.69, 0.0138, 0.115, 0.156, 0.0174, 3.39e+03, 37.8, 1.6, 0.0821),
+        'fused': (2.23, 0.0425, 0.439, 0.16, 0.0135, 3.27e+03, 44.2, 3.71, 0.2),
+    },
+    'standstill_banked': {
+        'paper': (0.192, 0.0464, 6.96, 5.17, 0.0131, 606, 9.33e+03, 0.783, 1.15),
+        'ekf': (0.0106, 0.0106, 0.0875, 0.151, 0.0225, 139, 56.9, 0.179, 0.123),
+        'wheel': (0.01, 0.0114, 0.176, 0.157, 0.0216, 518, 47.2, 0.0843, 0.223),
+        'fused': (0.01, 0.01, 0.02, 0.151, 0.0126, 505, 461, 0.294, 0.0742),
+    },
+}
+"""manoeuvre -> variant -> RMS limits in SIGNAL_ORDER."""
+
+
+@pytest.fixture(scope="module")
+def results():
+    service = load_service_config()
+    return {man: evaluate(man, tuple(VARIANTS), service, 0, seconds)[0]
+            for man, seconds in QUICK.items()}
+
+
+def test_limits_cover_every_quick_case_variant_and_signal():
+    assert set(SIGNAL_ORDER) == set(SIGNALS)
+    assert set(LIMITS) == set(QUICK)
+    for by_variant in LIMITS.values():
+        assert set(by_variant) == set(VARIANTS)
+
+
+@pytest.mark.parametrize("maneuver", tuple(QUICK))
+def test_no_variant_gets_worse(results, maneuver):
+    worse = []
+    for variant, limits in LIMITS[maneuver].items():
+        for signal, limit in zip(SIGNAL_ORDER, limits, strict=True):
+            rms = results[maneuver][variant][signal]["rms"]
+            if not rms <= limit:
+                worse.append(f"{variant} {signal}: rms {rms:.4g} > limit {limit:.4g}")
+    assert not worse, f"{maneuver}: " + "; ".join(worse)
