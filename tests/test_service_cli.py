@@ -1,6 +1,7 @@
 """`estimator replay` and `estimator demo` from the command line; the progress bar."""
 
 import io
+import subprocess
 import sys
 from pathlib import Path
 
@@ -102,9 +103,18 @@ def test_progress_bar_redraws_on_a_terminal_and_writes_lines_elsewhere():
     assert quiet.getvalue() == ""
 
 
-def test_demo_prints_the_error_table(capsys):
-    rc = main(["demo", "--maneuver", "standstill_banked"])
+def test_demo_prints_the_error_table(capsys, tmp_path):
+    out_log = tmp_path / "outputs.log"
+    rc = main(["demo", "--maneuver", "standstill_banked", "--save-output", str(out_log)])
     assert rc == 0
+    # its output log decodes with cantools' own command line, from our DBC alone
+    decoded = subprocess.run([sys.executable, "-m", "cantools", "decode",
+                              str(Path(__file__).resolve().parents[1] / "dbc" / "estimator.dbc")],
+                             stdin=out_log.open(), capture_output=True, text=True, timeout=120)
+    assert decoded.returncode == 0
+    assert "Unknown frame id" not in decoded.stdout
+    frames = len(out_log.read_text().splitlines())
+    assert frames % 7 == 0 and decoded.stdout.count("EST_STATUS(") == frames // 7 > 900
     out = capsys.readouterr().out
     assert "errors against the truth" in out
     rows = [ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in ESTIMATES]

@@ -159,8 +159,8 @@ def run_demo(config: ServiceConfig, frames: list[can.Message], truth: dict[str, 
             if msg is None:
                 return
             listener.add(msg)
-            if writer is not None:
-                writer(msg)
+            if writer is not None and msg.arbitration_id in listener.ids:
+                writer(msg)                 # the service's frames only, not the inputs
 
     started = time.perf_counter()
     thread = threading.Thread(target=play, name="demo-player", daemon=True)
