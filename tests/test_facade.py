@@ -203,3 +203,18 @@ def test_steps_with_bad_inputs_allocate_nothing_either():
     assert _peak_over_100_steps(est) < 4096
     assert est.resets == 0
     assert not est.valid.vx[0] and est.valid.vx[1] and est.valid.roll[0]
+
+
+@pytest.mark.parametrize("bad", [name for name, _ in INPUTS])
+def test_each_stale_input_invalidates_exactly_its_dependents(bad):
+    from estimator.facade import DEPENDS
+
+    est = Estimator(VEHICLE, CONFIG, 1)
+    _turning(est)
+    est.step()
+    arr = getattr(est.inputs, bad)
+    arr[...] = np.nan
+    est.step()
+    for name, _ in OUTPUTS:
+        assert getattr(est.valid, name)[0] == (bad not in DEPENDS[name]), name
+    assert np.all(np.isfinite(est.outputs.block))
