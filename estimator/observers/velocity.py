@@ -20,8 +20,12 @@ Observer, eq. (16) with sign -> sign_eq of eq. (17) and the sine of notes item 3
 r in the first two lines and in the slips behind F_x_hat, F_y_hat, M_z_hat is the measured yaw
 rate; r_hat is the observer's (filtered) yaw rate.  The sliding terms
     u_x = -l_x e_x - rho_x sign_eq(e_x),  u_y = -l_y e_y - rho_y sign_eq(e_y)
-are what stands in for the unknown inputs -g sin(theta_r), -g sin(phi_r) (eq. (20), u_1, u_2);
-:mod:`estimator.observers.road_angles` reconstructs the angles from them.
+are what stands in for the unknown inputs -g sin(theta_r), -g sin(phi_r) (eq. (20), u_1, u_2;
+with this roll convention u_2 = -g sin(phi_r)); :mod:`estimator.observers.road_angles`
+reconstructs the angles from them.  In the Lyapunov derivative, eq. (22), the second
+disturbance term is u_2 times the *lateral* velocity error v_y~ (notes item 4; the paper
+prints v_x~); with that, eqs. (23)-(27) give input-to-state stability with respect to
+(u_1, u_2) as the paper states.
 
 Observability (notes): grade is absent from a_x - F_x/m, so v_x is corrected only through the
 drag term and, while cornering, through the slip-dependent F_y (coupled by r v_y); in straight
