@@ -228,3 +228,28 @@ def test_a_bus_python_can_cannot_provide_exits_2(tmp_path, caplog, monkeypatch):
                "--channel", "239.74.163.3"])
     assert rc == 2
     assert "bus" in caplog.text and "msgpack not installed" in caplog.text
+
+
+def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket):
+    path, sock = notify_socket
+    env = dict(os.environ, NOTIFY_SOCKET=path)
+    env.pop("WATCHDOG_USEC", None)
+    daemon = subprocess.Popen([sys.executable, "-m", "estimator", "run", "--config",
+                               str(write_config(tmp_path)), "--interface", "virtual",
+                               "--channel", "sigint-test"],
+                              env=env, stderr=subprocess.PIPE, text=True)
+    try:
+        ready = _messages(sock, time.monotonic() + 30.0, "READY=1")
+        assert ready and "READY=1" in ready[-1], daemon.poll()
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        daemon.send_signal(signal.SIGINT)
+        rc = daemon.wait(5.0)
+        elapsed = time.monotonic() - t0
+    finally:
+        if daemon.poll() is None:
+            daemon.kill()
+            daemon.wait()
+    err = daemon.stderr.read()
+    assert rc == 0 and elapsed < 1.0, (rc, elapsed, err)
+    assert "SIGINT: stopping" in err and "Traceback" not in err

@@ -97,7 +97,7 @@ def test_no_exception_escapes_and_the_counters_add_up(frames):
         assert math.isfinite(value) or not bool(getattr(svc.est.valid, name)[0])
 
 
-def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus():
+def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog):
     channel = "fuzz-flood"
     stop = threading.Event()
     svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
@@ -128,6 +128,8 @@ def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus():
     assert s.frames == mapped_sent and s.unmapped == 0
     assert s.frames == s.accepted + s.rejected
     assert s.rejected > 0 and svc.cycles > 0
+    # thousands of bad frames, a handful of log lines (state changes, never one per frame)
+    assert len([r for r in caplog.records if r.levelname == "WARNING"]) < 5
 
 
 def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
