@@ -11,6 +11,7 @@ import importlib
 TARGETS: tuple[str, ...] = (
     "loop",
     "accuracy",
+    "robustness",
     "canbus",
     "sim",
     "step",

@@ -1,0 +1,129 @@
+"""robustness: Monte Carlo of every variant over seeds and model errors, on the batch axis.
+
+N vehicles are simulated at once (``sim.run.simulate_batch``), each with its own seed and its
+own plant perturbed against the estimator's vehicle file: mass +-10 %, tire grip (the plant's
+mu scale, which moves the tire's friction and so its effective stiffness at a given slip)
++-20 %, inverter torque scale error +-2 %, accelerometer bias +-0.1 m/s^2, yaw-gyro bias
++-0.005 rad/s, drawn uniformly.  The estimator keeps the nominal parameters, and, to perturb
+the effective rolling radius by +-1 %, the wheel-speed sensors are scaled by (1 + e_R) before
+the estimator sees them.  Every variant then runs the N vehicles as one batch through the
+facade (the batch path feeds the sensor values directly: no CAN quantization, unlike
+``estimator bench accuracy``).  Printed: the median and 95th percentile over the N runs of each
+signal's RMS error (units as the accuracy benchmark: m/s, N, deg, deg/s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from estimator.bench.accuracy import ANGLES, SETTLE_ROAD_S, SETTLE_S, SIGNALS, UNITS
+
+DEFAULT_MANEUVERS = ("paper_slalom", "paper_sudden_steer", "braking_downhill")
+SPREAD = {"mass": 0.10, "mu_scale": 0.20, "torque_scale_error": 0.02, "imu_bias_ax": 0.1,
+          "imu_bias_yaw_rate": 0.005, "radius": 0.01}
+"""Half-width of each uniform perturbation (relative for mass, mu_scale and radius)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-n", type=int, default=32, help="vehicles per manoeuvre (default 32)")
+    parser.add_argument("--maneuver", action="append",
+                        help=f"manoeuvre (repeatable; default {', '.join(DEFAULT_MANEUVERS)})")
+    parser.add_argument("--variant", action="append", help="only this variant (repeatable)")
+    parser.add_argument("--seconds", type=float, default=None,
+                        help="cut each manoeuvre to its first SECONDS")
+    parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    parser.add_argument("--json", metavar="FILE", help="write the distribution as JSON")
+
+
+def perturbations(n: int, rng: np.random.Generator, vehicle) -> dict[str, np.ndarray]:
+    """The overrides for simulate_batch plus ``radius`` (relative wheel-speed scale error)."""
+    u = lambda: rng.uniform(-1.0, 1.0, n)  # noqa: E731
+    return {
+        "mass": vehicle.mass * (1.0 + SPREAD["mass"] * u()),
+        "mu_scale": 1.0 + SPREAD["mu_scale"] * u(),
+        "torque_scale_error": SPREAD["torque_scale_error"] * u(),
+        "imu_bias_ax": SPREAD["imu_bias_ax"] * u(),
+        "imu_bias_yaw_rate": SPREAD["imu_bias_yaw_rate"] * u(),
+        "radius": SPREAD["radius"] * u(),
+    }
+
+
+def run_batch(mode: str, sensors: dict, vehicle, observer) -> dict[str, np.ndarray]:
+    """Every vehicle of ``sensors`` (arrays (n, samples[, 4])) through one facade of n; returns
+    the estimates (n, samples[, 4]) per signal."""
+    from estimator.facade import INPUTS, Estimator
+
+    n, samples = sensors["ax"].shape[:2]
+    import dataclasses
+    est = Estimator(vehicle, dataclasses.replace(observer, mode=mode), n)
+    out = {key: np.empty((n, samples, 4) if key in ("fx", "fy") else (n, samples))
+           for key in SIGNALS}
+    for k in range(samples):
+        for name, _ in INPUTS:
+            getattr(est.inputs, name)[...] = sensors[name][:, k]
+        est.step()
+        for key in SIGNALS:
+            out[key][:, k] = getattr(est.outputs, key)
+    return out
+
+
+def rms_per_vehicle(t: np.ndarray, est: dict, truth: dict) -> dict[str, np.ndarray]:
+    res = {}
+    for key in SIGNALS:
+        keep = t >= (SETTLE_ROAD_S if key in ("grade", "bank") else SETTLE_S)
+        err = est[key][:, keep] - truth[key][:, keep]
+        if key in ANGLES:
+            err = np.degrees(err)
+        axes = (1, 2) if err.ndim == 3 else 1
+        with np.errstate(over="ignore", invalid="ignore"):
+            rms = np.sqrt(np.mean(err ** 2, axis=axes))
+        res[key] = np.where(np.isfinite(rms), rms, np.inf)
+    return res
+
+
+def run(args) -> int:
+    from estimator.gains import load_observer_config
+    from estimator.params import load_vehicle
+    from estimator.variants import VARIANTS
+    from sim.maneuver import load_maneuver
+    from sim.run import simulate_batch
+
+    vehicle = load_vehicle()
+    observer = load_observer_config(vehicle=vehicle)
+    variants = args.variant or list(VARIANTS)
+    rng = np.random.default_rng(args.seed)
+    seeds = list(range(args.seed, args.seed + args.n))
+    doc: dict = {"n": args.n, "spread": SPREAD, "units": UNITS, "results": {}}
+    print(f"Monte Carlo, N = {args.n} per manoeuvre; RMS error median / 95th percentile "
+          f"(m/s, N, deg, deg/s)\n")
+    print("| manoeuvre | variant | " + " | ".join(SIGNALS) + " |")
+    print("|" + "---|" * (len(SIGNALS) + 2))
+    for name in args.maneuver or DEFAULT_MANEUVERS:
+        man = load_maneuver(name)
+        if args.seconds:
+            import dataclasses
+            man = dataclasses.replace(man, duration=min(man.duration, args.seconds))
+        pert = perturbations(args.n, rng, vehicle)
+        radius = pert.pop("radius")
+        sim = simulate_batch(man, seeds, pert)
+        sensors = dict(sim.sensors)
+        sensors["wheel_speed"] = sensors["wheel_speed"] * (1.0 + radius)[:, None, None]
+        t = sim.truth["t"][0] if sim.truth["t"].ndim == 2 else sim.truth["t"]
+        doc["results"][name] = {}
+        for mode in variants:
+            est = run_batch(mode, sensors, vehicle, observer)
+            rms = rms_per_vehicle(t, est, sim.truth)
+            stats = {k: {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
+                     for k, v in rms.items()}
+            doc["results"][name][mode] = stats
+            cells = [f"{stats[k]['median']:.3g} / {stats[k]['p95']:.3g}" for k in SIGNALS]
+            print(f"| {name} | {mode} | " + " | ".join(cells) + " |")
+            print(f"{name} {mode}: done", file=sys.stderr)
+    if args.json:
+        Path(args.json).write_text(json.dumps(doc, indent=1))
+    return 0
