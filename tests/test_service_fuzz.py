@@ -172,6 +172,7 @@ def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
         if tracemalloc.is_tracing():
             tracemalloc.stop()
     assert seen["enabled"] is False and seen["frozen"] > 1000
+    assert svc.gc_runs >= 2 and svc.gc_collected == 0   # explicit collections found no cycle
     assert gc.isenabled() == was_enabled          # restored on exit
     domain = tracemalloc.DomainFilter(True, np.lib.tracemalloc_domain)
     grown = [s for s in seen["after"].filter_traces([domain]).compare_to(

@@ -36,8 +36,9 @@ object alive then is moved out of the collector's sight) and ``gc.disable()``.  
 no reference cycles in normal operation (frames, dicts and floats are freed by reference
 counting), so automatic collections would only add pauses at moments the allocator chooses,
 possibly just before a deadline.  Instead the loop collects explicitly once per second, right
-after a cycle and only when more than half a period of slack is left, which bounds what cyclic
-garbage a rare exception or a bus reconnect leaves.  ``run`` restores the collector on exit.
+after a cycle and only when more than half a period of slack is left (after 10 s without such
+slack, anyway), which bounds what cyclic garbage a rare exception or a bus reconnect leaves.
+``gc_collected`` counts what those collections freed.  ``run`` restores the collector on exit.
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ RESTART_AFTER = 1.0
 """s: with no input fresh for longer than this (bus down, ECUs off), the estimator is reset
 and starts again by the start-up rule when inputs return."""
 
+GC_FORCE_AFTER = 10
+"""The explicit collection waits for slack at most this many seconds, then runs anyway."""
+
 MAX_GAP = 5.0
 """Frame time: a gap between frames longer than this (s) is skipped, not stepped through."""
 
@@ -115,6 +119,9 @@ class Service:
         self.step_errors = 0
         self.encode_errors = 0
         self.sent = 0
+        self.gc_runs = 0
+        self.gc_collected = 0
+        """Objects the loop's explicit collections freed (0 when it makes no cycles)."""
         self.last_work = 0.0
         # frame-time schedule
         self._t_first: float | None = None
@@ -301,6 +308,7 @@ class Service:
         next_ping = clock() if ping_every is not None else float("inf")
         next_status = clock() + STATUS_EVERY
         gc_every = max(1, int(round(self.config.rate_hz)))
+        last_gc = 0
         try:
             while not stop.is_set():
                 remaining = keeper.remaining()
@@ -321,8 +329,12 @@ class Service:
                     notifier.status(self._status_line())
                     self._log_rejected(now)
                     next_status = now + STATUS_EVERY
-                if keeper.cycles % gc_every == 0 and keeper.remaining() > 0.5 * self.period:
-                    gc.collect()
+                since_gc = keeper.cycles - last_gc
+                if since_gc >= gc_every and (keeper.remaining() > 0.5 * self.period
+                                             or since_gc >= GC_FORCE_AFTER * gc_every):
+                    self.gc_collected += gc.collect()
+                    self.gc_runs += 1
+                    last_gc = keeper.cycles
         finally:
             notifier.stopping(self._status_line())
             link.shutdown()
