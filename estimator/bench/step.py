@@ -2,9 +2,11 @@
 
 The step is the facade's (sanitising, the selected variant's observers, validity flags) on
 inputs of a moderate left turn with noise, so every branch runs.  Each N = 1 step is timed on
-its own with ``time.perf_counter_ns``; the batch figure is N * steps / wall time of a run of
-steps.  Targets (issue 2, 2-core machine): N = 1 median <= 150 us, N = 10,000 >= 3e6
-vehicle-steps/s.  Figures are wall-clock on this machine.
+its own with ``time.perf_counter_ns``.  The batch run is split into chunks of steps; the batch
+figure is N * steps / wall time of the median chunk (robust to other processes taking the CPU
+for a while), with the best chunk and the rate by process CPU time beside it.  Targets
+(issue 2, 2-core machine): N = 1 median <= 150 us, N = 10,000 >= 3e6 vehicle-steps/s.
+Figures are wall-clock on this machine, shared with whatever else runs on it.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--steps", type=int, default=20000, help="timed steps at N = 1")
     parser.add_argument("--batch", type=int, default=10000, help="vehicles in the batch run")
     parser.add_argument("--batch-steps", type=int, default=300, help="steps of the batch run")
+    parser.add_argument("--chunk", type=int, default=20, help="steps per timed batch chunk")
     parser.add_argument("--json", help="also write the figures to this file")
 
 
@@ -69,11 +72,17 @@ def run(args) -> int:
     _inputs(big, rng)
     for _ in range(10):
         big.step()
-    t0 = time.perf_counter()
-    for _ in range(args.batch_steps):
-        big.step()
-    wall = time.perf_counter() - t0
-    rate = args.batch * args.batch_steps / wall
+    chunks = max(1, args.batch_steps // args.chunk)
+    wall, cpu = np.empty(chunks), np.empty(chunks)
+    for c in range(chunks):
+        t0, p0 = time.perf_counter(), time.process_time()
+        for _ in range(args.chunk):
+            big.step()
+        wall[c], cpu[c] = time.perf_counter() - t0, time.process_time() - p0
+    per_step = float(np.median(wall)) / args.chunk
+    rate = args.batch / per_step
+    best = args.batch * args.chunk / float(wall.min())
+    rate_cpu = args.batch * args.chunk / float(np.median(cpu))
 
     figures = {
         "mode": config.mode,
@@ -82,17 +91,20 @@ def run(args) -> int:
         "n1_p99_us": n1_p99,
         "n1_steps": args.steps,
         "batch_n": args.batch,
-        "batch_steps": args.batch_steps,
-        "batch_step_ms": wall / args.batch_steps * 1e3,
+        "batch_steps": chunks * args.chunk,
+        "batch_step_ms": per_step * 1e3,
         "batch_vehicle_steps_per_s": rate,
+        "batch_best_vehicle_steps_per_s": best,
+        "batch_cpu_vehicle_steps_per_s": rate_cpu,
         "target_n1_median_us": TARGET_N1_MEDIAN_US,
         "target_batch_vehicle_steps_per_s": TARGET_BATCH,
     }
     print(f"estimator step, mode {config.mode}, dt {config.dt:g} s")
     print(f"  N = 1:      median {n1_median:7.1f} us   p99 {n1_p99:7.1f} us   "
           f"({args.steps} steps; target median <= {TARGET_N1_MEDIAN_US:g} us)")
-    print(f"  N = {args.batch}: {rate / 1e6:6.2f} M vehicle-steps/s   "
-          f"({wall / args.batch_steps * 1e3:.2f} ms per step; target >= {TARGET_BATCH / 1e6:g} M)")
+    print(f"  N = {args.batch}: {rate / 1e6:6.2f} M vehicle-steps/s median chunk "
+          f"({per_step * 1e3:.2f} ms per step; best {best / 1e6:.2f} M, by CPU time "
+          f"{rate_cpu / 1e6:.2f} M; target >= {TARGET_BATCH / 1e6:g} M)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(figures, fh, indent=2)

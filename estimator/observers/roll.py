@@ -86,6 +86,7 @@ class RollObserver:
         self._new = np.zeros((2, n))
         self.phi = self._z[2]
         self.roll_rate_hat = self._z[3]
+        self._z_rate, self._z_ay, self._z_state = self._z[0], self._z[1], self._z[2:]
 
     def reset(self) -> None:
         self._z.fill(0.0)
@@ -96,7 +97,7 @@ class RollObserver:
 
     def step(self, roll_rate: np.ndarray, ay: np.ndarray) -> None:
         """Measured roll rate (n,) rad/s and lateral specific force (n,) m/s^2."""
-        np.copyto(self._z[0], roll_rate)
-        np.copyto(self._z[1], ay)
+        np.copyto(self._z_rate, roll_rate)
+        np.copyto(self._z_ay, ay)
         np.matmul(self._w, self._z, out=self._new)
-        np.copyto(self._z[2:], self._new)
+        np.copyto(self._z_state, self._new)

@@ -122,6 +122,10 @@ class VelocityObserver:
         self._err = np.zeros((3, n))         # [e_x; e_y; e_r]
         self._deriv = np.zeros((3, n))
         self._rot = np.zeros((2, n))         # [r v_x; r v_y]
+        m, e, d, rot = self._meas, self._err, self._deriv, self._rot   # views used per step
+        self._m0, self._m1, self._m2, self._m01 = m[0], m[1], m[2], m[:2]
+        self._e01, self._e2, self._d0, self._d1, self._d2 = e[:2], e[2], d[0], d[1], d[2]
+        self._rot0, self._rot1, self._rows01 = rot[0], rot[1], self.rows[:2]
 
     def reset(self) -> None:
         self.rows.fill(0.0)
@@ -139,23 +143,24 @@ class VelocityObserver:
         """``ax``, ``ay`` (n,) m/s^2 specific force, ``r`` (n,) measured yaw rate, ``phi`` (n,)
         estimated roll, ``accel3`` (3, n) = [F_x/m; F_y/m; M_z/J_z] from the current estimate
         (model.forces with scale (1/m, 1/m, 1/J_z))."""
-        m, e, u, d, rot = self._meas, self._err, self.sliding_rows, self._deriv, self._rot
-        np.copyto(m[0], ax)
-        np.sin(phi, out=m[1])
-        np.multiply(m[1], -G, out=m[1])
-        np.add(m[1], ay, out=m[1])                         # a_y - g sin(phi_hat)
-        np.copyto(m[2], r)
-        np.subtract(m[:2], accel3[:2], out=e[:2])          # e_x, e_y
-        np.subtract(r, self.r_hat, out=e[2])               # e_r
+        e, u, d, rot = self._err, self.sliding_rows, self._deriv, self._rot
+        m0, m1 = self._m0, self._m1
+        np.copyto(m0, ax)
+        np.sin(phi, out=m1)
+        np.multiply(m1, -G, out=m1)
+        np.add(m1, ay, out=m1)                             # a_y - g sin(phi_hat)
+        np.copyto(self._m2, r)
+        np.subtract(self._m01, accel3[:2], out=self._e01)  # e_x, e_y
+        np.subtract(r, self.r_hat, out=self._e2)           # e_r
         np.abs(e, out=u)                                   # u = e (l + rho/(|e| + eta)), signed
         np.add(u, self._eta, out=u)
         np.divide(self._rho, u, out=u)
         np.add(u, self._l, out=u)
         np.multiply(u, e, out=u)
-        np.multiply(self.rows[:2], r, out=rot)             # [r v_x; r v_y]
-        np.add(m[0], rot[1], out=d[0])                     # a_x + r v_y
-        np.subtract(m[1], rot[0], out=d[1])                # a_y - g sin(phi) - r v_x
-        np.copyto(d[2], accel3[2])                         # M_z / J_z
+        np.multiply(self._rows01, r, out=rot)              # [r v_x; r v_y]
+        np.add(m0, self._rot1, out=self._d0)               # a_x + r v_y
+        np.subtract(m1, self._rot0, out=self._d1)          # a_y - g sin(phi) - r v_x
+        np.copyto(self._d2, accel3[2])                     # M_z / J_z
         np.add(d, u, out=d)
         np.multiply(d, self.dt, out=d)
         np.add(self.rows, d, out=self.rows)
