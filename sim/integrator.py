@@ -28,21 +28,21 @@ class RK4:
 
         def step() -> None:
             copyto(ys, y)
-            k = f()                              # k1 at y
+            k = f()                                  # k1 at y
             copyto(acc, k)
             mul(k, half, tmp)
             add(y, tmp, ys)
-            k = f()                              # k2 at y + dt/2 k1
+            k = f()                                  # k2 at y + dt/2 k1
             mul(k, two, tmp)
             add(acc, tmp, acc)
             mul(k, half, tmp)
             add(y, tmp, ys)
-            k = f()                              # k3 at y + dt/2 k2
+            k = f()                                  # k3 at y + dt/2 k2
             mul(k, two, tmp)
             add(acc, tmp, acc)
             mul(k, whole, tmp)
             add(y, tmp, ys)
-            k = f()                              # k4 at y + dt k3
+            k = f()                                  # k4 at y + dt k3
             add(acc, k, acc)
             mul(acc, sixth, acc)
             add(y, acc, y)

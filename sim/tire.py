@@ -102,22 +102,22 @@ class MagicFormula:
             mul(fz8, d1, t)
             add(t, d0, t)
             mul(t, fz8, t)
-            mul(t, mu8, d)                            # D = mu F_z (p_D1 + p_D2 dfz)
+            mul(t, mu8, d)                           # D = mu F_z (p_D1 + p_D2 dfz)
             mul(fz, kx1, tx)
             add(tx, kx0, tx)
             mul(tx, fz, tx)
             mul(fz, ex1, kx)
             add(kx, ex0, kx)
             exp(kx, kx)
-            mul(kx, tx, kx)                           # K_x, eq. 4.E15
+            mul(kx, tx, kx)                          # K_x, eq. 4.E15
             mul(fz, yl, x)
             mul(x, x, xx)
             add(xx, one, xx)
             div(x, xx, x)
-            mul(x, yp2, ky)                           # K_y, eq. 4.E25
+            mul(x, yp2, ky)                          # K_y, eq. 4.E25
             mul(d, c, t)
             add(t, eps, t)
-            div(k, t, b)                              # B = K / (C D)
+            div(k, t, b)                             # B = K / (C D)
             if not const_e:
                 mul(fz8, e1, e)
                 add(e, e0, e)
@@ -144,22 +144,22 @@ class MagicFormula:
         take, swap = slip.take, SWAP
 
         def run() -> None:
-            mul(b, slip, w1)                 # B s
-            mul(rb2, slip, w2)               # r_B2 s
+            mul(b, slip, w1)                         # B s
+            mul(rb2, slip, w2)                       # r_B2 s
             atan(w, x)
             sub(w1, x1, t)
             mul(e, t, t)
-            sub(w1, t, x1)                   # B s - E (B s - atan(B s))
+            sub(w1, t, x1)                           # B s - E (B s - atan(B s))
             cos(x2, t)
-            mul(rb1, t, t)                   # B_xa, B_yk
+            mul(rb1, t, t)                           # B_xa, B_yk
             take(swap, axis=1, out=g)
-            mul(t, g, x2)                    # B_xa alpha, B_yk kappa
+            mul(t, g, x2)                            # B_xa alpha, B_yk kappa
             atan(x, x)
             mul(x, scale, x)
             add(x, phase, x)
-            sin(x, x)                        # sin(C atan(..)), cos(r_C atan(..))
-            mul(d, x1, out)                  # pure slip F0, eq. 4.E9 / 4.E19
-            mul(out, x2, out)                # times G, eq. 4.E50 / 4.E58
+            sin(x, x)                                # sin(C atan(..)), cos(r_C atan(..))
+            mul(d, x1, out)                          # pure slip F0, eq. 4.E9 / 4.E19
+            mul(out, x2, out)                        # times G, eq. 4.E50 / 4.E58
 
         return run
 

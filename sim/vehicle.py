@@ -154,11 +154,15 @@ class Plant:
         self.dy = np.zeros((n, NS))
         self._feat3 = self.feat[:, None, :]
         self._dy3 = self.dy[:, None, :]
-        self._kin = np.zeros((NS, 8))               # state -> slip velocity [R omega - u, -v]
+        # state -> [slip velocity R omega - u, -v (8), raw pad torque k z + c omega (4)]
+        self._kin = np.zeros((NS, 12))
         self._kin[OMEGA, 0:4] = np.eye(4) * self.radius
+        self._kin[Z, 8:12] = np.eye(4) * p.brake_stiffness
+        self._kin[OMEGA, 8:12] = np.eye(4) * p.brake_damping
+        self._lin = np.zeros((n, 12))
         self.u = np.zeros((n, 4))                   # wheel-centre speed in the wheel frame, m/s
         self._force = np.zeros((8, 3))
-        self.sv = np.zeros((n, 8))         # slip velocities [R omega - u, -v], m/s
+        self.sv = self._lin[:, 0:8]        # slip velocities [R omega - u, -v], m/s
         self._c8 = np.zeros((n, 8))        # |u| / sigma, 1/s
         self._seff = np.zeros((n, 8))
         self._work = np.zeros((3, n, 8))
@@ -273,7 +277,7 @@ class Plant:
         mu_a, mu_b = self.mu8[:, :4], self.mu8[:, 4:]
         c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
         sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
-        kin_sv, force_h, mu_scale = self._kin[0:3], self._force, full(self.mu_scale, 4)
+        kin_sv, force_h, mu_scale = self._kin[0:3, 0:8], self._force, full(self.mu_scale, 4)
         a_relax, relax = self.A[:, 0:3, SLIP], np.zeros((3, 8))
         shared = bool(np.all(self.Fzm == self.Fzm[:1]))
         fzm, fzm2, fzd = self.Fzm, np.ascontiguousarray(self.Fzm[0]), np.zeros((n, 8))
@@ -301,28 +305,28 @@ class Plant:
             np.abs, np.sin, np.cos, np.minimum, np.maximum, np.negative, np.tanh)
 
         def prepare(kin, force, tcmd, pcmd, slow: bool = True) -> None:
-            if slow:                              # slowly varying: once per sensor sample
+            if slow:                                 # slowly varying: once per sensor sample
                 sin(grade, sing)
                 cos(grade, c1)
                 sin(bank, c2)
-                mul(c1, c2, glat)                 # cos(theta_r) sin(phi_r)
+                mul(c1, c2, glat)                    # cos(theta_r) sin(phi_r)
                 cos(bank, c3)
-                mul(c1, c3, c3)                   # cos(theta_r) cos(phi_r)
+                mul(c1, c3, c3)                      # cos(theta_r) cos(phi_r)
                 absolute(vx, drag)
-                mul(drag, vx, drag)               # v_x |v_x| (erratum 5)
+                mul(drag, vx, drag)                  # v_x |v_x| (erratum 5)
                 absolute(omega, lim)
                 add(lim, eps, lim)
                 div(pmax, lim, lim)
-                minimum(lim, tmax, out=lim)       # torque and power limit
+                minimum(lim, tmax, out=lim)          # torque and power limit
                 negative(lim, nlim)
             copyto(kin_sv, kin[:, 0:8])
             mul(kin_sv, inv_sigma8, relax)
-            copyto(a_relax, relax)                # (R omega - u, -v) / sigma in the slip rows
+            copyto(a_relax, relax)                   # (R omega - u, -v) / sigma in the slip rows
             copyto(force_h, force)
             mul(mu_road, mu_scale, mu_a)
             copyto(mu_b, mu_a)
-            if shared:                            # load transfer from the lagged specific
-                dot(y, fzm2, fzd)                 # forces and the roll moment
+            if shared:                               # load transfer from the lagged specific
+                dot(y, fzm2, fzd)                    # forces and the roll moment
             else:
                 mm(y3, fzm, fzd3)
             mul(fz_static, c3, fz8)
@@ -330,25 +334,25 @@ class Plant:
             maximum(fz8, zero8, out=fz8)
             coefficients()
             copyto(u_kin, kin[:, 8:12])
-            dot(y_vel, u_kin, u)                  # wheel-centre speed u
+            dot(y_vel, u_kin, u)                     # wheel-centre speed u
             absolute(u, fade)
             mul(fade, sig_k, c8[:, 0:4])
-            mul(fade, sig_a, c8[:, 4:8])          # |u| / sigma
+            mul(fade, sig_a, c8[:, 4:8])             # |u| / sigma
             if slow:
                 mul(fade, inv_vlow, fade)
                 add(fade, one4, fade)
-                maximum(fade, zero4, out=fade)    # low-speed damping fade
+                maximum(fade, zero4, out=fade)       # low-speed damping fade
                 div(damp8, k8, dampc)
                 mul(dampc[:, :4], fade, dampc[:, :4])
                 mul(dampc[:, 4:], fade, dampc[:, 4:])
             mul(omega, w_rr, t4)
             tanh(t4, t4)
             mul(t4, fz8[:, :4], rr)
-            mul(rr, rr_gain, rr)                  # f_r R F_z tanh(R omega / v_rr)
+            mul(rr, rr_gain, rr)                     # f_r R F_z tanh(R omega / v_rr)
             minimum(tcmd, lim, out=tcmd_h)
             maximum(tcmd_h, nlim, out=tcmd_h)
             copyto(pcmd_h, pcmd)
-            mul(pres, gain, tcap)                 # brake capacity brake_gain * p
+            mul(pres, gain, tcap)                    # brake capacity brake_gain * p
             negative(tcap, ntcap)
 
         return prepare
@@ -373,18 +377,16 @@ class Plant:
         """``derivative()``: d(state)/dt (n, NS) into ``self.dy`` for the stage state in
         ``self.ys``.  Arrays, views and ufuncs bound once (closure locals are the fastest
         lookups in CPython; at N = 1 the step is bound by call overhead, not arithmetic)."""
-        f, ys, sv, dy = self.feat, self.ys, self.sv, self.dy
+        f, ys, sv, dy, lin = self.feat, self.ys, self.sv, self.dy, self._lin
         kin, force, A, feat3, dy3 = self._kin, self._force, self.A, self._feat3, self._dy3
         slip = ys[:, SLIP]
         seff, dampc, c8, cslip = self._seff, self._dampc, self._c8, f[:, CSLIP]
         f8, sums = f[:, F8], f[:, SFX:SFX + 3]
         r, vxy, phi = ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
         rv, sinroll = f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
-        z, omega, tb, t4 = ys[:, Z], ys[:, OMEGA], f[:, TB], self._t4
+        tb, tb_raw = f[:, TB], lin[:, 8:12]
         bank = self.road[:, 1:2]                 # held over the step, like the road
         tcap, ntcap = self._tcap, self._ntcap
-        k_b = np.full((self.n, 4), self.plant.brake_stiffness)
-        c_b = np.full((self.n, 4), self.plant.brake_damping)
         tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
         mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
         shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch
@@ -392,21 +394,18 @@ class Plant:
         sin, minimum, maximum = np.sin, np.minimum, np.maximum
 
         def derivative() -> np.ndarray:
-            dot(ys, kin, sv)                 # slip velocities [R omega - u, -v]
+            dot(ys, kin, lin)                        # slip velocities, raw pad torque k z + c omega
             mul(sv, dampc, seff)
-            add(seff, slip, seff)            # slip with low-speed contact damping
-            mul(c8, slip, cslip)             # |u| slip / sigma (relaxation decay)
-            tire()                               # MF forces in the wheel frames
-            mm(f8, force, sums)              # sum F_xb, sum F_yb, M_z
-            mul(r, vxy, rv)                  # r v_x, r v_y
+            add(seff, slip, seff)                    # slip with low-speed contact damping
+            mul(c8, slip, cslip)                     # |u| slip / sigma (relaxation decay)
+            tire()                                   # MF forces in the wheel frames
+            mm(f8, force, sums)                      # sum F_xb, sum F_yb, M_z
+            mul(r, vxy, rv)                          # r v_x, r v_y
             add(phi, bank, sinroll)
-            sin(sinroll, sinroll)            # sin(phi + phi_r)
-            mul(z, k_b, tb)
-            mul(omega, c_b, t4)
-            add(tb, t4, tb)
-            minimum(tb, tcap, out=tb)
-            maximum(tb, ntcap, out=tb)           # elasto-plastic pad friction
-            if shared:                           # the whole right-hand side, linear in features
+            sin(sinroll, sinroll)                    # sin(phi + phi_r)
+            minimum(tb_raw, tcap, out=tb)
+            maximum(tb, ntcap, out=tb)               # elasto-plastic pad friction
+            if shared:                               # the whole right-hand side, linear in features
                 dot(f, A2, dy)
             else:
                 mm(feat3, A, dy3)

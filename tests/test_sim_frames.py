@@ -70,7 +70,10 @@ def test_log_round_trip_through_python_can(run, tmp_path, suffix):
             logger.on_message_received(msg)
     back = list(can.LogReader(str(path)))
     assert len(back) == len(frames)
-    t0 = back[0].timestamp - frames[0].timestamp       # .asc/.blf store times from a start time
+    # .log and .blf keep the simulated timestamps; python-can's ASC writer counts from the first
+    # frame, so an .asc log comes back shifted by the first timestamp (0.2 ms)
+    t0 = back[0].timestamp - frames[0].timestamp
+    assert t0 == pytest.approx(-frames[0].timestamp if suffix == ".asc" else 0.0, abs=2e-6)
     for a, b in zip(frames, back, strict=True):
         assert a.arbitration_id == b.arbitration_id
         assert bytes(a.data) == bytes(b.data)
