@@ -12,6 +12,8 @@ as a consumer would.  Figures:
 ``late_cycles``, ``overruns``, ``cycles``, ``rejected_frames`` (counter resyncs at each loop of
 the manoeuvre), ``send_errors``.
 
+``stale_events``: times inputs went stale (the feeder was held up: a loaded machine);
+``load_average_1min``: the machine's load when the run ended (others' work skews every figure).
 ``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget).
 
 "100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
@@ -123,6 +125,8 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
         "rejected_frames": service.dec.stats.rejected,
         "send_errors": service.link.send_errors,
         "sched_fifo_priority": cpu.get("fifo", 0),
+        "stale_events": service.stale_events,
+        "load_average_1min": os.getloadavg()[0],
     }
 
 
@@ -192,9 +196,13 @@ def measure_stages(config, frames: list[can.Message]) -> dict:
 
 
 def run(args) -> int:
+    import logging
+
     from estimator.config import load_service_config
     from sim.run import simulate
 
+    # the figures, not the service's log: staleness is counted in stale_events instead
+    logging.getLogger("estimator.service").setLevel(logging.ERROR)
     base = load_service_config()
     frames = simulate(args.maneuver, seed=0).frames
     rates = [int(r) for r in args.rates.split(",") if r.strip()]
@@ -208,11 +216,15 @@ def run(args) -> int:
             r.update(measure_replay(config, frames))
         results[str(rate)] = r
     print(f"{'rate':>6} {'cpu %':>7} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
-          f"{'missed %':>9} {'late':>6} {'cycles':>8}")
+          f"{'missed %':>9} {'late':>6} {'cycles':>8} {'stale':>6} {'load':>5}")
     for key, r in results.items():
         print(f"{key:>6} {r['cpu_share'] * 100:7.2f} {r['lateness_p50_ms']:8.3f} "
               f"{r['lateness_p99_ms']:8.3f} {r['lateness_max_ms']:8.3f} "
-              f"{r['missed_fraction'] * 100:9.4f} {r['late_cycles']:6d} {r['cycles']:8d}")
+              f"{r['missed_fraction'] * 100:9.4f} {r['late_cycles']:6d} {r['cycles']:8d} "
+              f"{r['stale_events']:6d} {r['load_average_1min']:5.2f}")
+    print("(stale: times inputs went stale, a sign the feeder itself was held up; load: the "
+          "machine's 1-minute load average at the end of the run, on "
+          f"{os.cpu_count()} cores)")
     print("cost per stage, us (single thread): decode and send/recv per frame, the rest per "
           "cycle")
     for key, r in results.items():

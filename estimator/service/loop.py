@@ -119,6 +119,8 @@ class Service:
         self.step_errors = 0
         self.encode_errors = 0
         self.sent = 0
+        self.stale_events = 0
+        """Times one or more inputs went stale after start-up (each logged once)."""
         self.gc_runs = 0
         self.gc_collected = 0
         """Objects the loop's explicit collections freed (0 when it makes no cycles)."""
@@ -374,6 +376,7 @@ class Service:
         if went and self.cycles <= 1:
             log.info("waiting for inputs: %s", ", ".join(went))
         elif went:
+            self.stale_events += 1
             log.warning("inputs stale: %s", ", ".join(went))
         if back:
             log.info("inputs fresh again: %s", ", ".join(back))
