@@ -97,11 +97,12 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
       filter_time: 2.0
   wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
-    grade_poles: [-1.0, -1.5]   # 1/s: k_v = 2.5 1/s, k_grade = 1.5 1/s^2
+    grade_poles: [-1.5, -2.0]   # 1/s: k_v = 3.5 1/s, k_grade = 3 1/s^2
     util_max: 0.6    # -, wheel used while |F|/(mu_ref F_z) < util_max
     mu_ref: 1.0      # -
     gate_speed: 0.5  # m/s, residual gate
     gate_ratio: 0.05 # -
+    gate_accel: 2.0  # m/s^2, |R domega/dt - a_x - r v_y|: spin or lock onset (covers 11 deg grade)
   road:              # additions 0 and 3
     k_bank: 2.0      # 1/s, bank by integral action on u_y
     mu_max: 1.0      # -, friction bound |F| <= mu_max F_z on eq. (12)'s lateral forces

@@ -19,8 +19,8 @@ VEHICLE = load_vehicle()
 
 
 @pytest.mark.parametrize(("old", "new", "key"), [
-    ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, 1.5]", "fused.wheel_speed.grade_poles"),
-    ("grade_poles: [-1.0, -1.5]", "grade_poles: [-1.0, -250.0]",
+    ("grade_poles: [-1.5, -2.0]", "grade_poles: [-1.5, 2.0]", "fused.wheel_speed.grade_poles"),
+    ("grade_poles: [-1.5, -2.0]", "grade_poles: [-1.5, -250.0]",
      "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
     ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
 ])

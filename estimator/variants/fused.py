@@ -19,8 +19,9 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    wheel-centre speed, projected to the CoG as in notes item 6:
        v_x,i = (R omega_i (1 - F_xi/C_sigma,i) - (v_y + r x_i) sin d_i) / cos d_i + r y_i.
    A wheel is used only while its friction use |F_i|/(mu_ref F_zi) (F_z from eq. (6)) is below
-   ``util_max`` and its residual is within ``gate_speed + gate_ratio*|v_x|`` (wheel spin or lock
-   beyond the tire model).  The mean residual eps of the used wheels drives
+   ``util_max``, its residual is within ``gate_speed + gate_ratio*|v_x|`` and its acceleration
+   R domega/dt within ``gate_accel`` of a_x + r v_y (wheel spin or lock beyond the tire model).
+   The mean residual eps of the used wheels drives
        v_x += dt*(k_v*eps - g*sin(theta_hat)),    g*sin(theta_hat) += -dt*k_grade*eps,
    a second-order loop s^2 + k_v s + k_grade (poles ``grade_poles``); with no usable wheel the
    correction is off and v_x integrates a_x with the last grade (as an ESC does while slipping).
@@ -70,6 +71,8 @@ AX_TIME = 0.3
 """s, low-pass of a_x for the standstill test (the body pitches after stopping)."""
 T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
+ACCEL_TIME = 0.05
+"""s, low-pass of the wheel accelerations for the acceleration gate."""
 GATE_GROWTH = 2.0
 """m/s per s without a usable wheel while the four wheels agree with each other: the residual
 gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
@@ -88,6 +91,7 @@ class Gains:
     rest_time: float       # s, relaxation of the road angles to their static values at rest
     gate_speed: float      # m/s, residual gate of a wheel
     gate_ratio: float      # -, residual gate relative to |v_x|
+    gate_accel: float      # m/s^2, wheel-acceleration gate (spin or lock onset)
 
 
 def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
@@ -103,6 +107,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     mu_ref = ws.number("mu_ref", lo=0.05, hi=1.5)
     gate_speed = ws.positive("gate_speed", unit="m/s")
     gate_ratio = ws.number("gate_ratio", lo=0.0, hi=1.0)
+    gate_accel = ws.positive("gate_accel", unit="m/s^2")
     ws.done()
     road = section.section("road")
     k_bank = road.positive("k_bank", unit="1/s")
@@ -121,7 +126,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
                  mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time, gate_speed=gate_speed,
-                 gate_ratio=gate_ratio)
+                 gate_ratio=gate_ratio, gate_accel=gate_accel)
 
 
 class Variant:
@@ -153,6 +158,7 @@ class Variant:
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._vxi, self._fz, self._use4, self._fmax = z4(), z4(), z4(), z4()
         self._ok4 = np.zeros((4, n), dtype=bool)
+        self._omega_prev, self._domega = z4(), z4()
         self._body = np.zeros((8, n))
         self._accel3 = np.zeros((3, n))
         i, o = inputs, outputs
@@ -200,6 +206,8 @@ class Variant:
     def _prime(self) -> None:
         """First step: v_x = R_eff mean(omega), v_y = 0, r_hat = measured (as paper)."""
         v = self.velocity
+        np.copyto(self._omega_prev, self._omega)
+        self._domega.fill(0.0)
         np.matmul(self._mean_speed, self._omega, out=v.vx)
         v.vy.fill(0.0)
         np.copyto(v.r_hat, self.inp.yaw_rate)
@@ -251,6 +259,22 @@ class Variant:
         np.add(self._a, self.unused, out=self._a)            # + GATE_GROWTH * time unused
         np.abs(vxi, out=t4)
         np.greater_equal(t4, self._a, out=self._ok4)          # outside the gate
+        np.copyto(self._use4, 0.0, where=self._ok4)
+        # acceleration gate: R domega/dt (low-passed over ACCEL_TIME) against a_x + r v_y (the
+        # car's up to g sin(grade): gate_accel covers grades); spin-up or lock departs at once,
+        # before its residual leaves the gate, and must not pull the grade integrator meanwhile
+        np.subtract(self._omega, self._omega_prev, out=t4)
+        np.copyto(self._omega_prev, self._omega)
+        np.multiply(t4, self.p.effective_radius / self.dt, out=t4)
+        np.subtract(t4, self._domega, out=t4)
+        np.multiply(t4, self.dt / ACCEL_TIME, out=t4)
+        np.add(self._domega, t4, out=self._domega)
+        np.multiply(r, v.vy, out=self._b)                    # a_x + r v_y: without the grade
+        np.add(self._b, self.inp.ax, out=self._b)            # estimate, which must not gate
+        np.subtract(self._domega, self._b, out=t4)           # its own correction
+
+        np.abs(t4, out=t4)
+        np.greater(t4, g.gate_accel, out=self._ok4)
         np.copyto(self._use4, 0.0, where=self._ok4)
         np.sum(self._use4, axis=0, out=self.used)
         np.max(vxi, axis=0, out=self._b)                     # the gate grows only while
