@@ -33,9 +33,10 @@ so one batched matmul with a constant matrix assembles it.  Quantities that move
 1 ms step are held over the four RK4 stages and refreshed by ``Plant.prepare``: the road
 (grade, bank, mu at each wheel), the steering angles, the F_z-dependent tire coefficients (F_z
 moves through the 20 ms load lag), the brake capacity, the wheel-centre speed |u| in the slip
-relaxation and the rolling resistance.  Slower still, refreshed once per 10 ms sensor sample: the
-gravity components of grade and bank (the car moves 0.3 m in 10 ms at 30 m/s), the drag
-C_x v_x |v_x| (changes < 0.1 % in 10 ms), the motor power limit and the low-speed damping fade.
+relaxation, the rolling resistance and the motor torque/power limit.  Slower still, refreshed
+once per 10 ms sensor sample: the gravity components of grade and bank (the car moves 0.3 m in
+10 ms at 30 m/s), the drag C_x v_x |v_x| (changes < 0.1 % in 10 ms) and the low-speed damping
+fade.
 The mechanical states (velocities, roll, wheel speeds, slips, torques, brake stiction) are
 otherwise integrated by plain RK4.
 """
@@ -190,6 +191,36 @@ class Plant:
         self.prepare = self._make_prepare()
         self.project = self._make_project()
 
+    def start(self, speed: float, kin: np.ndarray, force: np.ndarray, tcmd: np.ndarray,
+              pcmd: np.ndarray) -> None:
+        """Initial state at ``speed`` m/s straight ahead, on the road already written into
+        ``self.road`` (distance 0): wheels free-rolling, lagged specific forces and roll at their
+        static values on the grade and bank, motor torque and caliper pressure at their
+        commands.  A car starting at rest starts in static equilibrium on its slope: each tire
+        already carries its share (by load) of the gravity components along the road,
+        F_x = F_z tan(theta_r), F_y = F_z tan(phi_r) / cos(theta_r), as linear-range slip, and
+        the brake stiction spring carries the wheel's torque (unloaded tires would lurch)."""
+        y = self.y
+        grade, bank = self.road[:, 0], self.road[:, 1]
+        ms_gh = self.sprung_mass * G * self.h_roll
+        y[:] = 0.0
+        y[:, VX] = speed
+        y[:, OMEGA] = speed / self.radius
+        y[:, AXF] = G * np.sin(grade)
+        y[:, AYF] = G * np.sin(bank) * np.cos(grade)
+        y[:, PHI] = ms_gh * np.sin(bank) / (self.roll_stiffness - ms_gh)
+        y[:, TM] = tcmd
+        y[:, P] = pcmd
+        if speed != 0.0:
+            return
+        self.prepare(kin, force, np.broadcast_to(tcmd, (self.n, 4)),
+                     np.broadcast_to(pcmd, (self.n, 4)))
+        fx = self.fz * np.tan(grade)[:, None]
+        fy = self.fz * (np.tan(bank) / np.cos(grade))[:, None]
+        y[:, KAPPA] = fx / self._k[:, 0:4]
+        y[:, ALPHA] = fy / self._k[:, 4:8]
+        y[:, Z] = -(self.radius * fx - y[:, TM]) / self.plant.brake_stiffness
+
     # -- construction ------------------------------------------------------------------------------
     def _build_matrices(self) -> None:
         """Feature -> derivative matrix A (n, NF, NS); state -> wheel load matrix (n, NS, 4)."""
@@ -264,7 +295,7 @@ class Plant:
         ``force`` of :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) N m motor
         command, ``pcmd`` (n, 4) Pa brake command.  With ``slow`` (once per sensor sample, and
         on the first call) also the slowly varying terms: gravity components of grade and bank,
-        drag, the motor torque/power limit and the low-speed damping fade.  Arrays and ufuncs
+        drag and the low-speed damping fade.  Arrays and ufuncs
         bound once; constants are full arrays of the operands' shape (numpy is fastest on equal
         shapes)."""
         f, y, n = self.feat, self.y, self.n
@@ -314,11 +345,6 @@ class Plant:
                 mul(c1, c3, c3)                      # cos(theta_r) cos(phi_r)
                 absolute(vx, drag)
                 mul(drag, vx, drag)                  # v_x |v_x| (erratum 5)
-                absolute(omega, lim)
-                add(lim, eps, lim)
-                div(pmax, lim, lim)
-                minimum(lim, tmax, out=lim)          # torque and power limit
-                negative(lim, nlim)
             copyto(kin_sv, kin[:, 0:8])
             mul(kin_sv, inv_sigma8, relax)
             copyto(a_relax, relax)                   # (R omega - u, -v) / sigma in the slip rows
@@ -349,6 +375,11 @@ class Plant:
             tanh(t4, t4)
             mul(t4, fz8[:, :4], rr)
             mul(rr, rr_gain, rr)                     # f_r R F_z tanh(R omega / v_rr)
+            absolute(omega, lim)
+            add(lim, eps, lim)
+            div(pmax, lim, lim)
+            minimum(lim, tmax, out=lim)                  # torque and power limit
+            negative(lim, nlim)
             minimum(tcmd, lim, out=tcmd_h)
             maximum(tcmd_h, nlim, out=tcmd_h)
             copyto(pcmd_h, pcmd)
