@@ -38,6 +38,9 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    T_STOP): v_x = v_y = 0 (zero-velocity update; eq. (12)'s slips are 0/0 there and the velocity
    loop has nothing to observe), and the road angles relax with ``rest_time`` to their static
    values sin(theta_r) = a_x/g, sin(phi_r) = a_y/g - sin(phi_hat) (specific force at rest).
+5. Four stopped wheels (at rest or locked in a slide): F_x and F_y out of eq. (7)/(12) are
+   meaningless (unknown static brake torque, 0/0 slips); the outputs are the specific force
+   shared by the eq. (6) loads, F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi_hat)) F_z,i/g.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -175,6 +178,7 @@ class Variant:
         """GATE_GROWTH times the time since a wheel was last usable, m/s."""
         self._a, self._b, self._c1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self._stand = np.zeros(n, dtype=bool)
+        self._allstop = np.zeros(n, dtype=bool)
         self._ok1 = np.zeros(n, dtype=bool)
         self._ok2 = np.zeros(n, dtype=bool)
         self.ax_lp = np.zeros(n)
@@ -332,6 +336,7 @@ class Variant:
         np.abs(self._omega, out=self._t4)
         np.max(self._t4, axis=0, out=self._a)
         np.less(self._a, OMEGA_STOP, out=self._stand)
+        np.copyto(self._allstop, self._stand)
         np.maximum(v.vx, 0.0, out=v.vx, where=self._stand)  # locked wheels do not reverse
         np.subtract(i.ax, self.ax_lp, out=self._a)          # a_x low-passed over AX_TIME
         np.multiply(self._a, dt / AX_TIME, out=self._a)
@@ -367,6 +372,18 @@ class Variant:
         np.copyto(o.roll, self.roll.phi)
         np.copyto(self._out_fx, wheel.force)
         np.copyto(self._out_fy, lat.force)
+        # addition 5: four stopped wheels (at rest, or locked in a slide) are held by unknown
+        # brake torques, so eq. (7) says nothing; the forces are then the specific force shared
+        # by the eq. (6) loads: F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g (eq. (3))
+        np.multiply(self._fz, i.ax, out=self._t4)
+        np.multiply(self._t4, 1.0 / G, out=self._t4)
+        np.copyto(self._out_fx, self._t4, where=self._allstop)
+        np.sin(self.roll.phi, out=self._a)
+        np.multiply(self._a, -G, out=self._a)
+        np.add(self._a, i.ay, out=self._a)
+        np.multiply(self._fz, self._a, out=self._t4)
+        np.multiply(self._t4, 1.0 / G, out=self._t4)
+        np.copyto(self._out_fy, self._t4, where=self._allstop)
         sideslip(v.vx, v.vy, g.base.v_min, o.beta, self._a)
         np.arcsin(self.sin_grade, out=o.grade)
         np.arcsin(self.sin_bank, out=o.bank)
