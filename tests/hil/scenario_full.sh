@@ -12,7 +12,7 @@
 #                                     cantools and compares them with the truth
 #
 # Every step appends "<name> <unix time>" to OUTDIR/events.txt for verify.py.
-# HIL_MANEUVER (default paper_slalom) and HIL_SECONDS (default 12) choose the drive; HIL_FD=0
+# HIL_MANEUVER (default tests/hil/weave.yaml) and HIL_SEED (default 3) choose the drive; HIL_FD=0
 # leaves out the CAN FD part (a gateway without an FD controller); HIL_DAEMON is the daemon's
 # command before its arguments (default: "$HIL_PYTHON -m estimator run").
 set -u
@@ -27,11 +27,9 @@ case "$phase" in
 prepare)
     set -e
     cd "$repo"
-    "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-paper_slalom}" \
-        --log "$out/drive-whole.log" --truth "$out/truth.csv"
-    # the first HIL_SECONDS of it: enough for the checks, and the VM runs Python slowly
-    awk -F'[()]' -v end="${HIL_SECONDS:-12}" '$2 + 0 <= end + 0' "$out/drive-whole.log" \
-        >"$out/drive.log"
+    # the weave of the service's virtual-bus test (same frames, same seed: same bounds)
+    "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-$here/weave.yaml}" --seed "${HIL_SEED:-3}" \
+        --log "$out/drive.log" --truth "$out/truth.csv"
     "$py" "$here/verify.py" fd-config "$config" "$out/service-fd.yaml"
     echo "$config" >"$out/config.txt"
     exit 0 ;;
@@ -45,6 +43,7 @@ esac
 ch=${HIL_CHANNEL:-vcan0}
 ev="$out/events.txt"
 : >"$ev"
+[ "${HIL_IN_VM:-0}" = 1 ] && echo "in-vm $(date +%s.%N)" >>"$ev"   # verify.py: VM thresholds
 event() { echo "$1 $(date +%s.%N)" >>"$ev"; echo "full: $(date +%T.%N | cut -c1-12) $1"; }
 fails=0
 bad() { echo "full: FAIL $*"; fails=$((fails + 1)); }

@@ -158,36 +158,70 @@ def estimates_table(decoded: dict[int, list], fd: bool) -> dict[str, np.ndarray]
         table[name] = col[:, 0] if len(signals) == 1 else col
     for name in ("CycleTime", "Overruns", "LateCycles", "SendErrors", "RejectedFrames"):
         table[name] = np.array([v.get(name, math.nan) for v in merged], dtype=float)
-    if not fd:
+    def any_stale(values: dict) -> bool:
+        return any(v == 1 for k, v in values.items() if k.startswith("Stale_"))
+
+    if fd:
+        table["stale"] = np.array([any_stale(v) for v in merged], dtype=bool)
+    else:
         diag = decoded[DIAG]
         td = [r[0] for r in diag]
+        at = np.searchsorted(td, t + 5e-3) - 1          # the EST_DIAG of the same cycle
         for name in ("LateCycles", "SendErrors", "RejectedFrames"):
-            table[name] = np.array([diag[k][1][name] if k >= 0 else math.nan for k in
-                                    (np.searchsorted(td, t + 5e-3) - 1)], dtype=float)
+            table[name] = np.array([diag[k][1][name] if k >= 0 else math.nan for k in at],
+                                   dtype=float)
+        table["stale"] = np.array([k >= 0 and any_stale(diag[k][1]) for k in at], dtype=bool)
     return table
 
 
 # -- the checks ----------------------------------------------------------------------------------
 
-def accuracy(label: str, est: dict[str, np.ndarray], truth: dict[str, np.ndarray],
-             t_sim: np.ndarray, t_end: float) -> None:
-    """Errors of the valid estimates against the truth (interpolated at the estimate times)."""
-    for name, bound in bounds.BOUNDS.items():
-        settle = bounds.SETTLE_ROAD_S if name in ("grade", "bank") else bounds.SETTLE_S
-        keep = (t_sim >= settle) & (t_sim <= t_end)
-        e = est[name].reshape(len(t_sim), -1)[keep]
-        true = truth[name].reshape(len(truth["t"]), -1)          # (samples, 1 or 4 wheels)
-        ref = np.stack([np.interp(t_sim[keep], truth["t"], true[:, i])
-                        for i in range(true.shape[1])], axis=1)
-        valid = np.isfinite(e)
-        share = valid.mean() if valid.size else 0.0
-        err = np.abs(e - ref)[valid]
-        rms = float(np.sqrt(np.mean(err ** 2))) if err.size else math.inf
-        peak = float(err.max()) if err.size else math.inf
-        check(f"{label}: {name} within {bound.rms:g} rms / {bound.max:g} max {bound.unit}",
-              share >= bounds.MIN_VALID_SHARE and rms <= bound.rms and peak <= bound.max,
-              f"rms {rms:.4g}, max {peak:.4g} {bound.unit} over {int(keep.sum())} cycles, "
-              f"{100 * share:.1f} % valid")
+def info(name: str, detail: str) -> None:
+    """A measured figure that is printed, not judged (see tests/hil/bounds.py)."""
+    print(f"verify: info {name}: {detail}", flush=True)
+
+
+def errors_vs_truth(est: dict[str, np.ndarray], truth: dict[str, np.ndarray],
+                    t_sim: np.ndarray, name: str) -> tuple[float, int, int]:
+    """RMS error of the valid estimates of `name` after SETTLE_S; valid and compared cycles."""
+    keep = t_sim >= bounds.SETTLE_S
+    e = est[name].reshape(len(t_sim), -1)[keep]
+    true = truth[name].reshape(len(truth["t"]), -1)            # (samples, 1 or 4 wheels)
+    ref = np.stack([np.interp(t_sim[keep], truth["t"], true[:, i])
+                    for i in range(true.shape[1])], axis=1)
+    valid = np.isfinite(e).all(axis=1)
+    err = (e - ref)[valid]
+    rms = float(np.sqrt(np.mean(err ** 2))) if err.size else math.nan
+    return rms, int(valid.sum()), int(keep.sum())
+
+
+def accuracy(label: str, est, truth, t_sim, realtime: bool) -> None:
+    """The virtual-bus test's RMS bounds, on the estimates flagged valid; in real time also
+    every cycle after SETTLE_S valid (as that test).  In the VM judged only when the daemon's
+    inputs were fresh (bounds.MAX_STALE_SHARE_VM)."""
+    keep = t_sim >= bounds.SETTLE_S
+    stale = float(np.mean(est["stale"][keep])) if keep.any() else 1.0
+    judged = realtime or stale <= bounds.MAX_STALE_SHARE_VM
+    if realtime:
+        for name in bounds.VALID_AFTER_SETTLE:
+            ok = np.isfinite(est[name].reshape(len(t_sim), -1)[keep]).all(axis=1)
+            check(f"{label}: {name} flagged valid in every cycle after {bounds.SETTLE_S:g} s",
+                  ok.size and ok.all(), f"{int(ok.sum())} of {ok.size} cycles")
+    elif not judged:
+        info(f"{label}: accuracy NOT JUDGED",
+             f"{100 * stale:.1f} % of the cycles after {bounds.SETTLE_S:g} s had a stale input "
+             f"(> {100 * bounds.MAX_STALE_SHARE_VM:g} %): the VM did not give the daemon the CPU "
+             f"for 100 Hz; figures below for information")
+    for name, bound in bounds.RMS_BOUNDS.items():
+        rms, n_valid, n = errors_vs_truth(est, truth, t_sim, name)
+        text = f"rms {rms:.4g} over {n_valid} valid of {n} cycles (bound {bound:g})"
+        if judged:
+            check(f"{label}: {name} error of the valid estimates", n_valid and rms <= bound, text)
+        else:
+            info(f"{label}: {name} error", text)
+    for name in bounds.REPORTED:
+        rms, n_valid, n = errors_vs_truth(est, truth, t_sim, name)
+        info(f"{label}: {name} error", f"rms {rms:.4g} over {n_valid} valid of {n} cycles")
 
 
 def rate_in(t: np.ndarray, a: float, b: float, rate_hz: float) -> float:
@@ -220,6 +254,8 @@ def mapped_ids(config) -> set[int]:
 
 
 def run_check(outdir: Path) -> int:
+    import os
+
     from estimator.config import load_service_config
     from sim.truth import read_truth
 
@@ -227,6 +263,13 @@ def run_check(outdir: Path) -> int:
     rate_hz = float(config.rate_hz)
     period = 1.0 / rate_hz
     ev = read_events(outdir / "events.txt")
+    in_vm = "in-vm" in ev
+    realtime = os.environ.get("HIL_REALTIME", "0" if in_vm else "1") == "1"
+    min_rate = bounds.MIN_RATE_SHARE if realtime else bounds.MIN_RATE_SHARE_VM
+    max_gap = 5 * period if realtime else bounds.MAX_GAP_VM_S
+    print(f"verify: {'real-time' if realtime else 'VM (TCG)'} mode: rate share >= {min_rate:g}"
+          f", error-frame gap < {1e3 * max_gap:.0f} ms; bounds from tests/hil/bounds.py",
+          flush=True)
     truth = read_truth(outdir / "truth.csv")          # the simulator's own reader
     drive = read_candump(outdir / "drive.log")
     ids_in = {f.can_id for f in drive}
@@ -235,7 +278,7 @@ def run_check(outdir: Path) -> int:
     variants = [("classic", False)] + ([] if "fd-skipped" in ev else [("fd", True)])
     for name, fd in variants:
         recs = sorted((outdir / f"rec-{name}").glob("candump-*.log"))
-        if not check(f"{name}: candump -l recorded the bus", recs, str(recs)):
+        if not check(f"{name}: candump -l recorded the bus", recs, ", ".join(r.name for r in recs)):
             continue
         frames = [f for r in recs for f in read_candump(r)]
         rc = (outdir / f"daemon-{name}.rc").read_text().strip()
@@ -263,7 +306,8 @@ def run_check(outdir: Path) -> int:
         check(f"{name}: output frames decode with cantools, checksums ok",
               counts["frames"] > 0 and counts["checksum"] == 0 and counts["decode"] == 0,
               f"{counts['frames']} frames, {counts['checksum']} bad checksums, "
-              f"{counts['decode']} undecodable")
+              f"{counts['decode']} undecodable; alive-counter jumps {counts['counter_jumps']} "
+              f"(frames dropped by the faults)")
         if fd:
             fdf = [f for f in frames if f.can_id == FD_OUT]
             check("fd: EST_ALL_FD frames are CAN FD, 48 bytes, no classic outputs",
@@ -274,16 +318,15 @@ def run_check(outdir: Path) -> int:
         t = est["t"]
         t_sim = t - t0 + drive[0].t
         during = (t >= t0) & (t <= t0 + t_drive)
-        jumps_play = counts["counter_jumps"]
-        check(f"{name}: output rate during the drive",
-              rate_in(t, t0 + 0.5, t0 + t_drive, rate_hz) >= bounds.MIN_RATE_SHARE,
-              f"{100 * rate_in(t, t0 + 0.5, t0 + t_drive, rate_hz):.1f} % of {rate_hz:g} Hz; "
-              f"overruns {int(np.nanmax(est['Overruns'][during]) if during.any() else -1)}, "
-              f"late {int(np.nanmax(est['LateCycles'][during]) if during.any() else -1)}, "
-              f"cycle time median {1e3 * np.nanmedian(est['CycleTime'][during]):.2f} ms, "
-              f"max {1e3 * np.nanmax(est['CycleTime'][during]):.2f} ms; "
-              f"alive-counter jumps over the whole run {jumps_play}")
-        accuracy(name, {k: v[during] for k, v in est.items()}, truth, t_sim[during], t_drive)
+        share = rate_in(t, t0 + 0.5, t0 + t_drive, rate_hz)
+        stale = est["stale"][during]
+        check(f"{name}: output rate during the drive", share >= min_rate,
+              f"{100 * share:.1f} % of {rate_hz:g} Hz; overruns "
+              f"{int(np.nanmax(est['Overruns'][during])) if during.any() else -1}, cycle time "
+              f"median {1e3 * np.nanmedian(est['CycleTime'][during]):.2f} ms, max "
+              f"{1e3 * np.nanmax(est['CycleTime'][during]):.2f} ms; "
+              f"{100 * np.mean(stale) if stale.size else 0:.1f} % of cycles with a stale input")
+        accuracy(name, {k: v[during] for k, v in est.items()}, truth, t_sim[during], realtime)
 
         if fd:
             continue
@@ -292,26 +335,23 @@ def run_check(outdir: Path) -> int:
         gaps = [float(np.max(np.diff(t[(t > e.t - 0.5) & (t < e.t + 0.5)]), initial=0))
                 for e in errs]
         check("classic: error frames on the bus, outputs go on through them",
-              len(errs) == len(ev.get("error-frame", [])) and errs
-              and max(gaps) < 5 * period,
+              len(errs) == len(ev.get("error-frame", [])) and errs and max(gaps) < max_gap,
               f"{len(errs)} error frames recorded (sent {len(ev.get('error-frame', []))}); "
               f"largest output gap around them {1e3 * max(gaps, default=0):.1f} ms")
         # link down/up: lost cycles and recovery
         t_down, t_up = ev["link-down"][0], ev["link-up"][0]
-        before = t[t < t_down + 0.2]
+        before = t[t < t_down]
         after = t[t > t_down]
         if check("classic: outputs resume after ip link set down/up",
                  before.size and after.size and after[0] - t_up < bounds.RECONNECT_S,
-                 f"down {t_up - t_down:.2f} s; first output {after[0] - t_up:.2f} s after up"
+                 f"down {t_up - t_down:.2f} s; first output {after[0] - t_up:+.2f} s from up"
                  if after.size else "no output after the link went down"):
             lost = int(round((after[0] - before[-1]) / period)) - 1
             down_cycles = (t_up - t_down) / period
-            check("classic: cycle rate after the reconnect",
-                  rate_in(t, after[0] + 0.5, after[0] + 3.0, rate_hz) >= bounds.MIN_RATE_SHARE,
+            share = rate_in(t, after[0] + 0.5, after[0] + 3.0, rate_hz)
+            check("classic: cycle rate after the reconnect", share >= min_rate,
                   f"{lost} lost cycles ({down_cycles:.0f} while down, {lost - down_cycles:.0f} "
-                  f"more while reconnecting); "
-                  f"{100 * rate_in(t, after[0] + 0.5, after[0] + 3.0, rate_hz):.1f} % of "
-                  f"{rate_hz:g} Hz after")
+                  f"more while reconnecting); {100 * share:.1f} % of {rate_hz:g} Hz after")
         # full transmit queue: ENOBUFS counted in SendErrors, not fatal
         t_f0, t_f1 = ev["flood-start"][0], ev["flood-end"][0]
         se = est["SendErrors"]
@@ -319,14 +359,12 @@ def run_check(outdir: Path) -> int:
         post = se[t > t_f1 + 0.2]
         qdisc = (outdir / "txqueue-after.txt").read_text().strip()
         drops = re.search(r"dropped (\d+)", qdisc)
+        share = rate_in(t, t_f1 + 0.5, ev["classic-sigterm"][0], rate_hz)
         check("classic: full txqueue (ENOBUFS) counted in SendErrors, outputs go on",
-              pre.size and post.size and post[0] > pre[-1]
-              and rate_in(t, t_f1 + 0.5, ev["classic-sigterm"][0], rate_hz)
-              >= bounds.MIN_RATE_SHARE,
+              pre.size and post.size and post[0] > pre[-1] and share >= min_rate,
               f"SendErrors {int(pre[-1]) if pre.size else -1} before, "
-              f"{int(post[0]) if post.size else -1} after ({drops.group(0) if drops else qdisc}); "
-              f"{100 * rate_in(t, t_f1 + 0.5, ev['classic-sigterm'][0], rate_hz):.1f} % "
-              f"of {rate_hz:g} Hz after the flood")
+              f"{int(post[0]) if post.size else -1} after ({drops.group(0) if drops else qdisc}"
+              f" at the one-frame queue); {100 * share:.1f} % of {rate_hz:g} Hz after")
 
     failed = [n for n, ok, _ in results if not ok]
     print(f"verify: {len(results) - len(failed)} checks ok, {len(failed)} failing", flush=True)
