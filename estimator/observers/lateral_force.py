@@ -82,23 +82,21 @@ class LateralForceObserver:
         """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha`` and ``speed`` (the
         guarded |v_wx| of :func:`estimator.model.slips.slips`, m/s), each (4, n).
 
-        Branch-free: the trust test is a 0/1 weight w from signs and the held/updated factor a
-        blend f = f_held + w (f_new - f_held), so the cost does not depend on the data."""
+        Branch-free: the trust test is a 0/1 weight w = sign(max(min(|sigma| - sigma_min, ratio,
+        speed - v_trust), 0)) and the held/updated factor a blend f = f_held + w (f_new - f_held),
+        so the cost does not depend on the data."""
         t, ratio, w, op = self._tmp, self._ratio, self._weight, self._one_plus
         np.abs(sigma, out=t)
-        np.subtract(t, self.gains.sigma_min, out=w)
-        np.sign(w, out=w)                                  # +1 where |sigma| > sigma_min
+        np.subtract(t, self.gains.sigma_min, out=w)        # > 0 where |sigma| > sigma_min
         np.maximum(t, self.gains.sigma_min, out=t)
         np.copysign(t, sigma, out=t)                       # sigma, kept away from 0
         np.multiply(t, self._c_sigma, out=t)
-        np.divide(fx, t, out=ratio)                        # F_x / (C_sigma sigma)
-        np.sign(ratio, out=t)                              # +1 where force and slip agree
-        np.add(w, t, out=w)
-        np.subtract(speed, self.gains.v_trust, out=t)
-        np.sign(t, out=t)                                  # +1 where |v_wx| > v_trust
-        np.add(w, t, out=w)
-        np.subtract(w, 2.0, out=w)
-        np.maximum(w, 0.0, out=w)                          # w = 1: trusted, else 0
+        np.divide(fx, t, out=ratio)                        # F_x / (C_sigma sigma): > 0 if agree
+        np.minimum(w, ratio, out=w)
+        np.subtract(speed, self.gains.v_trust, out=t)      # > 0 where |v_wx| > v_trust
+        np.minimum(w, t, out=w)
+        np.maximum(w, 0.0, out=w)
+        np.sign(w, out=w)                                  # w = 1: all three hold, else 0
         np.add(sigma, 1.0, out=op)
         np.maximum(op, _MIN_ONE_PLUS_SIGMA, out=op)
         np.multiply(ratio, op, out=t)                      # f = F_x (1+sigma)/(C_sigma sigma)
