@@ -298,3 +298,14 @@ def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():
     assert span.sum() > 150 and out["valid_vx"][span].mean() > 0.95
     yaw = next(r for r in demo.errors if r[0] == "yaw_rate")
     assert yaw[4] > 150 and yaw[2] < 0.06
+
+
+def test_a_long_gap_in_a_log_is_skipped_and_restarts_the_estimator():
+    frames = weave().frames
+    late = [can.Message(timestamp=f.timestamp + 60.0, arbitration_id=f.arbitration_id,
+                        data=f.data, is_extended_id=False) for f in frames if f.timestamp > 3.0]
+    svc = Service(config(), None)
+    svc.play_all([f for f in frames if f.timestamp <= 3.0] + late)
+    assert svc.gaps == 1 and svc.restarts == 1
+    assert svc.cycles < (SECONDS + 2 * 5.0) * 100        # the minute was not stepped through
+    assert bool(svc.est.valid.vx[0])

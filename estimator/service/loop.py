@@ -239,6 +239,7 @@ class Service:
             skip = int((t - (t_first + self._k * period)) / period) - 1
             self._k += skip
             self.gaps += 1
+            self._waiting, self._waiting_since = True, None    # a silence: restart (above)
             log.info("gap of %.3g s in the frames: %d cycles skipped", skip * period, skip)
         while t_first + self._k * period < t:
             self.cycle(t_first + self._k * period)
