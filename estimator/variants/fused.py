@@ -41,6 +41,9 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
 5. Four stopped wheels (at rest or locked in a slide): F_x and F_y out of eq. (7)/(12) are
    meaningless (unknown static brake torque, 0/0 slips); the outputs are the specific force
    shared by the eq. (6) loads, F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi_hat)) F_z,i/g.
+6. Rolling resistance: eq. (7) has none, so the wheel observer's F_x holds the tire force plus
+   the rolling-resistance force; the offset (sum F_x_hat - m a_x - C_x v_x|v_x|)/4, low-passed
+   over RR_TIME, is taken off the F_x outputs (an accelerometer bias enters it too).
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -76,6 +79,8 @@ T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
 ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""
+RR_TIME = 5.0
+"""s, low-pass of the rolling-resistance offset of the wheel observer's F_x (addition 6)."""
 GATE_GROWTH = 2.0
 """m/s per s without a usable wheel while the four wheels agree with each other: the residual
 gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
@@ -179,6 +184,8 @@ class Variant:
         self._a, self._b, self._c1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self._stand = np.zeros(n, dtype=bool)
         self._allstop = np.zeros(n, dtype=bool)
+        self.rr_offset = np.zeros(n)
+        """Rolling-resistance offset of F_x_hat per wheel, N (addition 6)."""
         self._ok1 = np.zeros(n, dtype=bool)
         self._ok2 = np.zeros(n, dtype=bool)
         self.ax_lp = np.zeros(n)
@@ -195,6 +202,7 @@ class Variant:
         self.unused.fill(0.0)
         self.stopped.fill(0.0)
         self.ax_lp.fill(0.0)
+        self.rr_offset.fill(0.0)
         self._primed = False
 
     def reset_vehicles(self, mask: np.ndarray) -> None:
@@ -370,7 +378,22 @@ class Variant:
         np.copyto(o.vy, v.vy)
         np.copyto(o.yaw_rate, v.r_hat)
         np.copyto(o.roll, self.roll.phi)
-        np.copyto(self._out_fx, wheel.force)
+        # addition 6: the wheel observer's F_x includes the rolling resistance (eq. (7) has
+        # none), the body's specific force does not: subtract the mean offset
+        # b = LP((sum F_x_hat - m a_x - C_x v_x|v_x|)/4) (low-pass RR_TIME) from the F_x outputs
+        np.sum(wheel.force, axis=0, out=self._b)
+        np.abs(v.vx, out=self._a)
+        np.multiply(self._a, v.vx, out=self._a)
+        np.multiply(self._a, self.p.drag_coefficient, out=self._a)
+        np.subtract(self._b, self._a, out=self._b)
+        np.multiply(i.ax, self.p.mass, out=self._a)
+        np.subtract(self._b, self._a, out=self._b)
+        np.multiply(self._b, 0.25, out=self._b)
+        np.subtract(self._b, self.rr_offset, out=self._b)
+        np.multiply(self._b, dt / RR_TIME, out=self._b)
+        np.logical_not(self._allstop, out=self._ok2)
+        np.add(self.rr_offset, self._b, out=self.rr_offset, where=self._ok2)
+        np.subtract(wheel.force, self.rr_offset, out=self._out_fx)
         np.copyto(self._out_fy, lat.force)
         # addition 5: four stopped wheels (at rest, or locked in a slide) are held by unknown
         # brake torques, so eq. (7) says nothing; the forces are then the specific force shared
