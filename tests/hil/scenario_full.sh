@@ -110,10 +110,12 @@ sleep 6                                                 # reopen backoff is at m
 
 event flood-start
 "$here/txqueue.sh" "$ch" full >"$out/txqueue-full.txt" 2>&1 || bad "txqueue.sh full failed"
-cangen "$ch" -g 0 -i -I 7FF -L 8 >/dev/null 2>&1 &
-flood=$!
+cangen "$ch" -g 0 -i -I 7FF -L 8 >/dev/null 2>&1 &     # two writers keep the one slot taken
+flood1=$!
+cangen "$ch" -g 0 -i -I 7FE -L 8 >/dev/null 2>&1 &
+flood2=$!
 sleep 3
-kill $flood; wait $flood 2>/dev/null
+kill $flood1 $flood2; wait $flood1 $flood2 2>/dev/null
 cat "$out/txqueue-full.txt"
 tc -s qdisc show dev "$ch" | tr '\n' ' ' >"$out/txqueue-after.txt"; echo >>"$out/txqueue-after.txt"
 "$here/txqueue.sh" "$ch" normal >/dev/null 2>&1

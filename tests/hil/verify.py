@@ -339,19 +339,22 @@ def run_check(outdir: Path) -> int:
               f"{len(errs)} error frames recorded (sent {len(ev.get('error-frame', []))}); "
               f"largest output gap around them {1e3 * max(gaps, default=0):.1f} ms")
         # link down/up: lost cycles and recovery
-        t_down, t_up = ev["link-down"][0], ev["link-up"][0]
+        # link-down is stamped after `ip link set down` returned, link-up-cmd before `up` ran
+        # and link-up after it returned: the link was down for at least link-up-cmd - link-down
+        t_down, t_up_cmd, t_up = ev["link-down"][0], ev["link-up-cmd"][0], ev["link-up"][0]
         before = t[t < t_down]
         after = t[t > t_down]
         if check("classic: outputs resume after ip link set down/up",
-                 before.size and after.size and after[0] - t_up < bounds.RECONNECT_S,
-                 f"down {t_up - t_down:.2f} s; first output {after[0] - t_up:+.2f} s from up"
+                 before.size and after.size and after[0] - t_up_cmd < bounds.RECONNECT_S,
+                 f"down {t_up_cmd - t_down:.2f}-{t_up - t_down:.2f} s; first output "
+                 f"{after[0] - t_up_cmd:.2f} s after `ip link set up` was run"
                  if after.size else "no output after the link went down"):
             lost = int(round((after[0] - before[-1]) / period)) - 1
-            down_cycles = (t_up - t_down) / period
             share = rate_in(t, after[0] + 0.5, after[0] + 3.0, rate_hz)
             check("classic: cycle rate after the reconnect", share >= min_rate,
-                  f"{lost} lost cycles ({down_cycles:.0f} while down, {lost - down_cycles:.0f} "
-                  f"more while reconnecting); {100 * share:.1f} % of {rate_hz:g} Hz after")
+                  f"{lost} lost cycles (the link was down for {(t_up_cmd - t_down) / period:.0f}"
+                  f"-{(t_up - t_down) / period:.0f} of them); {100 * share:.1f} % of "
+                  f"{rate_hz:g} Hz after")
         # full transmit queue: ENOBUFS counted in SendErrors, not fatal
         t_f0, t_f1 = ev["flood-start"][0], ev["flood-end"][0]
         se = est["SendErrors"]
