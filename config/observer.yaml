@@ -28,7 +28,7 @@ paper:
     l_y: 0.05
     rho_y: 0.005     # m/s^2
     eta_y: 0.1       # m/s^2
-    l_r: 100.0       # 1/s, (l_r + rho_r/eta_r) dt = 1.01: r_hat follows the gyro, M_z corrects
+    l_r: 70.0        # 1/s, (l_r + rho_r/eta_r) dt = 0.71: M_z_hat bias vs gyro noise (docs)
     rho_r: 0.02      # rad/s^2
     eta_r: 0.02      # rad/s
   road_angles:

@@ -46,7 +46,7 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
          "unstable in discrete time"),
         # the lateral loop through eq. (12) at v_min
         ("    l_y: 0.05", "    l_y: 2.0", "paper.velocity.l_y", "lateral loop"),
-        ("    l_r: 100.0 ", "    l_r: 250.0 ", "paper.velocity.l_r", "unstable"),
+        ("    l_r: 70.0 ", "    l_r: 250.0 ", "paper.velocity.l_r", "unstable"),
         ("    eta_x: 0.1 ", "    eta_x: 0.0001 ", "paper.velocity.rho_x", "unstable"),
         ("    eta_y: 0.1 ", "    eta_y: -0.1 ", "paper.velocity.eta_y", "must be > 0"),
         ("    sigma_min: 0.02", "    sigma_min: 0.0", "paper.lateral_force.sigma_min", "> 0"),
