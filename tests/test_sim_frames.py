@@ -87,3 +87,17 @@ def test_play_sends_every_frame_on_a_virtual_bus(run):
         play(frames, tx, realtime=False)
         got = [rx.recv(timeout=1.0) for _ in frames]
     assert [bytes(m.data) for m in got] == [bytes(m.data) for m in frames]
+
+
+def test_play_in_real_time_never_sends_early(run):
+    frames = [m for m in run.frames if m.timestamp < 0.25]
+    with can.Bus(interface="virtual", channel="sim-play-rt") as tx, \
+            can.Bus(interface="virtual", channel="sim-play-rt") as rx:
+        play(frames, tx, realtime=True)
+        got = [rx.recv(timeout=1.0) for _ in frames]
+    sent = np.array([m.timestamp for m in got])
+    sim_t = np.array([m.timestamp for m in frames])
+    # pacing on absolute deadlines: no frame leaves before its simulated time (lateness is a
+    # benchmark matter, not checked here)
+    assert np.all(sent - sent[0] >= sim_t - sim_t[0] - 1e-3)
+    assert sent[-1] - sent[0] >= 0.24
