@@ -420,6 +420,7 @@ class Plant:
         tcap, ntcap = self._tcap, self._ntcap
         tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
         mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
+        sum_forces = dot if sums.flags.c_contiguous else mm  # np.dot is quicker, needs C out
         shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch
         A2 = np.ascontiguousarray(A[0])
         sin, minimum, maximum = np.sin, np.minimum, np.maximum
@@ -430,7 +431,7 @@ class Plant:
             add(seff, slip, seff)                    # slip with low-speed contact damping
             mul(c8, slip, cslip)                     # |u| slip / sigma (relaxation decay)
             tire()                                   # MF forces in the wheel frames
-            mm(f8, force, sums)                      # sum F_xb, sum F_yb, M_z
+            sum_forces(f8, force, sums)              # sum F_xb, sum F_yb, M_z
             mul(r, vxy, rv)                          # r v_x, r v_y
             add(phi, bank, sinroll)
             sin(sinroll, sinroll)                    # sin(phi + phi_r)
