@@ -106,6 +106,7 @@ def test_state_recovers_after_held_inputs_went_wrong():
     np.testing.assert_allclose(est.outputs.fx, ref.outputs.fx, atol=1.0)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")   # vehicle 3's garbage
 def test_batch_rows_equal_a_batch_of_one_and_do_not_interact():
     """Identical vehicles give bitwise identical columns; they equal a batch of one to rounding
     (BLAS picks a different kernel for the (3, 8) x (8, n) product at n = 1, last-bit level);
@@ -146,6 +147,7 @@ def test_one_kilohertz_gives_the_same_cruise():
     assert all(getattr(est.valid, name)[0] for name, _ in OUTPUTS)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")   # intended overflow
 def test_absurd_finite_input_cannot_poison_the_state():
     est = Estimator(VEHICLE, CONFIG, 1)
     _cruise(est)
