@@ -79,6 +79,11 @@ T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
 ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""
+BOOST, BOOST_TIME = 3.0, 0.6
+"""For BOOST_TIME s after a start or reset the grade loop's poles are BOOST times faster (as a
+Kalman filter's gain is large while its initial covariance is): the grade starts at 0 and must be
+found before the first manoeuvre (measured: braking_downhill, which brakes at 1 s, v_x RMS
+0.95 -> 0.64 m/s, grade 1.98 -> 1.53 deg; no other run changes by more than 0.01 m/s)."""
 RR_TIME = 5.0
 """s, low-pass of the rolling-resistance offset of the wheel observer's F_x (addition 6)."""
 GATE_GROWTH = 2.0
@@ -185,6 +190,8 @@ class Variant:
         self._stand = np.zeros(n, dtype=bool)
         self._allstop = np.zeros(n, dtype=bool)
         self.rr_offset = np.zeros(n)
+        self._age = 0.0
+        """s since construction or reset() (batch-wide; reset_vehicles does not restart it)."""
         """Rolling-resistance offset of F_x_hat per wheel, N (addition 6)."""
         self._ok1 = np.zeros(n, dtype=bool)
         self._ok2 = np.zeros(n, dtype=bool)
@@ -203,6 +210,7 @@ class Variant:
         self.stopped.fill(0.0)
         self.ax_lp.fill(0.0)
         self.rr_offset.fill(0.0)
+        self._age = 0.0
         self._primed = False
 
     def reset_vehicles(self, mask: np.ndarray) -> None:
@@ -326,11 +334,13 @@ class Variant:
         # additions 1-3
         self._wheel_residual()
         np.multiply(self.sin_grade, -G, out=self._a)       # v_x += dt (k_v eps - g sin(grade))
-        np.multiply(self.eps, g.k_v, out=self._b)
+        boost = BOOST if self._age < BOOST_TIME else 1.0
+        self._age += dt
+        np.multiply(self.eps, g.k_v * boost, out=self._b)
         np.add(self._a, self._b, out=self._a)
         np.multiply(self._a, dt, out=self._a)
         np.add(v.vx, self._a, out=v.vx)
-        np.multiply(self.eps, -dt * g.k_grade / G, out=self._a)   # g sin(grade) -= dt k eps
+        np.multiply(self.eps, -dt * g.k_grade * boost * boost / G, out=self._a)  # g sin(gr) -=
         np.add(self.sin_grade, self._a, out=self.sin_grade)
         np.clip(self.sin_grade, -0.5, 0.5, out=self.sin_grade)
         u_y = v.sliding_rows[1]
