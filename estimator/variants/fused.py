@@ -44,6 +44,9 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
 6. Rolling resistance: eq. (7) has none, so the wheel observer's F_x holds the tire force plus
    the rolling-resistance force; the offset (sum F_x_hat - m a_x - C_x v_x|v_x|)/4, low-passed
    over RR_TIME, is taken off the F_x outputs (an accelerometer bias enters it too).
+7. Kinematic anchor of v_y: with |a_y - g sin(phi_hat)| < KIN_ALAT the rear slip angle is ~0,
+   so v_y relaxes to l_R r over KIN_TIME (spinning or locked wheels leave eq. (12) without slip
+   sensitivity, and v_y would integrate the gyro bias times v_x).
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -84,6 +87,8 @@ BOOST, BOOST_TIME = 3.0, 0.6
 Kalman filter's gain is large while its initial covariance is): the grade starts at 0 and must be
 found before the first manoeuvre (measured: braking_downhill, which brakes at 1 s, v_x RMS
 0.95 -> 0.64 m/s, grade 1.98 -> 1.53 deg; no other run changes by more than 0.01 m/s)."""
+KIN_ALAT, KIN_TIME = 0.3, 2.0
+"""m/s^2, s: addition 7 (v_y -> l_R r at small lateral specific force, over KIN_TIME)."""
 RR_TIME = 5.0
 """s, low-pass of the rolling-resistance offset of the wheel observer's F_x (addition 6)."""
 GATE_GROWTH = 2.0
@@ -350,6 +355,19 @@ class Variant:
         np.clip(self.sin_bank, -0.5, 0.5, out=self.sin_bank)
         np.multiply(self.sin_bank, -dt * G, out=self._a)   # v_y -= dt g sin(bank)
         np.add(v.vy, self._a, out=v.vy)
+        # addition 7: with (almost) no lateral tire force, |a_y - g sin(phi)| < KIN_ALAT, the rear
+        # slip angle is ~0 and v_y = l_R r (kinematics of notes item 6); v_y relaxes to it over
+        # KIN_TIME.  Where eq. (12) has lost its slip sensitivity (spinning or locked wheels)
+        # this is the only anchor left against the gyro bias times v_x
+        np.sin(self.roll.phi, out=self._a)
+        np.multiply(self._a, -G, out=self._a)
+        np.add(self._a, i.ay, out=self._a)
+        np.abs(self._a, out=self._a)
+        np.less(self._a, KIN_ALAT, out=self._ok1)
+        np.multiply(i.yaw_rate, self.p.l_rear, out=self._a)
+        np.subtract(self._a, v.vy, out=self._a)
+        np.multiply(self._a, dt / KIN_TIME, out=self._a)
+        np.add(v.vy, self._a, out=v.vy, where=self._ok1)
         # addition 4: standstill
         np.abs(self._omega, out=self._t4)
         np.max(self._t4, axis=0, out=self._a)
