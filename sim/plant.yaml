@@ -31,12 +31,13 @@ tire:                        # Magic Formula (Pacejka, Tire and Vehicle Dynamics
     front: 17.63             # 0.8 * 17.63 * 4750 = 67.0 kN (3.1 % above C_alpha 65 kN) and
     rear: 24.55              # 0.8 * 24.55 * 4200 = 82.5 kN (3.1 % above 80 kN): close, not equal.
   pky2: 2.0                  # -, load (in F_z0) at which K_y peaks.
-  rbx1: 12.0                 # -, combined slip: G_x,alpha = cos(rcx1 atan(B_x,alpha alpha)),
-  rbx2: 10.0                 # -, B_x,alpha = rbx1 cos(atan(rbx2 kappa))  (Pacejka eq. 4.E54-57).
-  rcx1: 1.0                  # -
-  rby1: 10.0                 # -, G_y,kappa = cos(rcy1 atan(B_y,kappa kappa)),
+  rbx1: 16.0                 # -, combined slip: G_x,alpha = cos(rcx1 atan(B_x,alpha alpha)),
+  rbx2: 10.0                 # -, B_x,alpha = rbx1 cos(atan(rbx2 kappa))  (Pacejka eq. 4.E54-57),
+  rcx1: 1.0                  # -  r_B coefficients per unit road mu (divided by mu: see tire.py).
+  rby1: 14.0                 # -, G_y,kappa = cos(rcy1 atan(B_y,kappa kappa)),
   rby2: 8.0                  # -, B_y,kappa = rby1 cos(atan(rby2 alpha))  (Pacejka eq. 4.E58-67).
-  rcy1: 1.0                  # -
+  rcy1: 1.0                  # -  Chosen so that the resultant stays within mu F_z (friction
+                             #    circle) at every combination of slips, on every mu.
   relaxation_long: 0.12      # m, longitudinal relaxation length sigma_kappa (passenger tire 0.1-0.2).
   relaxation_lat: 0.40       # m, lateral relaxation length sigma_alpha (passenger tire 0.3-0.7).
   low_speed: 3.0             # m/s, below this the slip states get contact damping, fading linearly

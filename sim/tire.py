@@ -11,8 +11,15 @@ that one numpy call serves both.  Pure slip (Pacejka eq. 4.E9 / 4.E19):
 
 Combined slip weights (eq. 4.E50-4.E67, no shifts), F_x = G_x F_x0, F_y = G_y F_y0:
 
-    G_x = cos(r_Cx1 atan(B_xa alpha)),  B_xa = r_Bx1 cos(atan(r_Bx2 kappa))
-    G_y = cos(r_Cy1 atan(B_yk kappa)),  B_yk = r_By1 cos(atan(r_By2 alpha))
+    G_x = cos(r_Cx1 atan(B_xa alpha)),  B_xa = (r_Bx1 / mu) cos(atan(r_Bx2 kappa / mu))
+    G_y = cos(r_Cy1 atan(B_yk kappa)),  B_yk = (r_By1 / mu) cos(atan(r_By2 alpha / mu))
+
+Departure: the r_B coefficients are divided by the road mu.  MF's slip stiffness does not scale
+with mu, so on ice the forces saturate at slips mu times smaller, where the dry-road weights
+hardly act: with fixed r_B the resultant reached 1.32 mu F_z on mu 0.2.  Scaling the slips in
+the weights by 1/mu (as MF-Tyre's lambda_mu scaling of the combined-slip factors intends) keeps
+the weights acting at the same fraction of the peak slip on every road; the resultant then stays
+within the friction circle (tests/test_sim_tire.py).
 
 Signs ISO: F_x > 0 for kappa > 0 (driving), F_y > 0 for alpha > 0 with
 alpha = delta - atan(v_wy / v_wx) (paper-notes erratum 6).  The slip-angle input is the relaxed
@@ -26,9 +33,23 @@ can hold the coefficients over the four RK4 stages of one step (see :mod:`sim.ve
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from sim.plant_params import TireParams
+
+
+class Coefficients(NamedTuple):
+    """Load- and friction-dependent factors, each (n, 8) [longitudinal (4), lateral (4)]."""
+
+    b: np.ndarray    # stiffness factor B
+    d: np.ndarray    # peak D, N
+    e: np.ndarray    # curvature E
+    k: np.ndarray    # slip stiffness K = B C D
+    g1: np.ndarray   # combined-slip r_B1 / mu
+    g2: np.ndarray   # combined-slip r_B2 / mu
+
 
 SWAP = np.array([4, 5, 6, 7, 0, 1, 2, 3])
 """Column permutation [kappa, alpha] -> [alpha, kappa] of the stacked slip."""
@@ -56,30 +77,29 @@ class MagicFormula:
     def stiffness(self, fz: np.ndarray) -> np.ndarray:
         """[K_x (4), K_y (4)] at wheel loads ``fz`` (..., 4) N -> (..., 8), N/unit slip, N/rad."""
         fz = np.asarray(fz, dtype=float)
-        k = self.coefficients(fz.reshape(-1, 4), 1.0)[3]
+        k = self.coefficients(fz.reshape(-1, 4), 1.0).k
         return k.reshape(fz.shape[:-1] + (8,))
 
-    def coefficients(self, fz: np.ndarray, mu: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(B, D, E, K), each (n, 8), for loads ``fz`` (n, 4) N and road friction ``mu`` (n, 4)."""
+    def coefficients(self, fz: np.ndarray, mu: np.ndarray) -> Coefficients:
+        """:class:`Coefficients` for loads ``fz`` (n, 4) N and road friction ``mu`` (n, 4)."""
         fz = np.array(np.atleast_2d(fz), dtype=float)
         mu = np.array(np.broadcast_to(mu, fz.shape), dtype=float)
-        b, d, e, k = (np.zeros((fz.shape[0], 8)) for _ in range(4))
+        c = Coefficients(*(np.zeros((fz.shape[0], 8)) for _ in range(6)))
         fz8, mu8 = np.concatenate([fz, fz], axis=1), np.concatenate([mu, mu], axis=1)
-        self.bind_coefficients(fz8, mu8, b, d, e, k)()
-        return b, d, e, k
+        self.bind_coefficients(fz8, mu8, c)()
+        return c
 
-    def bind_coefficients(self, fz8: np.ndarray, mu8: np.ndarray, b: np.ndarray, d: np.ndarray,
-                          e: np.ndarray, k: np.ndarray):
-        """A no-argument function writing :meth:`coefficients` into ``b``, ``d``, ``e``, ``k``
-        (n, 8) for the loads ``fz8`` and friction ``mu8`` (n, 8), both given twice ([4 wheels,
-        the same 4 wheels]).  Every array is bound once and every constant is a full (n, 8)
+    def bind_coefficients(self, fz8: np.ndarray, mu8: np.ndarray, out: Coefficients):
+        """A no-argument function writing :meth:`coefficients` into ``out`` (arrays (n, 8)) for
+        the loads ``fz8`` and friction ``mu8`` (n, 8), both given twice ([4 wheels, the same 4
+        wheels]).  Every array is bound once and every constant is a full (n, 8)
         array (numpy is fastest on equal shapes).  The equations of the module docstring,
         rearranged: with dfz = F_z / F_z0 - 1,
         p_D1 + p_D2 dfz = (p_D1 - p_D2) + (p_D2 / F_z0) F_z, likewise inside K_x, and
         sin(2 atan(x)) = 2 x / (1 + x^2) in K_y."""
         n = fz8.shape[0]
         p = self.p
+        b, d, e, k, g1, g2 = out
 
         def full(value, width=8):
             return np.array(np.broadcast_to(value, (n, width)), dtype=float)
@@ -96,6 +116,7 @@ class MagicFormula:
         const_e = not np.any(self.pe2)
         e[:] = np.minimum(e0, 1.0)
         x, xx = t2[:, :4], t2[:, 4:]
+        rb1, rb2 = full(self.rb1), full(self.rb2)
         mul, add, exp, div, minimum = np.multiply, np.add, np.exp, np.divide, np.minimum
 
         def run() -> None:
@@ -118,6 +139,8 @@ class MagicFormula:
             mul(d, c, t)
             add(t, eps, t)
             div(k, t, b)                             # B = K / (C D)
+            div(rb1, mu8, g1)
+            div(rb2, mu8, g2)                        # combined-slip factors per unit mu
             if not const_e:
                 mul(fz8, e1, e)
                 add(e, e0, e)
@@ -125,10 +148,9 @@ class MagicFormula:
 
         return run
 
-    def bind(self, slip: np.ndarray, b: np.ndarray, d: np.ndarray, e: np.ndarray,
-             out: np.ndarray):
+    def bind(self, slip: np.ndarray, coef: Coefficients, out: np.ndarray):
         """A no-argument function writing [F_x, F_y] (n, 8) N into ``out`` for the slip in
-        ``slip`` (n, 8) and the coefficients ``b``, ``d``, ``e`` (n, 8), all fixed buffers.
+        ``slip`` (n, 8) and the coefficients ``coef``, all fixed buffers.
 
         The two arctangents of each stage run in one call over (n, 16), and the cosine of the
         weight is the sine of its angle plus pi/2, so the curve and the weight share one sine."""
@@ -136,8 +158,7 @@ class MagicFormula:
         w, x = np.zeros((n, 16)), np.zeros((n, 16))
         w1, w2, x1, x2, t = w[:, :8], w[:, 8:], x[:, :8], x[:, 8:], np.zeros((n, 8))
         g = np.zeros((n, 8))
-        rb1 = np.array(np.broadcast_to(self.rb1, (n, 8)))
-        rb2 = np.array(np.broadcast_to(self.rb2, (n, 8)))
+        b, d, e, _, rb1, rb2 = coef
         scale = np.array(np.broadcast_to(np.concatenate([self.c, self.rc]), (n, 16)))
         phase = np.array(np.broadcast_to(np.repeat([0.0, np.pi / 2], 8), (n, 16)))
         mul, sub, add, atan, sin, cos = np.multiply, np.subtract, np.add, np.arctan, np.sin, np.cos
@@ -166,7 +187,7 @@ class MagicFormula:
     def forces(self, slip: np.ndarray, fz: np.ndarray, mu: np.ndarray) -> np.ndarray:
         """[F_x (4), F_y (4)] (n, 8) N for slip (n, 8) = [kappa, tan alpha], fz, mu (n, 4)."""
         slip = np.array(np.atleast_2d(slip), dtype=float)
-        b, d, e, _ = self.coefficients(np.broadcast_to(fz, slip.shape[:1] + (4,)), mu)
+        coef = self.coefficients(np.broadcast_to(fz, slip.shape[:1] + (4,)), mu)
         out = np.zeros(slip.shape)
-        self.bind(slip, b, d, e, out)()
+        self.bind(slip, coef, out)()
         return out

@@ -48,7 +48,7 @@ import numpy as np
 from estimator.conventions import G
 from estimator.params import VehicleParams
 from sim.plant_params import PlantParams
-from sim.tire import MagicFormula
+from sim.tire import Coefficients, MagicFormula
 
 # --- state layout (columns of the state array, shape (n, NS)) -------------------------------------
 VX, VY, R, PHI, PHID, S, AXF, AYF = range(8)
@@ -177,10 +177,8 @@ class Plant:
         self.mu8 = np.ones((n, 8))         # road friction at the wheels, twice
         self.fz, self.mu = self.fz8[:, :4], self.mu8[:, :4]
         self.road = np.zeros((n, 6))       # grade, bank, mu x 4 at the wheels
-        self._b = np.zeros((n, 8))
-        self._d = np.zeros((n, 8))
-        self._e = np.zeros((n, 8))
-        self._k = np.ones((n, 8))
+        self.coef = Coefficients(*(np.zeros((n, 8)) for _ in range(6)))   # tire, per step
+        self.coef.k[:] = 1.0
         self._dampc = np.zeros((n, 8))
         self._rr = np.zeros((n, 4))
         self._tcap = np.zeros((n, 4))
@@ -217,8 +215,8 @@ class Plant:
                      np.broadcast_to(pcmd, (self.n, 4)))
         fx = self.fz * np.tan(grade)[:, None]
         fy = self.fz * (np.tan(bank) / np.cos(grade))[:, None]
-        y[:, KAPPA] = fx / self._k[:, 0:4]
-        y[:, ALPHA] = fy / self._k[:, 4:8]
+        y[:, KAPPA] = fx / self.coef.k[:, 0:4]
+        y[:, ALPHA] = fy / self.coef.k[:, 4:8]
         y[:, Z] = -(self.radius * fx - y[:, TM]) / self.plant.brake_stiffness
 
     # -- construction ------------------------------------------------------------------------------
@@ -314,10 +312,9 @@ class Plant:
         fzm, fzm2, fzd = self.Fzm, np.ascontiguousarray(self.Fzm[0]), np.zeros((n, 8))
         y3, fzd3 = y[:, None, :], fzd[:, None, :]
         fz_static, zero8 = self.fz_static, np.zeros((n, 8))
-        coefficients = self.tire.bind_coefficients(fz8, self.mu8, self._b, self._d, self._e,
-                                                   self._k)
+        coefficients = self.tire.bind_coefficients(fz8, self.mu8, self.coef)
         dampc, fade, t4 = self._dampc, np.zeros((n, 4)), np.zeros((n, 4))
-        damp8, k8 = full(self._damp8, 8), self._k
+        damp8, k8 = full(self._damp8, 8), self.coef.k
         inv_vlow = full(-1.0 / self.plant.tire.low_speed, 4)
         one4, zero4 = full(1.0, 4), full(0.0, 4)
         c8, sig_k, sig_a = self._c8, full(self._inv_sigma8[0], 4), full(self._inv_sigma8[4], 4)
@@ -418,7 +415,7 @@ class Plant:
         tb, tb_raw = f[:, TB], lin[:, 8:12]
         bank = self.road[:, 1:2]                 # held over the step, like the road
         tcap, ntcap = self._tcap, self._ntcap
-        tire = self.tire.bind(seff, self._b, self._d, self._e, f8)
+        tire = self.tire.bind(seff, self.coef, f8)
         mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
         sum_forces = dot if sums.flags.c_contiguous else mm  # np.dot is quicker, needs C out
         shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch

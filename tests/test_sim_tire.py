@@ -3,6 +3,8 @@ slip, load sensitivity, saturation at mu F_z."""
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from estimator.params import load_vehicle
 from sim.plant_params import load_plant
@@ -67,3 +69,26 @@ def test_load_sensitivity_friction_per_load_falls_with_load():
     assert mu_high < mu_low
     k_low, k_high = MF.stiffness(low)[4], MF.stiffness(high)[4]
     assert k_high > k_low and k_high / k_low < high[0] / low[0]   # grows less than the load
+
+
+@settings(max_examples=60, deadline=None)
+@given(kappa=st.floats(-2.0, 2.0), alpha=st.floats(-1.2, 1.2), load=st.floats(0.2, 2.5),
+       mu=st.floats(0.05, 1.2))
+def test_force_stays_inside_the_friction_circle(kappa, alpha, load, mu):
+    """The resultant never exceeds mu F_z times the load-dependent friction factor (above 1
+    for light loads), on any road, at any combination of slips."""
+    fz = load * FZ0
+    f = _f(kappa, alpha, fz=fz, mu=mu)
+    friction = 1.0 - 0.07 * (load - 1.0)                        # p_Dx1 + p_Dx2 dfz
+    assert np.all(np.hypot(f[:4], f[4:]) <= 1.01 * mu * fz * friction)
+    assert np.all(np.sign(f[:4]) * np.sign(kappa) >= 0)        # no force reversal
+    assert np.all(np.sign(f[4:]) * np.sign(alpha) >= 0)
+
+
+def test_combined_slip_acts_alike_on_every_road():
+    """At the same slips relative to the peak (peak slip scales with mu), the combined-slip
+    reduction is the same on ice as on asphalt."""
+    dry = _f(0.10, 0.10, mu=1.0)
+    ice = _f(0.02, np.arctan(0.2 * np.tan(0.10)), mu=0.2)
+    pure_dry, pure_ice = _f(0.10, 0.0, mu=1.0)[0], _f(0.02, 0.0, mu=0.2)[0]
+    assert dry[0] / pure_dry == pytest.approx(ice[0] / pure_ice, rel=0.05)

@@ -1,0 +1,30 @@
+"""sim/plant.yaml: the shipped file loads; a bad file names the file and the key."""
+
+from pathlib import Path
+
+import pytest
+
+from estimator.errors import ConfigError
+from sim.plant_params import DEFAULT_PLANT, load_plant
+
+
+def test_shipped_plant_parameters_load():
+    p = load_plant()
+    assert p.step == 0.001 and p.steps_per_sample == 10
+    assert p.tire.relaxation_lat > p.tire.relaxation_long > 0
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ("  relaxation_lat: 0.40", "  relaxation_lat: -0.40", "tire.relaxation_lat"),
+    ("  lag: 0.012", "  lag: 0.012\n  lagg: 1.0", "motor.lagg"),
+    ("  sample_rate: 100.0", "  sample_rate: 300.0", "integration.sample_rate"),
+    ("    front: 17.63", "    front: fast", "tire.pky1.front"),
+])
+def test_bad_plant_file_names_file_and_key(tmp_path: Path, old, new, key):
+    text = DEFAULT_PLANT.read_text()
+    assert old in text
+    path = tmp_path / "plant.yaml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(ConfigError) as err:
+        load_plant(path)
+    assert err.value.file == str(path) and err.value.key == key
