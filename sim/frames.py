@@ -14,6 +14,7 @@ import cantools
 import numpy as np
 
 from estimator.canbus.e2e import CHECKSUMS
+from estimator.errors import ConfigError
 
 DEFAULT_DBC = Path(__file__).resolve().parent.parent / "dbc" / "vehicle.dbc"
 CHECKSUM = "crc8_j1850_id"
@@ -47,8 +48,25 @@ INVERTER_STATE_TORQUE_CONTROL = 2
 
 
 def load_dbc(path: str | Path = DEFAULT_DBC) -> cantools.database.can.Database:
-    """The vehicle DBC, strictly checked."""
-    return cantools.database.load_file(str(path), strict=True)
+    """The vehicle DBC, strictly checked, with every message and signal the plant sends;
+    ConfigError(file, message or signal, problem) otherwise."""
+    try:
+        db = cantools.database.load_file(str(path), strict=True)
+    except (OSError, cantools.errors.Error, ValueError) as exc:
+        raise ConfigError(str(path), "", f"not a usable DBC file ({exc})") from None
+    for name, (_, mapping) in FRAME_SIGNALS.items():
+        try:
+            msg = db.get_message_by_name(name)
+        except KeyError:
+            raise ConfigError(str(path), name, "message missing (the plant sends it)") from None
+        names = {sig.name for sig in msg.signals}
+        for sig in mapping:
+            if sig not in names:
+                raise ConfigError(str(path), f"{name}.{sig}", "signal missing") from None
+        if not any(n.endswith("_Counter") for n in names) or not any(
+                n.endswith("_Checksum") for n in names):
+            raise ConfigError(str(path), name, "needs a *_Counter and a *_Checksum signal")
+    return db
 
 
 def _physical(sig, source: dict[str, np.ndarray], spec) -> np.ndarray:

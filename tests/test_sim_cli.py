@@ -6,6 +6,8 @@ import sys
 import can
 import numpy as np
 
+from sim.frames import DEFAULT_DBC
+from sim.plant_params import DEFAULT_PLANT
 from sim.truth import read_truth
 
 SHORT = """description: short straight run
@@ -50,3 +52,19 @@ def test_cli_bad_manoeuvre_exits_2(tmp_path):
     bad.write_text(SHORT.replace("mu: 0.9", "mu: -"))
     out = _sim("--maneuver", str(bad))
     assert out.returncode == 2 and "road.mu" in out.stderr
+
+
+def test_cli_bad_dbc_or_parameters_exit_2(tmp_path):
+    man = tmp_path / "short.yaml"
+    man.write_text(SHORT)
+    dbc = tmp_path / "vehicle.dbc"
+    dbc.write_text(DEFAULT_DBC.read_text().replace("BO_ 337 IMU_RATES", "BO_ 337 IMU_RATEZ"))
+    out = _sim("--maneuver", str(man), "--dbc", str(dbc))
+    assert out.returncode == 2 and "IMU_RATES" in out.stderr and str(dbc) in out.stderr
+    dbc.write_text("this is not a DBC")
+    out = _sim("--maneuver", str(man), "--dbc", str(dbc))
+    assert out.returncode == 2 and str(dbc) in out.stderr
+    plant = tmp_path / "plant.yaml"
+    plant.write_text(DEFAULT_PLANT.read_text().replace("  lag: 0.05", "  lag: -0.05"))
+    out = _sim("--maneuver", str(man), "--plant", str(plant))
+    assert out.returncode == 2 and "brake.lag" in out.stderr

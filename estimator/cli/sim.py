@@ -26,13 +26,20 @@ def add_parser(sub) -> None:
     p.add_argument("--log", metavar="FILE", help="write the frames to a CAN log (by suffix)")
     p.add_argument("--truth", metavar="FILE", help="write the ground truth (.csv or .npz)")
     p.add_argument("--list", action="store_true", help="list the shipped manoeuvres and exit")
+    p.add_argument("--dbc", metavar="FILE", help="vehicle DBC (default dbc/vehicle.dbc)")
+    p.add_argument("--vehicle", metavar="FILE",
+                   help="vehicle parameters (default config/vehicle.yaml)")
+    p.add_argument("--plant", metavar="FILE", help="plant parameters (default sim/plant.yaml)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     import can
 
+    from estimator.params import DEFAULT_VEHICLE
+    from sim.frames import DEFAULT_DBC, load_dbc
     from sim.maneuver import list_maneuvers, load_maneuver
+    from sim.plant_params import DEFAULT_PLANT
     from sim.run import play, simulate
     from sim.truth import write_truth
 
@@ -46,8 +53,11 @@ def run(args) -> int:
         log.error("--truth must end in .csv or .npz: %s", args.truth)
         return 2
     man = load_maneuver(args.maneuver)
+    dbc = args.dbc or DEFAULT_DBC
+    load_dbc(dbc)                        # fail early (exit 2) on an unusable DBC
     t0 = time.perf_counter()
-    result = simulate(man, seed=args.seed)
+    result = simulate(man, seed=args.seed, dbc=dbc, vehicle=args.vehicle or DEFAULT_VEHICLE,
+                      plant=args.plant or DEFAULT_PLANT)
     wall = time.perf_counter() - t0
     print(f"{man.name}: {man.duration:g} s simulated, plant {result.wall_time:.2f} s "
           f"({man.duration / result.wall_time:.1f}x real time), with frames {wall:.2f} s; "
