@@ -224,6 +224,16 @@ def accuracy(label: str, est, truth, t_sim, realtime: bool) -> None:
         info(f"{label}: {name} error", f"rms {rms:.4g} over {n_valid} valid of {n} cycles")
 
 
+def unwrap_mod256(counts: np.ndarray) -> np.ndarray:
+    """A total sent modulo 256, unwrapped (it grows by less than 256 between two frames)."""
+    ok = np.isfinite(counts)
+    out = np.full(counts.shape, math.nan)
+    c = counts[ok]
+    if c.size:
+        out[ok] = c[0] + np.concatenate([[0], np.cumsum(np.diff(c) % 256)])
+    return out
+
+
 def rate_in(t: np.ndarray, a: float, b: float, rate_hz: float) -> float:
     """Output cycles seen in [a, b] as a share of the cycles due at rate_hz."""
     return float(((t >= a) & (t <= b)).sum()) / max(1.0, (b - a) * rate_hz)
@@ -357,7 +367,7 @@ def run_check(outdir: Path) -> int:
                   f"{rate_hz:g} Hz after")
         # full transmit queue: ENOBUFS counted in SendErrors, not fatal
         t_f0, t_f1 = ev["flood-start"][0], ev["flood-end"][0]
-        se = est["SendErrors"]
+        se = unwrap_mod256(est["SendErrors"])              # the DBC counts modulo 256
         pre = se[t < t_f0]
         post = se[t > t_f1 + 0.2]
         qdisc = (outdir / "txqueue-after.txt").read_text().strip()
