@@ -76,6 +76,9 @@ def rms_per_vehicle(t: np.ndarray, est: dict, truth: dict) -> dict[str, np.ndarr
     res = {}
     for key in SIGNALS:
         keep = t >= (SETTLE_ROAD_S if key in ("grade", "bank") else SETTLE_S)
+        if not keep.any():                     # run shorter than the settling time
+            res[key] = np.full(est[key].shape[0], np.nan)
+            continue
         err = est[key][:, keep] - truth[key][:, keep]
         if key in ANGLES:
             err = np.degrees(err)

@@ -1,0 +1,34 @@
+"""The two benchmark commands run end to end and write the documented JSON (small cases)."""
+
+import json
+
+from estimator.bench.accuracy import SIGNALS
+from estimator.cli import main
+
+
+def test_accuracy_json_has_the_documented_shape(tmp_path, capsys):
+    out = tmp_path / "acc.json"
+    assert main(["bench", "accuracy", "--quick", "--maneuver", "standstill_banked",
+                 "--variant", "wheel", "--variant", "fused", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    by_variant = doc["results"]["standstill_banked"]
+    assert set(by_variant) == {"wheel", "fused"}
+    for signals in by_variant.values():
+        assert set(signals) == set(SIGNALS)
+        for value in signals.values():
+            assert set(value) == {"rms", "max"}
+            assert 0.0 <= value["rms"] <= value["max"]
+    table = capsys.readouterr().out
+    assert "| standstill_banked | fused |" in table and "vx [m/s]" in table
+
+
+def test_robustness_reports_median_and_p95_per_variant(tmp_path, capsys):
+    out = tmp_path / "rob.json"
+    assert main(["bench", "robustness", "-n", "3", "--seconds", "4", "--maneuver", "coast_down",
+                 "--variant", "ekf", "--variant", "fused", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["n"] == 3
+    for stats in doc["results"]["coast_down"].values():
+        for signal in SIGNALS:
+            assert stats[signal]["median"] <= stats[signal]["p95"]
+    assert "| coast_down | fused |" in capsys.readouterr().out
