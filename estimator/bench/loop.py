@@ -45,8 +45,9 @@ def add_arguments(parser) -> None:
                         help="simulator manoeuvre whose frames feed the bus")
     parser.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     parser.add_argument("--fifo", type=int, default=0, metavar="PRIO",
-                        help="run the service thread under SCHED_FIFO at this priority (1-99; "
-                             "needs root or CAP_SYS_NICE), as CPUSchedulingPolicy=fifo would")
+                        help="run the service and feeder threads under SCHED_FIFO at this "
+                             "priority (1-99; needs root or CAP_SYS_NICE), as "
+                             "CPUSchedulingPolicy=fifo would the whole service")
 
 
 def at_rate(config, rate_hz: float):
@@ -56,6 +57,17 @@ def at_rate(config, rate_hz: float):
     observer = load_observer_config(config.observer.source, config.vehicle,
                                     mode=config.observer.mode, dt=1.0 / rate_hz)
     return dataclasses.replace(config, observer=observer, rate_hz=float(rate_hz))
+
+
+def _set_fifo(priority: int) -> bool:
+    """SCHED_FIFO for the calling thread (as systemd's CPUSchedulingPolicy=fifo gives every
+    thread of the service); False, with a message, when refused."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as exc:
+        print(f"SCHED_FIFO refused ({exc}); running SCHED_OTHER", file=sys.stderr)
+        return False
+    return True
 
 
 def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 0) -> dict:
@@ -71,6 +83,8 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     cpu = {}
 
     def feed() -> None:
+        if fifo:
+            _set_fifo(fifo)
         t_start = time.monotonic()
         rounds = 0
         while not stop.is_set():
@@ -86,12 +100,8 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
             rounds += 1
 
     def serve() -> None:
-        if fifo:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(fifo))
-                cpu["fifo"] = fifo
-            except OSError as exc:
-                print(f"SCHED_FIFO refused ({exc}); running SCHED_OTHER", file=sys.stderr)
+        if fifo and _set_fifo(fifo):
+            cpu["fifo"] = fifo
         t = time.thread_time()
         service.run()
         cpu["service"] = time.thread_time() - t
