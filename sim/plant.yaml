@@ -40,6 +40,11 @@ tire:                        # Magic Formula (Pacejka, Tire and Vehicle Dynamics
                              #    circle) at every combination of slips, on every mu.
   relaxation_long: 0.12      # m, longitudinal relaxation length sigma_kappa (passenger tire 0.1-0.2).
   relaxation_lat: 0.40       # m, lateral relaxation length sigma_alpha (passenger tire 0.3-0.7).
+                             # Both are the linear-range values; they shrink with the secant
+                             # F / (K s) as the tire slides (Pacejka 2006, sec. 7.2: the contact
+                             # deflection is F / stiffness), down to:
+  relaxation_min: 0.005      # m, floor of the relaxation lengths (a sliding tire's deflection),
+  relaxation_rate: 1500.0    # 1/s, and |u| / sigma stays below this (RK4 at 1 ms: < 2.78/dt).
   low_speed: 3.0             # m/s, below this the slip states get contact damping, fading linearly
                              # to zero at this speed (MF-Tyre's low-speed treatment, simplified).
   damping_long: 8000.0       # N s/m, longitudinal contact damping at standstill (zeta ~0.3 of the

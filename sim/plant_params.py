@@ -45,6 +45,8 @@ class TireParams:
     rcy1: float
     relaxation_long: float   # m
     relaxation_lat: float    # m
+    relaxation_min: float    # m
+    relaxation_rate: float   # 1/s
     low_speed: float         # m/s
     damping_long: float      # N s/m
     damping_lat: float       # N s/m
@@ -114,6 +116,8 @@ def _tire(sec: Section) -> TireParams:
         rby1=sec.positive("rby1"), rby2=sec.positive("rby2"), rcy1=sec.positive("rcy1", hi=2.0),
         relaxation_long=sec.positive("relaxation_long", hi=2.0, unit="m"),
         relaxation_lat=sec.positive("relaxation_lat", hi=3.0, unit="m"),
+        relaxation_min=sec.positive("relaxation_min", hi=0.1, unit="m"),
+        relaxation_rate=sec.positive("relaxation_rate", hi=2700.0, unit="1/s"),
         low_speed=sec.positive("low_speed", hi=20.0, unit="m/s"),
         damping_long=num("damping_long", lo=0.0, hi=1e5, unit="N s/m"),
         damping_lat=num("damping_lat", lo=0.0, hi=1e5, unit="N s/m"),

@@ -167,7 +167,6 @@ class Plant:
         self._c8 = np.zeros((n, 8))                 # |u| / sigma, 1/s
         self._seff = np.zeros((n, 8))               # slip with low-speed contact damping
         tp = p.tire
-        self._inv_sigma8 = np.repeat([1.0 / tp.relaxation_long, 1.0 / tp.relaxation_lat], 4)
         self._damp8 = np.repeat([tp.damping_long, tp.damping_lat], 4)
         # held over one step (refreshed by prepare)
         self.fz8 = np.zeros((n, 8))                 # wheel loads, twice (tire's stacked layout), N
@@ -214,6 +213,8 @@ class Plant:
         y[:, KAPPA] = fx / self.coef.k[:, 0:4]
         y[:, ALPHA] = fy / self.coef.k[:, 4:8]
         y[:, Z] = -(self.radius * fx - y[:, TM]) / self.plant.brake_stiffness
+        np.copyto(self.ys, y)
+        self.derivative()                # tire forces of this state, for the relaxation length
 
     # -- construction ------------------------------------------------------------------------------
     def _build_matrices(self) -> None:
@@ -260,7 +261,7 @@ class Plant:
             A[:, pp, pp] = -1.0 / p.brake_lag
             A[:, w, z] = 1.0
             # slip relaxation, Pacejka 2006 eq. 7.9: dkappa'/dt = (R omega - u - |u| kappa')/sigma
-            A[:, w, 12 + i] = Rw / p.tire.relaxation_long
+            # (the R omega / sigma and (-u, -v) / sigma entries are set per step by prepare)
             A[:, CSLIP.start + i, 12 + i] = -1.0
             A[:, CSLIP.start + 4 + i, 16 + i] = -1.0
         self.A = A
@@ -303,7 +304,7 @@ class Plant:
         c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
         sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
         kin_sv, force_h, mu_scale = self._kin[0:3, 0:8], self._force, full(self.mu_scale, 4)
-        a_relax, relax = self.A[:, 0:3, SLIP], np.zeros((3, 8))
+        a_relax = self.A[:, 0:3, SLIP]
         shared = bool(np.all(self.Fzm == self.Fzm[:1]))
         fzm, fzm2, fzd = self.Fzm, np.ascontiguousarray(self.Fzm[0]), np.zeros((n, 8))
         y3, fzd3 = y[:, None, :], fzd[:, None, :]
@@ -313,7 +314,18 @@ class Plant:
         damp8, k8 = full(self._damp8, 8), self.coef.k
         inv_vlow = full(-1.0 / self.plant.tire.low_speed, 4)
         one4, zero4 = full(1.0, 4), full(0.0, 4)
-        c8, sig_k, sig_a = self._c8, full(self._inv_sigma8[0], 4), full(self._inv_sigma8[4], 4)
+        c8 = self._c8
+        tp = self.plant.tire
+        sigma0 = full(np.repeat([tp.relaxation_long, tp.relaxation_lat], 4), 8)
+        sig_floor, inv_rate = full(tp.relaxation_min, 8), full(1.0 / tp.relaxation_rate, 4)
+        f8_last, y_slip, k8c = f[:, F8], y[:, SLIP], self.coef.k
+        fs, ks, smin, inv_sig, one8 = (np.zeros((n, 8)) for _ in range(5))
+        one8[:] = 1.0
+        tiny, au4, radius4 = full(1e-6, 8), np.zeros((n, 4)), full(self.radius, 4)
+        inv_sig3 = inv_sig[:, None, :]
+        a0 = self.A[:, OMEGA.start, SLIP.start:]            # A[:, 8 + i, 12 + i], i = 0..3
+        a_diag = np.lib.stride_tricks.as_strided(
+            a0, shape=(n, 4), strides=(self.A.strides[0], self.A.strides[1] + self.A.strides[2]))
         y_vel, u_kin = y[:, 0:3], np.zeros((3, 4))
         vx, drag = y[:, VX:VX + 1], f[:, DRAG:DRAG + 1]
         rr, rr_gain, w_rr = f[:, RR], full(self._rr_gain, 4), full(self._rr_omega, 4)
@@ -322,7 +334,6 @@ class Plant:
         tmax, pmax, eps = full(pm.motor_max_torque, 4), full(pm.motor_max_power, 4), full(1e-3, 4)
         lim, nlim = np.zeros((n, 4)), np.zeros((n, 4))
         tcap, ntcap, gain = self._tcap, self._ntcap, full(self.vehicle.brake_gain, 4)
-        inv_sigma8 = self._inv_sigma8
         mul, add, div, mm, dot, copyto = (np.multiply, np.add, np.divide, np.matmul, np.dot,
                                           np.copyto)
         absolute, sin, cos, minimum, maximum, negative, tanh = (
@@ -339,8 +350,6 @@ class Plant:
                 absolute(vx, drag)
                 mul(drag, vx, drag)                  # v_x |v_x| (erratum 5)
             copyto(kin_sv, kin[:, 0:8])
-            mul(kin_sv, inv_sigma8, relax)
-            copyto(a_relax, relax)                   # (R omega - u, -v) / sigma in the slip rows
             copyto(force_h, force)
             mul(mu_road, mu_scale, mu_a)
             copyto(mu_b, mu_a)
@@ -354,9 +363,25 @@ class Plant:
             coefficients()
             copyto(u_kin, kin[:, 8:12])
             dot(y_vel, u_kin, u)                     # wheel-centre speed u
-            absolute(u, fade)
-            mul(fade, sig_k, c8[:, 0:4])
-            mul(fade, sig_a, c8[:, 4:8])             # |u| / sigma
+            absolute(u, au4)
+            copyto(fade, au4)
+            mul(f8_last, y_slip, fs)                 # relaxation length sigma0 F / (K s): the
+            add(fs, tiny, fs)                        # secant of the force curve (1 in the
+            mul(y_slip, y_slip, ks)                  # linear range, small when sliding)
+            mul(ks, k8c, ks)
+            add(ks, tiny, ks)
+            div(fs, ks, fs)
+            minimum(fs, one8, out=fs)
+            mul(fs, sigma0, fs)
+            mul(au4, inv_rate, smin[:, :4])
+            copyto(smin[:, 4:], smin[:, :4])
+            maximum(smin, sig_floor, out=smin)
+            maximum(fs, smin, out=fs)                # floor: sigma_min and |u| / rate_max
+            div(one8, fs, inv_sig)
+            mul(au4, inv_sig[:, :4], c8[:, :4])
+            mul(au4, inv_sig[:, 4:], c8[:, 4:])      # |u| / sigma
+            mul(kin_sv, inv_sig3, a_relax)           # (-u, -v) / sigma in the slip rows
+            mul(inv_sig[:, :4], radius4, a_diag)     # R omega / sigma
             if slow:
                 mul(fade, inv_vlow, fade)
                 add(fade, one4, fade)
@@ -414,8 +439,8 @@ class Plant:
         tire = self.tire.bind(seff, self.coef, f8)
         mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
         sum_forces = dot if sums.flags.c_contiguous else mm  # np.dot is quicker, needs C out
-        shared = bool(np.all(A == A[:1]))        # same vehicle parameters across the batch
-        A2 = np.ascontiguousarray(A[0])
+        shared = self.n == 1                     # one vehicle: np.dot on the (73, 32) matrix
+        A2 = A[0]                                # a view: prepare updates the slip columns
         sin, minimum, maximum = np.sin, np.minimum, np.maximum
 
         def derivative() -> np.ndarray:

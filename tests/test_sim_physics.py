@@ -149,3 +149,16 @@ def test_excessive_drive_torque_on_ice_spins_the_wheels():
     truth_dry, _ = _run(dry)
     assert np.all(np.abs(truth_dry["slip"][j]) < 0.1)
     assert np.gradient(truth_dry["vx"], truth_dry["t"])[j].mean() > 0.25 * G
+
+
+def test_hard_stop_on_a_downhill_grade_then_held_by_the_brakes():
+    truth, _ = _run(dataclasses.replace(load_maneuver("braking_downhill"), duration=8.5))
+    t, vx = truth["t"], truth["vx"]
+    stop = np.argmax(vx < 0.05)
+    assert 4.0 < t[stop] < 7.0
+    locked = (t > 1.6) & (vx > 3.0)
+    assert np.all(truth["slip"][locked] < -0.95)                   # high slip: wheels locked
+    # after the stop the car settles, rocking back a little on its tire springs, and stays
+    assert truth["distance"][-1] - truth["distance"][stop] > -0.05   # m
+    assert np.max(np.abs(vx[t > t[stop] + 1.5])) < 0.02
+    assert np.max(np.abs(truth["wheel_speed"][t > t[stop] + 1.5])) < 0.1
