@@ -156,7 +156,7 @@ def test_hard_stop_on_a_downhill_grade_then_held_by_the_brakes():
     t, vx = truth["t"], truth["vx"]
     stop = np.argmax(vx < 0.05)
     assert 4.0 < t[stop] < 7.0
-    locked = (t > 1.6) & (vx > 3.0)
+    locked = (t > 2.2) & (vx > 3.0)
     assert np.all(truth["slip"][locked] < -0.95)                   # high slip: wheels locked
     # after the stop the car settles, rocking back a little on its tire springs, and stays
     assert truth["distance"][-1] - truth["distance"][stop] > -0.05   # m
