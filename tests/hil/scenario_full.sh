@@ -2,12 +2,13 @@
 # HIL scenario: the daemon under test on real SocketCAN, with can-utils as its peers.
 #
 #   scenario_full.sh prepare OUTDIR   host: `estimator sim` writes the drive (candump log) and
-#                                     its truth; the CAN FD variant of the service config
+#                                     its truth
 #   scenario_full.sh guest OUTDIR     VM or gateway (HIL_CHANNEL, default vcan0): canplayer
 #                                     plays the drive in real time to `estimator run`
 #                                     (socketcan, kernel receive filters) while candump -l
 #                                     records; faults: error frames, link down/up, a one-frame
 #                                     txqueue under a cangen flood; then the FD variant
+#                                     (tests/hil/fd_config.py makes its config)
 #   scenario_full.sh verify OUTDIR    host: tests/hil/verify.py decodes the recordings with
 #                                     cantools and compares them with the truth
 #
@@ -17,11 +18,11 @@
 # command before its arguments (default: "$HIL_PYTHON -m estimator run").
 set -u
 phase=$1
-out=$2
+out=$(cd "$2" && pwd) || exit 2
 here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/../.." && pwd)
 py=${HIL_PYTHON:-python3}
-config=${HIL_CONFIG:-$repo/config/service.yaml}
+config=${HIL_CONFIG:-config/service.yaml}       # relative to the checkout, or absolute
 
 case "$phase" in
 prepare)
@@ -30,8 +31,7 @@ prepare)
     # the weave of the service's virtual-bus test (same frames, same seed: same bounds)
     "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-$here/weave.yaml}" --seed "${HIL_SEED:-3}" \
         --log "$out/drive.log" --truth "$out/truth.csv"
-    "$py" "$here/verify.py" fd-config "$config" "$out/service-fd.yaml"
-    echo "$config" >"$out/config.txt"
+    echo "$config" >"$out/config.txt"           # the guest and verify.py read it from here
     exit 0 ;;
 verify)
     exec "$py" "$here/verify.py" check "$out" ;;
@@ -91,6 +91,7 @@ play() {  # play NAME: the drive in real time, from the first frame's timestamp 
 }
 
 # ---- 1. classic outputs: the drive, error frames during it, then link and queue faults ------
+cd "$repo"                                      # config.txt may be relative to the checkout
 start_daemon "$(cat "$out/config.txt")" classic
 ( sleep 4; for i in 1 2 3; do                       # controller error frames (RX warning)
       echo "error-frame $(date +%s.%N)" >>"$ev"; cansend "$ch" 20000004#0004000000000000
@@ -132,6 +133,8 @@ fi
 case "$ch" in vcan*)
     ip link set "$ch" down && ip link set "$ch" mtu 72 && ip link set "$ch" up ;;
 esac
+"$py" "$here/fd_config.py" "$(cat "$out/config.txt")" "$out/service-fd.yaml" \
+    || bad "fd: cannot write the FD variant of the config"
 start_daemon "$out/service-fd.yaml" fd
 play fd
 sleep 1

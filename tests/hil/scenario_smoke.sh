@@ -6,7 +6,7 @@
 # Exit 0 when every check passed; each check prints "smoke: ok|FAIL <what> <measured>".
 set -u
 phase=$1
-out=$2
+out=$(cd "$2" && pwd) || exit 2
 ch=${HIL_CHANNEL:-vcan0}
 here=$(cd "$(dirname "$0")" && pwd)
 

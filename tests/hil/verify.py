@@ -1,7 +1,6 @@
 """Checks of the HIL scenario's recordings (tests/hil/scenario_full.sh), run after the bus part.
 
-    python3 tests/hil/verify.py fd-config SERVICE.yaml OUT.yaml   the CAN FD variant of a config
-    python3 tests/hil/verify.py check OUTDIR                      exit 0 when every check passed
+    python3 tests/hil/verify.py check OUTDIR      exit 0 when every check passed
 
 ``check`` reads what the guest left in OUTDIR: the candump -l recordings (rec-classic/,
 rec-fd/), events.txt (unix times of each step), the /proc/net/can/rcvlist_* snapshots, the
@@ -269,7 +268,7 @@ def run_check(outdir: Path) -> int:
     from estimator.config import load_service_config
     from sim.truth import read_truth
 
-    config = load_service_config(Path((outdir / "config.txt").read_text().strip()))
+    config = load_service_config(REPO / (outdir / "config.txt").read_text().strip())
     rate_hz = float(config.rate_hz)
     period = 1.0 / rate_hz
     ev = read_events(outdir / "events.txt")
@@ -386,30 +385,7 @@ def run_check(outdir: Path) -> int:
     return 1 if failed else 0
 
 
-def fd_config(src: Path, dst: Path) -> int:
-    """Copy of the service config with outputs.fd and bus.fd true, paths made absolute."""
-    import yaml
-
-    doc = yaml.safe_load(src.read_text())
-    base = src.resolve().parent
-
-    def absolute(p: str) -> str:
-        return str((base / p).resolve())
-
-    for key in ("vehicle", "observer"):
-        doc[key] = absolute(doc[key])
-    for entry in doc["inputs"]["dbc"]:
-        entry["path"] = absolute(entry["path"])
-    doc["outputs"]["dbc"] = absolute(doc["outputs"]["dbc"])
-    doc["outputs"]["fd"] = True
-    doc.setdefault("bus", {})["fd"] = True
-    dst.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return 0
-
-
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "fd-config":
-        sys.exit(fd_config(Path(sys.argv[2]), Path(sys.argv[3])))
     if len(sys.argv) == 3 and sys.argv[1] == "check":
         sys.exit(run_check(Path(sys.argv[2])))
     sys.exit(__doc__)
