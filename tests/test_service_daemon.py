@@ -253,3 +253,13 @@ def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket):
     err = daemon.stderr.read()
     assert rc == 0 and elapsed < 1.0, (rc, elapsed, err)
     assert "SIGINT: stopping" in err and "Traceback" not in err
+
+
+def test_fd_outputs_on_a_classic_bus_is_a_config_error(tmp_path, caplog):
+    def fd_out(d):
+        d["outputs"]["fd"] = True
+        d["bus"]["fd"] = False
+
+    rc = main(["run", "--config", str(write_config(tmp_path, fd_out)), "--interface", "virtual",
+               "--channel", "fd-check"])
+    assert rc == 2 and "bus.fd" in caplog.text

@@ -309,3 +309,20 @@ def test_a_long_gap_in_a_log_is_skipped_and_restarts_the_estimator():
     assert svc.gaps == 1 and svc.restarts == 1
     assert svc.cycles < (SECONDS + 2 * 5.0) * 100        # the minute was not stepped through
     assert bool(svc.est.valid.vx[0])
+
+
+def test_can_fd_outputs_end_to_end(tmp_path):
+    from test_service_daemon import write_config
+
+    def fd(d):
+        d["outputs"]["fd"] = True
+        d["bus"]["fd"] = True
+
+    cfg = load_service_config(write_config(tmp_path, fd))
+    assert len(cfg.outputs.messages) == 1           # EST_ALL_FD carries everything
+    sim = weave()
+    demo = run_demo(cfg, sim.frames, sim.truth, skip=1.0)
+    assert demo.listener.frames == demo.service.cycles and demo.listener.decode_errors == 0
+    assert demo.service.link.send_errors == 0
+    yaw = next(r for r in demo.errors if r[0] == "yaw_rate")
+    assert yaw[4] > 400 and yaw[2] < 0.06            # the same bound as the classic frames

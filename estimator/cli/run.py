@@ -37,6 +37,11 @@ def run(args) -> int:
     config = load_service_config(args.config)
     settings = bus_settings(config.bus, config.source, interface=args.interface,
                             channel=args.channel)
+    if config.outputs.fd and not settings.get("fd"):
+        from estimator.errors import ConfigError
+
+        raise ConfigError(config.source, "bus.fd", "outputs.fd is true (CAN FD output frames): "
+                          "the bus must be opened with fd: true")
     stop = threading.Event()
 
     def on_signal(signum, _frame) -> None:
