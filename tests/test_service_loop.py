@@ -63,15 +63,14 @@ def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
     for flag in ("vx", "vy", "yaw_rate", "roll", "fx", "fy"):
         assert out[f"valid_{flag}"][late].all(), flag
     errors = {name: (rms, mx) for name, _, rms, mx, _ in demo.errors}
-    # Bounds: about twice the RMS errors measured with the shipped config (paper mode) on this
-    # weave: yaw rate 0.030 rad/s (the estimate lags the gyro by ~30 ms: up to one 10 ms cycle
-    # of input age plus the observer), roll 0.00066 rad, v_y 0.16 m/s, v_x 1.9 m/s (the
-    # paper's v_x observability, docs/estimator.md).  They catch a broken chain (units, signs,
-    # wheel order, time base), not the observers' tuning.
-    assert errors["yaw_rate"][0] < 0.06
-    assert errors["roll"][0] < 0.0015
+    # Bounds: about three times the RMS errors measured with the shipped config (paper mode,
+    # 2026-12-14) on this deterministic weave: yaw rate 0.0050 rad/s, roll 0.00065 rad, v_y
+    # 0.10 m/s, v_x 0.31 m/s.  They catch a broken chain (units, signs, wheel order, time base,
+    # a lost step) and gross regressions, not the observers' tuning (docs/estimator.md).
+    assert errors["yaw_rate"][0] < 0.02
+    assert errors["roll"][0] < 0.002
     assert errors["vy"][0] < 0.35
-    assert errors["vx"][0] < 4.0
+    assert errors["vx"][0] < 1.0
 
 
 def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution():
