@@ -85,6 +85,7 @@ def test_unit_has_what_the_service_relies_on():
     assert svc["DynamicUser"] == "yes"
     assert float(svc["WatchdogSec"]) > 0
     assert unit["BindsTo"] == "sys-subsystem-net-devices-%i.device"
+    assert s["Install"]["WantedBy"] == "sys-subsystem-net-devices-%i.device"  # starts with it
     assert "sys-subsystem-net-devices-%i.device" in unit["After"].split()
     assert "--channel %i" in svc["ExecStart"]
     assert "PrivateNetwork" not in svc          # it would hide the CAN interface
