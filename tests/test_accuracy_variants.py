@@ -34,8 +34,8 @@ def _grade_cruise(est: Estimator, speed: float, grade: float) -> None:
     est.inputs.steering_wheel_angle[:] = 0.0
 
 
-def _memory_over_100_steps(est: Estimator) -> tuple[int, int]:
-    """(peak, final) traced memory above the start over 100 steps, bytes."""
+def _memory_over_steps(est: Estimator, steps: int = 100) -> tuple[int, int]:
+    """(peak, final) traced memory above the start over ``steps`` steps, bytes."""
     import tracemalloc
 
     est.step()
@@ -43,7 +43,7 @@ def _memory_over_100_steps(est: Estimator) -> tuple[int, int]:
     try:
         before, _ = tracemalloc.get_traced_memory()
         tracemalloc.reset_peak()
-        for _ in range(100):
+        for _ in range(steps):
             est.step()
         current, peak = tracemalloc.get_traced_memory()
     finally:
@@ -57,23 +57,15 @@ def _varied(est: Estimator, n: int) -> None:
     est.inputs.yaw_rate[:] = np.linspace(-0.2, 0.2, n)
 
 
-@pytest.mark.parametrize("mode", ("wheel", "fused"))
+@pytest.mark.parametrize("mode", MODES)
 def test_steps_allocate_nothing_at_ten_thousand_vehicles(mode):
-    """As the core's allocation test: wheel-major storage, no numpy iterator buffers."""
+    """As the core's allocation test (N = 10,000): per-wheel and per-state rows are contiguous
+    (n,) or (4, n), the EKF's per-vehicle scalings are batched matmuls, so no numpy call takes
+    an iterator buffer.  The EKF (0.2 s per step here) is measured over 10 steps."""
     est = _estimator(mode, 10_000)
     _varied(est, 10_000)
-    peak, _ = _memory_over_100_steps(est)
+    peak, grown = _memory_over_steps(est, 10 if mode == "ekf" else 100)
     assert peak < 4096
-
-
-def test_ekf_steps_do_not_grow_memory():
-    """The EKF's arrays are all preallocated ((n, 17, 17) covariances, batched matmul with out=),
-    so memory does not grow; numpy still takes transient iterator buffers for its small inner
-    dimensions (about 130 KiB peak at n = 200, measured), which the state-major layout of the
-    other variants avoids."""
-    est = _estimator("ekf", 200)
-    _varied(est, 200)
-    _, grown = _memory_over_100_steps(est)
     assert grown < 4096
 
 

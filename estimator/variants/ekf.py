@@ -31,6 +31,10 @@ v_x and v_y are unobservable, as the notes explain for eq. (16)); each is in m/s
              |v_x|_g*F_yR/(2 C_alpha,R) + v_y - l_R*r = 0       (eq. (4) linearised, multiplied by
              the guarded speed |v_x|_g = max(|v_x|, V_MIN) so it stays well-posed at standstill)
              std = lat_std + lat_rel*|F_y|/(2 C_alpha)*|v_x|_g
+Layout (allocation-free at any n): covariance, Jacobian and scratch (n, k, k) for batched matmul
+with ``out=``; per-wheel work on (4, n) rows (``x.T`` views and wheel-major scratch); the
+per-vehicle scalings of an update (gain = PHt/S, gain*innovation, the rank-1 term) are batched
+matmuls of (n, k, 1) and (n, 1, 1) views, so that no numpy call needs an iterator buffer.
 A pseudo-measurement is skipped for the step where its innovation exceeds ``gate`` standard
 deviations, the tire's friction use |F|/(mu_max F_z) (F_z from eq. (6)) exceeds ``util_max``,
 or (slip only) the slip measured against the current estimate exceeds ``slip_max``
@@ -126,11 +130,11 @@ class Variant:
         self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
         self.inp, self.out = inputs, outputs
         p = vehicle
-        self.xw = p.wheel_x.astype(float).copy()
-        self.yw = p.wheel_y.astype(float).copy()
-        self.steer_gain = IS_FRONT.astype(float) / p.steering_ratio
-        self.brake_gain = p.brake_gain.astype(float).copy()
-        self.inv_cs = 1.0 / p.long_stiffness.astype(float)
+        self.xw = p.wheel_x.astype(float).reshape(4, 1)
+        self.yw = p.wheel_y.astype(float).reshape(4, 1)
+        self.steer_gain = (IS_FRONT.astype(float) / p.steering_ratio).reshape(4, 1)
+        self.brake_gain = p.brake_gain.astype(float).reshape(4, 1)
+        self.inv_cs = 1.0 / p.long_stiffness.astype(float)             # (4,), per wheel i
         self.inv_caf = 1.0 / (2.0 * p.cornering_stiffness[0])
         self.inv_car = 1.0 / (2.0 * p.cornering_stiffness[2])
         self.x = np.zeros((n, K))
@@ -148,8 +152,9 @@ class Variant:
         self.Q[[GRADE, BANK]] = gains.q_road ** 2 * dt_
         self.Q[PHID] = gains.q_roll ** 2 * dt_
         self.Q[PHI] = (gains.q_roll * dt_) ** 2 * dt_
-        self.Qd = np.zeros((K, K))
-        self.Qd[np.arange(K), np.arange(K)] = self.Q
+        self.Qd = np.zeros((n, K, K))             # full (n, k, k): no broadcasting in step
+        self.Qd[:, np.arange(K), np.arange(K)] = self.Q
+        self.FT = np.zeros((n, K, K))
         # scratch, all (n,), (n, 4), (n, k) or (n, k, 1)
         self.xdot = np.zeros((n, K))
         self.h = np.zeros((n, K))
@@ -164,27 +169,39 @@ class Variant:
         self.ok = np.zeros(n, dtype=bool)
         self.use = np.zeros(n, dtype=bool)
         self.stand = np.zeros(n, dtype=bool)
-        self.locked = np.zeros((n, 4), dtype=bool)
-        self.unlocked = np.zeros((n, 4), dtype=bool)
-        self.fz = np.zeros((n, 4))
-        self.util = np.zeros((n, 4))
-        self._loads = normal_load_coefficients(vehicle)
+        self.locked = np.zeros((4, n), dtype=bool)
+        self.unlocked = np.zeros((4, n), dtype=bool)
+        self.fz = np.zeros((4, n))
+        self.util = np.zeros((4, n))
+        self._loads = tuple(c.reshape(4, 1) for c in normal_load_coefficients(vehicle))
         self.okf = np.zeros(n)
-        self.delta = np.zeros((n, 4))
-        self.cd = np.zeros((n, 4))
-        self.sd = np.zeros((n, 4))
-        self.fy4 = np.zeros((n, 4))
-        self.dmz_fx = np.zeros((n, 4))
-        self.dmz_fy = np.zeros((n, 4))
-        self.vwx = np.zeros((n, 4))
-        self.w4 = np.zeros((n, 4))
-        self.w4b = np.zeros((n, 4))
-        self.torque = np.zeros((n, 4))
+        self.delta = np.zeros((4, n))
+        self.cd = np.zeros((4, n))
+        self.sd = np.zeros((4, n))
+        self.fy4 = np.zeros((4, n))
+        self.dmz_fx = np.zeros((4, n))
+        self.dmz_fy = np.zeros((4, n))
+        self.vwx = np.zeros((4, n))
+        self.w4 = np.zeros((4, n))
+        self.w4b = np.zeros((4, n))
+        self.torque = np.zeros((4, n))
         self.vxg = np.zeros(n)
         self.started = np.zeros(n, dtype=bool)
         self.mask = np.zeros(n, dtype=bool)
-        self.half = np.array([0.5, 0.5, 0.0, 0.0])
-        self.halfr = np.array([0.0, 0.0, 0.5, 0.5])
+        self.half = np.array([0.5, 0.5, 0.0, 0.0]).reshape(4, 1)
+        self.halfr = np.array([0.0, 0.0, 0.5, 0.5]).reshape(4, 1)
+        self.inv_s = np.zeros(n)
+        # views: per-wheel rows (4, n) of the state-major transposes, matmul shapes
+        self.xT, self.xdT, self.hT = self.x.T, self.xdot.T, self.h.T
+        self.F_rfx = self.F[:, R, FX:FX + 4].T
+        self.PHt3, self.gain3 = self.PHt[:, :, None], self.gain[:, :, None]
+        self.hk3 = self.hk[:, :, None]
+        self.PHt_row, self.h_row = self.PHt[:, None, :], self.h[:, None, :]
+        self.S3, self.inv_s3 = self.S[:, None, None], self.inv_s[:, None, None]
+        self.e3 = self.e[:, None, None]
+        self.omega, self.motor, self.brake = (inputs.wheel_speed.T, inputs.motor_torque.T,
+                                              inputs.brake_pressure.T)
+        self.out_fx, self.out_fy = outputs.fx.T, outputs.fy.T
         self.reset()
 
     def reset(self) -> None:
@@ -216,10 +233,10 @@ class Variant:
         np.logical_not(self.started, out=self.mask)
         if not self.mask.any():
             return
-        np.mean(self.inp.wheel_speed, axis=1, out=self.a)
+        np.mean(self.omega, axis=0, out=self.a)
         np.multiply(self.a, self.p.effective_radius, out=self.a)
         np.copyto(self.x[:, VX], self.a, where=self.mask)
-        np.copyto(self.x[:, W:W + 4], self.inp.wheel_speed, where=self.mask[:, None])
+        np.copyto(self.xT[W:W + 4], self.omega, where=self.mask)
         self.started[...] = True
 
     def _scalar_update(self, e: np.ndarray, var: np.ndarray, gated: bool,
@@ -229,37 +246,38 @@ class Variant:
         skipped where the innovation is outside the gate or ``self.use`` is False; ``use``
         (n,) bool: skipped where False."""
         if unit is None:
-            np.matmul(self.P, self.h[:, :, None], out=self.PHt[:, :, None])
-            np.multiply(self.h, self.PHt, out=self.hk)
-            np.sum(self.hk, axis=1, out=self.S)
+            np.matmul(self.P, self.h[:, :, None], out=self.PHt3)
+            np.matmul(self.h_row, self.PHt3, out=self.S3)
         else:
             np.copyto(self.PHt, self.P[:, :, unit])
             np.copyto(self.S, self.P[:, unit, unit])
         np.add(self.S, var, out=self.S)
-        np.divide(self.PHt, self.S[:, None], out=self.gain)
+        np.divide(1.0, self.S, out=self.inv_s)             # the gain is PHt / S, as matmuls
         if gated:
             np.multiply(e, e, out=self.a)
             np.multiply(self.S, self.g.gate ** 2, out=self.b)
             np.less_equal(self.a, self.b, out=self.ok)
             np.logical_and(self.ok, self.use, out=self.ok)
             np.copyto(self.okf, self.ok)
-            np.multiply(self.gain, self.okf[:, None], out=self.gain)
+            np.multiply(self.inv_s, self.okf, out=self.inv_s)
         if use is not None:
             np.copyto(self.okf, use)
-            np.multiply(self.gain, self.okf[:, None], out=self.gain)
-        np.multiply(self.gain, e[:, None], out=self.hk)
+            np.multiply(self.inv_s, self.okf, out=self.inv_s)
+        np.matmul(self.PHt3, self.inv_s3, out=self.gain3)
+        np.copyto(self.e, e)
+        np.matmul(self.gain3, self.e3, out=self.hk3)
         np.add(self.x, self.hk, out=self.x)
-        np.multiply(self.gain[:, :, None], self.PHt[:, None, :], out=self.outer)
+        np.matmul(self.gain3, self.PHt_row, out=self.outer)
         np.subtract(self.P, self.outer, out=self.P)
 
     def _predict(self) -> None:
         inp, p, dt, x, F = self.inp, self.p, self.dt, self.x, self.F
         xd = self.xdot
         vx, vy, r = x[:, VX], x[:, VY], x[:, R]
-        fx = x[:, FX:FX + 4]
+        fx = self.xT[FX:FX + 4]
         # per-wheel lateral forces from the axle states
-        np.multiply(x[:, FYF, None], self.half, out=self.fy4)
-        np.multiply(x[:, FYR, None], self.halfr, out=self.w4b)
+        np.multiply(x[:, FYF], self.half, out=self.fy4)
+        np.multiply(x[:, FYR], self.halfr, out=self.w4b)
         np.add(self.fy4, self.w4b, out=self.fy4)
         # dM_z/dF_x,i = x_i sin d - y_i cos d;  dM_z/dF_y,i = x_i cos d + y_i sin d   (eq. (2))
         np.multiply(self.sd, self.xw, out=self.dmz_fx)
@@ -284,13 +302,14 @@ class Variant:
         np.multiply(fx, self.dmz_fx, out=self.w4)
         np.multiply(self.fy4, self.dmz_fy, out=self.w4b)
         np.add(self.w4, self.w4b, out=self.w4)
-        np.sum(self.w4, axis=1, out=xd[:, R])
+        np.sum(self.w4, axis=0, out=xd[:, R])
         np.divide(xd[:, R], p.yaw_inertia, out=xd[:, R])
         np.multiply(fx, p.effective_radius, out=self.w4)
-        np.subtract(self.torque, self.w4, out=xd[:, W:W + 4])
-        np.divide(xd[:, W:W + 4], p.wheel_inertia, out=xd[:, W:W + 4])
+        np.subtract(self.torque, self.w4, out=self.w4)
+        np.divide(self.w4, p.wheel_inertia, out=self.w4)
+        np.copyto(self.xdT[W:W + 4], self.w4)
         np.logical_not(self.locked, out=self.unlocked)
-        np.multiply(xd[:, W:W + 4], self.unlocked, out=xd[:, W:W + 4])
+        np.copyto(self.xdT[W:W + 4], 0.0, where=self.locked)
         np.copyto(xd[:, PHI], x[:, PHID])
         np.multiply(x[:, PHID], -p.roll_damping, out=xd[:, PHID])
         np.multiply(x[:, PHI], p.roll_stiffness, out=self.a)
@@ -309,14 +328,15 @@ class Variant:
         np.multiply(F[:, VY, PHI], -G * dt, out=F[:, VY, PHI])
         np.cos(x[:, BANK], out=F[:, VY, BANK])
         np.multiply(F[:, VY, BANK], -G * dt, out=F[:, VY, BANK])
-        np.multiply(self.dmz_fx, dt / p.yaw_inertia, out=F[:, R, FX:FX + 4])
-        np.add(self.dmz_fy[:, 0], self.dmz_fy[:, 1], out=F[:, R, FYF])
+        np.multiply(self.dmz_fx, dt / p.yaw_inertia, out=self.F_rfx)
+        np.add(self.dmz_fy[0], self.dmz_fy[1], out=F[:, R, FYF])
         np.multiply(F[:, R, FYF], 0.5 * dt / p.yaw_inertia, out=F[:, R, FYF])
         # state and covariance
         np.multiply(xd, dt, out=xd)
         np.add(x, xd, out=x)
         np.matmul(F, self.P, out=self.FP)
-        np.matmul(self.FP, F.transpose(0, 2, 1), out=self.P)
+        np.copyto(self.FT, F.transpose(0, 2, 1))
+        np.matmul(self.FP, self.FT, out=self.P)
         np.add(self.P, self.Qd, out=self.P)
 
     def _update(self) -> None:
@@ -325,12 +345,12 @@ class Variant:
         # wheel speeds (eq. (7) through the process), yaw rate, roll rate
         var[...] = g.r_omega ** 2
         for i in range(4):
-            np.subtract(inp.wheel_speed[:, i], x[:, W + i], out=e)
-            np.logical_not(self.locked[:, i], out=self.use)
+            np.subtract(self.omega[i], x[:, W + i], out=e)
+            np.logical_not(self.locked[i], out=self.use)
             self._scalar_update(e, var, False, unit=W + i, use=self.use)
         # standstill (zero-velocity update): all wheels stopped -> v_x = v_y = 0 measured
-        np.abs(inp.wheel_speed, out=self.w4)
-        np.max(self.w4, axis=1, out=self.a)
+        np.abs(self.omega, out=self.w4)
+        np.max(self.w4, axis=0, out=self.a)
         np.less(self.a, OMEGA_STOP, out=self.stand)
         np.abs(vx, out=self.a)                       # four locked wheels at speed: a slide
         np.less(self.a, V_STOP, out=self.ok)
@@ -351,20 +371,20 @@ class Variant:
         self._scalar_update(e, var, False, unit=PHID)
         # a_x = (sum F_x cos d - F_y sin d - C_x v_x |v_x|)/m   (eq. (3), notes item 5)
         m = p.mass
-        fx = x[:, FX:FX + 4]
+        fx = self.xT[FX:FX + 4]
         h[...] = 0.0
-        np.divide(self.cd, m, out=h[:, FX:FX + 4])
-        np.add(self.sd[:, 0], self.sd[:, 1], out=h[:, FYF])
+        np.divide(self.cd, m, out=self.hT[FX:FX + 4])
+        np.add(self.sd[0], self.sd[1], out=h[:, FYF])
         np.multiply(h[:, FYF], -0.5 / m, out=h[:, FYF])
         np.abs(vx, out=h[:, VX])
         np.multiply(h[:, VX], -2.0 * p.drag_coefficient / m, out=h[:, VX])
         np.multiply(fx, self.cd, out=self.w4)
-        np.multiply(x[:, FYF, None], self.half, out=self.fy4)
-        np.multiply(x[:, FYR, None], self.halfr, out=self.w4b)
+        np.multiply(x[:, FYF], self.half, out=self.fy4)
+        np.multiply(x[:, FYR], self.halfr, out=self.w4b)
         np.add(self.fy4, self.w4b, out=self.fy4)
         np.multiply(self.fy4, self.sd, out=self.w4b)
         np.subtract(self.w4, self.w4b, out=self.w4)
-        np.sum(self.w4, axis=1, out=self.a)
+        np.sum(self.w4, axis=0, out=self.a)
         np.abs(vx, out=self.b)
         np.multiply(self.b, vx, out=self.b)
         np.multiply(self.b, p.drag_coefficient, out=self.b)
@@ -375,19 +395,19 @@ class Variant:
         self._scalar_update(e, var, False)
         # a_y = (sum F_x sin d + F_y cos d)/m + g sin(phi)
         h[...] = 0.0
-        np.divide(self.sd, m, out=h[:, FX:FX + 4])
-        np.add(self.cd[:, 0], self.cd[:, 1], out=h[:, FYF])
+        np.divide(self.sd, m, out=self.hT[FX:FX + 4])
+        np.add(self.cd[0], self.cd[1], out=h[:, FYF])
         np.multiply(h[:, FYF], 0.5 / m, out=h[:, FYF])
         h[:, FYR] = 1.0 / m
         np.cos(x[:, PHI], out=h[:, PHI])
         np.multiply(h[:, PHI], G, out=h[:, PHI])
-        np.multiply(x[:, FX:FX + 4], self.sd, out=self.w4)
-        np.multiply(x[:, FYF, None], self.half, out=self.fy4)
-        np.multiply(x[:, FYR, None], self.halfr, out=self.w4b)
+        np.multiply(self.xT[FX:FX + 4], self.sd, out=self.w4)
+        np.multiply(x[:, FYF], self.half, out=self.fy4)
+        np.multiply(x[:, FYR], self.halfr, out=self.w4b)
         np.add(self.fy4, self.w4b, out=self.fy4)
         np.multiply(self.fy4, self.cd, out=self.w4b)
         np.add(self.w4, self.w4b, out=self.w4)
-        np.sum(self.w4, axis=1, out=self.a)
+        np.sum(self.w4, axis=0, out=self.a)
         np.divide(self.a, m, out=self.a)
         np.sin(x[:, PHI], out=self.b)
         np.multiply(self.b, G, out=self.b)
@@ -395,16 +415,16 @@ class Variant:
         np.subtract(inp.ay, self.a, out=e)
         self._scalar_update(e, var, False)
         # friction use |F_x|/(mu_max F_z), F_z from eq. (6): the linear tire holds below util_max
-        normal_loads(self._loads, inp.ax[:, None], inp.ay[:, None], self.fz, self.w4)
+        normal_loads(self._loads, inp.ax, inp.ay, self.fz, self.w4)
         np.maximum(self.fz, 100.0, out=self.fz)
-        np.abs(x[:, FX:FX + 4], out=self.util)
+        np.abs(self.xT[FX:FX + 4], out=self.util)
         np.divide(self.util, self.fz, out=self.util)
         np.multiply(self.util, 1.0 / g.mu_max, out=self.util)
         # slip pseudo-measurements: 0 = R omega - v_wx - |v_wx| F_x/C_sigma   (eq. (4) linear)
         for i in range(4):
             xi, yi = self.xw[i], self.yw[i]
-            c, s = self.cd[:, i], self.sd[:, i]
-            v = self.vwx[:, i]
+            c, s = self.cd[i], self.sd[i]
+            v = self.vwx[i]
             # v_wx = (v_x - r y_i) cos d + (v_y + r x_i) sin d   (notes item 6)
             np.multiply(r, yi, out=self.a)
             np.subtract(vx, self.a, out=self.a)
@@ -442,7 +462,7 @@ class Variant:
             np.multiply(h[:, R], self.S, out=h[:, R])
             np.negative(h[:, R], out=h[:, R])
             np.multiply(self.b, -self.inv_cs[i], out=h[:, FX + i])
-            np.less(self.util[:, i], g.util_max, out=self.use)
+            np.less(self.util[i], g.util_max, out=self.use)
             # measured slip |R omega - v_wx| / max(|v_wx|, V_MIN) beyond slip_max: lock or spin
             np.multiply(x[:, W + i], p.effective_radius, out=self.a)
             np.subtract(self.a, v, out=self.a)
@@ -455,13 +475,13 @@ class Variant:
         # lateral pseudo-measurements (eq. (4) linear, times the guarded speed)
         np.abs(vx, out=self.vxg)
         np.maximum(self.vxg, V_MIN, out=self.vxg)
-        np.greater(np.abs(vx, out=self.a), V_MIN, out=self.mask)
+        np.less_equal(self.vxg, V_MIN, out=self.mask)            # guarded: |v_x| <= V_MIN
         np.sign(vx, out=self.b)
-        np.multiply(self.b, self.mask, out=self.b)                 # d|v_x|_g/dv_x
+        np.copyto(self.b, 0.0, where=self.mask)                    # d|v_x|_g/dv_x
         for axle in (FYF, FYR):
             inv_c = self.inv_caf if axle == FYF else self.inv_car
             arm = p.l_front if axle == FYF else -p.l_rear
-            delta = self.delta[:, 0] if axle == FYF else None
+            delta = self.delta[0] if axle == FYF else None
             # h(x) = |v|_g F/(2C) - delta |v|_g + v_y + arm r
             np.multiply(x[:, axle], inv_c, out=self.a)              # F/(2C), rad
             if delta is not None:
@@ -482,7 +502,7 @@ class Variant:
             np.add(var, g.lat_std, out=var)
             np.multiply(var, var, out=var)
             j = 0 if axle == FYF else 2
-            np.add(self.fz[:, j], self.fz[:, j + 1], out=self.a)
+            np.add(self.fz[j], self.fz[j + 1], out=self.a)
             np.multiply(self.a, g.mu_max * g.util_max, out=self.a)
             np.abs(x[:, axle], out=self.S)
             np.less(self.S, self.a, out=self.use)
@@ -490,24 +510,26 @@ class Variant:
 
     def step(self) -> None:
         inp = self.inp
-        np.multiply(inp.steering_wheel_angle[:, None], self.steer_gain, out=self.delta)
+        np.multiply(inp.steering_wheel_angle, self.steer_gain, out=self.delta)
         np.cos(self.delta, out=self.cd)
         np.sin(self.delta, out=self.sd)
-        wheel_torque(self.inp.motor_torque, self.inp.brake_pressure, self.inp.wheel_speed,
+        wheel_torque(self.motor, self.brake, self.omega,
                      self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
         self._start()
         # a braked wheel at |omega| < OMEGA_BRAKE is held by an unknown static brake torque:
         # eq. (7) says nothing there; its omega state follows the sensor, F_x is not updated
-        np.abs(inp.wheel_speed, out=self.w4)
+        np.abs(self.omega, out=self.w4)
         np.less(self.w4, OMEGA_BRAKE, out=self.locked)
-        np.greater(inp.brake_pressure, 0.0, out=self.unlocked)
+        np.greater(self.brake, 0.0, out=self.unlocked)
         np.logical_and(self.locked, self.unlocked, out=self.locked)
-        np.copyto(self.x[:, W:W + 4], inp.wheel_speed, where=self.locked)
+        np.copyto(self.xT[W:W + 4], self.omega, where=self.locked)
         self._predict()
         self._update()
-        np.clip(self.x[:, GRADE:BANK + 1], -MAX_ROAD, MAX_ROAD, out=self.x[:, GRADE:BANK + 1])
+        for j in (GRADE, BANK):
+            np.clip(self.x[:, j], -MAX_ROAD, MAX_ROAD, out=self.x[:, j])
         # keep P symmetric against round-off: P = (P + P^T)/2
-        np.add(self.P, self.P.transpose(0, 2, 1), out=self.FP)
+        np.copyto(self.FT, self.P.transpose(0, 2, 1))
+        np.add(self.P, self.FT, out=self.FP)
         np.multiply(self.FP, 0.5, out=self.P)
         self._write_outputs()
 
@@ -520,7 +542,7 @@ class Variant:
         np.copyto(out.roll, x[:, PHI])
         np.copyto(out.grade, x[:, GRADE])
         np.copyto(out.bank, x[:, BANK])
-        np.copyto(out.fx, x[:, FX:FX + 4])
-        np.multiply(x[:, FYF, None], self.half, out=self.fy4)
-        np.multiply(x[:, FYR, None], self.halfr, out=out.fy)
-        np.add(out.fy, self.fy4, out=out.fy)
+        np.copyto(self.out_fx, self.xT[FX:FX + 4])
+        np.multiply(x[:, FYF], self.half, out=self.fy4)
+        np.multiply(x[:, FYR], self.halfr, out=self.out_fy)
+        np.add(self.out_fy, self.fy4, out=self.out_fy)
