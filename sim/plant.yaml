@@ -47,8 +47,8 @@ tire:                        # Magic Formula (Pacejka, Tire and Vehicle Dynamics
   relaxation_rate: 1500.0    # 1/s, and |u| / sigma stays below this (RK4 at 1 ms: < 2.78/dt).
   low_speed: 3.0             # m/s, below this the slip states get contact damping, fading linearly
                              # to zero at this speed (MF-Tyre's low-speed treatment, simplified).
-  damping_long: 8000.0       # N s/m, longitudinal contact damping at standstill (zeta ~0.3 of the
-                             # car on its tire springs; wheel mode 640 1/s, inside RK4 at 1 ms).
+  damping_long: 15000.0      # N s/m, longitudinal contact damping at standstill (zeta ~0.45 of the
+                             # car on its tire springs; wheel mode 1190 1/s, inside RK4 at 1 ms).
   damping_lat: 4000.0        # N s/m, lateral contact damping at standstill.
   rolling_resistance: 0.010  # -, rolling-resistance coefficient f_r (low-rolling-resistance EV tire).
   rolling_speed: 0.5         # m/s, rolling resistance ramps in as tanh(R omega / this) (no chatter).
@@ -72,7 +72,8 @@ brake:                       # friction brakes; torque capacity = brake_gain (ve
   lag: 0.05                  # s, first-order hydraulic lag from commanded to caliper pressure.
   stiffness: 20000.0         # N m/rad, pad-disc stiction spring (elasto-plastic friction: the brake
                              # holds a stopped wheel up to its capacity; natural mode 126 rad/s).
-  damping: 200.0             # N m s/rad, stiction damping (zeta ~0.8 with the wheel inertia).
+  damping: 600.0             # N m s/rad, stiction damping: a stopped car's 3 Hz fore-aft mode on
+                             # the stiction and tire springs settles in 1 s (wheel rate 480 1/s).
   pressure_noise: 20000.0    # Pa, std of the ESC pressure estimate noise (0.2 bar).
 
 sensors:

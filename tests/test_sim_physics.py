@@ -160,5 +160,5 @@ def test_hard_stop_on_a_downhill_grade_then_held_by_the_brakes():
     assert np.all(truth["slip"][locked] < -0.95)                   # high slip: wheels locked
     # after the stop the car settles, rocking back a little on its tire springs, and stays
     assert truth["distance"][-1] - truth["distance"][stop] > -0.05   # m
-    assert np.max(np.abs(vx[t > t[stop] + 1.5])) < 0.02
-    assert np.max(np.abs(truth["wheel_speed"][t > t[stop] + 1.5])) < 0.1
+    assert np.max(np.abs(vx[t > t[stop] + 1.0])) < 0.01
+    assert np.max(np.abs(truth["wheel_speed"][t > t[stop] + 1.0])) < 0.05
