@@ -92,6 +92,10 @@ play() {  # play NAME: the drive in real time, from the first frame's timestamp 
 
 # ---- 1. classic outputs: the drive, error frames during it, then link and queue faults ------
 cd "$repo"                                      # config.txt may be relative to the checkout
+# a config that asks for FD outputs needs the FD MTU from the start
+if sed -n '/^outputs:/,/^[^ #]/p' "$(cat "$out/config.txt")" | grep -q '^ *fd: *true'; then
+    case "$ch" in vcan*) ip link set "$ch" down && ip link set "$ch" mtu 72 && ip link set "$ch" up ;; esac
+fi
 start_daemon "$(cat "$out/config.txt")" classic
 ( sleep 4; for i in 1 2 3; do                       # controller error frames (RX warning)
       echo "error-frame $(date +%s.%N)" >>"$ev"; cansend "$ch" 20000004#0004000000000000

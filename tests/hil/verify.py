@@ -284,7 +284,9 @@ def run_check(outdir: Path) -> int:
     ids_in = {f.can_id for f in drive}
     t_drive = drive[-1].t - drive[0].t
 
-    variants = [("classic", False)] + ([] if "fd-skipped" in ev else [("fd", True)])
+    # "classic": the config as it is (FD outputs if it asks for them); "fd": its FD variant
+    variants = [("classic", bool(config.outputs.fd))] + (
+        [] if "fd-skipped" in ev else [("fd", True)])
     for name, fd in variants:
         recs = sorted((outdir / f"rec-{name}").glob("candump-*.log"))
         if not check(f"{name}: candump -l recorded the bus", recs, ", ".join(r.name for r in recs)):
@@ -319,7 +321,7 @@ def run_check(outdir: Path) -> int:
               f"(frames dropped by the faults)")
         if fd:
             fdf = [f for f in frames if f.can_id == FD_OUT]
-            check("fd: EST_ALL_FD frames are CAN FD, 48 bytes, no classic outputs",
+            check(f"{name}: EST_ALL_FD frames are CAN FD, 48 bytes, no classic outputs",
                   fdf and all(f.fd and len(f.data) == 48 for f in fdf)
                   and not any(f.can_id in CLASSIC_OUT for f in frames),
                   f"{len(fdf)} frames")
@@ -337,7 +339,7 @@ def run_check(outdir: Path) -> int:
               f"{100 * np.mean(stale) if stale.size else 0:.1f} % of cycles with a stale input")
         accuracy(name, {k: v[during] for k, v in est.items()}, truth, t_sim[during], realtime)
 
-        if fd:
+        if name != "classic":
             continue
         # error frames during the drive: on the bus, and the outputs went on around them
         errs = [f for f in frames if f.error]
