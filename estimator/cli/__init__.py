@@ -24,7 +24,10 @@ SUBCOMMANDS: tuple[str, ...] = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="estimator", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="estimator",
+        description="Vehicle state estimator for 4WID electric vehicles, as a CAN-bus service.",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in SUBCOMMANDS:
