@@ -35,8 +35,8 @@ so one batched matmul with a constant matrix assembles it.  Quantities that move
 moves through the 20 ms load lag), the brake capacity, the wheel-centre speed |u| in the slip
 relaxation, the rolling resistance and the motor torque/power limit.  Slower still, refreshed
 once per 10 ms sensor sample: the gravity components of grade and bank (the car moves 0.3 m in
-10 ms at 30 m/s), the drag C_x v_x |v_x| (changes < 0.1 % in 10 ms) and the low-speed damping
-fade.
+10 ms at 30 m/s), the drag C_x v_x |v_x| (changes < 0.1 % in 10 ms), the low-speed damping
+fade and the slip-dependent relaxation lengths.
 The mechanical states (velocities, roll, wheel speeds, slips, torques, brake stiction) are
 otherwise integrated by plain RK4.
 """
@@ -290,7 +290,7 @@ class Plant:
         ``force`` of :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) N m motor
         command, ``pcmd`` (n, 4) Pa brake command.  With ``slow`` (once per sensor sample, and
         on the first call) also the slowly varying terms: gravity components of grade and bank,
-        drag and the low-speed damping fade.  Arrays and ufuncs
+        drag, the low-speed damping fade and the relaxation lengths.  Arrays and ufuncs
         bound once; constants are full arrays of the operands' shape (numpy is fastest on equal
         shapes)."""
         f, y, n = self.feat, self.y, self.n
@@ -365,19 +365,20 @@ class Plant:
             dot(y_vel, u_kin, u)                     # wheel-centre speed u
             absolute(u, au4)
             copyto(fade, au4)
-            mul(f8_last, y_slip, fs)                 # relaxation length sigma0 F / (K s): the
-            add(fs, tiny, fs)                        # secant of the force curve (1 in the
-            mul(y_slip, y_slip, ks)                  # linear range, small when sliding)
-            mul(ks, k8c, ks)
-            add(ks, tiny, ks)
-            div(fs, ks, fs)
-            minimum(fs, one8, out=fs)
-            mul(fs, sigma0, fs)
-            mul(au4, inv_rate, smin[:, :4])
-            copyto(smin[:, 4:], smin[:, :4])
-            maximum(smin, sig_floor, out=smin)
-            maximum(fs, smin, out=fs)                # floor: sigma_min and |u| / rate_max
-            div(one8, fs, inv_sig)
+            if slow:
+                mul(f8_last, y_slip, fs)             # relaxation length sigma0 F / (K s): the
+                add(fs, tiny, fs)                    # secant of the force curve (1 in the
+                mul(y_slip, y_slip, ks)              # linear range, small when sliding)
+                mul(ks, k8c, ks)
+                add(ks, tiny, ks)
+                div(fs, ks, fs)
+                minimum(fs, one8, out=fs)
+                mul(fs, sigma0, fs)
+                mul(au4, inv_rate, smin[:, :4])
+                copyto(smin[:, 4:], smin[:, :4])
+                maximum(smin, sig_floor, out=smin)
+                maximum(fs, smin, out=fs)            # floor: sigma_min and |u| / rate_max
+                div(one8, fs, inv_sig)
             mul(au4, inv_sig[:, :4], c8[:, :4])
             mul(au4, inv_sig[:, 4:], c8[:, 4:])      # |u| / sigma
             mul(kin_sv, inv_sig3, a_relax)           # (-u, -v) / sigma in the slip rows
