@@ -130,10 +130,10 @@ class BusLink:
         except (can.CanInterfaceNotImplementedError, TypeError) as exc:
             if raise_setup_errors:
                 raise
-            self._down_for(f"open failed: {exc}", initial=self.opens == 0)
+            self._down_for(f"open failed: {exc}")
             return False
         except (can.CanError, OSError, ValueError) as exc:
-            self._down_for(f"open failed: {exc}", initial=self.opens == 0)
+            self._down_for(f"open failed: {exc}")
             return False
         try:
             if self.filters is not None:
@@ -150,7 +150,7 @@ class BusLink:
             log.info("bus %s: open (%s)", self.name, bus.channel_info)
         return True
 
-    def _down_for(self, why: str, initial: bool = False) -> None:
+    def _down_for(self, why: str) -> None:
         if self.bus is not None:
             self.reconnects += 1
             self._close()
