@@ -144,6 +144,7 @@ class BusLink:
         self.bus = bus
         self.opens += 1
         self._backoff = self.backoff_initial
+        self._last_error = ""
         if self.opens > 1:
             log.info("bus %s: up again (%s)", self.name, bus.channel_info)
         else:
