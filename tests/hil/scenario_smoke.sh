@@ -22,6 +22,10 @@ fi
 [ "$phase" = verify ] && exit 0
 
 fails=0
+# receive-list entries on the channel; wait_more N: until there are more than N (a new peer's
+# socket is bound and filtering; at most 10 s), instead of sleeping and hoping
+receivers() { cat /proc/net/can/rcvlist_* 2>/dev/null | grep -c "^ *$ch "; }
+wait_more() { i=0; while [ "$(receivers)" -le "$1" ] && [ $i -lt 100 ]; do sleep 0.1; i=$((i + 1)); done; }
 ok() { echo "smoke: ok   $*"; }
 bad() { echo "smoke: FAIL $*"; fails=$((fails + 1)); }
 
@@ -29,9 +33,10 @@ ip -details link show "$ch" >"$out/link.txt" 2>&1 || bad "no interface $ch"
 echo "smoke: $(uname -r), $(grep -c . /proc/net/can/stats 2>/dev/null) lines of /proc/net/can/stats"
 
 # 1. cansend -> candump round trip
+n0=$(receivers)
 candump -L -n 3 "$ch" >"$out/roundtrip.log" &
 dump=$!
-sleep 0.3
+wait_more "$n0"
 cansend "$ch" 123#DEADBEEF && cansend "$ch" 1ABCDE23#00 && cansend "$ch" 7FF#R
 wait $dump
 got=$(awk '{print $3}' "$out/roundtrip.log" | tr '\n' ' ')
@@ -39,10 +44,11 @@ got=$(awk '{print $3}' "$out/roundtrip.log" | tr '\n' ' ')
 
 # 2. canplayer plays a candump log in real time; candump -l records it
 mkdir -p "$out/rec" && cd "$out/rec"
+n0=$(receivers)
 candump -l "$ch,200:700" &
 dump=$!
 cd - >/dev/null
-sleep 0.3
+wait_more "$n0"
 canplayer -I "$out/replay.log" "$ch=vcan0"
 sleep 0.3
 kill $dump; wait $dump 2>/dev/null

@@ -32,6 +32,22 @@ def sh(*cmd: str) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, capture_output=True, text=True, check=False)
 
 
+def receivers() -> int:
+    """Receive-list entries on CHANNEL (every bound, filtering socket has at least one)."""
+    return sum(ln.split()[0] == CHANNEL for f in Path("/proc/net/can").glob("rcvlist_*")
+               for ln in f.read_text().splitlines() if ln.split())
+
+
+def start_candump(*args: str) -> subprocess.Popen:
+    """candump with `args`, once its socket is in the kernel's receive lists (at most 10 s)."""
+    before = receivers()
+    proc = subprocess.Popen(["candump", *args], stdout=subprocess.PIPE, text=True)
+    end = time.monotonic() + 10.0
+    while receivers() <= before and time.monotonic() < end:
+        time.sleep(0.05)
+    return proc
+
+
 def drain(bus: can.BusABC, timeout: float) -> list[can.Message]:
     """Every frame that arrives until `timeout` s pass without one."""
     got = []
@@ -67,9 +83,7 @@ def error_frames(bus: can.BusABC) -> None:
 
 
 def send_seen_by_candump(bus: can.BusABC) -> None:
-    dump = subprocess.Popen(["candump", "-L", "-n", "2", f"{CHANNEL},321:7FF"],
-                            stdout=subprocess.PIPE, text=True)
-    time.sleep(0.5)
+    dump = start_candump("-L", "-n", "2", f"{CHANNEL},321:7FF")
     bus.send(can.Message(arbitration_id=0x321, data=b"\x01\x02\x03", is_extended_id=False))
     bus.send(can.Message(arbitration_id=0x321, data=b"\x04", is_extended_id=False))
     try:
@@ -142,9 +156,7 @@ def can_fd() -> None:
     r = sh("ip", "link", "set", CHANNEL, "mtu", "72")
     sh("ip", "link", "set", CHANNEL, "up")
     check("vcan accepts mtu 72", r.returncode == 0, r.stderr.strip())
-    dump = subprocess.Popen(["candump", "-L", "-n", "1", f"{CHANNEL},300:7F0"],
-                            stdout=subprocess.PIPE, text=True)
-    time.sleep(0.5)
+    dump = start_candump("-L", "-n", "1", f"{CHANNEL},300:7F0")
     with can.Bus(interface="socketcan", channel=CHANNEL, fd=True,
                  can_filters=[{"can_id": 0x300, "can_mask": 0x7F0, "extended": False}]) as fd:
         fd.send(can.Message(arbitration_id=0x301, data=bytes(range(24)), is_fd=True,
