@@ -7,7 +7,8 @@ reason, on the first failure:
 ``length``    payload length differs from the DBC message length (classic and FD alike);
 ``checksum``  the checksum byte differs from the configured algorithm's value;
 ``decode``    cantools could not decode it, its timestamp is not finite, or anything else
-              went wrong with the frame object;
+              went wrong with the frame object (messages of plain integer signals are
+              decoded without cantools, to the same values: estimator/canbus/rawdecode.py);
 ``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
 ``nonfinite`` a mapped signal decodes to NaN or inf (float signals), or its SI value overflows;
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
@@ -26,6 +27,7 @@ from dataclasses import dataclass, fields
 
 from estimator.canbus.e2e import CHECKSUMS, counter_ok
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
+from estimator.canbus.rawdecode import extract, plan
 
 EXTENDED = 1 << 29
 """Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
@@ -64,7 +66,7 @@ class _Handler:
 
     __slots__ = ("message", "length", "frame_id", "checksum_fn", "checksum_byte", "counter",
                  "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots",
-                 "si")
+                 "si", "names", "raw", "fast")
 
     def __init__(self, spec, slots) -> None:
         self.message = spec.dbc
@@ -81,6 +83,11 @@ class _Handler:
         # (input slot index, signal name, gain, offset, lo, hi)
         self.slots = slots
         self.si = [0.0] * len(slots)        # SI values of the frame being checked
+        # the DBC values it needs: the counter (if checked) first, then one per slot
+        self.names = ((spec.counter,) if spec.counter is not None else ()) + tuple(
+            s[1] for s in slots)
+        self.raw = [0] * len(self.names)     # their DBC values in the frame being checked
+        self.fast = plan(spec.dbc, self.names)  # None: decode with cantools
 
 
 class InputDecoder:
@@ -156,12 +163,20 @@ class InputDecoder:
         t = float(msg.timestamp)
         if not math.isfinite(t):
             return "decode"                 # an age from it would never run out
+        raw = h.raw
         try:
-            values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
+            if h.fast is not None:          # plain integer signals: bit-identical to cantools
+                extract(h.fast, data, raw)
+            else:
+                values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
+                for i, name in enumerate(h.names):
+                    raw[i] = values[name]
         except Exception:  # noqa: BLE001 - cantools raises several kinds
             return "decode"
+        i = 0
         if h.counter is not None:
-            cur = int(values[h.counter])
+            cur = int(raw[0])
+            i = 1
             prev = h.last_counter
             if t - h.last_time > h.timeout:
                 prev = None                 # after a gap longer than the timeout: resync
@@ -172,8 +187,8 @@ class InputDecoder:
                 return "counter"            # (a repeat keeps the old one)
             h.last_counter = cur
         si = h.si
-        for k, (_, name, gain, offset, lo, hi) in enumerate(h.slots):
-            v = values[name]
+        for k, (_, _name, gain, offset, lo, hi) in enumerate(h.slots):
+            v = raw[i + k]
             si[k] = x = gain * v + offset     # inf when a huge float signal overflows
             if not (math.isfinite(v) and math.isfinite(x)):
                 return "nonfinite"
