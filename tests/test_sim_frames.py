@@ -1,6 +1,8 @@
 """CAN frames of the plant: decode through dbc/vehicle.dbc back to the sensor values within one
 quantisation step, with valid checksums and counters; log files replay with the same frames."""
 
+import time
+
 import can
 import numpy as np
 import pytest
@@ -93,11 +95,12 @@ def test_play_in_real_time_never_sends_early(run):
     frames = [m for m in run.frames if m.timestamp < 0.25]
     with can.Bus(interface="virtual", channel="sim-play-rt") as tx, \
             can.Bus(interface="virtual", channel="sim-play-rt") as rx:
+        t_call = time.time()                   # the virtual bus stamps frames with time.time()
         play(frames, tx, realtime=True)
         got = [rx.recv(timeout=1.0) for _ in frames]
-    sent = np.array([m.timestamp for m in got])
+    sent = np.array([m.timestamp for m in got]) - t_call
     sim_t = np.array([m.timestamp for m in frames])
-    # pacing on absolute deadlines: no frame leaves before its simulated time (lateness is a
-    # benchmark matter, not checked here)
-    assert np.all(sent - sent[0] >= sim_t - sim_t[0] - 1e-3)
-    assert sent[-1] - sent[0] >= 0.24
+    # pacing on absolute deadlines from the start of play: no frame leaves before its simulated
+    # time (how late they are on a busy machine is a benchmark matter, not checked here)
+    assert np.all(sent >= sim_t - 1e-3)
+    assert sent[-1] >= 0.24
