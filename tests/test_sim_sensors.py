@@ -34,7 +34,9 @@ def test_roll_gyro_sees_the_bank_changing_under_the_car(bank_ramp):
     v = load_vehicle()
     ms_gh = v.sprung_mass * G * v.roll_arm
     body = ms_gh / (v.roll_stiffness - ms_gh)                     # body roll per unit bank
-    gyro = bank_ramp.sensors["roll_rate"][0][j].mean()
+    flat = truth["distance"] < 15                                  # before the ramp: the bias
+    gyro = bank_ramp.sensors["roll_rate"][0]
+    gyro = gyro[j].mean() - gyro[flat].mean()
     assert gyro == pytest.approx(bank_rate * (1 + body), rel=0.1)
     assert np.abs(truth["roll_rate"][j].mean()) < 0.1 * bank_rate  # the body itself barely rolls
 
