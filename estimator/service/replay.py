@@ -9,9 +9,11 @@ to send to, so the output encoder is off (it reads the estimates and changes not
 
 from __future__ import annotations
 
+import io
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,6 +51,47 @@ def open_log(path: str | Path) -> can.io.MessageReader:
         raise ConfigError(str(path), "", f"not a log python-can reads ({exc})") from None
 
 
+_CAN_ERR_FLAG = 0x20000000      # an error frame's ID flag in candump logs (python-can's rule)
+_RX = {"R": True, "r": True, "T": False, "t": False}
+
+
+def frames_of(reader) -> Iterator[can.Message]:
+    """The frames of ``reader`` (from :func:`open_log`), as python-can reads them.
+
+    For candump ``.log`` files, the common line (``(t) channel ID#hexdata`` with an optional
+    ``R``/``T``: a classic data frame, no error flag) is parsed here, about 2 us a frame less
+    than python-can's reader (``bytearray.fromhex`` instead of one ``int`` per byte), into the
+    same :class:`can.Message`; every other line (FD, remote, error frames, anything odd) goes
+    to python-can's own parser, so that the frames and the errors are python-can's
+    (tests/test_service_replay_reader.py compares the two line by line)."""
+    if not isinstance(reader, can.CanutilsLogReader):
+        yield from reader
+        return
+    message, fromhex = can.Message, bytearray.fromhex
+    for line in reader.file:
+        parts = line.split()
+        n = len(parts)
+        if n == 3 or (n == 4 and parts[3] in _RX):
+            cid, sep, data = parts[2].partition("#")
+            if sep and data[:1] not in ("#", "r", "R"):
+                try:
+                    can_id = int(cid, 16)
+                    payload = fromhex(data) if not len(data) % 2 else None
+                except ValueError:
+                    payload = None
+                if payload is not None and not can_id & _CAN_ERR_FLAG:
+                    ts, ch = parts[0], parts[1]
+                    yield message(timestamp=float(ts[1:-1]), arbitration_id=can_id & 0x1FFFFFFF,
+                                  is_extended_id=len(cid) > 3, is_remote_frame=False,
+                                  is_fd=False, is_rx=_RX[parts[3]] if n == 4 else True,
+                                  bitrate_switch=False, error_state_indicator=False,
+                                  dlc=len(payload), data=payload,
+                                  channel=int(ch) if ch.isdigit() else ch)
+                    continue
+        if n:
+            yield from can.CanutilsLogReader(io.StringIO(line))
+
+
 def replay(log_path: str | Path, config: ServiceConfig, *,
            progress: Progress | None = None) -> ReplayResult:
     """Run the service over every frame of ``log_path``; the estimates are in ``recorder``."""
@@ -60,7 +103,7 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
     first = last = None
     frames = 0
     started = time.perf_counter()
-    frames_in = iter(reader)
+    frames_in = frames_of(reader)
     try:
         while True:
             try:
