@@ -297,6 +297,10 @@ def run_check(outdir: Path) -> int:
         check(f"{name}: daemon exit code 0 on SIGTERM, no traceback",
               rc == "0" and "Traceback" not in log, f"exit code {rc}")
         kernel_filters(outdir, name, mapped_ids(config))
+        stopped = re.search(r"stopped after .*", log)
+        info(f"{name}: daemon log", f"{stopped.group(0) if stopped else 'no stop line'}; "
+             f"{log.count(': down (')} times the bus went down, {log.count(': up again')} "
+             f"reopens; {log.count(chr(10))} lines")
 
         # time base: the first recorded copy of the drive's first frame after "play"
         t_play = ev[f"{name}-play"][0]
