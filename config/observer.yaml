@@ -3,7 +3,7 @@
 # (discrete-time bounds of notes item 8, eqs. (10), (25) where parameters suffice).
 # Units SI.  See docs/estimator.md for what each gain does and how it was chosen.
 
-mode: paper          # estimator/variants/<mode>.py
+mode: fused          # estimator/variants/<mode>.py: paper, ekf, wheel, fused (docs/accuracy.md)
 dt: 0.01             # s, fixed step (100 Hz, the sensor frames' cycle).  1 kHz works too.
 
 paper:

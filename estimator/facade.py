@@ -132,6 +132,9 @@ class Estimator:
                                    self.valid.rows[j]))
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
                                        self.outputs)
+        # The variant may read which inputs were fresh at this step (slow adaptive states
+        # should not learn from held values); the protocol does not require it to.
+        self._variant.input_fresh = self.input_fresh
 
     @property
     def variant(self):

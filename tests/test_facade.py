@@ -8,7 +8,7 @@ from estimator.gains import load_observer_config
 from estimator.params import load_vehicle
 
 VEHICLE = load_vehicle()
-CONFIG = load_observer_config(vehicle=VEHICLE)
+CONFIG = load_observer_config(vehicle=VEHICLE, mode="paper")   # the facade over the paper chain
 
 
 def _cruise(est: Estimator, speed: float = 20.0) -> None:

@@ -13,11 +13,12 @@ VEHICLE = load_vehicle()
 
 def test_shipped_config_loads_every_section_at_100_hz_and_1_khz():
     cfg = load_observer_config(vehicle=VEHICLE)
-    assert cfg.mode == "paper" and cfg.dt == 0.01
-    assert "paper" in cfg.gains and cfg.mode_gains is cfg.gains["paper"]
+    assert cfg.mode == "fused" and cfg.dt == 0.01   # the default mode (docs/accuracy.md)
+    assert set(cfg.gains) >= {"paper", "ekf", "wheel", "fused"}
+    assert cfg.mode_gains is cfg.gains["fused"]
     fast = load_observer_config(vehicle=VEHICLE, dt=0.001)
     assert fast.dt == 0.001
-    roll = cfg.mode_gains.roll
+    roll = cfg.gains["paper"].roll
     assert roll.poles == (-8.0, -10.0) and roll.k_phi < 0 < roll.k_varphi
 
 
@@ -32,7 +33,7 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
 @pytest.mark.parametrize(
     ("old", "new", "key", "problem"),
     [
-        ("mode: paper", "mode: kalman", "mode", "must be one of"),
+        ("mode: fused", "mode: kalman", "mode", "must be one of"),
         ("dt: 0.01 ", "dt: 0.5 ", "dt", "must be <= 0.05"),
         ("    rho: 3000.0 ", "    rho: lots ", "paper.wheel_force.rho", "must be a number"),
         # notes item 8: rho dt / eta < 2 for the smoothed switch

@@ -16,7 +16,7 @@ from estimator.observers.velocity import VelocityObserver
 from estimator.params import load_vehicle
 
 P = load_vehicle()
-CONFIG = load_observer_config(vehicle=P)
+CONFIG = load_observer_config(vehicle=P, mode="paper")
 GAINS = CONFIG.gains["paper"].velocity
 
 
@@ -77,7 +77,7 @@ def test_converges_from_2_ms_vx_and_half_ms_vy_errors_while_cornering(dt):
     tire range); the estimate starts 2 m/s high in v_x and 0.5 m/s high in v_y.  At 100 Hz and
     at 1 kHz (same gains, checked at that dt)."""
     torque = 30.0
-    config = CONFIG if dt == CONFIG.dt else load_observer_config(vehicle=P, dt=dt)
+    config = CONFIG if dt == CONFIG.dt else load_observer_config(vehicle=P, mode="paper", dt=dt)
     data = _plant(25.0, lambda t: math.radians(45) * min(t / 2.0, 1.0), torque, v0=14.0,
                   dt_out=dt, sub=max(1, int(round(dt / 0.001))))   # plant step 1 ms
     est = Estimator(P, config, 1)

@@ -91,6 +91,7 @@ class BusLink:
         self.name = name
         self.bus: can.BusABC | None = None
         self._backoff = backoff_initial
+        self._proven = False
         self._next_attempt = 0.0
         self._last_error = ""
         self.opens = 0
@@ -143,7 +144,10 @@ class BusLink:
                         self.name, exc)
         self.bus = bus
         self.opens += 1
-        self._backoff = self.backoff_initial
+        # The backoff is reset only once the reopened bus has carried a frame (_proven):
+        # a SocketCAN socket bound to an interface that is still down opens fine and then
+        # fails its first recv with ENETDOWN, which would otherwise reopen it every cycle.
+        self._proven = False
         self._last_error = ""
         if self.opens > 1:
             log.info("bus %s: up again (%s)", self.name, bus.channel_info)
@@ -187,6 +191,9 @@ class BusLink:
             return None
         if msg is not None:
             self.received += 1
+            if not self._proven:
+                self._proven = True
+                self._backoff = self.backoff_initial
         return msg
 
     def send(self, msg: can.Message) -> bool:
@@ -198,6 +205,9 @@ class BusLink:
         for attempt in range(self.send_retries + 1):
             try:
                 self.bus.send(msg, timeout=0)
+                if not self._proven:
+                    self._proven = True
+                    self._backoff = self.backoff_initial
                 return True
             except (can.CanError, OSError, ValueError) as exc:
                 code = _errno(exc)

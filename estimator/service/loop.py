@@ -69,6 +69,10 @@ BusLike = can.BusABC | Callable[[], can.BusABC] | BusLink | None
 STATUS_EVERY = 1.0
 """Seconds between STATUS= updates and health checks of the loop."""
 
+DRAIN_MAX = 500
+"""Frames read without waiting before each cycle (what is already queued): half a second of
+the reference car's 1000 frames/s, so a late loop catches up within a cycle or two."""
+
 REPORT_EVERY = 10.0
 """Seconds between log lines about rejected frames (a summary, never one per frame)."""
 
@@ -315,6 +319,16 @@ class Service:
         try:
             while not stop.is_set():
                 remaining = keeper.remaining()
+                if remaining <= 0:
+                    # Late (the last cycle overran): no time before the deadline, yet frames
+                    # wait in the socket.  Take what is already there (non-blocking, bounded
+                    # so that a flood cannot starve the cycle); without this a step longer
+                    # than the period would never read the bus and every input would go stale.
+                    for _ in range(DRAIN_MAX):
+                        msg = recv(0.0)
+                        if msg is None:
+                            break
+                        dec_feed(msg)
                 while remaining > 0:
                     msg = recv(remaining)
                     if msg is not None:

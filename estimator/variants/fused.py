@@ -227,6 +227,12 @@ class Variant:
         self.velocity.reset_vehicles(mask, vx, np.asarray(self.inp.yaw_rate))
         self.sin_grade[mask] = 0.0
         self.sin_bank[mask] = 0.0
+        # the additions' own states restart too: an overflowed rr_offset or wheel history
+        # would otherwise keep F_x (and the gates) NaN after the facade's reset
+        for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset):
+            state[mask] = 0.0
+        self._omega_prev[:, mask] = self._omega[:, mask]
+        self._domega[:, mask] = 0.0
 
     def _prime(self) -> None:
         """First step: v_x = R_eff mean(omega), v_y = 0, r_hat = measured (as paper)."""
@@ -420,6 +426,11 @@ class Variant:
         np.subtract(self._b, self.rr_offset, out=self._b)
         np.multiply(self._b, dt / RR_TIME, out=self._b)
         np.logical_not(self._allstop, out=self._ok2)
+        # learn only from fresh inputs: a held wheel speed or torque makes F_x_hat wrong for the
+        # outage, and the 5 s filter would carry that error long after the inputs return
+        fresh = self.input_fresh
+        for name in ("wheel_speed", "motor_torque", "brake_pressure", "ax"):
+            np.logical_and(self._ok2, getattr(fresh, name), out=self._ok2)
         np.add(self.rr_offset, self._b, out=self.rr_offset, where=self._ok2)
         np.subtract(wheel.force, self.rr_offset, out=self._out_fx)
         np.copyto(self._out_fy, lat.force)
