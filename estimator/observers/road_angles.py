@@ -58,5 +58,6 @@ class RoadAngleObserver:
         np.multiply(self._lp, self._keep, out=self._lp)
         np.multiply(sliding_xy, self._gain, out=self._tmp)
         np.add(self._lp, self._tmp, out=self._lp)
-        np.clip(self._lp, -1.0, 1.0, out=self._tmp)
+        np.maximum(self._lp, -1.0, out=self._tmp)          # clip to [-1, 1] (np.clip: the
+        np.minimum(self._tmp, 1.0, out=self._tmp)           # same values, twice the cost)
         np.arcsin(self._tmp, out=self.angles)

@@ -45,8 +45,17 @@ class EstimateRecorder:
         self._reads += [(out.fx, (i, k)) for k in range(4)] + [(out.fy, (i, k)) for k in range(4)]
         self._flags = [(getattr(valid, f), i) for f in FLAGS]
         self.rows: list[tuple] = []
+        # the facade's blocks hold the columns in this order (docs/architecture.md): then one
+        # tolist() of a column of each block reads them all (the same floats, a sixth the cost)
+        self._out_col, self._valid_col = out.rows[:, i], valid.rows[:, i]
+        if not (_in_order(self._reads, self._out_col) and _in_order(self._flags,
+                                                                     self._valid_col)):
+            self._out_col = None
 
     def __call__(self, now: float) -> None:
+        if self._out_col is not None:
+            self.rows.append((now, *self._out_col.tolist(), *map(int, self._valid_col.tolist())))
+            return
         self.rows.append((now, *(float(a[j]) for a, j in self._reads),
                           *(int(bool(a[j])) for a, j in self._flags)))
 
@@ -56,6 +65,18 @@ class EstimateRecorder:
 
     def write_csv(self, path: str | Path) -> None:
         write_csv(path, self.rows)
+
+
+def _address(a: np.ndarray, j) -> int:
+    """Memory address of element ``a[j]``."""
+    idx = j if isinstance(j, tuple) else (j,)
+    return a.ctypes.data + sum(k * s for k, s in zip(idx, a.strides, strict=True))
+
+
+def _in_order(reads, column: np.ndarray) -> bool:
+    """True when the elements of ``reads`` are the elements of ``column``, in order."""
+    return len(reads) == column.shape[0] and all(
+        _address(a, j) == _address(column, r) for r, (a, j) in enumerate(reads))
 
 
 def rows_to_arrays(rows: list[tuple]) -> dict[str, np.ndarray]:

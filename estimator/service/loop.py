@@ -132,6 +132,8 @@ class Service:
         # frame-time schedule
         self._t_first: float | None = None
         self._k = 1
+        self._due = -math.inf
+        """Frame time: the next deadline, t_first + k / rate_hz (-inf before the first frame)."""
         # state-change logging and health
         self._stale_logged = 0
         self._rejected_logged = 0
@@ -232,6 +234,9 @@ class Service:
 
     def play(self, msg: can.Message) -> None:
         """Run every cycle due before ``msg.timestamp``, then feed ``msg`` (frame time)."""
+        if msg.timestamp <= self._due:  # the common case: no deadline passed (NaN: below)
+            self.dec.feed(msg)
+            return
         t = msg.timestamp
         if not math.isfinite(t):
             self.feed(msg)              # the decoder rejects it; it is no clock tick
@@ -248,6 +253,7 @@ class Service:
         while t_first + self._k * period < t:
             self.cycle(t_first + self._k * period)
             self._k += 1
+        self._due = t_first + self._k * period
         self.feed(msg)
 
     def finish(self, t_end: float | None = None) -> None:
@@ -257,6 +263,7 @@ class Service:
         while self._t_first + self._k * self.period <= t_end:
             self.cycle(self._t_first + self._k * self.period)
             self._k += 1
+        self._due = self._t_first + self._k * self.period
 
     def play_all(self, frames: Iterable[can.Message]) -> float | None:
         """:meth:`play` every frame, then run the cycles due up to the last one; its time."""
