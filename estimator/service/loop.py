@@ -69,9 +69,8 @@ BusLike = can.BusABC | Callable[[], can.BusABC] | BusLink | None
 STATUS_EVERY = 1.0
 """Seconds between STATUS= updates and health checks of the loop."""
 
-DRAIN_MAX = 500
-"""Frames read without waiting before each cycle (what is already queued): half a second of
-the reference car's 1000 frames/s, so a late loop catches up within a cycle or two."""
+DRAIN_SHARE = 0.25
+"""Share of a period a late loop may spend reading frames already queued before its cycle."""
 
 REPORT_EVERY = 10.0
 """Seconds between log lines about rejected frames (a summary, never one per frame)."""
@@ -315,6 +314,7 @@ class Service:
         gc.disable()
         keeper = self.keeper = RateKeeper(self.config.rate_hz)
         clock = keeper.clock
+        drain_budget = DRAIN_SHARE * self.period
         wall = time.time
         dec_feed = self.dec.feed
         recv = link.recv
@@ -328,10 +328,12 @@ class Service:
                 remaining = keeper.remaining()
                 if remaining <= 0:
                     # Late (the last cycle overran): no time before the deadline, yet frames
-                    # wait in the socket.  Take what is already there (non-blocking, bounded
-                    # so that a flood cannot starve the cycle); without this a step longer
-                    # than the period would never read the bus and every input would go stale.
-                    for _ in range(DRAIN_MAX):
+                    # wait in the socket.  Take what is already there, without waiting and for
+                    # at most DRAIN_SHARE of a period, so that a backlog cannot starve the
+                    # cycles; without this a step longer than the period would never read the
+                    # bus and every input would go stale.
+                    drain_end = clock() + drain_budget
+                    while clock() < drain_end:
                         msg = recv(0.0)
                         if msg is None:
                             break
