@@ -5,6 +5,8 @@
 
 mode: fused          # estimator/variants/<mode>.py: paper, ekf, wheel, fused (docs/accuracy.md)
 dt: 0.01             # s, fixed step (100 Hz, the sensor frames' cycle).  1 kHz works too.
+warmup: 0.5          # s, outputs flagged invalid after a start or reset while the observers
+                     # converge (roll poles -8/-10 1/s: error e^(-8t) is 1.8 % at 0.5 s)
 
 paper:
   slip:

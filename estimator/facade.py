@@ -135,6 +135,11 @@ class Estimator:
         # The variant may read which inputs were fresh at this step (slow adaptive states
         # should not learn from held values); the protocol does not require it to.
         self._variant.input_fresh = self.input_fresh
+        # Warm-up: outputs are invalid for config.warmup s after a start or a reset, while the
+        # observers converge from their initial state (a restart mid-drive starts roll at 0).
+        self.warmup_steps = int(round(config.warmup / config.dt))
+        self._age = np.zeros(n, dtype=np.int64)
+        self._warm = np.zeros(n, dtype=bool)
 
     @property
     def variant(self):
@@ -148,6 +153,7 @@ class Estimator:
         self.valid.rows.fill(False)
         self.input_fresh.rows.fill(False)
         self._stale_count.fill(0)
+        self._age.fill(0)
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags.
@@ -170,10 +176,12 @@ class Estimator:
             np.logical_not(self.input_fresh.rows, out=self._stale)
             np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
+        np.add(self._age, 1, out=self._age)
+        np.greater(self._age, self.warmup_steps, out=self._warm)
         np.isfinite(self.outputs.rows, out=self._finite_out)
         outputs_ok = bool(self._finite_out.all())
         if inputs_ok and outputs_ok:
-            self.valid.rows.fill(True)
+            np.copyto(self.valid.rows, self._warm)
             return
         if inputs_ok:
             self._set_stale.fill(False)
@@ -187,11 +195,14 @@ class Estimator:
             else:
                 np.logical_and.reduce(rows, axis=0, out=out_fin)
                 np.greater(out_fin, set_row, out=valid)
+        np.logical_and(self.valid.rows, self._warm, out=self.valid.rows)
         if not outputs_ok:                                 # rare path: may allocate
             bad = ~self._finite_out.all(axis=0)
             per_vehicle = getattr(self._variant, "reset_vehicles", None)
             if per_vehicle is not None:
                 per_vehicle(bad)
+                self._age[bad] = 0
             else:
                 self._variant.reset()
+                self._age.fill(0)
             self.resets += 1

@@ -26,12 +26,15 @@ DT_MIN, DT_MAX = 1e-4, 0.05
 
 @dataclass(frozen=True)
 class ObserverConfig:
-    """``mode``: the variant to run; ``dt``: fixed step, s; ``gains``: variant name -> Gains."""
+    """``mode``: the variant to run; ``dt``: fixed step, s; ``gains``: variant name -> Gains;
+    ``warmup``: s after a start or reset during which every output is flagged invalid (the
+    observers converge from their initial state meanwhile)."""
 
     mode: str
     dt: float
     gains: Mapping[str, Any]
     source: str = ""
+    warmup: float = 0.0
 
     @property
     def mode_gains(self) -> Any:
@@ -51,6 +54,7 @@ def load_observer_config(path: str | Path = DEFAULT_OBSERVER,
     sec = read_yaml(path)
     file_mode = sec.string("mode", choices=tuple(VARIANTS))
     file_dt = sec.number("dt", lo=DT_MIN, hi=DT_MAX, unit="s")
+    warmup = sec.number("warmup", 0.0, lo=0.0, hi=60.0, unit="s")
     if mode is not None and mode not in VARIANTS:
         raise ConfigError(str(path), "mode", f"must be one of {', '.join(VARIANTS)}; got {mode!r}")
     if dt is not None and not DT_MIN <= dt <= DT_MAX:
@@ -62,7 +66,7 @@ def load_observer_config(path: str | Path = DEFAULT_OBSERVER,
         vehicle = load_vehicle()
     gains: dict[str, Any] = {}
     for name in list(sec.keys()):
-        if name in ("mode", "dt"):
+        if name in ("mode", "dt", "warmup"):
             continue
         if name not in VARIANTS:
             raise sec.error(name, f"unknown key (variant sections: {', '.join(VARIANTS)})")
@@ -70,4 +74,5 @@ def load_observer_config(path: str | Path = DEFAULT_OBSERVER,
     if mode not in gains:
         raise sec.error(mode, f"required section for mode {mode!r} is missing")
     sec.done()
-    return ObserverConfig(mode=mode, dt=dt, gains=MappingProxyType(gains), source=str(path))
+    return ObserverConfig(mode=mode, dt=dt, gains=MappingProxyType(gains), source=str(path),
+                          warmup=warmup)

@@ -1,5 +1,7 @@
 """The estimator facade: buffers, sanitising of bad inputs, validity flags, batch behaviour."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,8 @@ from estimator.gains import load_observer_config
 from estimator.params import load_vehicle
 
 VEHICLE = load_vehicle()
-CONFIG = load_observer_config(vehicle=VEHICLE, mode="paper")   # the facade over the paper chain
+# the facade over the paper chain, without the warm-up so that flags are judged from the first step
+CONFIG = dataclasses.replace(load_observer_config(vehicle=VEHICLE, mode="paper"), warmup=0.0)
 
 
 def _cruise(est: Estimator, speed: float = 20.0) -> None:
@@ -220,3 +223,21 @@ def test_each_stale_input_invalidates_exactly_its_dependents(bad):
     for name, _ in OUTPUTS:
         assert getattr(est.valid, name)[0] == (bad not in DEPENDS[name]), name
     assert np.all(np.isfinite(est.outputs.block))
+
+
+def test_outputs_are_invalid_for_the_warmup_after_a_start_and_after_a_reset():
+    config = load_observer_config(vehicle=VEHICLE)
+    assert config.warmup == 0.5
+    est = Estimator(VEHICLE, config, n=2)
+    steps = est.warmup_steps
+    assert steps == 50
+    _cruise(est)
+    for _ in range(steps):
+        est.step()
+        assert not est.valid.rows.any()
+    est.step()
+    assert est.valid.rows.all()
+    est.reset()
+    _cruise(est)
+    est.step()
+    assert not est.valid.rows.any()

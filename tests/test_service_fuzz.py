@@ -178,3 +178,16 @@ def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
     grown = [s for s in seen["after"].filter_traces([domain]).compare_to(
         seen["before"].filter_traces([domain]), "traceback") if s.count_diff > 0]
     assert grown == [], grown[:3]
+
+
+def test_a_stream_ending_on_a_non_finite_timestamp_ends():
+    """The last frame's time bounds the cycles still due: +inf must not run them forever."""
+    real = weave().frames[:50]
+    for bad in (math.inf, math.nan, -math.inf):
+        frames = [_frame(f.arbitration_id, False, False, bytes(f.data), f.timestamp)
+                  for f in real]
+        frames.append(_frame(real[0].arbitration_id, False, False, bytes(real[0].data), bad))
+        svc = Service(config(), None)
+        assert svc.play_all(frames) == real[-1].timestamp
+        assert svc.dec.stats.frames == len(frames)
+        assert svc.cycles <= 1 + real[-1].timestamp * config().rate_hz

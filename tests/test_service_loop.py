@@ -278,10 +278,12 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
     assert not valid[t < 0.5].any()
     assert svc.restarts == 1                   # 1.5 s without any input > RESTART_AFTER
     truth_vx = np.interp(t, weave().truth["t"], weave().truth["vx"])
-    # restarted from the wheel speeds: right at once, not after a slow convergence
+    # restarted from the wheel speeds: right at once, not after a slow convergence, but
+    # flagged valid only after the warm-up (config/observer.yaml warmup: 0.5 s)
     after = (t > 3.52) & (t < 3.7)
-    assert valid[after].all()
     assert np.max(np.abs(vx[after] - truth_vx[after])) < 1.0
+    assert not valid[(t > 3.5) & (t < 3.95)].any()
+    assert valid[(t > 4.05) & (t < 5.0)].all()
 
 
 def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():

@@ -257,8 +257,8 @@ class Service:
 
     def finish(self, t_end: float | None = None) -> None:
         """Run the cycles due up to ``t_end`` (s, frame time; inclusive)."""
-        if self._t_first is None or t_end is None:
-            return
+        if self._t_first is None or t_end is None or not math.isfinite(t_end):
+            return                      # a non-finite time is no clock tick (and +inf no end)
         while self._t_first + self._k * self.period <= t_end:
             self.cycle(self._t_first + self._k * self.period)
             self._k += 1
@@ -269,7 +269,8 @@ class Service:
         last = None
         for msg in frames:
             self.play(msg)
-            last = msg.timestamp
+            if math.isfinite(msg.timestamp):
+                last = msg.timestamp
         self.finish(last)
         return last
 
