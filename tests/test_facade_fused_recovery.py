@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from estimator.facade import Estimator
+from estimator.facade import INPUTS, Estimator
 from estimator.gains import load_observer_config
 from estimator.params import load_vehicle
 from sim.maneuver import load_maneuver
@@ -16,8 +16,7 @@ from sim.run import simulate
 
 VEHICLE = load_vehicle()
 CONFIG = load_observer_config(vehicle=VEHICLE)
-NAMES = ("wheel_speed", "motor_torque", "brake_pressure", "ax", "ay", "yaw_rate", "roll_rate",
-         "steering_wheel_angle")
+NAMES = tuple(name for name, _ in INPUTS)   # the simulator's sensors carry every input
 
 
 @pytest.fixture(scope="module")

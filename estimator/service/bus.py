@@ -155,6 +155,11 @@ class BusLink:
             log.info("bus %s: open (%s)", self.name, bus.channel_info)
         return True
 
+    def _carried_a_frame(self) -> None:
+        """The bus opened last has received or sent a frame: it works, so the backoff restarts."""
+        self._proven = True
+        self._backoff = self.backoff_initial
+
     def _down_for(self, why: str) -> None:
         if self.bus is not None:
             self.reconnects += 1
@@ -192,8 +197,7 @@ class BusLink:
         if msg is not None:
             self.received += 1
             if not self._proven:
-                self._proven = True
-                self._backoff = self.backoff_initial
+                self._carried_a_frame()
         return msg
 
     def send(self, msg: can.Message) -> bool:
@@ -206,8 +210,7 @@ class BusLink:
             try:
                 self.bus.send(msg, timeout=0)
                 if not self._proven:
-                    self._proven = True
-                    self._backoff = self.backoff_initial
+                    self._carried_a_frame()
                 return True
             except (can.CanError, OSError, ValueError) as exc:
                 code = _errno(exc)
