@@ -140,6 +140,12 @@ class Estimator:
         self.warmup_steps = int(round(config.warmup / config.dt))
         self._age = np.zeros(n, dtype=np.int64)
         self._warm = np.zeros(n, dtype=bool)
+        # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
+        # call: seconds on a cold cache), so that the first real step is on time and a daemon
+        # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
+        self._variant.step()
+        self._variant.reset()
+        self.outputs.rows.fill(0.0)
 
     @property
     def variant(self):

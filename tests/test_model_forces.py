@@ -13,10 +13,10 @@ P = load_vehicle()
 def _totals(fx, fy, delta, vx):
     col = lambda a: np.asarray(a, float).reshape(4, 1)  # noqa: E731
     d = col([delta, delta, 0.0, 0.0])
-    body, tmp, out3 = np.zeros((8, 1)), np.zeros((4, 1)), np.zeros((3, 1))
-    body_forces(col(fx), col(fy), np.cos(d), np.sin(d), body, tmp)
+    body, out3 = np.zeros((8, 1)), np.zeros((3, 1))
+    body_forces(col(fx), col(fy), np.cos(d), np.sin(d), body)
     w = force_matrix(P.wheel_x, P.wheel_y)
-    total_forces(body, w, np.array([vx], float), P.drag_coefficient, out3, np.zeros(1))
+    total_forces(body, w, np.array([vx], float), P.drag_coefficient, out3)
     return out3[:, 0]
 
 

@@ -13,18 +13,17 @@ COEF = normal_load_coefficients(P)
 
 
 def _loads(ax, ay):
-    """Vehicle-major use of the layout-agnostic function: (n, 1) accelerations, (4,) coefs."""
+    """Loads (n, 4) of n vehicles (the kernel is wheel-major: it writes a (4, n) array)."""
     ax, ay = np.atleast_1d(ax).astype(float), np.atleast_1d(ay).astype(float)
-    out, tmp = np.zeros((ax.size, 4)), np.zeros((ax.size, 4))
-    return normal_loads(COEF, ax[:, None], ay[:, None], out, tmp)
+    out = np.zeros((4, ax.size))
+    return normal_loads(COEF, ax, ay, out).T
 
 
-def test_wheel_major_layout_gives_the_same_loads():
+def test_a_batch_gives_the_loads_of_each_vehicle_alone():
     ax, ay = np.array([-2.0, 0.5, 3.0]), np.array([4.0, -1.0, 0.0])
-    cols = tuple(c.reshape(4, 1) for c in COEF)
-    out, tmp = np.zeros((4, 3)), np.zeros((4, 3))
-    normal_loads(cols, ax, ay, out, tmp)
-    np.testing.assert_array_equal(out.T, _loads(ax, ay))
+    batch = _loads(ax, ay)
+    for k in range(3):
+        np.testing.assert_array_equal(batch[k], _loads(ax[k], ay[k])[0])
 
 
 @settings(max_examples=50, deadline=None)

@@ -13,16 +13,16 @@ V_MIN = 1.0
 
 
 def _kin(vx, vy, r, swa, omega):
-    delta = np.zeros((1, 4))
-    steering_angles(np.array([[swa]]), P.steering_ratio, delta[:, :2])
+    """One vehicle, wheel-major (4, 1) arrays; returns the four wheels' values."""
+    delta = np.zeros((4, 1))
+    steering_angles(np.array([swa]), P.steering_ratio, delta[:2])
     cos_d, sin_d = np.cos(delta), np.sin(delta)
-    arrays = [np.zeros((1, 4)) for _ in range(8)]
-    vwx, vwy, u, w, t, sigma, tan_a, den = arrays
-    wheel_velocities(np.array([[vx]]), np.array([[vy]]), np.array([[r]]), P.wheel_x, P.wheel_y,
-                     cos_d, sin_d, vwx, vwy, u, w, t)
-    slips(np.asarray(omega, float).reshape(1, 4), vwx, vwy, R, V_MIN, sigma, tan_a, den)
-    alpha = slip_angles(tan_a, np.zeros((1, 4)))
-    return delta[0], vwx[0], vwy[0], sigma[0], alpha[0]
+    vwx, vwy, sigma, tan_a, den = (np.zeros((4, 1)) for _ in range(5))
+    wheel_velocities(np.array([vx]), np.array([vy]), np.array([r]), P.wheel_x, P.wheel_y,
+                     cos_d, sin_d, vwx, vwy)
+    slips(np.asarray(omega, float).reshape(4, 1), vwx, vwy, R, V_MIN, sigma, tan_a, den)
+    alpha = slip_angles(tan_a, np.zeros((4, 1)))
+    return delta[:, 0], vwx[:, 0], vwy[:, 0], sigma[:, 0], alpha[:, 0]
 
 
 def test_rigid_body_velocities_rotated_into_each_wheel_frame():

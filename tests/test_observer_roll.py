@@ -36,7 +36,7 @@ def test_observer_step_is_the_euler_map_with_that_error_matrix():
     obs = RollObserver(P, GAINS, 1, dt)
     a = roll_error_matrix(GAINS.k_phi, GAINS.k_varphi, P)
     phi, rate, ay = 0.02, 0.05, 4.0
-    obs._z[2:, 0] = [phi - 0.01, rate - 0.03]       # e0 = (0.01, 0.03)
+    obs._state[:, 0] = [phi - 0.01, rate - 0.03]       # e0 = (0.01, 0.03)
     obs.step(np.array([rate]), np.array([ay]))
     # the plant's own Euler step from (phi, rate)
     acc = (-P.roll_damping * rate - P.roll_stiffness * phi
@@ -51,7 +51,7 @@ def _run_plant(dt, sub, n_seconds=3.0):
     (sub = 1: exactly the discrete model the observer uses).  Observer starts 3 deg off.
     Returns |phi - phi_hat| per step and the roll amplitude."""
     obs = RollObserver(P, GAINS, 1, dt)
-    obs._z[2, 0] = np.radians(3.0)
+    obs._state[0, 0] = np.radians(3.0)
     phi = rate = 0.0
     errs, phis = [], []
     for k in range(int(round(n_seconds / dt))):

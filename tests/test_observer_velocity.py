@@ -29,26 +29,25 @@ def _plant(t_end, swa, torque, v0, mu=1.0, dt_out=0.01, sub=10):
     z = lambda: np.zeros((4, 1))  # noqa: E731
     col = lambda a: np.asarray(a, float).reshape(4, 1)  # noqa: E731
     c0, c_ax, c_ay = normal_load_coefficients(P)
-    coef = (col(c0), col(c_ax), col(c_ay))
-    xw, yw, cs, ca = col(P.wheel_x), col(P.wheel_y), col(P.long_stiffness), \
-        col(P.cornering_stiffness)
+    coef = (c0, c_ax, c_ay)
+    xw, yw, cs, ca = P.wheel_x, P.wheel_y, col(P.long_stiffness), col(P.cornering_stiffness)
     w = force_matrix(xw, yw)
     vx, vy, r, phi, rate, ax, ay = v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     omega = np.full((4, 1), v0 / P.effective_radius)
     cos_d, sin_d = np.ones((4, 1)), z()
-    vwx, vwy, u, ww, t4, sig, ta, den, fx, fy, fz, s1, s2, s3, s4 = (z() for _ in range(15))
-    mask, body, tot, tn = np.zeros((4, 1), bool), np.zeros((8, 1)), np.zeros((3, 1)), np.zeros(1)
+    vwx, vwy, sig, ta, den, fx, fy, fz, s1, s2, s3, s4 = (z() for _ in range(12))
+    mask, body, tot = np.zeros((4, 1), bool), np.zeros((8, 1)), np.zeros((3, 1))
     rows = []
     for k in range(int(round(t_end / dt))):
         d = swa(k * dt) / P.steering_ratio
         cos_d[:2], sin_d[:2] = math.cos(d), math.sin(d)
         wheel_velocities(np.array([vx]), np.array([vy]), np.array([r]), xw, yw,
-                         cos_d, sin_d, vwx, vwy, u, ww, t4)
+                         cos_d, sin_d, vwx, vwy)
         slips(omega, vwx, vwy, P.effective_radius, 0.1, sig, ta, den)
-        normal_loads(coef, np.array([ax]), np.array([ay]), fz, t4)
+        normal_loads(coef, np.array([ax]), np.array([ay]), fz)
         dugoff_forces(sig, ta, fz, mu, cs, ca, fx, fy, s1, s2, s3, s4, mask)
-        body_forces(fx, fy, cos_d, sin_d, body, t4)
-        total_forces(body, w, np.array([vx]), P.drag_coefficient, tot, tn)
+        body_forces(fx, fy, cos_d, sin_d, body)
+        total_forces(body, w, np.array([vx]), P.drag_coefficient, tot)
         f_x, f_y, m_z = tot[:, 0]
         ax, ay = f_x / P.mass, f_y / P.mass + G * math.sin(phi)
         if k % sub == 0:

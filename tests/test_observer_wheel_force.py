@@ -67,14 +67,14 @@ def test_sine_force_is_tracked_within_2_percent_below_the_bandwidth(dt):
 
 
 def test_brake_torque_opposes_rotation_and_vanishes_at_standstill():
-    motor = np.array([[100.0, 100.0, 0.0, 0.0]])
-    pressure = np.full((1, 4), 20e5)                  # 20 bar
-    omega = np.array([[50.0, -50.0, 0.0, 50.0]])
-    out, tmp = np.zeros((1, 4)), np.zeros((1, 4))
-    wheel_torque(motor, pressure, omega, VEHICLE.brake_gain, GAINS.brake_sign_speed, out, tmp)
+    motor = np.array([[100.0], [100.0], [0.0], [0.0]])   # wheel-major (4 wheels, 1 vehicle)
+    pressure = np.full((4, 1), 20e5)                  # 20 bar
+    omega = np.array([[50.0], [-50.0], [0.0], [50.0]])
+    out = np.zeros((4, 1))
+    wheel_torque(motor, pressure, omega, VEHICLE.brake_gain, GAINS.brake_sign_speed, out)
     k_b = VEHICLE.brake_gain * 20e5
     s = 50.0 / (50.0 + GAINS.brake_sign_speed)
-    np.testing.assert_allclose(out[0], [100 - k_b[0] * s, 100 + k_b[1] * s, 0.0, -k_b[3] * s])
+    np.testing.assert_allclose(out[:, 0], [100 - k_b[0] * s, 100 + k_b[1] * s, 0.0, -k_b[3] * s])
 
 
 def test_batch_of_vehicles_gives_identical_rows():

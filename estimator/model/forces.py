@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from estimator.jit import kernel, scalar
+
 
 def force_matrix(wheel_x: np.ndarray, wheel_y: np.ndarray,
                  scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> np.ndarray:
@@ -32,29 +34,43 @@ def force_matrix(wheel_x: np.ndarray, wheel_y: np.ndarray,
     return w
 
 
+def _body_x(fx: float, fy: float, cos_d: float, sin_d: float) -> float:
+    """X_i = F_xi cos(delta_i) - F_yi sin(delta_i), N."""
+    return fx * cos_d - fy * sin_d
+
+
+def _body_y(fx: float, fy: float, cos_d: float, sin_d: float) -> float:
+    """Y_i = F_xi sin(delta_i) + F_yi cos(delta_i), N."""
+    return fx * sin_d + fy * cos_d
+
+
+body_x, body_y = scalar(_body_x), scalar(_body_y)
+
+
+@kernel
 def body_forces(fx: np.ndarray, fy: np.ndarray, cos_d: np.ndarray, sin_d: np.ndarray,
-                out_xy: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+                out_xy: np.ndarray) -> np.ndarray:
     """Per-wheel forces (4, n) in body axes into ``out_xy`` (8, n): rows 0-3 X_i, 4-7 Y_i, N."""
-    x, y = out_xy[:4], out_xy[4:]
-    np.multiply(fx, cos_d, out=x)
-    np.multiply(fy, sin_d, out=tmp)
-    np.subtract(x, tmp, out=x)
-    np.multiply(fx, sin_d, out=y)
-    np.multiply(fy, cos_d, out=tmp)
-    np.add(y, tmp, out=y)
+    for i in range(4):
+        for k in range(fx.shape[1]):
+            out_xy[i, k] = body_x(fx[i, k], fy[i, k], cos_d[i, k], sin_d[i, k])
+            out_xy[4 + i, k] = body_y(fx[i, k], fy[i, k], cos_d[i, k], sin_d[i, k])
     return out_xy
 
 
+@kernel
 def total_forces(body_xy: np.ndarray, w: np.ndarray, vx: np.ndarray, drag_scaled: float,
-                 out3: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+                 out3: np.ndarray) -> np.ndarray:
     """Eqs. (2)-(3): ``out3`` (3, n) = [F_x, F_y, M_z] * scale, drag included in row 0.
 
     ``body_xy`` (8, n) from :func:`body_forces`; ``w`` from :func:`force_matrix`; ``vx`` (n,)
-    m/s; ``drag_scaled`` = C_x * scale[0]; ``tmp`` (n,).
+    m/s; ``drag_scaled`` = C_x * scale[0].
     """
-    np.matmul(w, body_xy, out=out3)
-    np.abs(vx, out=tmp)
-    np.multiply(tmp, vx, out=tmp)
-    np.multiply(tmp, drag_scaled, out=tmp)
-    np.subtract(out3[0], tmp, out=out3[0])
+    for k in range(body_xy.shape[1]):
+        for j in range(3):
+            acc = 0.0
+            for m in range(8):
+                acc += w[j, m] * body_xy[m, k]
+            out3[j, k] = acc
+        out3[0, k] -= abs(vx[k]) * vx[k] * drag_scaled
     return out3

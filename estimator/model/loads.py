@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import kernel, scalar
 from estimator.params import VehicleParams
 
 
@@ -27,13 +28,24 @@ def normal_load_coefficients(p: VehicleParams) -> tuple[np.ndarray, np.ndarray, 
     return c0, c_ax, c_ay
 
 
+def _normal_load(ax: float, ay: float, c0: float, c_ax: float, c_ay: float) -> float:
+    """Eq. (6) for one wheel: F_z = c0 + c_ax a_x + c_ay a_y, N."""
+    return ax * c_ax + ay * c_ay + c0
+
+
+normal_load = scalar(_normal_load)
+
+
+@kernel
+def _normal_loads(c0, c_ax, c_ay, ax, ay, out):
+    for i in range(out.shape[0]):
+        for k in range(out.shape[1]):
+            out[i, k] = normal_load(ax[k], ay[k], c0[i], c_ax[i], c_ay[i])
+
+
 def normal_loads(coef: tuple[np.ndarray, np.ndarray, np.ndarray], ax: np.ndarray,
-                 ay: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> np.ndarray:
-    """Eq. (6): F_z, N, from a_x, a_y in m/s^2 (specific force), by broadcasting: (4, n) from
-    (n,) accelerations and (4, 1) coefficients, or (n, 4) from (n, 1) and (4,)."""
-    c0, c_ax, c_ay = coef
-    np.multiply(ax, c_ax, out=out)
-    np.multiply(ay, c_ay, out=tmp)
-    np.add(out, tmp, out=out)
-    np.add(out, c0, out=out)
+                 ay: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Eq. (6): F_z, N, per wheel (4, n) from a_x, a_y (n,) in m/s^2 (specific force) and the
+    coefficients of :func:`normal_load_coefficients`."""
+    _normal_loads(coef[0], coef[1], coef[2], ax, ay, out)
     return out

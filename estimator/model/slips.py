@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from estimator.jit import kernel, maximum, scalar
+
 
 def steering_angles(swa: np.ndarray, steering_ratio: float, out_delta_front: np.ndarray,
                     ) -> np.ndarray:
@@ -32,41 +34,67 @@ def steering_angles(swa: np.ndarray, steering_ratio: float, out_delta_front: np.
     return np.multiply(swa, 1.0 / steering_ratio, out=out_delta_front)
 
 
+def _centre_vx(vx: float, vy: float, r: float, x: float, y: float, cos_d: float,
+               sin_d: float) -> float:
+    """v_wx = cos(delta) (v_x - r y) + sin(delta) (v_y + r x), m/s (module docstring)."""
+    return cos_d * (vx - r * y) + sin_d * (vy + r * x)
+
+
+def _centre_vy(vx: float, vy: float, r: float, x: float, y: float, cos_d: float,
+               sin_d: float) -> float:
+    """v_wy = cos(delta) (v_y + r x) - sin(delta) (v_x - r y), m/s (module docstring)."""
+    return cos_d * (vy + r * x) - sin_d * (vx - r * y)
+
+
+def _guarded_speed(vwx: float, v_min: float) -> float:
+    """max(|v_wx|, v_min), m/s: the low-speed guard of both slips."""
+    return maximum(abs(vwx), v_min)
+
+
+def _long_slip(omega: float, vwx: float, radius: float, v_min: float) -> float:
+    """sigma = (R_eff omega - v_wx) / max(|v_wx|, v_min), -."""
+    return (omega * radius - vwx) / guarded_speed(vwx, v_min)
+
+
+def _tan_slip_angle(vwx: float, vwy: float, v_min: float) -> float:
+    """tan(alpha) = -v_wy / max(|v_wx|, v_min), -."""
+    return -(vwy / guarded_speed(vwx, v_min))
+
+
+centre_vx, centre_vy = scalar(_centre_vx), scalar(_centre_vy)
+guarded_speed = scalar(_guarded_speed)
+long_slip, tan_slip_angle = scalar(_long_slip), scalar(_tan_slip_angle)
+
+
+@kernel
 def wheel_velocities(vx: np.ndarray, vy: np.ndarray, r: np.ndarray, wheel_x: np.ndarray,
                      wheel_y: np.ndarray, cos_d: np.ndarray, sin_d: np.ndarray,
-                     out_vwx: np.ndarray, out_vwy: np.ndarray,
-                     tmp_u: np.ndarray, tmp_w: np.ndarray, tmp: np.ndarray) -> None:
+                     out_vwx: np.ndarray, out_vwy: np.ndarray) -> None:
     """Wheel-centre velocity in each wheel's frame, m/s, per wheel (4, n) each.
 
-    ``vx, vy`` (m/s) and ``r`` (rad/s) are (n,); ``wheel_x, wheel_y`` (4, 1) m; ``cos_d, sin_d``
-    (4, n) of the wheel steering angles.  (Vehicle-major: (n, 1), (4,) and (n, 4).)
+    ``vx, vy`` (m/s) and ``r`` (rad/s) are (n,); ``wheel_x, wheel_y`` (4,) m; ``cos_d, sin_d``
+    (4, n) of the wheel steering angles.
     """
-    np.multiply(r, wheel_y, out=tmp_u)
-    np.subtract(vx, tmp_u, out=tmp_u)          # u = v_x - r y_i
-    np.multiply(r, wheel_x, out=tmp_w)
-    np.add(vy, tmp_w, out=tmp_w)               # w = v_y + r x_i
-    np.multiply(cos_d, tmp_u, out=out_vwx)
-    np.multiply(sin_d, tmp_w, out=tmp)
-    np.add(out_vwx, tmp, out=out_vwx)          # v_wx = cos u + sin w
-    np.multiply(cos_d, tmp_w, out=out_vwy)
-    np.multiply(sin_d, tmp_u, out=tmp)
-    np.subtract(out_vwy, tmp, out=out_vwy)     # v_wy = cos w - sin u
+    for i in range(out_vwx.shape[0]):
+        for k in range(out_vwx.shape[1]):
+            vxk, vyk, rk, x, y = vx[k], vy[k], r[k], wheel_x[i], wheel_y[i]
+            out_vwx[i, k] = centre_vx(vxk, vyk, rk, x, y, cos_d[i, k], sin_d[i, k])
+            out_vwy[i, k] = centre_vy(vxk, vyk, rk, x, y, cos_d[i, k], sin_d[i, k])
 
 
+@kernel
 def slips(omega: np.ndarray, vwx: np.ndarray, vwy: np.ndarray, radius: float, v_min: float,
-          out_sigma: np.ndarray, out_tan_alpha: np.ndarray, tmp_den: np.ndarray) -> None:
-    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, per wheel, with the guard;
-    ``tmp_den`` is left holding the guarded speed max(|v_wx|, v_min), m/s.
+          out_sigma: np.ndarray, out_tan_alpha: np.ndarray, out_den: np.ndarray) -> None:
+    """Longitudinal slip sigma (-) and tan(alpha) of the sideslip, per wheel (4, n), with the
+    guard; ``out_den`` gets the guarded speed max(|v_wx|, v_min), m/s.
 
     ``omega`` wheel speed, rad/s; ``vwx, vwy`` from :func:`wheel_velocities`; ``radius`` R_eff, m.
     """
-    np.abs(vwx, out=tmp_den)
-    np.maximum(tmp_den, v_min, out=tmp_den)    # max(|v_wx|, v_min)
-    np.multiply(omega, radius, out=out_sigma)
-    np.subtract(out_sigma, vwx, out=out_sigma)
-    np.divide(out_sigma, tmp_den, out=out_sigma)
-    np.divide(vwy, tmp_den, out=out_tan_alpha)
-    np.negative(out_tan_alpha, out=out_tan_alpha)
+    for i in range(vwx.shape[0]):
+        for k in range(vwx.shape[1]):
+            out_den[i, k] = guarded_speed(vwx[i, k], v_min)
+            out_sigma[i, k] = long_slip(omega[i, k], vwx[i, k], radius, v_min)
+            out_tan_alpha[i, k] = tan_slip_angle(vwx[i, k], vwy[i, k], v_min)
 
 
 def slip_angles(tan_alpha: np.ndarray, out_alpha: np.ndarray) -> np.ndarray:

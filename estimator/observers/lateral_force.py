@@ -22,10 +22,12 @@ unbounded.  So |F_y| <= C_alpha |tan(alpha)| max(1, |F_x/(C_sigma sigma)|) alway
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from estimator.jit import kernel, maximum, minimum
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
@@ -50,6 +52,30 @@ def parse_lateral_force_gains(sec: Section, vehicle: VehicleParams,
     return g
 
 
+@kernel
+def _step(force, factor, fx, sigma, tan_alpha, speed, c_sigma, c_alpha, sigma_min, v_trust,
+          relax):
+    """The rule of the module docstring for (4, n) arrays, in place on ``force`` and
+    ``factor``.  Branch-free as before: the trust test is a 0/1 weight
+    w = sign(max(min(|sigma| - sigma_min, ratio, speed - v_trust), 0)) and the held/updated
+    factor a blend f = f_held + w (f_new - f_held)."""
+    for i in range(fx.shape[0]):
+        for k in range(fx.shape[1]):
+            s = sigma[i, k]
+            kept = math.copysign(maximum(abs(s), sigma_min), s)    # sigma, kept away from 0
+            ratio = fx[i, k] / (kept * c_sigma[i])                 # F_x/(C_sigma sigma)
+            w = minimum(minimum(abs(s) - sigma_min, ratio), speed[i, k] - v_trust)
+            w = maximum(w, 0.0)
+            w = w if w != w else (1.0 if w > 0.0 else 0.0)          # sign: 1 all hold, else 0
+            one_plus = maximum(s + 1.0, _MIN_ONE_PLUS_SIGMA)
+            f_new = minimum(ratio * one_plus, 1.0)                 # F_x (1+sigma)/(C_sigma sigma)
+            f = factor[i, k] * (1.0 - relax) + relax               # held: relaxes to 1
+            f = f + (f_new - f) * w                                # trusted: f = f_new
+            factor[i, k] = f
+            g = f / ((one_plus - 1.0) * w + 1.0)                   # f/(1 + sigma) or f_held
+            force[i, k] = tan_alpha[i, k] * c_alpha[i] * g         # eq. (4): C_a tan(a) g
+
+
 class LateralForceObserver:
     """Wheel-major.  After :meth:`step`, ``force`` (4, n) holds the lateral force of each tire
     in its own frame, N (``fy``: the same seen as (n, 4)), and ``factor`` (4, n) the Dugoff
@@ -57,16 +83,12 @@ class LateralForceObserver:
 
     def __init__(self, vehicle: VehicleParams, gains: LateralForceGains, n: int, dt: float):
         self.gains = gains
-        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4, 1)
-        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4, 1)
+        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
+        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
         self._relax = dt / gains.relax_time
         self.factor = np.ones((4, n))
         self.force = np.zeros((4, n))
         self.fy = self.force.T
-        self._ratio = np.zeros((4, n))     # F_x / (C_sigma sigma)
-        self._weight = np.zeros((4, n))    # 1 where eq. (12) is trusted, else 0
-        self._one_plus = np.ones((4, n))
-        self._tmp = np.zeros((4, n))
 
     def reset(self) -> None:
         self.factor.fill(1.0)
@@ -85,31 +107,6 @@ class LateralForceObserver:
         Branch-free: the trust test is a 0/1 weight w = sign(max(min(|sigma| - sigma_min, ratio,
         speed - v_trust), 0)) and the held/updated factor a blend f = f_held + w (f_new - f_held),
         so the cost does not depend on the data."""
-        t, ratio, w, op = self._tmp, self._ratio, self._weight, self._one_plus
-        np.abs(sigma, out=t)
-        np.subtract(t, self.gains.sigma_min, out=w)        # > 0 where |sigma| > sigma_min
-        np.maximum(t, self.gains.sigma_min, out=t)
-        np.copysign(t, sigma, out=t)                       # sigma, kept away from 0
-        np.multiply(t, self._c_sigma, out=t)
-        np.divide(fx, t, out=ratio)                        # F_x / (C_sigma sigma): > 0 if agree
-        np.minimum(w, ratio, out=w)
-        np.subtract(speed, self.gains.v_trust, out=t)      # > 0 where |v_wx| > v_trust
-        np.minimum(w, t, out=w)
-        np.maximum(w, 0.0, out=w)
-        np.sign(w, out=w)                                  # w = 1: all three hold, else 0
-        np.add(sigma, 1.0, out=op)
-        np.maximum(op, _MIN_ONE_PLUS_SIGMA, out=op)
-        np.multiply(ratio, op, out=t)                      # f = F_x (1+sigma)/(C_sigma sigma)
-        np.minimum(t, 1.0, out=t)
-        f = self.factor
-        np.multiply(f, 1.0 - self._relax, out=f)           # held: relaxes to 1
-        np.add(f, self._relax, out=f)
-        np.subtract(t, f, out=t)
-        np.multiply(t, w, out=t)
-        np.add(f, t, out=f)                                # trusted: f = f_new
-        np.subtract(op, 1.0, out=t)                        # trusted: 1 + sigma, else 1
-        np.multiply(t, w, out=t)
-        np.add(t, 1.0, out=op)
-        np.divide(f, op, out=t)                            # g = f / (1 + sigma) or f_held
-        np.multiply(tan_alpha, self._c_alpha, out=self.force)
-        np.multiply(self.force, t, out=self.force)         # eq. (4): C_alpha tan(alpha) g
+        g = self.gains
+        _step(self.force, self.factor, fx, sigma, tan_alpha, speed, self._c_sigma,
+              self._c_alpha, g.sigma_min, g.v_trust, self._relax)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from estimator.jit import kernel
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
@@ -69,6 +70,15 @@ def parse_roll_gains(sec: Section, vehicle: VehicleParams, dt: float) -> RollGai
     return RollGains(poles=(p1, p2), k_phi=k_phi, k_varphi=k_varphi)
 
 
+@kernel
+def _step(w, roll_rate, ay, phi, varphi):
+    """[phi_hat, varphi_hat] <- W @ [varphi, a_y, phi_hat, varphi_hat], in place, per vehicle."""
+    for k in range(phi.shape[0]):
+        z0, z1, z2, z3 = roll_rate[k], ay[k], phi[k], varphi[k]
+        phi[k] = w[0, 0] * z0 + w[0, 1] * z1 + w[0, 2] * z2 + w[0, 3] * z3
+        varphi[k] = w[1, 0] * z0 + w[1, 1] * z1 + w[1, 2] * z2 + w[1, 3] * z3
+
+
 class RollObserver:
     """Eq. (14) for n vehicles.  After :meth:`step`, ``phi`` (n,) is the roll angle, rad, and
     ``roll_rate_hat`` (n,) the observer's roll rate, rad/s."""
@@ -82,22 +92,17 @@ class RollObserver:
         # [phi_hat, varphi_hat]_{k+1} = W @ [varphi, a_y, phi_hat, varphi_hat]_k
         self._w = np.array([[dt * (1.0 + kp), 0.0, 1.0, -dt * kp],
                             [dt * (kv - c), dt * b, -dt * k, 1.0 - dt * kv]])
-        self._z = np.zeros((4, n))
-        self._new = np.zeros((2, n))
-        self.phi = self._z[2]
-        self.roll_rate_hat = self._z[3]
-        self._z_rate, self._z_ay, self._z_state = self._z[0], self._z[1], self._z[2:]
+        self._state = np.zeros((2, n))
+        self.phi = self._state[0]
+        self.roll_rate_hat = self._state[1]
 
     def reset(self) -> None:
-        self._z.fill(0.0)
+        self._state.fill(0.0)
 
     def reset_vehicles(self, mask: np.ndarray) -> None:
         """Restart the vehicles where ``mask`` (n,) is True."""
-        self._z[:, mask] = 0.0
+        self._state[:, mask] = 0.0
 
     def step(self, roll_rate: np.ndarray, ay: np.ndarray) -> None:
         """Measured roll rate (n,) rad/s and lateral specific force (n,) m/s^2."""
-        np.copyto(self._z_rate, roll_rate)
-        np.copyto(self._z_ay, ay)
-        np.matmul(self._w, self._z, out=self._new)
-        np.copyto(self._z_state, self._new)
+        _step(self._w, roll_rate, ay, self.phi, self.roll_rate_hat)

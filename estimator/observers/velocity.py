@@ -46,11 +46,13 @@ Gain conditions (eqs. (25)-(26) and notes item 8), checked at load where paramet
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import kernel, maximum, scalar
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
@@ -91,13 +93,43 @@ def parse_velocity_gains(sec: Section, vehicle: VehicleParams, dt: float,
     return g
 
 
-def sideslip(vx: np.ndarray, vy: np.ndarray, v_min: float, out: np.ndarray,
-             tmp: np.ndarray) -> np.ndarray:
+def _sideslip(vx: float, vy: float, v_min: float) -> float:
     """beta = atan2(v_y, max(|v_x|, v_min)), rad: the low-speed guard keeps beta -> 0 at
     standstill instead of atan2(0, 0) jumping with noise; forwards and backwards alike."""
-    np.abs(vx, out=tmp)
-    np.maximum(tmp, v_min, out=tmp)
-    return np.arctan2(vy, tmp, out=out)
+    return math.atan2(vy, maximum(abs(vx), v_min))
+
+
+_beta = scalar(_sideslip)
+
+
+@kernel
+def sideslip(vx: np.ndarray, vy: np.ndarray, v_min: float, out: np.ndarray) -> np.ndarray:
+    """beta, rad, per vehicle (n,): see :func:`_sideslip`."""
+    for k in range(out.shape[0]):
+        out[k] = _beta(vx[k], vy[k], v_min)
+    return out
+
+
+@scalar
+def _switch(e: float, l_signed: float, rho_signed: float, eta: float) -> float:
+    """Eq. (16)/(17) feedback of one error: e (l + rho / (|e| + eta)), signed as eq. (16)."""
+    return (rho_signed / (abs(e) + eta) + l_signed) * e
+
+
+@kernel
+def _step(rows, sliding, ax, ay, r, phi, accel3, l_x, rho_x, eta_x, l_y, rho_y, eta_y, l_r,
+          rho_r, eta_r, dt):
+    """Eqs. (16)-(19), explicit Euler, in place on ``rows`` (3, n) and ``sliding`` (3, n)."""
+    for k in range(rows.shape[1]):
+        vx, vy, r_hat, rk = rows[0, k], rows[1, k], rows[2, k], r[k]
+        ay_level = math.sin(phi[k]) * -G + ay[k]             # a_y - g sin(phi_hat)
+        u_x = _switch(ax[k] - accel3[0, k], -l_x, -rho_x, eta_x)
+        u_y = _switch(ay_level - accel3[1, k], -l_y, -rho_y, eta_y)
+        u_r = _switch(rk - r_hat, l_r, rho_r, eta_r)
+        sliding[0, k], sliding[1, k], sliding[2, k] = u_x, u_y, u_r
+        rows[0, k] = vx + (ax[k] + vy * rk + u_x) * dt      # v_x' = a_x + r v_y + u_x
+        rows[1, k] = vy + (ay_level - vx * rk + u_y) * dt   # v_y' = a_y - g sin(phi) - r v_x + u_y
+        rows[2, k] = r_hat + (accel3[2, k] + u_r) * dt      # r' = M_z / J_z + u_r
 
 
 class VelocityObserver:
@@ -109,23 +141,11 @@ class VelocityObserver:
     def __init__(self, vehicle: VehicleParams, gains: VelocityGains, n: int, dt: float):
         self.gains = gains
         self.dt = dt
-        sgn = np.array([[-1.0], [-1.0], [1.0]])
-        self._l = sgn * np.array([[gains.l_x], [gains.l_y], [gains.l_r]])
-        self._rho = sgn * np.array([[gains.rho_x], [gains.rho_y], [gains.rho_r]])
-        self._eta = np.array([[gains.eta_x], [gains.eta_y], [gains.eta_r]])
         self.rows = np.zeros((3, n))
         self.sliding_rows = np.zeros((3, n))
         self.state, self.sliding = self.rows.T, self.sliding_rows.T
         self.vx, self.vy, self.r_hat = self.rows[0], self.rows[1], self.rows[2]
         self.vx_col, self.vy_col = self.state[:, 0:1], self.state[:, 1:2]
-        self._meas = np.zeros((3, n))        # [a_x; a_y - g sin(phi_hat); r]
-        self._err = np.zeros((3, n))         # [e_x; e_y; e_r]
-        self._deriv = np.zeros((3, n))
-        self._rot = np.zeros((2, n))         # [r v_x; r v_y]
-        m, e, d, rot = self._meas, self._err, self._deriv, self._rot   # views used per step
-        self._m0, self._m1, self._m2, self._m01 = m[0], m[1], m[2], m[:2]
-        self._e01, self._e2, self._d0, self._d1, self._d2 = e[:2], e[2], d[0], d[1], d[2]
-        self._rot0, self._rot1, self._rows01 = rot[0], rot[1], self.rows[:2]
 
     def reset(self) -> None:
         self.rows.fill(0.0)
@@ -143,24 +163,6 @@ class VelocityObserver:
         """``ax``, ``ay`` (n,) m/s^2 specific force, ``r`` (n,) measured yaw rate, ``phi`` (n,)
         estimated roll, ``accel3`` (3, n) = [F_x/m; F_y/m; M_z/J_z] from the current estimate
         (model.forces with scale (1/m, 1/m, 1/J_z))."""
-        e, u, d, rot = self._err, self.sliding_rows, self._deriv, self._rot
-        m0, m1 = self._m0, self._m1
-        np.copyto(m0, ax)
-        np.sin(phi, out=m1)
-        np.multiply(m1, -G, out=m1)
-        np.add(m1, ay, out=m1)                             # a_y - g sin(phi_hat)
-        np.copyto(self._m2, r)
-        np.subtract(self._m01, accel3[:2], out=self._e01)  # e_x, e_y
-        np.subtract(r, self.r_hat, out=self._e2)           # e_r
-        np.abs(e, out=u)                                   # u = e (l + rho/(|e| + eta)), signed
-        np.add(u, self._eta, out=u)
-        np.divide(self._rho, u, out=u)
-        np.add(u, self._l, out=u)
-        np.multiply(u, e, out=u)
-        np.multiply(self._rows01, r, out=rot)              # [r v_x; r v_y]
-        np.add(m0, self._rot1, out=self._d0)               # a_x + r v_y
-        np.subtract(m1, self._rot0, out=self._d1)          # a_y - g sin(phi) - r v_x
-        np.copyto(self._d2, accel3[2])                     # M_z / J_z
-        np.add(d, u, out=d)
-        np.multiply(d, self.dt, out=d)
-        np.add(self.rows, d, out=self.rows)
+        g = self.gains
+        _step(self.rows, self.sliding_rows, ax, ay, r, phi, accel3, g.l_x, g.rho_x, g.eta_x,
+              g.l_y, g.rho_y, g.eta_y, g.l_r, g.rho_r, g.eta_r, self.dt)

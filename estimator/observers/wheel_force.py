@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import kernel, scalar
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
@@ -64,18 +65,40 @@ def parse_wheel_force_gains(sec: Section, vehicle: VehicleParams, dt: float) -> 
     return g
 
 
+def _torque(motor: float, pressure: float, omega: float, brake_gain: float,
+            sign_speed: float) -> float:
+    """Net wheel torque T = T_motor - k_b p sign_s(omega), N m (module docstring)."""
+    return motor - brake_gain * (pressure * (omega / (abs(omega) + sign_speed)))
+
+
+torque = scalar(_torque)
+
+
+@kernel
 def wheel_torque(motor: np.ndarray, brake_pressure: np.ndarray, omega: np.ndarray,
-                 brake_gain: np.ndarray, sign_speed: float, out: np.ndarray,
-                 tmp: np.ndarray) -> np.ndarray:
-    """Net wheel torque T, N m, per wheel: motor torque minus the brake torque opposing
-    rotation.  Arrays per wheel ((4, n) with ``brake_gain`` (4, 1), or (n, 4) with (4,))."""
-    np.abs(omega, out=tmp)
-    np.add(tmp, sign_speed, out=tmp)
-    np.divide(omega, tmp, out=tmp)               # sign_s(omega)
-    np.multiply(tmp, brake_pressure, out=tmp)
-    np.multiply(tmp, brake_gain, out=tmp)        # k_b p sign_s(omega)
-    np.subtract(motor, tmp, out=out)
+                 brake_gain: np.ndarray, sign_speed: float, out: np.ndarray) -> np.ndarray:
+    """Net wheel torque T, N m, per wheel (4, n): motor torque minus the brake torque opposing
+    rotation; ``brake_gain`` (4,) N m/Pa, ``sign_speed`` rad/s."""
+    for i in range(out.shape[0]):
+        for k in range(out.shape[1]):
+            out[i, k] = torque(motor[i, k], brake_pressure[i, k], omega[i, k], brake_gain[i],
+                               sign_speed)
     return out
+
+
+@kernel
+def _step(omega_hat, force, torque_out, omega, motor, pressure, brake_gain, sign_speed, l,
+          rho, eta, keep, a_force, dt, dt_over_j):
+    """Eqs. (9) and (11) (with the l e term and the low-pass of the module docstring) for
+    (4, n) arrays, in place: omega_hat, force, torque_out."""
+    for i in range(omega.shape[0]):
+        for k in range(omega.shape[1]):
+            t = torque(motor[i, k], pressure[i, k], omega[i, k], brake_gain[i], sign_speed)
+            torque_out[i, k] = t
+            e = omega_hat[i, k] - omega[i, k]               # e = omega_hat - omega
+            u = (rho / (abs(e) + eta) + l) * e               # u = l e + rho e/(|e| + eta)
+            force[i, k] = force[i, k] * keep + u * a_force   # F += a (J/R u - F)
+            omega_hat[i, k] += u * -dt + t * dt_over_j       # omega_hat += dt (T/J - u)
 
 
 class WheelForceObserver:
@@ -91,13 +114,11 @@ class WheelForceObserver:
         a = dt / (gains.filter_time + dt)
         self._a_force = a * j / radius            # a * J_R / R_eff
         self._keep = 1.0 - a
-        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float).reshape(4, 1)
+        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float).reshape(4)
         self.omega_hat = np.zeros((4, n))
         self.force = np.zeros((4, n))
         self.fx = self.force.T
         self.torque = np.zeros((4, n))
-        self._e = np.zeros((4, n))
-        self._k = np.zeros((4, n))
         self._primed = False
 
     def reset(self) -> None:
@@ -113,22 +134,10 @@ class WheelForceObserver:
     def step(self, omega: np.ndarray, motor: np.ndarray, brake_pressure: np.ndarray) -> None:
         """One step of dt: wheel speeds omega rad/s, motor torque N m, brake pressure Pa, each
         (4, n).  The first step after construction or reset starts at omega_hat = omega."""
-        g, e, k, f = self.gains, self._e, self._k, self.force
+        g = self.gains
         if not self._primed:
             np.copyto(self.omega_hat, omega)
             self._primed = True
-        wheel_torque(motor, brake_pressure, omega, self._brake_gain, g.brake_sign_speed,
-                     self.torque, k)
-        np.subtract(self.omega_hat, omega, out=e)          # e = omega_hat - omega
-        np.abs(e, out=k)
-        np.add(k, g.eta, out=k)
-        np.divide(g.rho, k, out=k)
-        np.add(k, g.l, out=k)
-        np.multiply(k, e, out=k)                           # u = l e + rho e/(|e| + eta)
-        np.multiply(f, self._keep, out=f)                  # F += a (J/R u - F)
-        np.multiply(k, self._a_force, out=e)
-        np.add(f, e, out=f)
-        np.multiply(k, -self.dt, out=k)                    # omega_hat += dt (T/J - u)
-        np.multiply(self.torque, self._dt_over_j, out=e)
-        np.add(k, e, out=k)
-        np.add(self.omega_hat, k, out=self.omega_hat)
+        _step(self.omega_hat, self.force, self.torque, omega, motor, brake_pressure,
+              self._brake_gain, g.brake_sign_speed, g.l, g.rho, g.eta, self._keep,
+              self._a_force, self.dt, self._dt_over_j)

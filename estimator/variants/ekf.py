@@ -133,7 +133,7 @@ class Variant:
         self.xw = p.wheel_x.astype(float).reshape(4, 1)
         self.yw = p.wheel_y.astype(float).reshape(4, 1)
         self.steer_gain = (IS_FRONT.astype(float) / p.steering_ratio).reshape(4, 1)
-        self.brake_gain = p.brake_gain.astype(float).reshape(4, 1)
+        self.brake_gain = p.brake_gain.astype(float).reshape(4)
         self.inv_cs = 1.0 / p.long_stiffness.astype(float)             # (4,), per wheel i
         self.inv_caf = 1.0 / (2.0 * p.cornering_stiffness[0])
         self.inv_car = 1.0 / (2.0 * p.cornering_stiffness[2])
@@ -173,7 +173,7 @@ class Variant:
         self.unlocked = np.zeros((4, n), dtype=bool)
         self.fz = np.zeros((4, n))
         self.util = np.zeros((4, n))
-        self._loads = tuple(c.reshape(4, 1) for c in normal_load_coefficients(vehicle))
+        self._loads = normal_load_coefficients(vehicle)
         self.okf = np.zeros(n)
         self.delta = np.zeros((4, n))
         self.cd = np.zeros((4, n))
@@ -415,7 +415,7 @@ class Variant:
         np.subtract(inp.ay, self.a, out=e)
         self._scalar_update(e, var, False)
         # friction use |F_x|/(mu_max F_z), F_z from eq. (6): the linear tire holds below util_max
-        normal_loads(self._loads, inp.ax, inp.ay, self.fz, self.w4)
+        normal_loads(self._loads, inp.ax, inp.ay, self.fz)
         np.maximum(self.fz, 100.0, out=self.fz)
         np.abs(self.xT[FX:FX + 4], out=self.util)
         np.divide(self.util, self.fz, out=self.util)
@@ -514,7 +514,7 @@ class Variant:
         np.cos(self.delta, out=self.cd)
         np.sin(self.delta, out=self.sd)
         wheel_torque(self.motor, self.brake, self.omega,
-                     self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
+                     self.brake_gain, OMEGA_BRAKE, self.torque)
         self._start()
         # a braked wheel at |omega| < OMEGA_BRAKE is held by an unknown static brake torque:
         # eq. (7) says nothing there; its omega state follows the sensor, F_x is not updated
@@ -537,7 +537,7 @@ class Variant:
         x, out = self.x, self.out
         np.copyto(out.vx, x[:, VX])
         np.copyto(out.vy, x[:, VY])
-        sideslip(x[:, VX], x[:, VY], V_MIN, out.beta, self.a)
+        sideslip(x[:, VX], x[:, VY], V_MIN, out.beta)
         np.copyto(out.yaw_rate, x[:, R])
         np.copyto(out.roll, x[:, PHI])
         np.copyto(out.grade, x[:, GRADE])

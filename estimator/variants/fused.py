@@ -53,13 +53,15 @@ paper chain.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import kernel, maximum, minimum
 from estimator.model.forces import body_forces, force_matrix, total_forces
-from estimator.model.loads import normal_load_coefficients, normal_loads
+from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.model.slips import slips, steering_angles, wheel_velocities
 from estimator.observers.lateral_force import LateralForceObserver
 from estimator.observers.roll import RollObserver
@@ -147,6 +149,135 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
                  gate_ratio=gate_ratio, gate_accel=gate_accel)
 
 
+@kernel
+def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max):
+    """Addition 0 in place on ``fy`` (4, n): |F_y| <= sqrt((mu_max F_z)^2 - F_x^2), with the
+    eq. (6) loads F_z (>= 0) left in ``fz``."""
+    for i in range(fx.shape[0]):
+        for k in range(fx.shape[1]):
+            load = maximum(normal_load(ax[k], ay[k], c0[i], c_ax[i], c_ay[i]), 0.0)
+            fz[i, k] = load
+            cap = load * mu_max
+            cap = math.sqrt(maximum(cap * cap - fx[i, k] * fx[i, k], 0.0))
+            fy[i, k] = maximum(minimum(fy[i, k], cap), -cap)
+
+
+@kernel
+def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omega, vx, vy, r,
+                    ax, cos_d, sin_d, xw, yw, inv_cs, radius, dt, util_lim, gate_ratio,
+                    gate_speed, gate_accel, growth):
+    """Addition 1 of the module doc: per vehicle, eps = mean over the usable wheels of the
+    slip-corrected wheel speed minus v_x (0 if none); ``used`` their number; ``unused`` the
+    gate widening; ``vxi`` (4, n) the residual per wheel; ``fz`` bounded below by 100 N;
+    ``omega_prev`` and ``domega`` (low-passed R domega/dt) the acceleration gate's state."""
+    for k in range(vx.shape[0]):
+        gate = abs(vx[k]) * gate_ratio + gate_speed + unused[k]   # + GATE_GROWTH * time unused
+        accel_body = r[k] * vy[k] + ax[k]        # a_x + r v_y: without the grade estimate,
+        n_used, total = 0.0, 0.0                 # which must not gate its own correction
+        hi, lo = -math.inf, math.inf
+        for i in range(4):
+            # slip-corrected wheel-centre speed R omega (1 - F_x/C_sigma), projected to the CoG
+            v = (1.0 - fx[i, k] * inv_cs[i]) * omega[i, k] * radius
+            v = (v - (r[k] * xw[i] + vy[k]) * sin_d[i, k]) / cos_d[i, k] + r[k] * yw[i]
+            v = v - vx[k]
+            vxi[i, k] = v
+            load = maximum(fz[i, k], 100.0)
+            fz[i, k] = load
+            use = 1.0 if math.hypot(fx[i, k], fy[i, k]) / load < util_lim else 0.0
+            if abs(v) >= gate:                   # outside the residual gate
+                use = 0.0
+            # acceleration gate: R domega/dt (low-passed over ACCEL_TIME) against a_x + r v_y
+            # (the car's up to g sin(grade): gate_accel covers grades); spin-up or lock departs
+            # at once, before its residual leaves the gate, and must not pull the grade
+            # integrator meanwhile
+            rate = (omega[i, k] - omega_prev[i, k]) * (radius / dt)
+            omega_prev[i, k] = omega[i, k]
+            d = domega[i, k] + (rate - domega[i, k]) * (dt / ACCEL_TIME)
+            domega[i, k] = d
+            if abs(d - accel_body) > gate_accel:
+                use = 0.0
+            n_used += use
+            total += v * use
+            hi, lo = maximum(hi, v), minimum(lo, v)
+        used[k] = n_used
+        # the gate grows only while the four wheels agree (spread below the gate): spinning or
+        # locking wheels disagree
+        if hi - lo < gate - unused[k]:
+            unused[k] = unused[k] + growth * dt
+        if n_used > 0.5:
+            unused[k] = 0.0
+        eps[k] = total / maximum(n_used, 1.0)
+
+
+@kernel
+def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr_offset,
+                 eps, u_y, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
+                 fresh_ax, dt, k_v, k_grade_g, k_bank_g, l_rear, rest_k, drag, mass):
+    """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
+    ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
+    k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test."""
+    for k in range(vx.shape[0]):
+        # v_x += dt (k_v eps - g sin(grade)),   g sin(grade) -= dt k_grade eps
+        vx[k] = vx[k] + (sin_grade[k] * -G + eps[k] * k_v) * dt
+        sin_grade[k] = minimum(maximum(sin_grade[k] + eps[k] * (-dt * k_grade_g), -0.5), 0.5)
+        if not stand[k]:                         # g sin(bank) -= dt k_bank u_y while moving
+            sin_bank[k] = sin_bank[k] + u_y[k] * (-dt * k_bank_g)
+        sin_bank[k] = minimum(maximum(sin_bank[k], -0.5), 0.5)
+        vy[k] = vy[k] + sin_bank[k] * (-dt * G)  # v_y -= dt g sin(bank)
+        # addition 7: with (almost) no lateral tire force, |a_y - g sin(phi)| < KIN_ALAT, the
+        # rear slip angle is ~0 and v_y = l_R r (kinematics of notes item 6); v_y relaxes to it
+        # over KIN_TIME.  Where eq. (12) has lost its slip sensitivity (spinning or locked
+        # wheels) this is the only anchor left against the gyro bias times v_x
+        sin_phi = math.sin(phi[k])
+        ay_level = sin_phi * -G + ay[k]
+        if abs(ay_level) < KIN_ALAT:
+            vy[k] = vy[k] + (r[k] * l_rear - vy[k]) * (dt / KIN_TIME)
+        # addition 4: standstill
+        w_max = 0.0
+        for i in range(4):
+            w_max = maximum(w_max, abs(omega[i, k]))
+        still = w_max < OMEGA_STOP
+        allstop[k] = still
+        if still:
+            vx[k] = maximum(vx[k], 0.0)          # locked wheels do not reverse
+        ax_lp[k] = ax_lp[k] + (ax[k] - ax_lp[k]) * (dt / AX_TIME)
+        still = still and abs(ax_lp[k]) < A_STOP
+        stopped[k] = stopped[k] + dt if still else 0.0      # time the two have held
+        still = still and (abs(vx[k]) < V_STOP or stopped[k] > T_STOP)  # else: a locked slide
+        stand[k] = still
+        if still:
+            vx[k] = 0.0
+            vy[k] = 0.0
+            sin_grade[k] = sin_grade[k] + (ax[k] * (1.0 / G) - sin_grade[k]) * rest_k
+            sin_bank[k] = sin_bank[k] + (ay[k] * (1.0 / G) - sin_phi - sin_bank[k]) * rest_k
+        # addition 6: the wheel observer's F_x includes the rolling resistance (eq. (7) has
+        # none), the body's specific force does not: the mean offset
+        # b = LP((sum F_x_hat - m a_x - C_x v_x|v_x|)/4) (low-pass RR_TIME), learnt only from
+        # fresh inputs (a held wheel speed or torque makes F_x_hat wrong for the outage, and the
+        # 5 s filter would carry that error long after the inputs return)
+        if not allstop[k] and fresh_w[k] and fresh_m[k] and fresh_b[k] and fresh_ax[k]:
+            total = force_x[0, k] + force_x[1, k] + force_x[2, k] + force_x[3, k]
+            b = (total - abs(vx[k]) * vx[k] * drag - ax[k] * mass) * 0.25
+            rr_offset[k] = rr_offset[k] + (b - rr_offset[k]) * (dt / RR_TIME)
+
+
+@kernel
+def _outputs(out_fx, out_fy, force_x, force_y, rr_offset, fz, allstop, phi, ax, ay):
+    """F_x, F_y outputs (4, n): addition 6 (F_x - offset), or addition 5 at four stopped
+    wheels (at rest, or locked in a slide), whose forces are held by unknown brake torques so
+    that eq. (7) says nothing: the specific force shared by the eq. (6) loads,
+    F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g (eq. (3))."""
+    for k in range(ax.shape[0]):
+        ay_level = math.sin(phi[k]) * -G + ay[k]
+        for i in range(4):
+            if allstop[k]:
+                out_fx[i, k] = fz[i, k] * ax[k] * (1.0 / G)
+                out_fy[i, k] = fz[i, k] * ay_level * (1.0 / G)
+            else:
+                out_fx[i, k] = force_x[i, k] - rr_offset[k]
+                out_fy[i, k] = force_y[i, k]
+
+
 class Variant:
     """The paper chain with the friction bound, then the corrections of the module docstring.
     Wheel-major like estimator.variants.paper: per-wheel arrays are (4, n)."""
@@ -160,22 +291,21 @@ class Variant:
         self.lateral = LateralForceObserver(vehicle, b.lateral_force, n, dt)
         self.roll = RollObserver(vehicle, b.roll, n, dt)
         self.velocity = VelocityObserver(vehicle, b.velocity, n, dt)
-        self._xw = np.asarray(vehicle.wheel_x, dtype=float).reshape(4, 1)
-        self._yw = np.asarray(vehicle.wheel_y, dtype=float).reshape(4, 1)
+        self._xw = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
+        self._yw = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
         self._w = force_matrix(self._xw, self._yw,
                                (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
         self._drag = vehicle.drag_coefficient / vehicle.mass
         self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
-        self._inv_cs = (1.0 / np.asarray(vehicle.long_stiffness, dtype=float)).reshape(4, 1)
-        self._loads = tuple(c.reshape(4, 1) for c in normal_load_coefficients(vehicle))
+        self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
+        self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._c, self._s = np.ones((4, n)), z4()
         self._delta_front = np.zeros((2, n))
         self._c_front, self._s_front = self._c[:2], self._s[:2]
-        self._vwx, self._vwy, self._u, self._w4, self._t4 = z4(), z4(), z4(), z4(), z4()
+        self._vwx, self._vwy = z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
-        self._vxi, self._fz, self._use4, self._fmax = z4(), z4(), z4(), z4()
-        self._ok4 = np.zeros((4, n), dtype=bool)
+        self._vxi, self._fz = z4(), z4()
         self._omega_prev, self._domega = z4(), z4()
         self._body = np.zeros((8, n))
         self._accel3 = np.zeros((3, n))
@@ -191,15 +321,12 @@ class Variant:
         """Number of wheels used as v_x measurement at the last step."""
         self.unused = np.zeros(n)
         """GATE_GROWTH times the time since a wheel was last usable, m/s."""
-        self._a, self._b, self._c1 = np.zeros(n), np.zeros(n), np.zeros(n)
         self._stand = np.zeros(n, dtype=bool)
         self._allstop = np.zeros(n, dtype=bool)
         self.rr_offset = np.zeros(n)
         self._age = 0.0
         """s since construction or reset() (batch-wide; reset_vehicles does not restart it)."""
         """Rolling-resistance offset of F_x_hat per wheel, N (addition 6)."""
-        self._ok1 = np.zeros(n, dtype=bool)
-        self._ok2 = np.zeros(n, dtype=bool)
         self.ax_lp = np.zeros(n)
         self.stopped = np.zeros(n)
         """Time all wheels have been stopped with a small a_x, s."""
@@ -215,6 +342,9 @@ class Variant:
         self.stopped.fill(0.0)
         self.ax_lp.fill(0.0)
         self.rr_offset.fill(0.0)
+        self.used.fill(0.0)
+        self._stand.fill(False)
+        self._allstop.fill(False)
         self._age = 0.0
         self._primed = False
 
@@ -244,208 +374,47 @@ class Variant:
         np.copyto(v.r_hat, self.inp.yaw_rate)
         self._primed = True
 
-    def _friction_bound(self) -> None:
-        """Addition 0: clip F_y to the friction circle of mu_max F_z (eq. (6) loads)."""
-        fx, fy, fmax, t4 = self.wheel.force, self.lateral.force, self._fmax, self._t4
-        normal_loads(self._loads, self.inp.ax, self.inp.ay, self._fz, t4)
-        np.maximum(self._fz, 0.0, out=self._fz)
-        np.multiply(self._fz, self.g.mu_max, out=fmax)
-        np.multiply(fmax, fmax, out=fmax)
-        np.multiply(fx, fx, out=t4)
-        np.subtract(fmax, t4, out=fmax)
-        np.maximum(fmax, 0.0, out=fmax)
-        np.sqrt(fmax, out=fmax)
-        np.minimum(fy, fmax, out=fy)
-        np.negative(fmax, out=fmax)
-        np.maximum(fy, fmax, out=fy)
-
-    def _wheel_residual(self) -> None:
-        """eps (n,): mean over usable wheels of v_x,i - v_x (addition 1 of the module doc)."""
-        v, g = self.velocity, self.g
-        fx, fy = self.wheel.force, self.lateral.force
-        t4, vxi = self._t4, self._vxi
-        r = self.inp.yaw_rate
-        # slip-corrected wheel-centre speed R omega (1 - F_x/C_sigma), projected to the CoG
-        np.multiply(fx, self._inv_cs, out=t4)
-        np.subtract(1.0, t4, out=t4)
-        np.multiply(t4, self._omega, out=vxi)
-        np.multiply(vxi, self.p.effective_radius, out=vxi)
-        np.multiply(r, self._xw, out=t4)
-        np.add(t4, v.vy, out=t4)
-        np.multiply(t4, self._s, out=t4)
-        np.subtract(vxi, t4, out=vxi)
-        np.divide(vxi, self._c, out=vxi)
-        np.multiply(r, self._yw, out=t4)
-        np.add(vxi, t4, out=vxi)
-        np.subtract(vxi, v.vx, out=vxi)                      # residual per wheel
-        # usable: friction use below util_max and residual inside the gate
-        np.maximum(self._fz, 100.0, out=self._fz)
-        np.hypot(fx, fy, out=t4)
-        np.divide(t4, self._fz, out=t4)
-        np.less(t4, g.util_max * g.mu_ref, out=self._ok4)
-        np.copyto(self._use4, self._ok4)
-        np.abs(v.vx, out=self._a)
-        np.multiply(self._a, g.gate_ratio, out=self._a)
-        np.add(self._a, g.gate_speed, out=self._a)
-        np.add(self._a, self.unused, out=self._a)            # + GATE_GROWTH * time unused
-        np.abs(vxi, out=t4)
-        np.greater_equal(t4, self._a, out=self._ok4)          # outside the gate
-        np.copyto(self._use4, 0.0, where=self._ok4)
-        # acceleration gate: R domega/dt (low-passed over ACCEL_TIME) against a_x + r v_y (the
-        # car's up to g sin(grade): gate_accel covers grades); spin-up or lock departs at once,
-        # before its residual leaves the gate, and must not pull the grade integrator meanwhile
-        np.subtract(self._omega, self._omega_prev, out=t4)
-        np.copyto(self._omega_prev, self._omega)
-        np.multiply(t4, self.p.effective_radius / self.dt, out=t4)
-        np.subtract(t4, self._domega, out=t4)
-        np.multiply(t4, self.dt / ACCEL_TIME, out=t4)
-        np.add(self._domega, t4, out=self._domega)
-        np.multiply(r, v.vy, out=self._b)                    # a_x + r v_y: without the grade
-        np.add(self._b, self.inp.ax, out=self._b)            # estimate, which must not gate
-        np.subtract(self._domega, self._b, out=t4)           # its own correction
-
-        np.abs(t4, out=t4)
-        np.greater(t4, g.gate_accel, out=self._ok4)
-        np.copyto(self._use4, 0.0, where=self._ok4)
-        np.sum(self._use4, axis=0, out=self.used)
-        np.max(vxi, axis=0, out=self._b)                     # the gate grows only while
-        np.min(vxi, axis=0, out=self._c1)                    # the four wheels agree (spread
-        np.subtract(self._b, self._c1, out=self._b)          # below the gate): spinning or
-        np.subtract(self._a, self.unused, out=self._c1)      # locking wheels disagree
-        np.less(self._b, self._c1, out=self._ok1)
-        np.add(self.unused, GATE_GROWTH * self.dt, out=self._b)
-        np.copyto(self.unused, self._b, where=self._ok1)
-        np.greater(self.used, 0.5, out=self._ok1)
-        np.copyto(self.unused, 0.0, where=self._ok1)
-        np.multiply(vxi, self._use4, out=t4)
-        np.sum(t4, axis=0, out=self.eps)
-        np.maximum(self.used, 1.0, out=self._a)
-        np.divide(self.eps, self._a, out=self.eps)
-
     def step(self) -> None:
-        i, o, v, g, dt = self.inp, self.out, self.velocity, self.g, self.dt
-        wheel, lat = self.wheel, self.lateral
+        i, o, v, g, dt, p = self.inp, self.out, self.velocity, self.g, self.dt, self.p
+        wheel, lat, fresh = self.wheel, self.lateral, self.input_fresh
         if not self._primed:
             self._prime()
         # the paper chain (order of estimator.variants.paper), with addition 0 after eq. (12)
-        steering_angles(i.steering_wheel_angle, self.p.steering_ratio, self._delta_front)
+        steering_angles(i.steering_wheel_angle, p.steering_ratio, self._delta_front)
         np.cos(self._delta_front, out=self._c_front)
         np.sin(self._delta_front, out=self._s_front)
         wheel.step(self._omega, self._motor, self._brake)
         wheel_velocities(v.vx, v.vy, i.yaw_rate, self._xw, self._yw, self._c, self._s,
-                         self._vwx, self._vwy, self._u, self._w4, self._t4)
-        slips(self._omega, self._vwx, self._vwy, self.p.effective_radius, g.base.v_min,
+                         self._vwx, self._vwy)
+        slips(self._omega, self._vwx, self._vwy, p.effective_radius, g.base.v_min,
               self._sigma, self._tan_alpha, self._den)
         lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
-        self._friction_bound()
-        body_forces(wheel.force, lat.force, self._c, self._s, self._body, self._t4)
-        total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._a)
+        c0, c_ax, c_ay = self._loads
+        _friction_bound(self._fz, lat.force, wheel.force, i.ax, i.ay, c0, c_ax, c_ay, g.mu_max)
+        body_forces(wheel.force, lat.force, self._c, self._s, self._body)
+        total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
         v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
-        # additions 1-3
-        self._wheel_residual()
-        np.multiply(self.sin_grade, -G, out=self._a)       # v_x += dt (k_v eps - g sin(grade))
+        # additions 1-4, 6, 7 (module doc)
+        _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
+                        self._domega, wheel.force, lat.force, self._omega, v.vx, v.vy,
+                        i.yaw_rate, i.ax, self._c, self._s, self._xw, self._yw,
+                        self._inv_cs, p.effective_radius, dt, g.util_max * g.mu_ref,
+                        g.gate_ratio, g.gate_speed, g.gate_accel, GATE_GROWTH)
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
-        np.multiply(self.eps, g.k_v * boost, out=self._b)
-        np.add(self._a, self._b, out=self._a)
-        np.multiply(self._a, dt, out=self._a)
-        np.add(v.vx, self._a, out=v.vx)
-        np.multiply(self.eps, -dt * g.k_grade * boost * boost / G, out=self._a)  # g sin(gr) -=
-        np.add(self.sin_grade, self._a, out=self.sin_grade)
-        np.clip(self.sin_grade, -0.5, 0.5, out=self.sin_grade)
-        u_y = v.sliding_rows[1]
-        np.multiply(u_y, -dt * g.k_bank / G, out=self._a)  # g sin(bank) -= dt k_bank u_y
-        np.logical_not(self._stand, out=self._ok2)         # (while moving: last step's test)
-        np.add(self.sin_bank, self._a, out=self.sin_bank, where=self._ok2)
-        np.clip(self.sin_bank, -0.5, 0.5, out=self.sin_bank)
-        np.multiply(self.sin_bank, -dt * G, out=self._a)   # v_y -= dt g sin(bank)
-        np.add(v.vy, self._a, out=v.vy)
-        # addition 7: with (almost) no lateral tire force, |a_y - g sin(phi)| < KIN_ALAT, the rear
-        # slip angle is ~0 and v_y = l_R r (kinematics of notes item 6); v_y relaxes to it over
-        # KIN_TIME.  Where eq. (12) has lost its slip sensitivity (spinning or locked wheels)
-        # this is the only anchor left against the gyro bias times v_x
-        np.sin(self.roll.phi, out=self._a)
-        np.multiply(self._a, -G, out=self._a)
-        np.add(self._a, i.ay, out=self._a)
-        np.abs(self._a, out=self._a)
-        np.less(self._a, KIN_ALAT, out=self._ok1)
-        np.multiply(i.yaw_rate, self.p.l_rear, out=self._a)
-        np.subtract(self._a, v.vy, out=self._a)
-        np.multiply(self._a, dt / KIN_TIME, out=self._a)
-        np.add(v.vy, self._a, out=v.vy, where=self._ok1)
-        # addition 4: standstill
-        np.abs(self._omega, out=self._t4)
-        np.max(self._t4, axis=0, out=self._a)
-        np.less(self._a, OMEGA_STOP, out=self._stand)
-        np.copyto(self._allstop, self._stand)
-        np.maximum(v.vx, 0.0, out=v.vx, where=self._stand)  # locked wheels do not reverse
-        np.subtract(i.ax, self.ax_lp, out=self._a)          # a_x low-passed over AX_TIME
-        np.multiply(self._a, dt / AX_TIME, out=self._a)
-        np.add(self.ax_lp, self._a, out=self.ax_lp)
-        np.abs(self.ax_lp, out=self._a)
-        np.less(self._a, A_STOP, out=self._ok1)
-        np.logical_and(self._stand, self._ok1, out=self._stand)
-        np.add(self.stopped, dt, out=self.stopped)         # time the two have held
-        np.logical_not(self._stand, out=self._ok2)
-        np.copyto(self.stopped, 0.0, where=self._ok2)
-        np.abs(v.vx, out=self._a)                          # locked wheels while sliding: no
-        np.less(self._a, V_STOP, out=self._ok1)
-        np.greater(self.stopped, T_STOP, out=self._ok2)
-        np.logical_or(self._ok1, self._ok2, out=self._ok1)
-        np.logical_and(self._stand, self._ok1, out=self._stand)
-        np.copyto(v.vx, 0.0, where=self._stand)
-        np.copyto(v.vy, 0.0, where=self._stand)
-        k = dt / g.rest_time
-        np.multiply(i.ax, 1.0 / G, out=self._a)            # sin(grade) at rest = a_x/g
-        np.subtract(self._a, self.sin_grade, out=self._a)
-        np.multiply(self._a, k, out=self._a)
-        np.add(self.sin_grade, self._a, out=self.sin_grade, where=self._stand)
-        np.sin(self.roll.phi, out=self._b)                 # sin(bank) at rest = a_y/g - sin(phi)
-        np.multiply(i.ay, 1.0 / G, out=self._a)
-        np.subtract(self._a, self._b, out=self._a)
-        np.subtract(self._a, self.sin_bank, out=self._a)
-        np.multiply(self._a, k, out=self._a)
-        np.add(self.sin_bank, self._a, out=self.sin_bank, where=self._stand)
-        # outputs
+        _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
+                     self._stand, self._allstop, self.rr_offset, self.eps, v.sliding_rows[1],
+                     self._omega, self.roll.phi, i.ax, i.ay, i.yaw_rate, wheel.force,
+                     fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
+                     dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_bank / G, p.l_rear,
+                     dt / g.rest_time, p.drag_coefficient, p.mass)
         np.copyto(o.vx, v.vx)
         np.copyto(o.vy, v.vy)
         np.copyto(o.yaw_rate, v.r_hat)
         np.copyto(o.roll, self.roll.phi)
-        # addition 6: the wheel observer's F_x includes the rolling resistance (eq. (7) has
-        # none), the body's specific force does not: subtract the mean offset
-        # b = LP((sum F_x_hat - m a_x - C_x v_x|v_x|)/4) (low-pass RR_TIME) from the F_x outputs
-        np.sum(wheel.force, axis=0, out=self._b)
-        np.abs(v.vx, out=self._a)
-        np.multiply(self._a, v.vx, out=self._a)
-        np.multiply(self._a, self.p.drag_coefficient, out=self._a)
-        np.subtract(self._b, self._a, out=self._b)
-        np.multiply(i.ax, self.p.mass, out=self._a)
-        np.subtract(self._b, self._a, out=self._b)
-        np.multiply(self._b, 0.25, out=self._b)
-        np.subtract(self._b, self.rr_offset, out=self._b)
-        np.multiply(self._b, dt / RR_TIME, out=self._b)
-        np.logical_not(self._allstop, out=self._ok2)
-        # learn only from fresh inputs: a held wheel speed or torque makes F_x_hat wrong for the
-        # outage, and the 5 s filter would carry that error long after the inputs return
-        fresh = self.input_fresh
-        for name in ("wheel_speed", "motor_torque", "brake_pressure", "ax"):
-            np.logical_and(self._ok2, getattr(fresh, name), out=self._ok2)
-        np.add(self.rr_offset, self._b, out=self.rr_offset, where=self._ok2)
-        np.subtract(wheel.force, self.rr_offset, out=self._out_fx)
-        np.copyto(self._out_fy, lat.force)
-        # addition 5: four stopped wheels (at rest, or locked in a slide) are held by unknown
-        # brake torques, so eq. (7) says nothing; the forces are then the specific force shared
-        # by the eq. (6) loads: F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g (eq. (3))
-        np.multiply(self._fz, i.ax, out=self._t4)
-        np.multiply(self._t4, 1.0 / G, out=self._t4)
-        np.copyto(self._out_fx, self._t4, where=self._allstop)
-        np.sin(self.roll.phi, out=self._a)
-        np.multiply(self._a, -G, out=self._a)
-        np.add(self._a, i.ay, out=self._a)
-        np.multiply(self._fz, self._a, out=self._t4)
-        np.multiply(self._t4, 1.0 / G, out=self._t4)
-        np.copyto(self._out_fy, self._t4, where=self._allstop)
-        sideslip(v.vx, v.vy, g.base.v_min, o.beta, self._a)
+        _outputs(self._out_fx, self._out_fy, wheel.force, lat.force, self.rr_offset, self._fz,
+                 self._allstop, self.roll.phi, i.ax, i.ay)
+        sideslip(v.vx, v.vy, g.base.v_min, o.beta)
         np.arcsin(self.sin_grade, out=o.grade)
         np.arcsin(self.sin_bank, out=o.bank)

@@ -92,8 +92,8 @@ class Variant:
         self.roll = RollObserver(vehicle, gains.roll, n, dt)
         self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4, 1)
-        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4, 1)
+        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
+        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
         self._w = force_matrix(self._wheel_x, self._wheel_y,
                                (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
         self._drag = vehicle.drag_coefficient / vehicle.mass
@@ -102,11 +102,10 @@ class Variant:
         self._cos_d, self._sin_d = np.ones((4, n)), z4()
         self._delta_front = np.zeros((2, n))
         self._cos_front, self._sin_front = self._cos_d[:2], self._sin_d[:2]
-        self._vwx, self._vwy, self._u, self._w4, self._t4 = z4(), z4(), z4(), z4(), z4()
+        self._vwx, self._vwy = z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._body = np.zeros((8, n))
         self._accel3 = np.zeros((3, n))
-        self._tmp_n = np.zeros(n)
         i, o = inputs, outputs
         self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
                                                  i.brake_pressure.T)
@@ -147,13 +146,12 @@ class Variant:
         np.sqrt(self._cos_front, out=self._cos_front)      # cos = sqrt(1 - sin^2), |delta| < 90 deg
         wheel.step(self._omega, self._motor, self._brake)
         wheel_velocities(v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
-                         self._cos_d, self._sin_d, self._vwx, self._vwy, self._u, self._w4,
-                         self._t4)
+                         self._cos_d, self._sin_d, self._vwx, self._vwy)
         slips(self._omega, self._vwx, self._vwy, self.vehicle.effective_radius,
               self.gains.v_min, self._sigma, self._tan_alpha, self._den)
         lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
-        body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body, self._t4)
-        total_forces(self._body, self._w, v.vx, self._drag, self._accel3, self._tmp_n)
+        body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
+        total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
         v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         self.road.step(self._sliding_xy)
@@ -165,4 +163,4 @@ class Variant:
         np.copyto(o.bank, self.road.bank)
         np.copyto(self._out_fx, wheel.force)
         np.copyto(self._out_fy, lat.force)
-        sideslip(v.vx, v.vy, self.gains.v_min, o.beta, self._tmp_n)
+        sideslip(v.vx, v.vy, self.gains.v_min, o.beta)

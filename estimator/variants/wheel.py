@@ -109,7 +109,7 @@ class Variant:
         self.x_pos = vehicle.wheel_x.astype(f).reshape(4, 1)
         self.y_pos = vehicle.wheel_y.astype(f).reshape(4, 1)
         self.front = IS_FRONT.astype(f).reshape(4, 1)
-        self.brake_gain = vehicle.brake_gain.astype(f).reshape(4, 1)
+        self.brake_gain = vehicle.brake_gain.astype(f).reshape(4)
         self.steer_gain = self.front / vehicle.steering_ratio        # delta_i per rad of swa
         self.roll_gain = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness
         L = vehicle.wheelbase
@@ -183,7 +183,7 @@ class Variant:
         np.subtract(self.vmid, self.vmax, out=self.vmid)
         np.multiply(self.vmid, 0.5, out=self.vmid)
         wheel_torque(self.motor, self.brake, self.omega,
-                     self.brake_gain, OMEGA_BRAKE, self.torque, self.w4)
+                     self.brake_gain, OMEGA_BRAKE, self.torque)
         np.sum(self.torque, axis=0, out=self.tsum)
         np.copyto(self.vref, self.vmid)
         np.greater(self.tsum, g.torque_band, out=self.mask)
@@ -303,7 +303,7 @@ class Variant:
         # outputs
         np.copyto(out.vx, self.vx)
         np.copyto(out.vy, self.vy)
-        sideslip(self.vx, self.vy, V_MIN, out.beta, self.c)
+        sideslip(self.vx, self.vy, V_MIN, out.beta)
         np.copyto(out.yaw_rate, r)
         np.copyto(out.roll, self.roll)
         np.arcsin(self.sin_grade, out=out.grade)

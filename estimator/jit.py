@@ -1,0 +1,73 @@
+"""Compilation of the observers' per-element arithmetic (numba), in one place.
+
+Why: at a batch of one vehicle (the daemon) a numpy call costs about 0.5 us whatever the
+array size, and an observer step written as whole-array numpy calls was ~300 of them
+(docs/performance.md).  The same equations written once per element and compiled run a step
+in a few microseconds, and at ten thousand vehicles as fast as numpy or faster.
+
+Two decorators, both with numpy's floating-point semantics (``error_model="numpy"``: x/0 is
+inf or nan, never an exception; no fast-math, so NaN and inf propagate as in numpy; the
+:func:`maximum` / :func:`minimum` below propagate NaN as np.maximum / np.minimum do):
+
+* :func:`scalar` for an equation on floats (one wheel, one vehicle), called from kernels;
+* :func:`kernel` for a step over arrays: loops over the batch (and the wheels), writes its
+  output arrays in place, allocates nothing.  Arrays are wheel-major, per-wheel (4, n) and
+  per-vehicle (n,); per-wheel constants (4,).  Every equation is written once, as a
+  :func:`scalar` or inside one kernel, and the variants call the same kernels.
+
+Compiled code is cached next to the sources (``__pycache__``), or in ``NUMBA_CACHE_DIR`` where
+that is set (the systemd unit points it at its CacheDirectory=).  The first start after an
+install compiles (seconds); later starts load the cache.  ``NUMBA_CPU_NAME=generic`` makes the
+cache portable across CPUs (the HIL lane's emulated CPU reads the host's cache).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numba
+
+log = logging.getLogger("estimator.jit")
+
+_OPTIONS = dict(nogil=True, error_model="numpy", fastmath=False)
+
+
+def _cached(make):
+    """``make(cache)`` with the cache on; without it where no cache directory is writable
+    (numba raises then), so a read-only install still runs, compiling at every start."""
+    try:
+        return make(True)
+    except RuntimeError as exc:
+        if "cannot cache" not in str(exc):
+            raise
+        log.warning("compiled-code cache unavailable (%s); set NUMBA_CACHE_DIR to a writable "
+                    "directory to start faster", exc)
+        return make(False)
+
+
+def scalar(fn):
+    """An equation on floats, inlined into the kernels that call it."""
+    return _cached(lambda cache: numba.njit(inline="always", cache=cache, **_OPTIONS)(fn))
+
+
+def kernel(fn):
+    """A step over arrays with a leading batch axis, in place; compiled at its first call."""
+    return _cached(lambda cache: numba.njit(cache=cache, **_OPTIONS)(fn))
+
+
+def _maximum(a: float, b: float) -> float:
+    """np.maximum on floats: NaN if either is NaN."""
+    if a != a or b != b:
+        return a + b
+    return a if a >= b else b
+
+
+def _minimum(a: float, b: float) -> float:
+    """np.minimum on floats: NaN if either is NaN."""
+    if a != a or b != b:
+        return a + b
+    return a if a <= b else b
+
+
+maximum = scalar(_maximum)
+minimum = scalar(_minimum)
