@@ -212,3 +212,15 @@ class Estimator:
                 self._variant.reset()
                 self._age.fill(0)
             self.resets += 1
+
+
+def compile_all() -> None:
+    """Compile (or load from the cache) the kernels of every variant, with the shipped vehicle
+    and observer files: a cache prepared ahead of a start (tests/hil/run does it for the VM)."""
+    from estimator.gains import load_observer_config
+    from estimator.params import load_vehicle
+    from estimator.variants import VARIANTS
+
+    vehicle = load_vehicle()
+    for mode in VARIANTS:
+        Estimator(vehicle, load_observer_config(vehicle=vehicle, mode=mode), n=1)
