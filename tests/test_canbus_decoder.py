@@ -363,3 +363,33 @@ def test_a_finite_value_that_overflows_in_si_is_nonfinite(tmp_path):
     dec.feed(frame(db, "BRK_DOUBLE", {"Pressure": 2.5}, algorithm="none"))
     _rejects(dec, frame(db, "BRK_DOUBLE", {"Pressure": 1e305}, algorithm="none"), "nonfinite")
     assert dec.stats.accepted == 1
+
+
+def test_a_frame_read_after_its_timeout_is_late_skipped_and_the_counter_resyncs():
+    inputs = estimator().inputs
+    dec = InputDecoder(reference_mapping(), inputs)
+
+    def accel(ax, counter, t):
+        return frame(VEH, "IMU_ACCEL", {"AccelX": ax, "AccelY": 0.0, "AccelZ": 9.8},
+                     counter=counter, timestamp=t)
+
+    timeout = reference_mapping().signals["ax"].timeout
+    dec.feed(accel(1.0, 1, 10.0))
+    dec.reading(10.0 + timeout + 0.03)              # a loop that fell behind reads a backlog
+    dec.feed(accel(2.0, 2, 10.01))                  # older than the timeout: late
+    bad = accel(2.5, 3, 10.02)
+    bad.data[0] ^= 0xFF                             # late comes first: not even checked
+    dec.feed(bad)
+    dec.feed(accel(3.0, 5, 10.04))                  # fresh; counter 1 -> 5 is no jump: resync
+    assert dec.stats.late == 2 and dec.stats.accepted == 2 and dec.stats.rejected == 0
+    s = dec.stats
+    assert s.frames == s.unmapped + s.accepted + s.rejected + s.late
+    dec.publish(10.0 + timeout + 0.03)
+    assert inputs.ax[0] == pytest.approx(3.0) and not dec.stale["ax"]
+    dec.feed(accel(4.0, 7, 10.05))                  # the counter is checked again: a jump
+    assert dec.stats.counter == 1
+    # without reading() (frame time, replay) nothing is late
+    dec2 = InputDecoder(reference_mapping(), estimator().inputs)
+    dec2.feed(accel(1.0, 1, 10.0))
+    dec2.feed(accel(1.0, 2, -1e9))
+    assert dec2.stats.late == 0

@@ -186,3 +186,80 @@ def test_enetdown_on_send_takes_the_link_down_and_stop_ends_the_backoff_wait():
         assert time.monotonic() - t < 1.0
     finally:
         link.shutdown()
+
+
+class _Sink:
+    """Collects what :meth:`BusLink.drain` feeds (the decoder's two entry points)."""
+
+    def __init__(self):
+        self.msgs, self.raw = [], []
+
+    def feed(self, msg):
+        self.msgs.append(msg)
+
+    def feed_raw(self, can_id, data, t):
+        self.raw.append((can_id, data, t))
+
+
+def test_drain_reads_every_queued_frame_past_the_software_filter_without_waiting():
+    # recv(0) returns None on a frame the software filter drops even when more are queued;
+    # drain must read on to the end of the queue
+    import time
+    link = BusLink(lambda: can.Bus(interface="virtual", channel="bus-drain"),
+                   [{"can_id": 0x100, "can_mask": 0x7FF, "extended": False}])
+    peer = can.Bus(interface="virtual", channel="bus-drain")
+    sink = _Sink()
+    try:
+        assert link.open()
+        for i in range(50):
+            peer.send(_msg(0x200 if i % 2 else 0x100))
+        t = time.monotonic()
+        assert link.drain(sink, 1.0) is False          # the queue is empty afterwards
+        assert time.monotonic() - t < 0.5
+        assert [m.arbitration_id for m in sink.msgs] == [0x100] * 25 and link.received == 25
+        assert link.drain(sink, 1.0) is False and len(sink.msgs) == 25   # nothing waits
+    finally:
+        link.shutdown()
+        peer.shutdown()
+
+
+def test_drain_stops_on_its_budget_and_the_rest_stays_queued():
+    link = BusLink(lambda: can.Bus(interface="virtual", channel="bus-budget"))
+    peer = can.Bus(interface="virtual", channel="bus-budget")
+    sink = _Sink()
+    try:
+        assert link.open()
+        for _ in range(20):
+            peer.send(_msg())
+        assert link.drain(sink, 0.0) is True           # one frame, then the budget is spent
+        assert len(sink.msgs) == 1
+        assert link.drain(sink, 1.0) is False and len(sink.msgs) == 20
+    finally:
+        link.shutdown()
+        peer.shutdown()
+
+
+def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does():
+    faults = {}
+    link = BusLink(lambda: FlakyBus("bus-drain-down", faults), backoff_initial=0.02)
+    peer = can.Bus(interface="virtual", channel="bus-drain-down")
+    sink = _Sink()
+    try:
+        assert link.open()
+        faults["recv"] = errno.ENETDOWN
+        assert link.drain(sink, 0.01) is False
+        assert not link.up and link.reconnects == 1 and link.recv_errors == 1
+        faults["recv"] = None
+        assert link.drain(sink, 0.01) is False and not link.up   # backoff: not yet
+        import time
+        time.sleep(0.03)
+        peer.send(_msg(0x321))
+        link.drain(sink, 0.01)                                  # reopened (the frame sent
+        assert link.up and link.opens == 2                      # before it is not seen)
+        peer.send(_msg(0x321))
+        link.drain(sink, 0.01)
+        assert [m.arbitration_id for m in sink.msgs] == [0x321]
+        assert link._backoff == link.backoff_initial            # proven by that frame
+    finally:
+        link.shutdown()
+        peer.shutdown()

@@ -14,6 +14,16 @@ reason, on the first failure:
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
 
 A rejected frame changes no input: the previous good values stay and age out by their timeout.
+
+**Late frames** (the live loop only): after :meth:`InputDecoder.reading` ``(now)``, a frame
+stamped more than its message's timeout (the longest of its inputs') before ``now`` is counted
+``late`` and not checked or decoded: it could not make any input fresh at a publish at ``now``
+or later, so a loop that fell behind reads its backlog at the cost of the receive alone.  The
+message's alive counter resynchronises on the next frame (the skipped ones are no counter
+error).  Frame time (replay) never calls ``reading``: nothing is late there.
+
+:meth:`InputDecoder.feed_raw` is :meth:`feed` for a frame read from a raw SocketCAN socket
+(estimator/service/socketcan.py), without a ``can.Message``: the same checks and counts.
 :meth:`InputDecoder.publish` writes, before each estimator step, the latest accepted value of
 every input (``SI = gain * DBC value + offset``) or NaN where it is older than its timeout or
 was never received; the facade then holds the last good value and marks the dependent
@@ -31,15 +41,21 @@ from estimator.canbus.rawdecode import extract, plan
 
 EXTENDED = 1 << 29
 """Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
+_EFF = 0x80000000
+"""SocketCAN's CAN_EFF_FLAG in a raw can_id (extended frame format)."""
+_RTR_OR_ERR = 0x40000000 | 0x20000000
+"""SocketCAN's CAN_RTR_FLAG | CAN_ERR_FLAG (remote and error frames: never mapped)."""
 
 
 @dataclass
 class DecoderStats:
-    """Frame counters since start: ``frames == unmapped + accepted + rejected``."""
+    """Frame counters since start: ``frames == unmapped + accepted + rejected + late``."""
 
     frames: int = 0
     unmapped: int = 0
     accepted: int = 0
+    late: int = 0
+    """Mapped frames read too late to matter (module docstring); not a rejection."""
     length: int = 0
     checksum: int = 0
     counter: int = 0
@@ -125,7 +141,15 @@ class InputDecoder:
                 slots.append((slot[k], s.signal, s.gain, s.offset, lo, hi))
             key = spec.frame_id + (EXTENDED if spec.extended else 0)
             self._handlers[key] = _Handler(spec, tuple(slots))
+        # the same handlers keyed by the SocketCAN can_id word of their frames (feed_raw)
+        self._raw_handlers = {(k - EXTENDED) | _EFF if k >= EXTENDED else k: h
+                              for k, h in self._handlers.items()}
         self.stale_mask = sum(self._bits)
+        self._read_at = -math.inf
+
+    def reading(self, now: float) -> None:
+        """Frames fed from now on are read at ``now`` (s, frame clock): see *late frames*."""
+        self._read_at = now
 
     @property
     def can_filters(self) -> list[dict]:
@@ -145,7 +169,7 @@ class InputDecoder:
             if h is None:
                 stats.unmapped += 1
                 return
-            reason = self._check(h, msg)
+            reason = self._check(h, msg.data, msg.timestamp)
         except Exception:  # noqa: BLE001 - a malformed frame object must not reach the loop
             reason = "decode"
         if reason is None:
@@ -153,14 +177,43 @@ class InputDecoder:
         else:
             setattr(stats, reason, getattr(stats, reason) + 1)
 
-    def _check(self, h: _Handler, msg) -> str | None:
-        data = msg.data
+    def feed_raw(self, can_id: int, data: bytes, timestamp: float) -> None:
+        """:meth:`feed` for a frame read from a raw SocketCAN socket, without a message object.
+
+        ``can_id`` is the kernel's word (identifier plus ``CAN_EFF_FLAG``, ``CAN_RTR_FLAG``,
+        ``CAN_ERR_FLAG``), ``data`` the payload, ``timestamp`` s: the same checks, counters
+        and values as :meth:`feed` of the :class:`can.Message` python-can makes of that frame
+        (estimator/service/socketcan.py).  Never raises.
+        """
+        stats = self.stats
+        stats.frames += 1
+        h = self._raw_handlers.get(can_id)
+        if h is None:
+            # not the common word of a mapped frame: an error or remote frame, or identifier
+            # bits above the frame format's (python-can masks them off)
+            if can_id & _RTR_OR_ERR or (h := self._raw_handlers.get(
+                    (can_id & 0x1FFFFFFF) | _EFF if can_id & _EFF else can_id & 0x7FF)) is None:
+                stats.unmapped += 1
+                return
+        try:
+            reason = self._check(h, data, timestamp)
+        except Exception:  # noqa: BLE001 - as feed: nothing reaches the loop
+            reason = "decode"
+        if reason is None:
+            stats.accepted += 1
+        else:
+            setattr(stats, reason, getattr(stats, reason) + 1)
+
+    def _check(self, h: _Handler, data, timestamp) -> str | None:
+        if self._read_at - timestamp > h.timeout:
+            h.last_counter = None           # frames skipped: the counter resyncs on the next
+            return "late"
         if len(data) != h.length:
             return "length"
         if h.checksum_fn is not None and \
                 h.checksum_fn(h.frame_id, data, h.checksum_byte) != data[h.checksum_byte]:
             return "checksum"
-        t = float(msg.timestamp)
+        t = float(timestamp)
         if not math.isfinite(t):
             return "decode"                 # an age from it would never run out
         raw = h.raw

@@ -16,6 +16,11 @@ Settings, first found wins per key: command-line flags (``--interface``, ``--cha
   a link-down error takes the bus down like a receive error.  Frames given while the bus is down
   are dropped and counted (``send_errors``).
 
+* :meth:`BusLink.drain` reads every frame queued without waiting (the live loop's read at each
+  deadline); on python-can's SocketCAN bus it and :meth:`BusLink.send` use the bus's raw socket
+  directly (:mod:`estimator.service.socketcan`: no ``can.Message`` per received frame, no
+  ``select`` per frame sent; the same filters, error frames, timestamps and errors).
+
 State changes are logged (one line each), never every failing frame.
 """
 
@@ -31,6 +36,7 @@ from typing import Any
 import can
 
 from estimator.errors import ConfigError
+from estimator.service.socketcan import RawReader, raw_reader
 
 log = logging.getLogger(__name__)
 
@@ -79,7 +85,8 @@ class BusLink:
     def __init__(self, opener: Callable[[], can.BusABC], filters: list[dict] | None = None, *,
                  stop: threading.Event | None = None, backoff_initial: float = 0.1,
                  backoff_max: float = 5.0, send_retries: int = 3, send_pause: float = 2e-4,
-                 clock: Callable[[], float] = time.monotonic, name: str = "") -> None:
+                 clock: Callable[[], float] = time.monotonic, name: str = "",
+                 raw_socketcan: bool = True) -> None:
         self.opener = opener
         self.filters = filters
         self.stop = stop if stop is not None else threading.Event()
@@ -103,6 +110,10 @@ class BusLink:
         """Frames not sent: dropped after retries, failed, or given while the bus was down."""
         self.send_retries_done = 0
         self.received = 0
+        self.raw_socketcan = raw_socketcan
+        """Read and write a SocketCAN bus through its raw socket in :meth:`drain` and
+        :meth:`send` (:mod:`estimator.service.socketcan`), not python-can's recv and send."""
+        self._raw: RawReader | None = None
 
     @property
     def up(self) -> bool:
@@ -143,6 +154,7 @@ class BusLink:
             log.warning("bus %s: receive filters not applied (%s); filtering in software",
                         self.name, exc)
         self.bus = bus
+        self._raw = raw_reader(bus) if self.raw_socketcan else None
         self.opens += 1
         # The backoff is reset only once the reopened bus has carried a frame (_proven):
         # a SocketCAN socket bound to an interface that is still down opens fine and then
@@ -172,7 +184,7 @@ class BusLink:
         self._backoff = min(self._backoff * 2.0, self.backoff_max)
 
     def _close(self) -> None:
-        bus, self.bus = self.bus, None
+        bus, self.bus, self._raw = self.bus, None, None
         if bus is not None:
             try:
                 bus.shutdown()
@@ -200,15 +212,71 @@ class BusLink:
                 self._carried_a_frame()
         return msg
 
+    def drain(self, sink, budget: float) -> bool:
+        """Feed the frames queued now to ``sink`` without waiting; True if some may be left.
+
+        Reads until nothing is queued or ``budget`` s (on :attr:`clock`) have passed, whichever
+        comes first: ``sink.feed(msg)`` gets each python-can message, except on SocketCAN,
+        where the raw reader gives ``sink.feed_raw(can_id, data, timestamp)`` and makes no
+        message object (:mod:`estimator.service.socketcan`).  While down it only tries the
+        reopen that is due.  A receive error takes the bus down as in :meth:`recv`; nothing
+        raises.
+        """
+        if self.bus is None and (self._next_attempt > self.clock() or not self.open()):
+            return False
+        received, raw, error = self.received, self._raw, None
+        try:
+            if raw is not None:
+                more = raw.drain(sink.feed_raw, self.clock, self.clock() + budget)
+            else:
+                more = self._drain_messages(sink.feed, self.clock() + budget)
+        except (can.CanError, OSError) as exc:
+            error, more = exc, False
+        if raw is not None:
+            self.received += raw.take_count()
+        if self.received != received and not self._proven:
+            self._carried_a_frame()
+        if error is not None:
+            self.recv_errors += 1
+            self._down_for(f"receive failed: {error}")
+        return more
+
+    def _drain_messages(self, feed, until: float) -> bool:
+        """python-can's own receive path, without waiting.  ``recv(0)`` cannot tell "nothing
+        queued" from "a frame the software filter dropped" (both return None), so this calls
+        what ``recv`` calls: the interface's ``_recv_internal(0)`` and the bus's filter."""
+        bus, clock = self.bus, self.clock
+        if type(bus)._recv_internal is can.BusABC._recv_internal:    # an interface that
+            while (msg := bus.recv(0.0)) is not None:                 # overrides recv only
+                self.received += 1
+                feed(msg)
+                if clock() >= until:
+                    return True
+            return False
+        recv, matches = bus._recv_internal, bus._matches_filters
+        while True:
+            msg, filtered = recv(0.0)
+            if msg is None:
+                return False
+            if filtered or matches(msg):
+                self.received += 1
+                feed(msg)
+            if clock() >= until:
+                return True
+
     def send(self, msg: can.Message) -> bool:
         """Send ``msg``; False (and counted) when it could not be sent."""
         if self.bus is None:
             self.send_errors += 1
             return False
         pause = self.send_pause
+        raw = self._raw
         for attempt in range(self.send_retries + 1):
             try:
-                self.bus.send(msg, timeout=0)
+                if raw is not None:
+                    raw.send(msg)
+                else:
+                    self.bus.send(msg, timeout=0)
                 if not self._proven:
                     self._carried_a_frame()
                 return True

@@ -4,10 +4,13 @@ One :class:`Service` owns one estimator (facade), its input decoder and output e
 :class:`~estimator.service.bus.BusLink`.  Timing is all it adds:
 
 * **live** (:meth:`Service.run`): deadlines ``t0 + k / rate_hz`` on ``time.monotonic``
-  (:class:`~estimator.service.ratekeeper.RateKeeper`, no drift).  Between deadlines the loop
-  drains the bus (``recv`` with a timeout up to the deadline) into the decoder; at each deadline
-  it runs :meth:`Service.cycle` with ``now = time.time()`` (the clock python-can stamps received
-  frames with, so that input ages are frame-time differences);
+  (:class:`~estimator.service.ratekeeper.RateKeeper`, no drift).  The loop sleeps to each
+  deadline while the frames queue in the socket, then reads every frame queued by then without
+  waiting (:meth:`~estimator.service.bus.BusLink.drain`; on SocketCAN straight from the raw
+  socket, :mod:`estimator.service.socketcan`) into the decoder, and runs :meth:`Service.cycle`
+  with ``now = time.time()`` (the clock python-can and the kernel stamp received frames with,
+  so that input ages are frame-time differences).  It wakes once per period, not once per
+  frame;
 * **frame time** (:meth:`Service.play`, :meth:`Service.run_frame_time`, and replay): the
   frames' own timestamps are the clock.  Deadlines are ``t_first + k / rate_hz`` (k >= 1, with
   ``t_first`` the first frame's timestamp); a frame stamped ``t`` is fed after every cycle whose
@@ -317,33 +320,38 @@ class Service:
         clock = keeper.clock
         drain_budget = DRAIN_SHARE * self.period
         wall = time.time
-        dec_feed = self.dec.feed
-        recv = link.recv
+        sleep = time.sleep
+        dec = self.dec
+        drain = link.drain
         ping_every = notifier.watchdog_interval
         next_ping = clock() if ping_every is not None else float("inf")
         next_status = clock() + STATUS_EVERY
         gc_every = max(1, int(round(self.config.rate_hz)))
         last_gc = 0
+        backlog = False
         try:
             while not stop.is_set():
                 remaining = keeper.remaining()
-                if remaining <= 0:
-                    # Late (the last cycle overran): no time before the deadline, yet frames
-                    # wait in the socket.  Take what is already there, without waiting and for
-                    # at most DRAIN_SHARE of a period, so that a backlog cannot starve the
-                    # cycles; without this a step longer than the period would never read the
-                    # bus and every input would go stale.
-                    drain_end = clock() + drain_budget
-                    while clock() < drain_end:
-                        msg = recv(0.0)
-                        if msg is None:
-                            break
-                        dec_feed(msg)
-                while remaining > 0:
-                    msg = recv(remaining)
-                    if msg is not None:
-                        dec_feed(msg)
+                if remaining > 0 and backlog:
+                    # The last read stopped on its budget with frames still queued (a
+                    # backlog after a stall): read on in the slack before the deadline.
+                    dec.reading(wall())
+                    backlog = drain(dec, remaining)
                     remaining = keeper.remaining()
+                if remaining > 0:
+                    # Sleep to the deadline: the frames queue in the socket meanwhile and are
+                    # read in one go below, instead of waking once per frame.
+                    sleep(remaining)
+                # Every frame queued by now, without waiting, for at most DRAIN_SHARE of a
+                # period, so that a backlog cannot starve the cycles (the rest is read in the
+                # slack above or at the next deadline).  A late loop (a cycle that overran)
+                # comes straight here and still reads the bus: without this a step longer
+                # than the period would never read it and every input would go stale.  The
+                # lateness counts this read (the cycle starts when its inputs are in).  Frames
+                # already older than their timeout are counted late and skipped, not decoded
+                # (InputDecoder.reading): a backlog costs the receive alone.
+                dec.reading(wall())
+                backlog = drain(dec, drain_budget)
                 keeper.start_cycle()
                 self.cycle(wall())
                 keeper.end_cycle()
@@ -370,6 +378,10 @@ class Service:
                 gc.enable()
             log.info("stopped after %d cycles (%d missed deadlines, %d late, %d overruns)",
                      keeper.cycles, keeper.missed, keeper.late, keeper.overruns)
+            st = self.dec.stats
+            log.info("frames: %d read, %d accepted, %d rejected, %d unmapped, %d late (read "
+                     "after their timeout, not decoded)", st.frames, st.accepted, st.rejected,
+                     st.unmapped, st.late)
 
     # -- health, status and logging -------------------------------------------------------
 

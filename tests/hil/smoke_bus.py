@@ -3,7 +3,9 @@
 One interpreter for every check (``import can`` costs ~5 s in the VM).  The peers are can-utils
 and the kernel: kernel receive filters (proved in /proc/net/can/rcvlist_fil, not by python-can's
 software fallback), error frames, ENETDOWN on ``ip link set down`` and recovery after ``up``,
-ENOBUFS from a one-frame transmit queue under a ``cangen`` flood, and CAN FD at mtu 72.
+ENOBUFS from a one-frame transmit queue under a ``cangen`` flood, and CAN FD at mtu 72.  One
+check imports the service's raw receive path (estimator/service/socketcan.py, the standard
+library only) to compare it with python-can's on the same kernel traffic.
 
     python3 tests/hil/smoke_bus.py CHANNEL OUTDIR      exit 0 when every check passed
 """
@@ -117,6 +119,52 @@ def link_down_up(bus: can.BusABC) -> None:
           [bytes(m.data) for m in got] == [b"\x55"], f"got {[str(m) for m in got]}")
 
 
+def raw_reader_matches_python_can(bus: can.BusABC, raw_bus: can.BusABC) -> None:
+    """The service's raw receive path (estimator/service/socketcan.py, stdlib only) on a second
+    socket with the same kernel filter: the same frames, payloads, flags and kernel timestamps
+    as python-can's recv; ENETDOWN raised when the interface goes down; reading again after up.
+    """
+    from estimator.service.socketcan import CAN_EFF_FLAG, CAN_ERR_FLAG, raw_reader
+
+    reader = raw_reader(raw_bus)
+    check("raw reader for python-can's SocketcanBus", reader is not None)
+    if reader is None:
+        return
+    for frame in ("123#01", "1ABCDE23#02", "20000004#0004000000000000", "123#0102030405060708",
+                  "124#03"):
+        sh("cansend", CHANNEL, frame)
+    time.sleep(0.2)
+    theirs = [(m.arbitration_id, m.is_extended_id, m.is_error_frame, bytes(m.data),
+               m.timestamp) for m in drain(bus, 0.5)]
+    got: list[tuple] = []
+    more = reader.drain(lambda i, d, t: got.append((i, d, t)), time.monotonic, time.monotonic()
+                        + 1.0)
+    mine = [(i & 0x1FFFFFFF if i & CAN_EFF_FLAG else i & 0x7FF, bool(i & CAN_EFF_FLAG),
+             bool(i & CAN_ERR_FLAG), d, t) for i, d, t in got]
+    check("raw reader == python-can recv on the same filtered socket traffic (ids, flags, data, "
+          "kernel timestamps)", not more and mine == theirs and len(mine) == 3,
+          f"raw {mine} python-can {theirs}")
+    sh("ip", "link", "set", CHANNEL, "down")
+    code = None
+    try:
+        reader.drain(lambda *_: None, time.monotonic, time.monotonic() + 1.0)
+    except OSError as exc:
+        code = exc.errno
+    check("raw reader raises ENETDOWN on a down interface", code == errno.ENETDOWN,
+          f"errno {code}")
+    try:
+        bus.recv(0.2)                     # python-can's socket has its own ENETDOWN pending
+    except can.CanOperationError:
+        pass
+    sh("ip", "link", "set", CHANNEL, "up")
+    sh("cansend", CHANNEL, "123#66")
+    time.sleep(0.2)
+    got.clear()
+    reader.drain(lambda i, d, t: got.append((i, d)), time.monotonic, time.monotonic() + 1.0)
+    check("raw reader reads again after up", got == [(0x123, b"\x66")], f"got {got}")
+    drain(bus, 0.1)                       # the same frame on python-can's socket
+
+
 def txqueue(mode: str) -> str:
     """tests/hil/txqueue.sh CHANNEL full|normal; returns its `tc -s qdisc` line."""
     r = sh(str(Path(__file__).with_name("txqueue.sh")), CHANNEL, mode)
@@ -188,6 +236,9 @@ def main() -> int:
         error_frames(bus)
         send_seen_by_candump(bus)
         link_down_up(bus)
+        with can.Bus(interface="socketcan", channel=CHANNEL, can_filters=[
+                {"can_id": 0x123, "can_mask": 0x7FF, "extended": False}]) as raw_bus:
+            raw_reader_matches_python_can(bus, raw_bus)
         enobufs(bus)
     can_fd()
     failed = [n for n, ok, _ in results if not ok]
