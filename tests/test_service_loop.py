@@ -8,6 +8,7 @@ stale inputs flag and recover; a bus failing on send and receive does not stop t
 import dataclasses
 import errno
 import math
+import sys
 import threading
 import time
 from functools import lru_cache
@@ -27,6 +28,9 @@ from estimator.service.replay import replay
 from sim.maneuver import Sine, load_maneuver
 from sim.run import simulate
 
+sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
+import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)
+
 SECONDS = 6.0
 VEHICLE_DBC = str(Path(__file__).resolve().parents[1] / "dbc" / "vehicle.dbc")
 
@@ -37,7 +41,7 @@ def weave():
     man = dataclasses.replace(load_maneuver("coast_down"), name="weave", duration=SECONDS,
                               initial_speed=20.0,
                               steering_wheel=Sine(math.radians(40.0), 1.0, 1.0, 5.0))
-    return simulate(man, seed=3)
+    return simulate(man, seed=bounds.SEED)
 
 
 @lru_cache(maxsize=1)
@@ -47,7 +51,7 @@ def config():
 
 def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
     sim = weave()
-    demo = run_demo(config(), sim.frames, sim.truth, skip=1.0)
+    demo = run_demo(config(), sim.frames, sim.truth, skip=bounds.SETTLE_S)
     svc = demo.service
     # every input frame reached the decoder and was accepted; one output set per cycle
     assert svc.dec.stats.frames == len(sim.frames)
@@ -59,18 +63,13 @@ def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
     out = demo.outputs
     assert np.all(np.diff(out["t"]) > 0)
     # after the first second every estimate is flagged valid (no input was stale)
-    late = out["t"] > 1.0
-    for flag in ("vx", "vy", "yaw_rate", "roll", "fx", "fy"):
+    late = out["t"] > bounds.SETTLE_S
+    for flag in bounds.VALID_AFTER_SETTLE:
         assert out[f"valid_{flag}"][late].all(), flag
     errors = {name: (rms, mx) for name, _, rms, mx, _ in demo.errors}
-    # Bounds: about three times the RMS errors measured with the shipped config (paper mode,
-    # 2026-12-14) on this deterministic weave: yaw rate 0.0050 rad/s, roll 0.00065 rad, v_y
-    # 0.10 m/s, v_x 0.31 m/s.  They catch a broken chain (units, signs, wheel order, time base,
-    # a lost step) and gross regressions, not the observers' tuning (docs/estimator.md).
-    assert errors["yaw_rate"][0] < 0.02
-    assert errors["roll"][0] < 0.002
-    assert errors["vy"][0] < 0.35
-    assert errors["vx"][0] < 1.0
+    # the bounds the HIL lane judges the same weave by (why these values: tests/hil/bounds.py)
+    for name, bound in bounds.RMS_BOUNDS.items():
+        assert errors[name][0] < bound, (name, errors[name][0], bound)
 
 
 def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution():

@@ -1,9 +1,11 @@
-"""Error bounds and thresholds of the HIL scenario (tests/hil/verify.py), in one place.
+"""Error bounds of the service end to end, and thresholds of the HIL scenario, in one place.
 
-The error bounds are those of the service's virtual-bus end-to-end test,
-``tests/test_service_loop.py::test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator``
-(RMS after the first second, on the same weave: tests/hil/weave.yaml, seed 3).  That test keeps
-them as literals; if they change there, change them here (or move both to one module).
+The RMS bounds are those of the service's virtual-bus end-to-end test,
+``tests/test_service_loop.py::test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator``,
+which reads them from here, and of the HIL lane's judge (tests/hil/verify.py): RMS after the
+first second (SETTLE_S) on the same weave (tests/hil/weave.yaml, seed 3).  Both use this module,
+so they cannot drift apart (they had: the loop test's bounds were tightened in 550ef31 and this
+copy kept the older ones).
 
 Units SI (m/s, rad, rad/s).
 """
@@ -11,12 +13,17 @@ Units SI (m/s, rad, rad/s).
 from __future__ import annotations
 
 RMS_BOUNDS: dict[str, float] = {
-    "yaw_rate": 0.06,     # rad/s
-    "roll": 0.0015,       # rad
+    "yaw_rate": 0.02,     # rad/s
+    "roll": 0.002,        # rad
     "vy": 0.35,           # m/s
-    "vx": 4.0,            # m/s
+    "vx": 1.0,            # m/s
 }
-"""RMS error bound of each judged estimate against the truth (as the virtual-bus test)."""
+"""RMS error bound of each judged estimate against the truth, after SETTLE_S.
+
+About three times the RMS errors measured with the shipped config (paper mode, 2026-12-14) on
+the deterministic weave: yaw rate 0.0050 rad/s, roll 0.00065 rad, v_y 0.10 m/s, v_x 0.31 m/s.
+They catch a broken chain (units, signs, wheel order, time base, a lost step) and gross
+regressions, not the observers' tuning (docs/estimator.md)."""
 
 REPORTED = ("beta", "fx", "fy", "grade", "bank")
 """Estimates whose errors are printed but not judged (the virtual-bus test bounds none)."""
