@@ -32,6 +32,10 @@ cornering_stiffness:         # N/rad, C_alpha of eq. (4), per tire (the source's
   rear: 80000.0              # for an understeer gradient of about 1.2 deg/g.
 drag_coefficient: 0.39       # N s^2/m^2, C_x = rho c_d A / 2 = 1.2 * 0.28 * 2.3 / 2.
 steering_ratio: 15.0         # steering-wheel angle / road-wheel angle, rack ratio at centre.
+pitch_gradient: 0.00322      # rad of quasi-static body pitch (nose up) per m/s^2 of longitudinal
+                             # specific force (1.81 deg/g): m_s h_p / K_pitch with the pitch arm
+                             # h_p = 0.40 m and K_pitch = 200 kN m/rad; the accelerometer, pitched
+                             # with the body, reads g sin(pitch) more (fused mode compensates it).
 brake_gain:                  # N m/Pa, friction-brake torque per unit caliper pressure, per wheel
   front: 2.5e-4              # (25 N m/bar front, 14 N m/bar rear).
   rear: 1.4e-4

@@ -43,6 +43,7 @@ class VehicleParams:
     drag_coefficient: float    # C_x, N s^2/m^2
     steering_ratio: float      # -
     brake_gain: np.ndarray     # N m/Pa per wheel, shape (4,)
+    pitch_gradient: float = 0.0  # rad of body pitch (nose up) per m/s^2 of specific force a_x
     source: str = ""           # file it was read from
 
     @property
@@ -101,6 +102,7 @@ def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         drag_coefficient=sec.number("drag_coefficient", lo=0.0, hi=5.0, unit="N s^2/m^2"),
         steering_ratio=sec.number("steering_ratio", lo=1.0, hi=50.0),
         brake_gain=_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa"),
+        pitch_gradient=sec.number("pitch_gradient", 0.0, lo=0.0, hi=0.02, unit="rad/(m/s^2)"),
         source=str(path),
     )
     sec.done()

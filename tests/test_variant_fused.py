@@ -59,8 +59,31 @@ def test_grade_is_reconstructed_from_the_wheel_speed_loop():
     est.inputs.wheel_speed[:] = speed / (1 - force / VEHICLE.long_stiffness) / (
         VEHICLE.effective_radius)
     est.inputs.motor_torque[:] = force * VEHICLE.effective_radius
-    est.inputs.ax[:] = G * np.sin(grade)
+    # the body-fixed accelerometer also reads the body's pitch under g sin(grade) (addition 8)
+    est.inputs.ax[:] = G * np.sin(grade + VEHICLE.pitch_gradient * G * np.sin(grade))
     for _ in range(1000):
         est.step()
     assert np.degrees(est.outputs.grade[0]) == pytest.approx(np.degrees(grade), abs=0.1)
     assert est.outputs.vx[0] == pytest.approx(speed, abs=0.05)
+
+
+def test_pitch_gradient_of_the_vehicle_file_is_the_plants():
+    """Addition 8 takes k_p from config/vehicle.yaml; the plant pitches by m_s h_p / K_pitch."""
+    from sim.plant_params import load_plant
+
+    plant = load_plant()
+    assert VEHICLE.pitch_gradient == pytest.approx(
+        VEHICLE.sprung_mass * plant.pitch_arm / plant.pitch_stiffness, rel=0.01)
+
+
+def test_pitch_compensation_recovers_the_road_frame_specific_force():
+    """a_x = f_x + g sin(k_p f_x) (sim/sensors.py, quasi-static pitch) -> f_x within 1e-3."""
+    from estimator.variants.fused import _pitch_compensated
+
+    f_x = np.linspace(-12.0, 12.0, 49)
+    a_x = f_x + G * np.sin(VEHICLE.pitch_gradient * f_x)
+    out = np.zeros_like(a_x)
+    _pitch_compensated(a_x, VEHICLE.pitch_gradient, out)
+    np.testing.assert_allclose(out, f_x, atol=1e-3)
+    _pitch_compensated(a_x, 0.0, out)                     # no pitch gradient: a_x unchanged
+    np.testing.assert_array_equal(out, a_x)

@@ -47,6 +47,16 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
 7. Kinematic anchor of v_y: with |a_y - g sin(phi_hat)| < KIN_ALAT the rear slip angle is ~0,
    so v_y relaxes to l_R r over KIN_TIME (spinning or locked wheels leave eq. (12) without slip
    sensitivity, and v_y would integrate the gyro bias times v_x).
+8. Pitch compensation of a_x (before everything above): the accelerometer is fixed to the body,
+   which pitches (nose up) by theta_p = k_p f_x under the longitudinal specific force f_x
+   (quasi-static suspension, ``pitch_gradient`` k_p of the vehicle file), so it reads
+   a_x = f_x + g sin(theta_p) (sim/sensors.py).  The paper takes a_x as the body-frame
+   acceleration; uncompensated, the extra g sin(theta_p) (0.28 m/s^2 at 0.9 g braking, 1.8 deg/g)
+   is integrated into v_x wherever the wheels cannot be used and pulls the grade estimate.
+   Every use of a_x in this mode (eq. (6) loads, eq. (16), the additions) takes f_x instead.
+   Measured (docs/accuracy.md): braking_downhill v_x RMS 0.62 -> 0.26 m/s, ice_acceleration
+   0.125 -> 0.052 m/s, split_mu_braking grade 0.35 -> 0.05 deg, standstill_banked grade
+   0.25 -> 0.09 deg; no run worse by more than 0.01 m/s or 0.08 deg.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -84,11 +94,13 @@ T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
 ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""
-BOOST, BOOST_TIME = 3.0, 0.6
+BOOST, BOOST_TIME = 5.0, 1.0
 """For BOOST_TIME s after a start or reset the grade loop's poles are BOOST times faster (as a
 Kalman filter's gain is large while its initial covariance is): the grade starts at 0 and must be
-found before the first manoeuvre (measured: braking_downhill, which brakes at 1 s, v_x RMS
-0.95 -> 0.64 m/s, grade 1.98 -> 1.53 deg; no other run changes by more than 0.01 m/s)."""
+found before the first manoeuvre.  Measured on braking_downhill, which brakes at 1 s on a 6 %
+slope (with addition 8): v_x RMS 0.26 m/s (3x for 0.6 s) -> 0.092 m/s, grade 0.67 -> 0.40 deg;
+the price is ice_acceleration, whose spin-up pulls a faster loop harder: v_x 0.052 -> 0.073 m/s
+(docs/accuracy.md)."""
 KIN_ALAT, KIN_TIME = 0.3, 2.0
 """m/s^2, s: addition 7 (v_y -> l_R r at small lateral specific force, over KIN_TIME)."""
 RR_TIME = 5.0
@@ -135,9 +147,10 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     rest_time = road.number("rest_time", lo=dt, hi=100.0, unit="s")
     road.done()
     section.done()
-    for p in (p1, p2):                           # Euler: |1 + p dt| < 1
-        if abs(1.0 + p * dt) >= 1.0:
-            raise ws.error("grade_poles", f"pole {p:g} 1/s is unstable under Euler at dt={dt:g}")
+    for p in (p1, p2):                           # Euler: |1 + p dt| < 1, also while boosted
+        if abs(1.0 + BOOST * p * dt) >= 1.0:
+            raise ws.error("grade_poles", f"pole {p:g} 1/s (x{BOOST:g} for {BOOST_TIME:g} s after "
+                           f"a start) is unstable under Euler at dt={dt:g}")
     # bank loop: with the lateral gain k_y = l_y + rho_y/eta_y near e = 0 the integral adds the
     # pole -k_bank*k_y...; bounded by the same Euler condition on k_bank*k_y.
     k_y = base.velocity.l_y + base.velocity.rho_y / base.velocity.eta_y
@@ -147,6 +160,17 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
                  mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time, gate_speed=gate_speed,
                  gate_ratio=gate_ratio, gate_accel=gate_accel)
+
+
+@kernel
+def _pitch_compensated(ax, pitch_gradient, out):
+    """Addition 8: longitudinal specific force in the road frame, m/s^2, from the body-fixed
+    accelerometer's a_x, which the quasi-static pitch theta_p = k_p f_x tilts by g sin(theta_p)
+    (sim/sensors.py): f_x = a_x - g sin(k_p f_x), solved by two fixed-point steps; the error left
+    is (k_p g)^2 ~ 1e-3 of the correction (4e-4 m/s^2 at 12 m/s^2)."""
+    for k in range(ax.shape[0]):
+        f = ax[k] - G * math.sin(pitch_gradient * ax[k])
+        out[k] = ax[k] - G * math.sin(pitch_gradient * f)
 
 
 @kernel
@@ -306,6 +330,8 @@ class Variant:
         self._vwx, self._vwy = z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._vxi, self._fz = z4(), z4()
+        self._ax = np.zeros(n)
+        """Addition 8: a_x compensated for the body pitch, m/s^2."""
         self._omega_prev, self._domega = z4(), z4()
         self._body = np.zeros((8, n))
         self._accel3 = np.zeros((3, n))
@@ -390,22 +416,24 @@ class Variant:
               self._sigma, self._tan_alpha, self._den)
         lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
         c0, c_ax, c_ay = self._loads
-        _friction_bound(self._fz, lat.force, wheel.force, i.ax, i.ay, c0, c_ax, c_ay, g.mu_max)
+        ax = self._ax
+        _pitch_compensated(i.ax, p.pitch_gradient, ax)
+        _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max)
         body_forces(wheel.force, lat.force, self._c, self._s, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
-        v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
+        v.step(ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         # additions 1-4, 6, 7 (module doc)
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
                         self._domega, wheel.force, lat.force, self._omega, v.vx, v.vy,
-                        i.yaw_rate, i.ax, self._c, self._s, self._xw, self._yw,
+                        i.yaw_rate, ax, self._c, self._s, self._xw, self._yw,
                         self._inv_cs, p.effective_radius, dt, g.util_max * g.mu_ref,
                         g.gate_ratio, g.gate_speed, g.gate_accel, GATE_GROWTH)
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
         _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
                      self._stand, self._allstop, self.rr_offset, self.eps, v.sliding_rows[1],
-                     self._omega, self.roll.phi, i.ax, i.ay, i.yaw_rate, wheel.force,
+                     self._omega, self.roll.phi, ax, i.ay, i.yaw_rate, wheel.force,
                      fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_bank / G, p.l_rear,
                      dt / g.rest_time, p.drag_coefficient, p.mass)
@@ -414,7 +442,7 @@ class Variant:
         np.copyto(o.yaw_rate, v.r_hat)
         np.copyto(o.roll, self.roll.phi)
         _outputs(self._out_fx, self._out_fy, wheel.force, lat.force, self.rr_offset, self._fz,
-                 self._allstop, self.roll.phi, i.ax, i.ay)
+                 self._allstop, self.roll.phi, ax, i.ay)
         sideslip(v.vx, v.vy, g.base.v_min, o.beta)
         np.arcsin(self.sin_grade, out=o.grade)
         np.arcsin(self.sin_bank, out=o.bank)
