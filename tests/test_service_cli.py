@@ -136,6 +136,7 @@ def test_bench_loop_writes_the_figures_keyed_by_rate(tmp_path, capsys):
         for key in ("cpu_share", "lateness_p99_ms", "lateness_max_ms", "missed_fraction"):
             assert isinstance(r[key], float) and r[key] >= 0.0, (rate, key)
         assert 0.0 <= r["cpu_share"] <= 1.5 and 0.0 <= r["missed_fraction"] <= 1.0
+        assert 0.0 <= r["cpu_share_running"] <= 1.5 and r["late_frames"] >= 0
         assert r["cycles"] > 0 and r["frames_in"] > 0
     assert data["100"]["replay_speed"] > 1.0
     assert "replay of a 100 Hz log" in capsys.readouterr().out

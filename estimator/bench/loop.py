@@ -6,13 +6,16 @@ simulator's frames of one manoeuvre (every ``dbc/vehicle.dbc`` message each 10 m
 frames/s), sent on the wall clock and looped.  The feeder also drains the service's outputs,
 as a consumer would.  Figures:
 
-``cpu_share``        CPU time of the service thread / wall time (1.0 = one core);
+``cpu_share``        CPU time of the service thread / wall time (1.0 = one core), start-up
+                     included (opening the bus, the full collection and gc.freeze());
+``cpu_share_running`` the same from the first cycle on: the running loop alone;
 ``lateness_*_ms``    cycle start minus its deadline (p50, p99, max), ms;
 ``missed_fraction``  deadlines skipped because the loop was a period or more behind / due;
 ``late_cycles``, ``overruns``, ``cycles``, ``rejected_frames`` (counter resyncs at each loop of
 the manoeuvre), ``send_errors``.
 
 ``stale_events``: times inputs went stale (the feeder was held up: a loaded machine);
+``late_frames``: frames read after their timeout (the loop fell behind), not decoded;
 ``load_average_1min``: the machine's load when the run ended (others' work skews every figure).
 ``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget).
 
@@ -82,6 +85,12 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     span = frames[-1].timestamp - frames[0].timestamp + 0.01
     cpu = {}
 
+    def first_cycle(_now: float) -> None:       # in the service thread: its CPU clock
+        if "first" not in cpu:
+            cpu["first"] = (time.thread_time(), time.monotonic())
+
+    service.on_cycle.append(first_cycle)
+
     def feed() -> None:
         if fifo:
             _set_fifo(fifo)
@@ -104,7 +113,8 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
             cpu["fifo"] = fifo
         t = time.thread_time()
         service.run()
-        cpu["service"] = time.thread_time() - t
+        cpu["end"] = (time.thread_time(), time.monotonic())
+        cpu["service"] = cpu["end"][0] - t
 
     feeder = threading.Thread(target=feed, name="bench-feeder", daemon=True)
     server = threading.Thread(target=serve, name="bench-service", daemon=True)
@@ -118,10 +128,14 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     feeder.join(5.0)
     feeder_bus.shutdown()
     k = service.keeper
+    running = float("nan")
+    if "first" in cpu and "end" in cpu and cpu["end"][1] > cpu["first"][1]:
+        running = (cpu["end"][0] - cpu["first"][0]) / (cpu["end"][1] - cpu["first"][1])
     return {
         "rate_hz": config.rate_hz,
         "seconds": round(wall, 3),
         "cpu_share": cpu.get("service", float("nan")) / wall,
+        "cpu_share_running": running,
         "lateness_p50_ms": k.percentile(50) * 1e3,
         "lateness_p99_ms": k.percentile(99) * 1e3,
         "lateness_max_ms": k.max_lateness * 1e3,
@@ -133,6 +147,7 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
         "lateness_samples": k.samples,
         "frames_in": service.dec.stats.frames,
         "rejected_frames": service.dec.stats.rejected,
+        "late_frames": service.dec.stats.late,
         "send_errors": service.link.send_errors,
         "sched_fifo_priority": cpu.get("fifo", 0),
         "stale_events": service.stale_events,
@@ -225,15 +240,17 @@ def run(args) -> int:
         if rate == 100:
             r.update(measure_replay(config, frames))
         results[str(rate)] = r
-    print(f"{'rate':>6} {'cpu %':>7} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
+    print(f"{'rate':>6} {'cpu %':>7} {'run %':>7} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
           f"{'missed %':>9} {'late':>6} {'cycles':>8} {'stale':>6} {'load':>5}")
     for key, r in results.items():
-        print(f"{key:>6} {r['cpu_share'] * 100:7.2f} {r['lateness_p50_ms']:8.3f} "
+        print(f"{key:>6} {r['cpu_share'] * 100:7.2f} {r['cpu_share_running'] * 100:7.2f} "
+              f"{r['lateness_p50_ms']:8.3f} "
               f"{r['lateness_p99_ms']:8.3f} {r['lateness_max_ms']:8.3f} "
               f"{r['missed_fraction'] * 100:9.4f} {r['late_cycles']:6d} {r['cycles']:8d} "
               f"{r['stale_events']:6d} {r['load_average_1min']:5.2f}")
-    print("(stale: times inputs went stale, a sign the feeder itself was held up; load: the "
-          "machine's 1-minute load average at the end of the run, on "
+    print("(cpu: the service thread's share of one core, start-up included; run: from its first "
+          "cycle on; stale: times inputs went stale, a sign the feeder itself was held up; load: "
+          "the machine's 1-minute load average at the end of the run, on "
           f"{os.cpu_count()} cores)")
     print("cost per stage, us (single thread): decode and send/recv per frame, the rest per "
           "cycle")
