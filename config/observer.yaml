@@ -99,7 +99,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
       filter_time: 2.0
   wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
-    grade_poles: [-1.5, -2.0]   # 1/s: k_v = 3.5 1/s, k_grade = 3 1/s^2
+    grade_poles: [-1.5, -2.0, -0.5]   # 1/s: k_v = 4 1/s, k_grade = 4.75 1/s^2, k_rate = 1.5 1/s^3
     util_max: 0.6    # -, wheel used while |F|/(mu_ref F_z) < util_max
     mu_ref: 1.0      # -
     gate_speed: 0.5  # m/s, residual gate

@@ -19,9 +19,12 @@ VEHICLE = load_vehicle()
 
 
 @pytest.mark.parametrize(("old", "new", "key"), [
-    ("grade_poles: [-1.5, -2.0]", "grade_poles: [-1.5, 2.0]", "fused.wheel_speed.grade_poles"),
-    ("grade_poles: [-1.5, -2.0]", "grade_poles: [-1.5, -250.0]",
+    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, 2.0, -0.5]",
+     "fused.wheel_speed.grade_poles"),
+    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -250.0]",
      "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
+    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -2.0, -0.5, -1.0]",
+     "fused.wheel_speed.grade_poles"),                                  # four poles
     ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
@@ -32,6 +35,13 @@ def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     with pytest.raises(ConfigError) as err:
         load_observer_config(path, VEHICLE)
     assert err.value.key == key
+
+
+def test_grade_poles_give_the_loop_polynomial():
+    """Three poles p: s^3 + k_v s^2 + k_grade s + k_rate = prod (s - p); two: k_rate = 0."""
+    gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
+    poles = np.roots([1.0, gains.k_v, gains.k_grade, gains.k_rate])
+    np.testing.assert_allclose(np.sort(poles.real), [-2.0, -1.5, -0.5], atol=1e-9)
 
 
 def test_lateral_forces_stay_inside_the_friction_circle_under_full_braking():
@@ -87,3 +97,18 @@ def test_pitch_compensation_recovers_the_road_frame_specific_force():
     np.testing.assert_allclose(out, f_x, atol=1e-3)
     _pitch_compensated(a_x, 0.0, out)                     # no pitch gradient: a_x unchanged
     np.testing.assert_array_equal(out, a_x)
+
+
+def test_grade_found_before_a_lock_survives_it():
+    """braking_downhill brakes at 1 s on a 6 % slope and locks the wheels: from then on v_x is
+    a_x integrated with the grade found in the first second.  The boost (5x for 1 s) finds it,
+    the rollback (addition 10) undoes the pull of the slip onset: while the wheels are locked
+    the grade is within 0.1 deg and v_x within 0.05 m/s (without the rollback: 0.24 deg)."""
+    from estimator.bench.accuracy import evaluate
+    from estimator.config import load_service_config
+
+    _, t, truth, est = evaluate("braking_downhill", ("fused",), load_service_config(), 0, 3.0)
+    locked = (t > 1.5) & (t < 3.0)
+    grade_err = np.degrees(est["fused"]["grade"][locked] - truth["grade"][locked])
+    assert np.max(np.abs(grade_err)) < 0.1
+    assert np.max(np.abs(est["fused"]["vx"][locked] - truth["vx"][locked])) < 0.05

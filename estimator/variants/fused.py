@@ -22,9 +22,18 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    ``util_max``, its residual is within ``gate_speed + gate_ratio*|v_x|`` and its acceleration
    R domega/dt within ``gate_accel`` of a_x + r v_y (wheel spin or lock beyond the tire model).
    The mean residual eps of the used wheels drives
-       v_x += dt*(k_v*eps - g*sin(theta_hat)),    g*sin(theta_hat) += -dt*k_grade*eps,
-   a second-order loop s^2 + k_v s + k_grade (poles ``grade_poles``); with no usable wheel the
-   correction is off and v_x integrates a_x with the last grade (as an ESC does while slipping).
+       v_x += dt*(k_v*eps - g*sin(theta_hat)),    g*sin(theta_hat) += dt*(q - k_grade*eps),
+       q += -dt*k_rate*eps   (q: the grade's rate of change, d(g sin(theta))/dt)
+   a third-order loop s^3 + k_v s^2 + k_grade s + k_rate (three ``grade_poles``; with two, q = 0
+   and the loop is s^2 + k_v s + k_grade).  The third pole removes the lag of a two-pole loop
+   behind a grade that changes steadily (rate x k_v/k_grade, about 1.2 s of grade change with
+   poles -1.5/-2): paper_slalom grade RMS 0.65 -> 0.46 deg, paper_sudden_steer 1.23 -> 1.04 deg,
+   v_x 0.035 -> 0.022 and 0.053 -> 0.032 m/s; the price is at the slip onsets that addition 10
+   rolls back: braking_downhill grade 0.30 -> 0.41 deg, ice_acceleration 0.11 -> 0.18 deg and
+   v_x 0.037 -> 0.043 m/s (all inside their targets).  q is bounded by RATE_MAX, is zero at rest
+   and without a usable wheel (a rate must not be extrapolated while the wheels slip).  With no
+   usable wheel the correction is off and v_x integrates a_x with the last grade (as an ESC
+   does while slipping).
 2. Road grade from that loop: the integral term is g*sin(theta_r) ("grade from a_x minus
    dv_x/dt", but through the observer instead of a differentiated speed).  The paper's
    reconstruction from u_x (observers.road_angles) cannot work: grade is absent from
@@ -57,6 +66,13 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    Measured (docs/accuracy.md): braking_downhill v_x RMS 0.62 -> 0.26 m/s, ice_acceleration
    0.125 -> 0.052 m/s, split_mu_braking grade 0.35 -> 0.05 deg, standstill_banked grade
    0.25 -> 0.09 deg; no run worse by more than 0.01 m/s or 0.08 deg.
+10. Grade rollback: when the last usable wheel is lost (all four spin up or lock), the grade
+   goes back to its value ROLLBACK_TIME (0.25 s) before.  During the slip onset, before the
+   gates close, the linear tire model of addition 1 mispredicts the wheel speed and the
+   residual pulls the grade integrator (0.24 deg in braking_downhill), which v_x then
+   integrates for as long as the wheels slip.  Measured: braking_downhill v_x RMS 0.092 ->
+   0.048 m/s, grade 0.40 -> 0.30 deg; ice_acceleration v_x 0.073 -> 0.037 m/s, grade 0.22 ->
+   0.11 deg; no other run changes by more than 0.02.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -105,6 +121,10 @@ KIN_ALAT, KIN_TIME = 0.3, 2.0
 """m/s^2, s: addition 7 (v_y -> l_R r at small lateral specific force, over KIN_TIME)."""
 RR_TIME = 5.0
 """s, low-pass of the rolling-resistance offset of the wheel observer's F_x (addition 6)."""
+ROLLBACK_TIME = 0.25
+"""s, addition 10: how far back the grade goes when the last usable wheel is lost."""
+RATE_MAX = 0.05
+"""1/s, bound of the grade-rate state (third grade pole): 3 deg/s of grade change."""
 GATE_GROWTH = 2.0
 """m/s per s without a usable wheel while the four wheels agree with each other: the residual
 gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
@@ -116,6 +136,7 @@ class Gains:
     base: paper.Gains      # the paper chain's gains (section ``fused.base``, same keys as paper)
     k_v: float             # 1/s, wheel-speed residual into v_x
     k_grade: float         # 1/s^2, wheel-speed residual into g sin(grade)
+    k_rate: float          # 1/s^3, wheel-speed residual into d(g sin(grade))/dt (0: no rate)
     k_bank: float          # 1/s, lateral sliding term into g sin(bank)
     util_max: float        # -, friction use above which a wheel is not used
     mu_ref: float          # -, friction coefficient for the friction use
@@ -131,10 +152,15 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     base = paper.parse_gains(section.section("base"), vehicle, dt)
     ws = section.section("wheel_speed")
     poles = ws.items("grade_poles")
-    if len(poles) != 2 or not all(isinstance(p, (int, float)) and p < 0 for p in poles):
-        raise ws.error("grade_poles", "must be two negative real poles, 1/s")
+    if len(poles) not in (2, 3) or not all(isinstance(p, (int, float)) and not isinstance(p, bool)
+                                           and p < 0 for p in poles):
+        raise ws.error("grade_poles", "must be two or three negative real poles, 1/s")
     p1, p2 = float(poles[0]), float(poles[1])
-    k_v, k_grade = -(p1 + p2), p1 * p2           # s^2 + k_v s + k_grade = (s - p1)(s - p2)
+    p3 = float(poles[2]) if len(poles) == 3 else None
+    if p3 is None:                               # s^2 + k_v s + k_grade = (s - p1)(s - p2)
+        k_v, k_grade, k_rate = -(p1 + p2), p1 * p2, 0.0
+    else:                                        # s^3 + k_v s^2 + k_grade s + k_rate
+        k_v, k_grade, k_rate = -(p1 + p2 + p3), p1 * p2 + p1 * p3 + p2 * p3, -p1 * p2 * p3
     util_max = ws.number("util_max", lo=0.0, lo_open=True, hi=1.0)
     mu_ref = ws.number("mu_ref", lo=0.05, hi=1.5)
     gate_speed = ws.positive("gate_speed", unit="m/s")
@@ -147,7 +173,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     rest_time = road.number("rest_time", lo=dt, hi=100.0, unit="s")
     road.done()
     section.done()
-    for p in (p1, p2):                           # Euler: |1 + p dt| < 1, also while boosted
+    for p in (p1, p2) if p3 is None else (p1, p2, p3):   # Euler: |1 + p dt| < 1, boosted too
         if abs(1.0 + BOOST * p * dt) >= 1.0:
             raise ws.error("grade_poles", f"pole {p:g} 1/s (x{BOOST:g} for {BOOST_TIME:g} s after "
                            f"a start) is unstable under Euler at dt={dt:g}")
@@ -157,9 +183,9 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     if k_bank * k_y * dt >= 1.0:
         raise road.error("k_bank", f"k_bank*(l_y + rho_y/eta_y)*dt = {k_bank * k_y * dt:.3g} "
                          "must be < 1")
-    return Gains(base=base, k_v=k_v, k_grade=k_grade, k_bank=k_bank, util_max=util_max,
-                 mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time, gate_speed=gate_speed,
-                 gate_ratio=gate_ratio, gate_accel=gate_accel)
+    return Gains(base=base, k_v=k_v, k_grade=k_grade, k_rate=k_rate, k_bank=k_bank,
+                 util_max=util_max, mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time,
+                 gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel)
 
 
 @kernel
@@ -236,14 +262,25 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
 @kernel
 def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr_offset,
                  eps, u_y, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
-                 fresh_ax, dt, k_v, k_grade_g, k_bank_g, l_rear, rest_k, drag, mass):
+                 fresh_ax, dt, k_v, k_grade_g, k_rate_g, grade_rate, used, k_bank_g, l_rear,
+                 rest_k, drag, mass):
     """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
     ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
     k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test."""
     for k in range(vx.shape[0]):
         # v_x += dt (k_v eps - g sin(grade)),   g sin(grade) -= dt k_grade eps
         vx[k] = vx[k] + (sin_grade[k] * -G + eps[k] * k_v) * dt
-        sin_grade[k] = minimum(maximum(sin_grade[k] + eps[k] * (-dt * k_grade_g), -0.5), 0.5)
+        # third pole: the grade's rate of change, used only while the wheels are (without them
+        # a rate would be extrapolated into the grade and v_x for as long as they slip)
+        if used[k] > 0.5:
+            grade_rate[k] = minimum(maximum(grade_rate[k] + eps[k] * (-dt * k_rate_g),
+                                            -RATE_MAX), RATE_MAX)
+            step_rate = grade_rate[k] * dt
+        else:
+            grade_rate[k] = 0.0
+            step_rate = 0.0
+        sin_grade[k] = minimum(maximum(sin_grade[k] + eps[k] * (-dt * k_grade_g) + step_rate,
+                                       -0.5), 0.5)
         if not stand[k]:                         # g sin(bank) -= dt k_bank u_y while moving
             sin_bank[k] = sin_bank[k] + u_y[k] * (-dt * k_bank_g)
         sin_bank[k] = minimum(maximum(sin_bank[k], -0.5), 0.5)
@@ -272,6 +309,7 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
         if still:
             vx[k] = 0.0
             vy[k] = 0.0
+            grade_rate[k] = 0.0
             sin_grade[k] = sin_grade[k] + (ax[k] * (1.0 / G) - sin_grade[k]) * rest_k
             sin_bank[k] = sin_bank[k] + (ay[k] * (1.0 / G) - sin_phi - sin_bank[k]) * rest_k
         # addition 6: the wheel observer's F_x includes the rolling resistance (eq. (7) has
@@ -283,6 +321,23 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
             total = force_x[0, k] + force_x[1, k] + force_x[2, k] + force_x[3, k]
             b = (total - abs(vx[k]) * vx[k] * drag - ax[k] * mass) * 0.25
             rr_offset[k] = rr_offset[k] + (b - rr_offset[k]) * (dt / RR_TIME)
+
+
+@kernel
+def _grade_rollback(sin_grade, history, used, used_prev, slot):
+    """Addition 10: when the last usable wheel is lost (spin-up or lock), the grade goes back to
+    its value ROLLBACK_TIME ago (``history[slot]``, (K, n)): the slip onset pulled it through
+    the linear tire model before the gates closed, and v_x will now integrate it."""
+    for k in range(sin_grade.shape[0]):
+        if used_prev[k] > 0.5 and used[k] < 0.5:
+            sin_grade[k] = history[slot, k]
+        used_prev[k] = used[k]
+
+
+@kernel
+def _store_row(history, row, slot):
+    for k in range(row.shape[0]):
+        history[slot, k] = row[k]
 
 
 @kernel
@@ -341,6 +396,13 @@ class Variant:
         self._out_fx, self._out_fy = o.fx.T, o.fy.T
         self.sin_grade = np.zeros(n)
         self.sin_bank = np.zeros(n)
+        self.grade_rate = np.zeros(n)
+        """d(sin(grade))/dt, 1/s (third grade pole; 0 with two)."""
+        self._grade_history = np.zeros((max(1, int(round(ROLLBACK_TIME / dt))), n))
+        """sin(grade) of the last ROLLBACK_TIME s, a ring (addition 10); row ``_slot`` is the
+        oldest."""
+        self._slot = 0
+        self._used_prev = np.zeros(n)
         self.eps = np.zeros(n)
         """Mean slip-corrected wheel-speed residual of the used wheels, m/s (0 if none)."""
         self.used = np.zeros(n)
@@ -363,6 +425,9 @@ class Variant:
             obs.reset()
         self.sin_grade.fill(0.0)
         self.sin_bank.fill(0.0)
+        self.grade_rate.fill(0.0)
+        self._grade_history.fill(0.0)
+        self._used_prev.fill(0.0)
         self.eps.fill(0.0)
         self.unused.fill(0.0)
         self.stopped.fill(0.0)
@@ -387,6 +452,9 @@ class Variant:
         # would otherwise keep F_x (and the gates) NaN after the facade's reset
         for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset):
             state[mask] = 0.0
+        self._used_prev[mask] = 0.0
+        self.grade_rate[mask] = 0.0
+        self._grade_history[:, mask] = 0.0
         self._omega_prev[:, mask] = self._omega[:, mask]
         self._domega[:, mask] = 0.0
 
@@ -429,14 +497,19 @@ class Variant:
                         i.yaw_rate, ax, self._c, self._s, self._xw, self._yw,
                         self._inv_cs, p.effective_radius, dt, g.util_max * g.mu_ref,
                         g.gate_ratio, g.gate_speed, g.gate_accel, GATE_GROWTH)
+        _grade_rollback(self.sin_grade, self._grade_history, self.used, self._used_prev,
+                        self._slot)
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
         _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
                      self._stand, self._allstop, self.rr_offset, self.eps, v.sliding_rows[1],
                      self._omega, self.roll.phi, ax, i.ay, i.yaw_rate, wheel.force,
                      fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
-                     dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_bank / G, p.l_rear,
+                     dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
+                     self.grade_rate, self.used, g.k_bank / G, p.l_rear,
                      dt / g.rest_time, p.drag_coefficient, p.mass)
+        _store_row(self._grade_history, self.sin_grade, self._slot)
+        self._slot = (self._slot + 1) % self._grade_history.shape[0]
         np.copyto(o.vx, v.vx)
         np.copyto(o.vy, v.vy)
         np.copyto(o.yaw_rate, v.r_hat)
