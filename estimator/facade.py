@@ -23,9 +23,12 @@ calls whatever the number of signals, and no call needs an iterator buffer:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from estimator.gains import ObserverConfig
+from estimator.jit import kernel
 from estimator.params import VehicleParams
 from estimator.variants import variant_module
 
@@ -57,6 +60,47 @@ DEPENDS: dict[str, tuple[str, ...]] = {
 """Which inputs each output depends on (the paper's chain, Figure 3): the roll observer reads
 only the roll rate and a_y, the wheel observer only wheel speeds and torques; F_y needs the
 slips (velocities, steering, yaw rate), and the velocity observer closes the loop over all."""
+
+
+@kernel
+def _take_inputs(raw, finite, clean, fresh) -> bool:
+    """The common path of :meth:`Estimator.step`: ``finite`` = isfinite(raw); if every input
+    is finite, clean = raw and every input fresh, and True; else False (clean untouched)."""
+    ok = True
+    for j in range(raw.shape[0]):
+        for k in range(raw.shape[1]):
+            f = math.isfinite(raw[j, k])
+            finite[j, k] = f
+            ok = ok and f
+    if ok:
+        for j in range(raw.shape[0]):
+            for k in range(raw.shape[1]):
+                clean[j, k] = raw[j, k]
+        for j in range(fresh.shape[0]):
+            for k in range(fresh.shape[1]):
+                fresh[j, k] = True
+    return ok
+
+
+@kernel
+def _age_and_check(age, warmup_steps, warm, out_rows, finite_out, valid, inputs_ok) -> bool:
+    """After the variant's step: age += 1, warm = age > warmup_steps, finite_out =
+    isfinite(outputs); if the inputs and every output were finite, valid = warm (every output
+    of a vehicle), and True."""
+    for k in range(age.shape[0]):
+        age[k] += 1
+        warm[k] = age[k] > warmup_steps
+    ok = True
+    for j in range(out_rows.shape[0]):
+        for k in range(out_rows.shape[1]):
+            f = math.isfinite(out_rows[j, k])
+            finite_out[j, k] = f
+            ok = ok and f
+    if ok and inputs_ok:
+        for j in range(valid.shape[0]):
+            for k in range(valid.shape[1]):
+                valid[j, k] = warm[k]
+    return ok
 
 
 class Buffer:
@@ -143,9 +187,13 @@ class Estimator:
         # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
-        self._variant.step()
-        self._variant.reset()
+        self.step()
+        self.reset()
         self.outputs.rows.fill(0.0)
+        self._finite_in.fill(False)
+        self._finite_out.fill(False)
+        self._warm.fill(False)
+        self.resets = 0
 
     @property
     def variant(self):
@@ -167,12 +215,8 @@ class Estimator:
         Common path (every input and output finite): a handful of whole-block calls.  Only when
         something is not finite are the per-input and per-output reductions done."""
         fin, raw, clean = self._finite_in, self.inputs.rows, self._clean.rows
-        np.isfinite(raw, out=fin)
-        inputs_ok = bool(fin.all())
-        if inputs_ok:
-            np.copyto(clean, raw)
-            self.input_fresh.rows.fill(True)
-        else:
+        inputs_ok = _take_inputs(raw, fin, clean, self.input_fresh.rows)
+        if not inputs_ok:
             np.copyto(clean, raw, where=fin)
             for rows, fresh, k in self._fresh_of:
                 if k == 1:
@@ -182,12 +226,9 @@ class Estimator:
             np.logical_not(self.input_fresh.rows, out=self._stale)
             np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
-        np.add(self._age, 1, out=self._age)
-        np.greater(self._age, self.warmup_steps, out=self._warm)
-        np.isfinite(self.outputs.rows, out=self._finite_out)
-        outputs_ok = bool(self._finite_out.all())
+        outputs_ok = _age_and_check(self._age, self.warmup_steps, self._warm, self.outputs.rows,
+                                    self._finite_out, self.valid.rows, inputs_ok)
         if inputs_ok and outputs_ok:
-            np.copyto(self.valid.rows, self._warm)
             return
         if inputs_ok:
             self._set_stale.fill(False)

@@ -22,6 +22,8 @@ handled by the |v_wx|: the lateral force still opposes the lateral sliding.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from estimator.jit import kernel, maximum, scalar
@@ -32,6 +34,18 @@ def steering_angles(swa: np.ndarray, steering_ratio: float, out_delta_front: np.
     """Front road-wheel angle, rad, into ``out_delta_front`` ((2, n) rows, or (n, 2) with an
     (n, 1) ``swa``) from the steering-wheel angle ``swa``, rad.  Rear wheels: delta = 0."""
     return np.multiply(swa, 1.0 / steering_ratio, out=out_delta_front)
+
+
+@kernel
+def steering_cos_sin(swa: np.ndarray, steering_ratio: float, out_cos: np.ndarray,
+                     out_sin: np.ndarray) -> None:
+    """cos and sin of each wheel's steering angle (4, n): the front wheels at
+    :func:`steering_angles`' swa / steering_ratio, the rear at 0 (their rows are left as they
+    are: 1 and 0 from the caller)."""
+    for k in range(swa.shape[0]):
+        delta = swa[k] * (1.0 / steering_ratio)
+        c, s = math.cos(delta), math.sin(delta)
+        out_cos[0, k], out_cos[1, k], out_sin[0, k], out_sin[1, k] = c, c, s, s
 
 
 def _centre_vx(vx: float, vy: float, r: float, x: float, y: float, cos_d: float,

@@ -99,14 +99,15 @@ def _sideslip(vx: float, vy: float, v_min: float) -> float:
     return math.atan2(vy, maximum(abs(vx), v_min))
 
 
-_beta = scalar(_sideslip)
+beta = scalar(_sideslip)
+"""beta(vx, vy, v_min), rad, for kernels."""
 
 
 @kernel
 def sideslip(vx: np.ndarray, vy: np.ndarray, v_min: float, out: np.ndarray) -> np.ndarray:
     """beta, rad, per vehicle (n,): see :func:`_sideslip`."""
     for k in range(out.shape[0]):
-        out[k] = _beta(vx[k], vy[k], v_min)
+        out[k] = beta(vx[k], vy[k], v_min)
     return out
 
 

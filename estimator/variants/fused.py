@@ -88,10 +88,10 @@ from estimator.conventions import G
 from estimator.jit import kernel, maximum, minimum
 from estimator.model.forces import body_forces, force_matrix, total_forces
 from estimator.model.loads import normal_load, normal_load_coefficients
-from estimator.model.slips import slips, steering_angles, wheel_velocities
+from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
 from estimator.observers.lateral_force import LateralForceObserver
 from estimator.observers.roll import RollObserver
-from estimator.observers.velocity import VelocityObserver, sideslip
+from estimator.observers.velocity import VelocityObserver, beta
 from estimator.observers.wheel_force import WheelForceObserver
 from estimator.params import VehicleParams
 from estimator.variants import paper
@@ -341,12 +341,20 @@ def _store_row(history, row, slot):
 
 
 @kernel
-def _outputs(out_fx, out_fy, force_x, force_y, rr_offset, fz, allstop, phi, ax, ay):
-    """F_x, F_y outputs (4, n): addition 6 (F_x - offset), or addition 5 at four stopped
-    wheels (at rest, or locked in a slide), whose forces are held by unknown brake torques so
-    that eq. (7) says nothing: the specific force shared by the eq. (6) loads,
-    F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g (eq. (3))."""
+def _outputs(out_vx, out_vy, out_beta, out_r, out_roll, out_grade, out_bank, out_fx, out_fy,
+             vx, vy, r_hat, sin_grade, sin_bank, v_min, force_x, force_y, rr_offset, fz,
+             allstop, phi, ax, ay):
+    """The outputs: v_x, v_y, beta (velocity.sideslip's equation), r_hat and phi as the
+    observers hold them, grade and bank from their sines; F_x, F_y (4, n): addition 6
+    (F_x - offset), or addition 5 at four stopped wheels (at rest, or locked in a slide), whose
+    forces are held by unknown brake torques so that eq. (7) says nothing: the specific force
+    shared by the eq. (6) loads, F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g
+    (eq. (3))."""
     for k in range(ax.shape[0]):
+        out_vx[k], out_vy[k], out_r[k], out_roll[k] = vx[k], vy[k], r_hat[k], phi[k]
+        out_beta[k] = beta(vx[k], vy[k], v_min)
+        out_grade[k] = math.asin(sin_grade[k])
+        out_bank[k] = math.asin(sin_bank[k])
         ay_level = math.sin(phi[k]) * -G + ay[k]
         for i in range(4):
             if allstop[k]:
@@ -380,8 +388,7 @@ class Variant:
         self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._c, self._s = np.ones((4, n)), z4()
-        self._delta_front = np.zeros((2, n))
-        self._c_front, self._s_front = self._c[:2], self._s[:2]
+        self._u_y = self.velocity.sliding_rows[1]
         self._vwx, self._vwy = z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._vxi, self._fz = z4(), z4()
@@ -474,9 +481,7 @@ class Variant:
         if not self._primed:
             self._prime()
         # the paper chain (order of estimator.variants.paper), with addition 0 after eq. (12)
-        steering_angles(i.steering_wheel_angle, p.steering_ratio, self._delta_front)
-        np.cos(self._delta_front, out=self._c_front)
-        np.sin(self._delta_front, out=self._s_front)
+        steering_cos_sin(i.steering_wheel_angle, p.steering_ratio, self._c, self._s)
         wheel.step(self._omega, self._motor, self._brake)
         wheel_velocities(v.vx, v.vy, i.yaw_rate, self._xw, self._yw, self._c, self._s,
                          self._vwx, self._vwy)
@@ -502,7 +507,7 @@ class Variant:
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
         _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
-                     self._stand, self._allstop, self.rr_offset, self.eps, v.sliding_rows[1],
+                     self._stand, self._allstop, self.rr_offset, self.eps, self._u_y,
                      self._omega, self.roll.phi, ax, i.ay, i.yaw_rate, wheel.force,
                      fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
@@ -510,12 +515,7 @@ class Variant:
                      dt / g.rest_time, p.drag_coefficient, p.mass)
         _store_row(self._grade_history, self.sin_grade, self._slot)
         self._slot = (self._slot + 1) % self._grade_history.shape[0]
-        np.copyto(o.vx, v.vx)
-        np.copyto(o.vy, v.vy)
-        np.copyto(o.yaw_rate, v.r_hat)
-        np.copyto(o.roll, self.roll.phi)
-        _outputs(self._out_fx, self._out_fy, wheel.force, lat.force, self.rr_offset, self._fz,
-                 self._allstop, self.roll.phi, ax, i.ay)
-        sideslip(v.vx, v.vy, g.base.v_min, o.beta)
-        np.arcsin(self.sin_grade, out=o.grade)
-        np.arcsin(self.sin_bank, out=o.bank)
+        _outputs(o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank, self._out_fx,
+                 self._out_fy, v.vx, v.vy, v.r_hat, self.sin_grade, self.sin_bank, g.base.v_min,
+                 wheel.force, lat.force, self.rr_offset, self._fz, self._allstop,
+                 self.roll.phi, ax, i.ay)
