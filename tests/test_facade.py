@@ -241,3 +241,36 @@ def test_outputs_are_invalid_for_the_warmup_after_a_start_and_after_a_reset():
     _cruise(est)
     est.step()
     assert not est.valid.rows.any()
+
+
+@pytest.mark.parametrize("mode", ["paper", "ekf", "wheel", "fused"])
+def test_reset_gives_the_estimator_a_fresh_one_would_be(mode):
+    """The facade compiles by stepping once and resetting (estimator/facade.py), and restarts
+    after an outage the same way: after reset() every variant must behave exactly as a new one.
+    A used estimator (a slalom-like drive, braking, a standstill) is reset, then it and a new
+    one get the same 300 steps: every output equal, bit for bit."""
+    config = load_observer_config(vehicle=VEHICLE, mode=mode)
+    used, fresh = Estimator(VEHICLE, config, 2), Estimator(VEHICLE, config, 2)
+
+    def drive(est: Estimator, k: int, phase: float) -> None:
+        t = k * config.dt
+        speed = max(0.0, 20.0 - 2.0 * t) if phase else 15.0 + np.sin(t)
+        est.inputs.wheel_speed[:] = speed / VEHICLE.effective_radius * (1 + 0.01 * np.sin(3 * t))
+        est.inputs.motor_torque[:] = 50.0 * np.cos(t)
+        est.inputs.brake_pressure[:] = 20e5 if phase else 0.0
+        est.inputs.ax[:] = -2.0 if phase else np.cos(t)
+        est.inputs.ay[:] = 3.0 * np.sin(2 * t)
+        est.inputs.yaw_rate[:] = 0.2 * np.sin(2 * t)
+        est.inputs.roll_rate[:] = 0.05 * np.cos(2 * t)
+        est.inputs.steering_wheel_angle[:] = 0.5 * np.sin(2 * t)
+
+    for k in range(1500):                        # 15 s: cornering, then braking to a stop
+        drive(used, k, k > 500)
+        used.step()
+    used.reset()
+    for k in range(300):
+        for est in (used, fresh):
+            drive(est, k, 0.0)
+            est.step()
+        np.testing.assert_array_equal(used.outputs.rows, fresh.outputs.rows, err_msg=f"step {k}")
+        np.testing.assert_array_equal(used.valid.rows, fresh.valid.rows)

@@ -6,7 +6,10 @@ A variant module has (docs/architecture.md)::
     class Variant:
         def __init__(self, vehicle, gains, n, dt, inputs, outputs)   # allocate everything
         def step(self) -> None     # read inputs (already sanitised), write outputs in place
-        def reset(self) -> None
+        def reset(self) -> None    # must restore every state step() touches: the facade
+                                   # steps once on zeroed buffers to compile, then resets
+        def reset_vehicles(self, mask) -> None   # optional (else the facade calls reset())
+        input_fresh                # set by the facade: (n,) bools per input, fresh this step
 
 Optionally a module may define ``DEPENDS``: a mapping output name -> tuple of input names, if
 its outputs depend on the inputs differently from the facade's default table
