@@ -49,6 +49,20 @@ fails=0
 bad() { echo "full: FAIL $*"; fails=$((fails + 1)); }
 logif=$(awk 'NR==1{print $2}' "$out/drive.log")     # interface name written by estimator sim
 
+# The daemon's scheduling.  In the VM it runs at SCHED_FIFO HIL_RT_PRIO (default 20), as the
+# real-time drop-in of docs/service.md would run it on a gateway: the emulated CPU is scarce,
+# and at normal priority the recorder (candump -l, every frame to the 9p share) and canplayer
+# take it from the daemon at random.  HIL_RT_PRIO=0: normal scheduling (the default off the VM).
+prio=${HIL_RT_PRIO-$([ "${HIL_IN_VM:-0}" = 1 ] && echo 20)}
+rt=""
+if [ -n "$prio" ] && [ "$prio" != 0 ]; then
+    if command -v chrt >/dev/null && chrt -f "$prio" true 2>/dev/null; then
+        rt="chrt -f $prio"; echo "daemon-fifo-$prio $(date +%s.%N)" >>"$ev"
+    else
+        echo "full: chrt -f $prio refused; the daemon runs at normal priority"
+    fi
+fi
+
 # start_daemon CONFIG NAME: `estimator run` in the background, recording with candump -l into
 # OUTDIR/rec-NAME (error frames included: error mask FFFFFFFF); waits for its first EST_STATUS.
 start_daemon() {
@@ -56,7 +70,7 @@ start_daemon() {
     (cd "$out/rec-$2" && exec candump -D -l "$ch,0:0,#FFFFFFFF") >/dev/null 2>&1 &
     dump=$!
     event "$2-start"
-    ${HIL_DAEMON:-"$py" -m estimator run} --interface socketcan --channel "$ch" --config "$1" \
+    $rt ${HIL_DAEMON:-"$py" -m estimator run} --interface socketcan --channel "$ch" --config "$1" \
         >"$out/daemon-$2.log" 2>&1 &
     daemon=$!
     if timeout 120 candump -n 1 "$ch,305:7FF,30A:7FF" >/dev/null 2>&1; then

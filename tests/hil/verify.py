@@ -276,9 +276,11 @@ def run_check(outdir: Path) -> int:
     realtime = os.environ.get("HIL_REALTIME", "0" if in_vm else "1") == "1"
     min_rate = bounds.MIN_RATE_SHARE if realtime else bounds.MIN_RATE_SHARE_VM
     max_gap = 5 * period if realtime else bounds.MAX_GAP_VM_S
+    fifo = [k.split("-")[-1] for k in ev if k.startswith("daemon-fifo-")]
+    sched = f"daemon at SCHED_FIFO {fifo[0]}" if fifo else "daemon at normal priority"
     print(f"verify: {'real-time' if realtime else 'VM (TCG)'} mode: rate share >= {min_rate:g}"
-          f", error-frame gap < {1e3 * max_gap:.0f} ms; bounds from tests/hil/bounds.py",
-          flush=True)
+          f", error-frame gap < {1e3 * max_gap:.0f} ms; bounds from tests/hil/bounds.py; "
+          f"{sched}", flush=True)
     truth = read_truth(outdir / "truth.csv")          # the simulator's own reader
     drive = read_candump(outdir / "drive.log")
     ids_in = {f.can_id for f in drive}
@@ -298,7 +300,9 @@ def run_check(outdir: Path) -> int:
               rc == "0" and "Traceback" not in log, f"exit code {rc}")
         kernel_filters(outdir, name, mapped_ids(config))
         stopped = re.search(r"stopped after .*", log)
+        counts = re.search(r"frames: .*", log)
         info(f"{name}: daemon log", f"{stopped.group(0) if stopped else 'no stop line'}; "
+             f"{counts.group(0) + '; ' if counts else ''}"
              f"{log.count(': down (')} times the bus went down, {log.count(': up again')} "
              f"reopens; {log.count(chr(10))} lines")
 
