@@ -63,15 +63,22 @@ slips (velocities, steering, yaw rate), and the velocity observer closes the loo
 
 
 @kernel
+def _finite_flags(rows, finite) -> bool:
+    """finite = isfinite(rows), both (k, n); True if every value is finite."""
+    ok = True
+    for j in range(rows.shape[0]):
+        for k in range(rows.shape[1]):
+            f = math.isfinite(rows[j, k])
+            finite[j, k] = f
+            ok = ok and f
+    return ok
+
+
+@kernel
 def _take_inputs(raw, finite, clean, fresh) -> bool:
     """The common path of :meth:`Estimator.step`: ``finite`` = isfinite(raw); if every input
     is finite, clean = raw and every input fresh, and True; else False (clean untouched)."""
-    ok = True
-    for j in range(raw.shape[0]):
-        for k in range(raw.shape[1]):
-            f = math.isfinite(raw[j, k])
-            finite[j, k] = f
-            ok = ok and f
+    ok = _finite_flags(raw, finite)
     if ok:
         for j in range(raw.shape[0]):
             for k in range(raw.shape[1]):
@@ -90,12 +97,7 @@ def _age_and_check(age, warmup_steps, warm, out_rows, finite_out, valid, inputs_
     for k in range(age.shape[0]):
         age[k] += 1
         warm[k] = age[k] > warmup_steps
-    ok = True
-    for j in range(out_rows.shape[0]):
-        for k in range(out_rows.shape[1]):
-            f = math.isfinite(out_rows[j, k])
-            finite_out[j, k] = f
-            ok = ok and f
+    ok = _finite_flags(out_rows, finite_out)
     if ok and inputs_ok:
         for j in range(valid.shape[0]):
             for k in range(valid.shape[1]):
