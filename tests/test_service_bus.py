@@ -263,3 +263,28 @@ def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does():
     finally:
         link.shutdown()
         peer.shutdown()
+
+
+def test_the_exact_filter_set_passes_what_python_cans_filters_pass():
+    import random
+
+    from estimator.service.bus import exact_filter
+    filters = [{"can_id": 0x100, "can_mask": 0x7FF, "extended": False},
+               {"can_id": 0x1ABCDE23, "can_mask": 0x1FFFFFFF, "extended": True},
+               {"can_id": 0x0B0, "can_mask": 0x7FF, "extended": False}]
+    exact = exact_filter(filters)
+    bus = can.Bus(interface="virtual", channel="bus-exact", can_filters=filters)
+    rng = random.Random(4)
+    try:
+        ids = [0x100, 0x0B0, 0x1ABCDE23, 0x900, 0x8B0, 0x100 | 0x800, 0x0ABCDE23, 0x123]
+        ids += [rng.randrange(0x20000000) for _ in range(2000)]
+        for i in ids:
+            for ext in (False, True):
+                m = can.Message(arbitration_id=i, is_extended_id=ext, check=False)
+                mine = (i & (0x1FFFFFFF if ext else 0x7FF), ext) in exact
+                assert mine == bus._matches_filters(m), (hex(i), ext)
+    finally:
+        bus.shutdown()
+    assert exact_filter([{"can_id": 0x100, "can_mask": 0x700, "extended": False}]) is None
+    assert exact_filter([{"can_id": 0x100, "can_mask": 0x7FF}]) is None
+    assert exact_filter([{"can_id": 0x100, "can_mask": 0xFFFFFFFF, "extended": False}]) is None

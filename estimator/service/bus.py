@@ -114,6 +114,9 @@ class BusLink:
         """Read and write a SocketCAN bus through its raw socket in :meth:`drain` and
         :meth:`send` (:mod:`estimator.service.socketcan`), not python-can's recv and send."""
         self._raw: RawReader | None = None
+        self._exact: frozenset | None = None
+        """The filters as a set when they are all exact IDs (a set lookup per frame in
+        :meth:`drain` instead of python-can's loop over them; the same frames pass)."""
 
     @property
     def up(self) -> bool:
@@ -147,9 +150,11 @@ class BusLink:
         except (can.CanError, OSError, ValueError) as exc:
             self._down_for(f"open failed: {exc}")
             return False
+        self._exact = None
         try:
             if self.filters is not None:
                 bus.set_filters(self.filters)
+                self._exact = exact_filter(self.filters)
         except (can.CanError, OSError) as exc:
             log.warning("bus %s: receive filters not applied (%s); filtering in software",
                         self.name, exc)
@@ -253,12 +258,14 @@ class BusLink:
                 if clock() >= until:
                     return True
             return False
-        recv, matches = bus._recv_internal, bus._matches_filters
+        recv, matches, exact = bus._recv_internal, bus._matches_filters, self._exact
         while True:
             msg, filtered = recv(0.0)
             if msg is None:
                 return False
-            if filtered or matches(msg):
+            if filtered or (matches(msg) if exact is None else (
+                    msg.arbitration_id & (0x1FFFFFFF if msg.is_extended_id else 0x7FF),
+                    msg.is_extended_id) in exact):
                 self.received += 1
                 feed(msg)
             if clock() >= until:
@@ -296,6 +303,23 @@ class BusLink:
 
     def shutdown(self) -> None:
         self._close()
+
+
+def exact_filter(filters: list[dict]) -> frozenset | None:
+    """``{(can_id, extended)}`` when every filter matches one ID of a stated format with the
+    format's full mask (the decoder's filters), so that a message passes python-can's
+    ``_matches_filters`` exactly when ``(arbitration_id & mask, is_extended_id)`` is in the set;
+    None for any other filter list."""
+    keys = set()
+    for f in filters:
+        if "extended" not in f:
+            return None
+        extended = bool(f["extended"])
+        mask = 0x1FFFFFFF if extended else 0x7FF
+        if f["can_mask"] != mask:
+            return None
+        keys.add((f["can_id"] & mask, extended))
+    return frozenset(keys)
 
 
 def _errno(exc: BaseException) -> int | None:
