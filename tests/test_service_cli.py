@@ -15,7 +15,7 @@ from estimator.service.estimates import ESTIMATES, read_csv, write_columns
 from estimator.service.replay import Progress
 
 sys.path.insert(0, str(Path(__file__).parent))
-from test_service_loop import weave  # noqa: E402
+from test_service_loop import bounds, weave  # noqa: E402  (bounds: tests/hil/bounds.py)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
     assert set(table) == set(ESTIMATES)
-    assert float(table["yaw_rate"][2]) < 0.06           # RMS, rad/s (as the loop test bounds)
+    assert float(table["yaw_rate"][2]) < bounds.RMS_BOUNDS["yaw_rate"]   # RMS, the loop test's
     est = read_csv(out)
     assert len(est["t"]) == 600 and np.isfinite(est["vx"]).all()
     assert est["valid_vx"][-1] == 1.0
