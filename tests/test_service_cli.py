@@ -48,10 +48,14 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
 
 
 def test_replay_of_an_unreadable_log_exits_2(tmp_path, caplog):
+    import gc
+
     junk = tmp_path / "junk.log"
     junk.write_text("this is no candump log\n")
+    assert gc.isenabled()
     rc = main(["replay", str(junk), "--out", str(tmp_path / "o.csv"), "--no-progress"])
     assert rc == 2 and "junk.log" in caplog.text
+    assert gc.isenabled()       # the replay holds the collector off only while it runs
     other = tmp_path / "drive.xyz"
     other.write_text("x")
     assert main(["replay", str(other), "--out", str(tmp_path / "o.csv")]) == 2

@@ -9,6 +9,7 @@ to send to, so the output encoder is off (it reads the estimates and changes not
 
 from __future__ import annotations
 
+import gc
 import io
 import os
 import sys
@@ -104,6 +105,12 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
     frames = 0
     started = time.perf_counter()
     frames_in = frames_of(reader)
+    # As in the live loop (estimator.service.loop): the replay makes no reference cycles (frames
+    # and rows are freed or kept by reference counting), so the collector is held off while it
+    # runs; automatic collections rescan every recorded row (and in a process that holds a
+    # simulation, every frame of it): 70x -> 117x real time in `estimator bench loop`.
+    gc_was_enabled = gc.isenabled()
+    gc.disable()
     try:
         while True:
             try:
@@ -125,6 +132,8 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
                 progress.update(_position(reader), frames)
     finally:
         reader.stop()
+        if gc_was_enabled:
+            gc.enable()
     service.finish(last)
     wall = time.perf_counter() - started
     if progress is not None:
