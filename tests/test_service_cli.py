@@ -130,7 +130,7 @@ def test_demo_prints_the_error_table(capsys, tmp_path):
 def test_bench_loop_writes_the_figures_keyed_by_rate(tmp_path, capsys):
     out = tmp_path / "loop.json"
     rc = main(["bench", "loop", "--seconds", "0.5", "--rates", "100,1000",
-               "--maneuver", "standstill_banked", "--json", str(out)])
+               "--maneuver", "standstill_banked", "--floor-seconds", "0.3", "--json", str(out)])
     assert rc == 0
     import json
 
@@ -142,5 +142,6 @@ def test_bench_loop_writes_the_figures_keyed_by_rate(tmp_path, capsys):
         assert 0.0 <= r["cpu_share"] <= 1.5 and 0.0 <= r["missed_fraction"] <= 1.0
         assert 0.0 <= r["cpu_share_running"] <= 1.5 and r["late_frames"] >= 0
         assert r["cycles"] > 0 and r["frames_in"] > 0
+        assert 0.0 <= r["floor_missed_fraction"] <= 1.0 and r["floor_lateness_p99_ms"] >= 0.0
     assert data["100"]["replay_speed"] > 1.0
     assert "replay of a 100 Hz log" in capsys.readouterr().out

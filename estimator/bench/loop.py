@@ -18,6 +18,10 @@ the manoeuvre), ``send_errors``.
 ``late_frames``: frames read after their timeout (the loop fell behind), not decoded;
 ``load_average_1min``: the machine's load when the run ended (others' work skews every figure).
 ``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget).
+``floor_*``: the machine's own floor at the same rate: a loop that does nothing but sleep to the
+same RateKeeper deadlines (one thread, no bus, no estimator) for ``--floor-seconds``.  On a
+shared or virtual machine its missed deadlines are the scheduler's, and the service cannot do
+better than them (measured here 14 Dec 2026: 0.34-0.42 % at 1 kHz, under SCHED_FIFO too).
 
 "100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
 candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers at dt = 1 ms.
@@ -51,6 +55,9 @@ def add_arguments(parser) -> None:
                         help="run the service and feeder threads under SCHED_FIFO at this "
                              "priority (1-99; needs root or CAP_SYS_NICE), as "
                              "CPUSchedulingPolicy=fifo would the whole service")
+    parser.add_argument("--floor-seconds", type=float, default=20.0, metavar="S",
+                        help="run of the machine's scheduling floor per rate (an empty loop "
+                             "on the same deadlines), s; 0: skip (default 20)")
 
 
 def at_rate(config, rate_hz: float):
@@ -71,6 +78,35 @@ def _set_fifo(priority: int) -> bool:
         print(f"SCHED_FIFO refused ({exc}); running SCHED_OTHER", file=sys.stderr)
         return False
     return True
+
+
+def measure_floor(rate_hz: float, seconds: float, fifo: int = 0) -> dict:
+    """The scheduling floor of this machine: RateKeeper deadlines at ``rate_hz`` with no work,
+    in a thread of its own (SCHED_FIFO at ``fifo`` if given), for ``seconds`` s."""
+    from estimator.service.ratekeeper import RateKeeper
+
+    result = {}
+
+    def run() -> None:
+        if fifo:
+            _set_fifo(fifo)
+        keeper = RateKeeper(rate_hz)
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            remaining = keeper.remaining()
+            if remaining > 0:
+                time.sleep(remaining)
+            keeper.start_cycle()
+            keeper.end_cycle()
+        result.update(floor_missed_fraction=keeper.missed_fraction,
+                      floor_lateness_p99_ms=keeper.percentile(99) * 1e3,
+                      floor_lateness_max_ms=keeper.max_lateness * 1e3,
+                      floor_seconds=seconds)
+
+    thread = threading.Thread(target=run, name="bench-floor", daemon=True)
+    thread.start()
+    thread.join()
+    return result
 
 
 def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 0) -> dict:
@@ -237,6 +273,8 @@ def run(args) -> int:
         print(f"loop at {rate} Hz for {args.seconds:g} s ...", file=sys.stderr, flush=True)
         r = measure_live(config, frames, args.seconds, fifo=args.fifo)
         r.update(measure_stages(config, frames))
+        if args.floor_seconds > 0:
+            r.update(measure_floor(rate, args.floor_seconds, args.fifo))
         if rate == 100:
             r.update(measure_replay(config, frames))
         results[str(rate)] = r
@@ -252,6 +290,12 @@ def run(args) -> int:
           "cycle on; stale: times inputs went stale, a sign the feeder itself was held up; load: "
           "the machine's 1-minute load average at the end of the run, on "
           f"{os.cpu_count()} cores)")
+    for key, r in results.items():
+        if "floor_missed_fraction" in r:
+            print(f"{key:>6} machine floor (an empty loop on the same deadlines, "
+                  f"{r['floor_seconds']:g} s): missed {r['floor_missed_fraction'] * 100:.4f} %, "
+                  f"p99 {r['floor_lateness_p99_ms']:.3f} ms, "
+                  f"max {r['floor_lateness_max_ms']:.3f} ms")
     print("cost per stage, us (single thread): decode and send/recv per frame, the rest per "
           "cycle")
     for key, r in results.items():
