@@ -50,7 +50,7 @@ class _Frame:
     """One output message: its signal plan and alive counter."""
 
     __slots__ = ("spec", "names", "counter", "counter_mod", "checksum_fn", "checksum_byte",
-                 "frame_id", "extended", "fd", "length", "fields")
+                 "frame_id", "extended", "fd", "length", "fields", "slots", "counter_slot")
 
     def __init__(self, msg) -> None:
         self.spec = msg.dbc
@@ -73,50 +73,68 @@ class _Frame:
 
 
 class OutputEncoder:
-    """Encodes one vehicle's estimates into the output frames (see the module docstring)."""
+    """Encodes one vehicle's estimates into the output frames (see the module docstring).
+
+    Every signal of every frame has a slot in one list of raw values, filled each cycle: the
+    estimates from one ``tolist()`` of the vehicle's column of the output block (and of the
+    validity block), the rest from the status; each frame then packs its slots."""
 
     def __init__(self, spec: OutputSpec, outputs, valid, vehicle_index: int = 0) -> None:
         self.spec = spec
         self.clipped = 0        # values clipped to their DBC range, total
         self.nonfinite = 0      # values sent as the invalid pattern, total
         self._frames = [_Frame(m) for m in spec.messages]
-        self._raw: dict[str, int] = {}
+        names = list(dict.fromkeys(n for f in self._frames for n in f.names))
+        slot = {n: i for i, n in enumerate(names)}
+        self._vals = [0] * len(names)
+        for f in self._frames:
+            f.slots = tuple(slot[n] for n in f.names)
+            f.counter_slot = slot[f.counter]
+            if f.fields is not None:
+                f.fields = tuple((slot[n], mask, start) for n, mask, start in f.fields)
         self._alive = [0] * len(self._frames)
-        wanted = {n for f in self._frames for n in f.names}
         vi = vehicle_index
-        # estimate plan: (signal, array, index, scale, offset, raw_lo, raw_hi, raw_invalid, group)
+        self._out_col = outputs.rows[:, vi]         # the vehicle's outputs, block order
+        self._valid_col = valid.rows[:, vi]
+        groups = list(ESTIMATE_FLAGS.values())      # facade output name per flag group
+        self._groups = len(groups)
+        # estimate plan: (slot, row in the output block, scale, offset, raw_lo, raw_hi,
+        # raw_invalid, group)
         self._estimates = []
-        group_of = {v: k for k, v in ESTIMATE_FLAGS.items()}
         for name, (attr, wheel) in OUTPUT_ESTIMATES.items():
-            if name not in wanted:
+            if name not in slot:
                 continue
             sig = _signal(spec, name)
-            arr = getattr(outputs, attr)
-            idx = vi if wheel is None else (vi, wheel)
+            row = int(outputs.starts[outputs.names.index(attr)]) + (wheel or 0)
             lo = math.ceil((sig.minimum - sig.offset) / sig.scale - 1e-9)
             hi = math.floor((sig.maximum - sig.offset) / sig.scale + 1e-9)
             invalid = -(1 << (sig.length - 1)) if sig.is_signed else (1 << sig.length) - 1
-            self._estimates.append((name, arr, idx, sig.scale, sig.offset, lo, hi, invalid,
-                                    group_of[attr]))
-        self._flags = [(g, getattr(valid, attr), vi) for g, attr in ESTIMATE_FLAGS.items()
-                       if f"Valid_{g}" in wanted or f"Saturated_{g}" in wanted]
+            self._estimates.append((slot[name], row, sig.scale, sig.offset, lo, hi, invalid,
+                                    groups.index(attr)))
+        # flags: (Valid_ slot or None, Saturated_ slot or None, group, row in the valid block)
+        self._flags = []
+        for g, (suffix, attr) in enumerate(ESTIMATE_FLAGS.items()):
+            v, s = slot.get(f"Valid_{suffix}"), slot.get(f"Saturated_{suffix}")
+            if v is not None or s is not None:
+                self._flags.append((v, s, g, int(valid.starts[valid.names.index(attr)])))
         self._status = []
         for name, attr in STATUS_FIELDS.items():
-            if name in wanted:
+            if name in slot:
                 sig = _signal(spec, name)
                 hi = round((sig.maximum - sig.offset) / sig.scale)
-                self._status.append((name, attr, sig.scale, sig.offset, hi,
+                self._status.append((slot[name], attr, sig.scale, sig.offset, hi,
                                      attr == "cycle_time_s"))
-        self._stale = [(name, 1 << INPUT_BIT[inp]) for name, inp in STALE_BITS.items()
-                       if name in wanted]
+        self._stale = [(slot[name], 1 << INPUT_BIT[inp]) for name, inp in STALE_BITS.items()
+                       if name in slot]
 
     def encode(self, now: float, status: ServiceStatus) -> list[can.Message]:
         """The frames of this cycle, stamped ``now`` (s).  New Message objects each call."""
-        raw = self._raw
-        bad: dict[str, bool] = {}
-        sat: dict[str, bool] = {}
-        for name, arr, idx, scale, offset, lo, hi, invalid, group in self._estimates:
-            v = arr.item(idx)
+        vals = self._vals
+        out = self._out_col.tolist()
+        bad = [False] * self._groups
+        sat = [False] * self._groups
+        for k, row, scale, offset, lo, hi, invalid, group in self._estimates:
+            v = out[row]
             x = (v - offset) / scale        # raw units; inf for a huge finite v
             if math.isfinite(v):
                 if lo - 0.5 <= x <= hi + 0.5:
@@ -129,33 +147,38 @@ class OutputEncoder:
                 r = invalid
                 bad[group] = True
                 self.nonfinite += 1
-            raw[name] = r
-        for group, arr, vi in self._flags:
-            raw[f"Valid_{group}"] = int(arr.item(vi) and group not in bad)
-            raw[f"Saturated_{group}"] = int(group in sat)
-        for name, attr, scale, offset, hi, clip in self._status:
+            vals[k] = r
+        if self._flags:
+            valid = self._valid_col.tolist()
+            for v_slot, s_slot, group, row in self._flags:
+                if v_slot is not None:
+                    vals[v_slot] = int(valid[row] and not bad[group])
+                if s_slot is not None:
+                    vals[s_slot] = int(sat[group])
+        for k, attr, scale, offset, hi, clip in self._status:
             v = getattr(status, attr)
             if clip:
                 x = (v - offset) / scale
-                raw[name] = min(max(round(x), 0), hi) if math.isfinite(x) else hi
+                vals[k] = min(max(round(x), 0), hi) if math.isfinite(x) else hi
             else:
-                raw[name] = int(v) % (hi + 1) if math.isfinite(v) else hi
+                vals[k] = int(v) % (hi + 1) if math.isfinite(v) else hi
         mask = int(status.stale_inputs)
-        for name, bit in self._stale:
-            raw[name] = 1 if mask & bit else 0
+        for k, bit in self._stale:
+            vals[k] = 1 if mask & bit else 0
 
         frames = []
-        for k, f in enumerate(self._frames):
-            raw[f.counter] = self._alive[k]
-            self._alive[k] = (self._alive[k] + 1) % f.counter_mod
+        for i, f in enumerate(self._frames):
+            vals[f.counter_slot] = self._alive[i]
+            self._alive[i] = (self._alive[i] + 1) % f.counter_mod
             if f.fields is not None:
                 word = 0
-                for name, mask, start in f.fields:
-                    word |= (raw.get(name, 0) & mask) << start
+                for k, m, start in f.fields:
+                    word |= (vals[k] & m) << start
                 data = bytearray(word.to_bytes(f.length, "little"))
             else:
-                data = bytearray(f.spec.encode({n: raw.get(n, 0) for n in f.names},
-                                               scaling=False, padding=False, strict=False))
+                data = bytearray(f.spec.encode(
+                    {n: vals[k] for n, k in zip(f.names, f.slots, strict=True)},
+                    scaling=False, padding=False, strict=False))
             if f.checksum_fn is not None:
                 data[f.checksum_byte] = f.checksum_fn(f.frame_id, data, f.checksum_byte)
             frames.append(can.Message(timestamp=now, arbitration_id=f.frame_id,
