@@ -126,7 +126,9 @@ def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog):
     s = svc.dec.stats
     # the software filter of the virtual bus dropped the unmapped IDs before the decoder
     assert s.frames == mapped_sent and s.unmapped == 0
-    assert s.frames == s.accepted + s.rejected
+    # a frame read after its message's timeout is counted late, not decoded (a flood of 3000
+    # frames at once is read over several cycles)
+    assert s.frames == s.accepted + s.rejected + s.late
     assert s.rejected > 0 and svc.cycles > 0
     # thousands of bad frames, a handful of log lines (state changes, never one per frame)
     assert len([r for r in caplog.records if r.levelname == "WARNING"]) < 5
