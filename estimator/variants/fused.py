@@ -86,13 +86,10 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, maximum, minimum
-from estimator.model.forces import body_forces, force_matrix, total_forces
+from estimator.model.forces import body_forces, total_forces
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
-from estimator.observers.lateral_force import LateralForceObserver
-from estimator.observers.roll import RollObserver
-from estimator.observers.velocity import VelocityObserver, beta
-from estimator.observers.wheel_force import WheelForceObserver
+from estimator.observers.velocity import beta
 from estimator.params import VehicleParams
 from estimator.variants import paper
 from estimator.yamlfile import Section
@@ -373,17 +370,11 @@ class Variant:
                  outputs) -> None:
         self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
         self.inp, self.out = inputs, outputs
-        b = gains.base
-        self.wheel = WheelForceObserver(vehicle, b.wheel_force, n, dt)
-        self.lateral = LateralForceObserver(vehicle, b.lateral_force, n, dt)
-        self.roll = RollObserver(vehicle, b.roll, n, dt)
-        self.velocity = VelocityObserver(vehicle, b.velocity, n, dt)
-        self._xw = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
-        self._yw = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
-        self._w = force_matrix(self._xw, self._yw,
-                               (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
-        self._drag = vehicle.drag_coefficient / vehicle.mass
-        self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
+        self.wheel, self.lateral, self.roll, self.velocity = paper.chain_observers(
+            vehicle, gains.base, n, dt)
+        k = paper.chain_constants(vehicle)
+        self._xw, self._yw, self._w = k.wheel_x, k.wheel_y, k.accel_matrix
+        self._drag, self._mean_speed = k.drag, k.mean_speed
         self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
         self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731

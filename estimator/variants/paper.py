@@ -76,6 +76,36 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     return gains
 
 
+@dataclass(frozen=True)
+class ChainConstants:
+    """What the paper chain (and ``fused``, built on it) takes from the vehicle, once."""
+
+    wheel_x: np.ndarray        # (4,) m, wheel positions from the CoG (conventions)
+    wheel_y: np.ndarray        # (4,) m
+    accel_matrix: np.ndarray   # (3, 8): body forces -> [F_x/m, F_y/m, M_z/J_z] (eqs. (2)-(3))
+    drag: float                # C_x / m, 1/m
+    mean_speed: np.ndarray     # (4,) R_eff/4: v_x = mean_speed @ omega, the first step's v_x
+
+
+def chain_constants(vehicle: VehicleParams) -> ChainConstants:
+    x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
+    y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
+    return ChainConstants(
+        wheel_x=x, wheel_y=y,
+        accel_matrix=force_matrix(x, y, (1.0 / vehicle.mass, 1.0 / vehicle.mass,
+                                         1.0 / vehicle.yaw_inertia)),
+        drag=vehicle.drag_coefficient / vehicle.mass,
+        mean_speed=np.full(4, vehicle.effective_radius / 4.0))
+
+
+def chain_observers(vehicle: VehicleParams, gains: Gains, n: int, dt: float):
+    """The observers of eqs. (9)-(11), (12), (14) and (16)-(19), in the chain's order."""
+    return (WheelForceObserver(vehicle, gains.wheel_force, n, dt),
+            LateralForceObserver(vehicle, gains.lateral_force, n, dt),
+            RollObserver(vehicle, gains.roll, n, dt),
+            VelocityObserver(vehicle, gains.velocity, n, dt))
+
+
 class Variant:
     """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``.
 
@@ -87,17 +117,12 @@ class Variant:
                  outputs) -> None:
         self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
         self.inputs, self.outputs = inputs, outputs
-        self.wheel = WheelForceObserver(vehicle, gains.wheel_force, n, dt)
-        self.lateral = LateralForceObserver(vehicle, gains.lateral_force, n, dt)
-        self.roll = RollObserver(vehicle, gains.roll, n, dt)
-        self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
+        self.wheel, self.lateral, self.roll, self.velocity = chain_observers(vehicle, gains, n,
+                                                                             dt)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._wheel_x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
-        self._wheel_y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
-        self._w = force_matrix(self._wheel_x, self._wheel_y,
-                               (1.0 / vehicle.mass, 1.0 / vehicle.mass, 1.0 / vehicle.yaw_inertia))
-        self._drag = vehicle.drag_coefficient / vehicle.mass
-        self._mean_speed = np.full(4, vehicle.effective_radius / 4.0)
+        k = chain_constants(vehicle)
+        self._wheel_x, self._wheel_y, self._w = k.wheel_x, k.wheel_y, k.accel_matrix
+        self._drag, self._mean_speed = k.drag, k.mean_speed
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._cos_d, self._sin_d = np.ones((4, n)), z4()
         self._delta_front = np.zeros((2, n))
