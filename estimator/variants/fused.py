@@ -2,7 +2,8 @@
 
 Base: the ``paper`` chain (the observer classes of estimator.observers in the order of
 estimator.variants.paper: wheel forces eqs. (9)-(11), lateral forces eq. (12), roll eq. (14),
-velocities eqs. (16)-(19)) with its gains in ``fused.base``.  Added inside the chain:
+velocities eqs. (16)-(19); its observers, constants and arrays are ``paper.Chain``, which this
+Variant extends) with its gains in ``fused.base``.  Added inside the chain:
 
 0. Friction bound on eq. (12): |F_y,i| <= sqrt((mu_max F_z,i)^2 - F_x,i^2) (F_z from eq. (6)).
    Eq. (12) divides by the slip; at a locked or spinning wheel, or while F_x and sigma disagree
@@ -362,36 +363,22 @@ def _outputs(out_vx, out_vy, out_beta, out_r, out_roll, out_grade, out_bank, out
                 out_fy[i, k] = force_y[i, k]
 
 
-class Variant:
+class Variant(paper.Chain):
     """The paper chain with the friction bound, then the corrections of the module docstring.
     Wheel-major like estimator.variants.paper: per-wheel arrays are (4, n)."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
-        self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
-        self.inp, self.out = inputs, outputs
-        self.wheel, self.lateral, self.roll, self.velocity = paper.chain_observers(
-            vehicle, gains.base, n, dt)
-        k = paper.chain_constants(vehicle)
-        self._xw, self._yw, self._w = k.wheel_x, k.wheel_y, k.accel_matrix
-        self._drag, self._mean_speed = k.drag, k.mean_speed
+        super().__init__(vehicle, gains.base, n, dt, inputs, outputs)
+        self.g = gains
         self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
         self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731
-        self._c, self._s = np.ones((4, n)), z4()
         self._u_y = self.velocity.sliding_rows[1]
-        self._vwx, self._vwy = z4(), z4()
-        self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._vxi, self._fz = z4(), z4()
         self._ax = np.zeros(n)
         """Addition 8: a_x compensated for the body pitch, m/s^2."""
         self._omega_prev, self._domega = z4(), z4()
-        self._body = np.zeros((8, n))
-        self._accel3 = np.zeros((3, n))
-        i, o = inputs, outputs
-        self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
-                                                 i.brake_pressure.T)
-        self._out_fx, self._out_fy = o.fx.T, o.fy.T
         self.sin_grade = np.zeros(n)
         self.sin_bank = np.zeros(n)
         self.grade_rate = np.zeros(n)
@@ -410,17 +397,15 @@ class Variant:
         self._stand = np.zeros(n, dtype=bool)
         self._allstop = np.zeros(n, dtype=bool)
         self.rr_offset = np.zeros(n)
+        """Rolling-resistance offset of F_x_hat per wheel, N (addition 6)."""
         self._age = 0.0
         """s since construction or reset() (batch-wide; reset_vehicles does not restart it)."""
-        """Rolling-resistance offset of F_x_hat per wheel, N (addition 6)."""
         self.ax_lp = np.zeros(n)
         self.stopped = np.zeros(n)
         """Time all wheels have been stopped with a small a_x, s."""
-        self._primed = False
 
     def reset(self) -> None:
-        for obs in (self.wheel, self.lateral, self.roll, self.velocity):
-            obs.reset()
+        self._reset_chain()
         self.sin_grade.fill(0.0)
         self.sin_bank.fill(0.0)
         self.grade_rate.fill(0.0)
@@ -435,15 +420,10 @@ class Variant:
         self._stand.fill(False)
         self._allstop.fill(False)
         self._age = 0.0
-        self._primed = False
 
     def reset_vehicles(self, mask: np.ndarray) -> None:
         """Restart the vehicles where ``mask`` (n,) is True (facade's rare path; allocates)."""
-        vx = self._mean_speed @ self._omega
-        self.wheel.reset_vehicles(mask, self._omega)
-        self.lateral.reset_vehicles(mask)
-        self.roll.reset_vehicles(mask)
-        self.velocity.reset_vehicles(mask, vx, np.asarray(self.inp.yaw_rate))
+        self._reset_chain_vehicles(mask)
         self.sin_grade[mask] = 0.0
         self.sin_bank[mask] = 0.0
         # the additions' own states restart too: an overflowed rr_offset or wheel history
@@ -457,25 +437,21 @@ class Variant:
         self._domega[:, mask] = 0.0
 
     def _prime(self) -> None:
-        """First step: v_x = R_eff mean(omega), v_y = 0, r_hat = measured (as paper)."""
-        v = self.velocity
+        """First step: the chain's start (paper.Chain._prime), and no wheel acceleration."""
         np.copyto(self._omega_prev, self._omega)
         self._domega.fill(0.0)
-        np.matmul(self._mean_speed, self._omega, out=v.vx)
-        v.vy.fill(0.0)
-        np.copyto(v.r_hat, self.inp.yaw_rate)
-        self._primed = True
+        super()._prime()
 
     def step(self) -> None:
-        i, o, v, g, dt, p = self.inp, self.out, self.velocity, self.g, self.dt, self.p
+        i, o, v, g, dt, p = self.inputs, self.outputs, self.velocity, self.g, self.dt, self.vehicle
         wheel, lat, fresh = self.wheel, self.lateral, self.input_fresh
         if not self._primed:
             self._prime()
         # the paper chain (order of estimator.variants.paper), with addition 0 after eq. (12)
-        steering_cos_sin(i.steering_wheel_angle, p.steering_ratio, self._c, self._s)
+        steering_cos_sin(i.steering_wheel_angle, p.steering_ratio, self._cos_d, self._sin_d)
         wheel.step(self._omega, self._motor, self._brake)
-        wheel_velocities(v.vx, v.vy, i.yaw_rate, self._xw, self._yw, self._c, self._s,
-                         self._vwx, self._vwy)
+        wheel_velocities(v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y, self._cos_d,
+                         self._sin_d, self._vwx, self._vwy)
         slips(self._omega, self._vwx, self._vwy, p.effective_radius, g.base.v_min,
               self._sigma, self._tan_alpha, self._den)
         lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
@@ -483,14 +459,14 @@ class Variant:
         ax = self._ax
         _pitch_compensated(i.ax, p.pitch_gradient, ax)
         _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max)
-        body_forces(wheel.force, lat.force, self._c, self._s, self._body)
+        body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
         v.step(ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         # additions 1-4, 6, 7 (module doc)
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
                         self._domega, wheel.force, lat.force, self._omega, v.vx, v.vy,
-                        i.yaw_rate, ax, self._c, self._s, self._xw, self._yw,
+                        i.yaw_rate, ax, self._cos_d, self._sin_d, self._wheel_x, self._wheel_y,
                         self._inv_cs, p.effective_radius, dt, g.util_max * g.mu_ref,
                         g.gate_ratio, g.gate_speed, g.gate_accel, GATE_GROWTH)
         _grade_rollback(self.sin_grade, self._grade_history, self.used, self._used_prev,

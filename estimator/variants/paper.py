@@ -98,35 +98,27 @@ def chain_constants(vehicle: VehicleParams) -> ChainConstants:
         mean_speed=np.full(4, vehicle.effective_radius / 4.0))
 
 
-def chain_observers(vehicle: VehicleParams, gains: Gains, n: int, dt: float):
-    """The observers of eqs. (9)-(11), (12), (14) and (16)-(19), in the chain's order."""
-    return (WheelForceObserver(vehicle, gains.wheel_force, n, dt),
-            LateralForceObserver(vehicle, gains.lateral_force, n, dt),
-            RollObserver(vehicle, gains.roll, n, dt),
-            VelocityObserver(vehicle, gains.velocity, n, dt))
+class Chain:
+    """The observers of eqs. (9)-(11), (12), (14) and (16)-(19), the constants they take from
+    the vehicle and the chain's working arrays for n vehicles, and how they start and restart:
+    what :class:`Variant` and ``fused.Variant`` share.  ``gains`` are this module's Gains.
 
-
-class Variant:
-    """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``.
-
-    Internally wheel-major: per-wheel arrays are (4, n), so every numpy call runs over
-    contiguous rows (``inputs.wheel_speed.T`` is such a view when the facade's buffers are
-    used; any (n, 4) arrays work, only slower)."""
+    Internally wheel-major: per-wheel arrays are (4, n), so every call runs over contiguous
+    rows (``inputs.wheel_speed.T`` is such a view when the facade's buffers are used)."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
         self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
         self.inputs, self.outputs = inputs, outputs
-        self.wheel, self.lateral, self.roll, self.velocity = chain_observers(vehicle, gains, n,
-                                                                             dt)
-        self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
+        self.wheel = WheelForceObserver(vehicle, gains.wheel_force, n, dt)
+        self.lateral = LateralForceObserver(vehicle, gains.lateral_force, n, dt)
+        self.roll = RollObserver(vehicle, gains.roll, n, dt)
+        self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
         k = chain_constants(vehicle)
         self._wheel_x, self._wheel_y, self._w = k.wheel_x, k.wheel_y, k.accel_matrix
         self._drag, self._mean_speed = k.drag, k.mean_speed
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._cos_d, self._sin_d = np.ones((4, n)), z4()
-        self._delta_front = np.zeros((2, n))
-        self._cos_front, self._sin_front = self._cos_d[:2], self._sin_d[:2]
         self._vwx, self._vwy = z4(), z4()
         self._sigma, self._tan_alpha, self._den = z4(), z4(), z4()
         self._body = np.zeros((8, n))
@@ -135,30 +127,50 @@ class Variant:
         self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
                                                  i.brake_pressure.T)
         self._out_fx, self._out_fy = o.fx.T, o.fy.T
-        self._sliding_xy = self.velocity.sliding_rows[:2]
         self._primed = False
 
-    def reset(self) -> None:
-        for obs in (self.wheel, self.lateral, self.roll, self.velocity, self.road):
+    def _reset_chain(self) -> None:
+        for obs in (self.wheel, self.lateral, self.roll, self.velocity):
             obs.reset()
         self._primed = False
 
-    def reset_vehicles(self, mask: np.ndarray) -> None:
-        """Restart only the vehicles where ``mask`` (n,) is True, from the current inputs
-        (used by the facade when a vehicle's state became non-finite; allocates, rare path)."""
+    def _reset_chain_vehicles(self, mask: np.ndarray) -> None:
+        """Restart the chain's observers where ``mask`` (n,) is True, from the current inputs
+        (the facade's rare path after a non-finite state; allocates)."""
         vx = self._mean_speed @ self._omega
         self.wheel.reset_vehicles(mask, self._omega)
         self.lateral.reset_vehicles(mask)
         self.roll.reset_vehicles(mask)
         self.velocity.reset_vehicles(mask, vx, np.asarray(self.inputs.yaw_rate))
-        self.road.reset_vehicles(mask)
 
     def _prime(self) -> None:
+        """First step: v_x = R_eff mean(omega), v_y = 0, r_hat = the measured yaw rate."""
         v = self.velocity
         np.matmul(self._mean_speed, self._omega, out=v.vx)
         v.vy.fill(0.0)
         np.copyto(v.r_hat, self.inputs.yaw_rate)
         self._primed = True
+
+
+class Variant(Chain):
+    """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``."""
+
+    def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
+                 outputs) -> None:
+        super().__init__(vehicle, gains, n, dt, inputs, outputs)
+        self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
+        self._delta_front = np.zeros((2, n))
+        self._cos_front, self._sin_front = self._cos_d[:2], self._sin_d[:2]
+        self._sliding_xy = self.velocity.sliding_rows[:2]
+
+    def reset(self) -> None:
+        self._reset_chain()
+        self.road.reset()
+
+    def reset_vehicles(self, mask: np.ndarray) -> None:
+        """Restart only the vehicles where ``mask`` (n,) is True (the facade's rare path)."""
+        self._reset_chain_vehicles(mask)
+        self.road.reset_vehicles(mask)
 
     def step(self) -> None:
         i, o, v, wheel, lat = self.inputs, self.outputs, self.velocity, self.wheel, self.lateral
