@@ -1,12 +1,14 @@
 """Accuracy regression guard: the benchmark's quick subset (``estimator bench accuracy --quick``:
-short runs of five manoeuvres, seed 0, through the simulator's CAN frames, the real CAN edge and
+short runs of six manoeuvres, seed 0, through the simulator's CAN frames, the real CAN edge and
 the service's frame-time loop) must not get worse for any variant.
 
 LIMITS are the RMS errors measured on 2026-12-14 (``estimator bench accuracy --quick --json``)
 times 1.25 (1.5 for ``paper``, whose figures are kept as measured: it is the reference, good or
 bad) plus a small floor per signal; units as the benchmark (m/s, N, deg, deg/s).
 ``fused`` re-measured at 23:30 UTC after additions 8-10 (pitch compensation, grade boost and
-rollback) and the third grade pole.  A change that
+rollback) and the third grade pole.  ``paper_sudden_steer`` (9 s: through its friction limit)
+added on 2026-12-15 with addition 12 (without it ``fused`` reads v_y 0.369, beta 1.0, bank 1.98
+there: over these limits).  A change that
 makes an estimate better passes; re-measure and lower the limits when it does.
 """
 
@@ -23,6 +25,12 @@ LIMITS = {
         'ekf': (0.0472, 0.128, 0.358, 0.25, 0.371, 44.3, 280, 1.25, 1.39),
         'wheel': (0.0523, 0.274, 0.78, 0.251, 0.393, 62.7, 312, 0.498, 1.68),
         'fused': (0.024, 0.116, 0.333, 0.152, 0.121, 25.8, 281, 0.262, 1.23),
+    },
+    'paper_sudden_steer': {
+        'paper': (1.88, 1.21, 2.98, 1.75, 0.216, 75.9, 6.85e+03, 3.75, 3.33),
+        'ekf': (0.0921, 0.239, 0.676, 0.211, 0.501, 85.7, 1.48e+03, 1.26, 1.66),
+        'wheel': (0.205, 0.851, 2.36, 0.213, 0.494, 59.3, 1.43e+03, 2.34, 2.61),
+        'fused': (0.0459, 0.303, 0.843, 0.28, 0.18, 56.7, 688, 1.25, 1.63),
     },
     'banked_turn': {
         'paper': (0.376, 1.57, 5.72, 2.21, 0.386, 73.1, 4.03e+03, 0.303, 5.89),

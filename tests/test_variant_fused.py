@@ -26,6 +26,8 @@ VEHICLE = load_vehicle()
     ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -2.0, -0.5, -1.0]",
      "fused.wheel_speed.grade_poles"),                                  # four poles
     ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
+    ("use_full: 1.0 ", "use_full: 0.5 ", "fused.limit.use_full"),      # below use_start
+    ("bank_hold: 1.0 ", "bank_hold: -1.0 ", "fused.limit.bank_hold"),
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     text = DEFAULT_OBSERVER.read_text()
@@ -112,3 +114,61 @@ def test_grade_found_before_a_lock_survives_it():
     grade_err = np.degrees(est["fused"]["grade"][locked] - truth["grade"][locked])
     assert np.max(np.abs(grade_err)) < 0.1
     assert np.max(np.abs(est["fused"]["vx"][locked] - truth["vx"][locked])) < 0.05
+
+
+def test_at_the_friction_limit_v_y_follows_the_kinematics():
+    """paper_sudden_steer runs into the friction limit at 5.5 s (mu 0.9).  There eq. (12)'s
+    front/rear split is wrong (front too high, rear too low) and the lateral loop settled at too
+    small a slip angle, whose force error the bank loop then took for bank (v_y error up to
+    0.95 m/s and bank 4.8 deg off before addition 12).  With the lateral feedback faded out and
+    the bank held, over 5.5-7 s: v_y within 0.35 m/s (measured 0.25), bank within 2 deg
+    (measured 1.5: the road's bank changes by 1.4 deg while it is held)."""
+    from estimator.bench.accuracy import evaluate
+    from estimator.config import load_service_config
+
+    _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 7.0)
+    limit = (t >= 5.5) & (t <= 7.0)
+    assert np.max(np.abs(est["fused"]["vy"][limit] - truth["vy"][limit])) < 0.35
+    bank_err = np.degrees(est["fused"]["bank"][limit] - truth["bank"][limit])
+    assert np.max(np.abs(bank_err)) < 2.0
+
+
+def test_limit_weight_fades_the_lateral_feedback_out():
+    """Addition 12 on its own: below use_start v_y keeps eq. (16)'s sliding term and the bank
+    loop integrates; at use_full and for bank_hold s after, v_y is the kinematics alone and the
+    bank is held."""
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    variant = est._variant
+    g = variant.g
+    speed = 20.0
+    est.inputs.wheel_speed[:] = speed / VEHICLE.effective_radius
+    est.inputs.ay[:] = 2.0                   # lateral specific force without any slip angle
+    for _ in range(50):
+        est.step()
+    assert abs(variant.velocity.sliding_rows[1, 0]) > 0.1    # the loop pulls v_y
+    bank_before = float(variant.sin_bank[0])
+    assert bank_before != 0.0
+    # claim a friction use beyond use_full through the bound's mu: the same inputs, mu_max tiny
+    variant.g = dataclasses.replace(g, mu_max=0.01)
+    vy = float(variant.velocity.vy[0])
+    u_y = float(variant.velocity.sliding_rows[1, 0])
+    est.step()
+    assert variant._limit[0] > g.use_full
+    assert float(variant.sin_bank[0]) == pytest.approx(bank_before, abs=1e-12)
+    # v_y moved by the kinematics only: dt (a_y - g sin(phi) - r v_x - g sin(bank)), r = 0
+    phi = float(variant.roll.phi[0])
+    expect = vy + est.dt * (2.0 - G * np.sin(phi) - G * bank_before)
+    assert float(variant.velocity.vy[0]) == pytest.approx(expect, abs=1e-9)
+    assert u_y != 0.0
+    # back below use_start: the hold falls linearly over bank_hold s, the bank loop's weight
+    # is 1 - hold, so the bank comes back slowly and then integrates fully again
+    variant.g = g
+    est.step()
+    assert variant._hold[0] == pytest.approx(1.0 - est.dt / g.bank_hold)
+    step_near = abs(float(variant.sin_bank[0]) - bank_before)
+    for _ in range(int(g.bank_hold / est.dt)):
+        est.step()
+    assert variant._hold[0] == 0.0
+    before = float(variant.sin_bank[0])
+    est.step()
+    assert abs(float(variant.sin_bank[0]) - before) > 10 * step_near

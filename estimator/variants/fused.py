@@ -74,6 +74,22 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    integrates for as long as the wheels slip.  Measured: braking_downhill v_x RMS 0.092 ->
    0.048 m/s, grade 0.40 -> 0.30 deg; ice_acceleration v_x 0.073 -> 0.037 m/s, grade 0.22 ->
    0.11 deg; no other run changes by more than 0.02.
+12. Kinematic v_y at the friction limit.  Eq. (12) has no longitudinal slip to work with when
+   the wheels coast, its Dugoff factor relaxes to 1 (the linear tire) and the friction bound
+   caps it at mu_max; near the limit the real tire's force flattens long before, so the
+   front/rear split is wrong (front too high, rear too low) and the lateral loop settles at too
+   small a slip angle: in paper_sudden_steer's limit cornering (mu 0.9) v_y was 0.95 m/s off and
+   the bank loop took the force error for bank (4.8 deg off).  The friction use that eq. (12)
+   claims, max_i |(F_x, F_y)_i| / (mu_max F_z,i) before the bound (addition 0), weighs the
+   lateral sliding term out of v_y: w = 0 below ``use_start``, 1 at ``use_full``, linear between,
+   and v_y -= dt w u_y after eq. (16), so at the limit v_y integrates the kinematics with the
+   bank of before (as the EKF does by skipping its cornering pseudo-measurement above a
+   friction use).  The bank loop is held as long (weight 1 - hold, hold = max(w, hold -
+   dt/bank_hold)): when the lateral feedback returns v_y must first converge before u_y means
+   bank again.  Measured: paper_sudden_steer v_y RMS 0.27 -> 0.18 m/s, beta 0.73 -> 0.50 deg,
+   bank 1.39 -> 0.98 deg, grade 1.04 -> 0.83 deg; no other run changes by more than 0.003.
+   What is left is the road's bank changing (1.4 deg/s) while it is held: during 7-8.5 s v_y
+   drifts by 0.65 m/s; at that friction use no tire model without mu can see it.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -143,6 +159,9 @@ class Gains:
     gate_speed: float      # m/s, residual gate of a wheel
     gate_ratio: float      # -, residual gate relative to |v_x|
     gate_accel: float      # m/s^2, wheel-acceleration gate (spin or lock onset)
+    use_start: float       # -, claimed friction use at which addition 12 starts
+    use_full: float        # -, ... and at which v_y is the kinematics alone
+    bank_hold: float       # s, bank loop held this long after the limit
 
 
 def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
@@ -170,6 +189,13 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     mu_max = road.number("mu_max", lo=0.1, hi=2.0)
     rest_time = road.number("rest_time", lo=dt, hi=100.0, unit="s")
     road.done()
+    lim = section.section("limit")
+    use_start = lim.number("use_start", lo=0.0, lo_open=True, hi=5.0)
+    use_full = lim.number("use_full", lo=0.0, lo_open=True, hi=5.0)
+    if use_full <= use_start:
+        raise lim.error("use_full", f"must be above use_start ({use_start:g})")
+    bank_hold = lim.number("bank_hold", lo=dt, hi=100.0, unit="s")
+    lim.done()
     section.done()
     for p in (p1, p2) if p3 is None else (p1, p2, p3):   # Euler: |1 + p dt| < 1, boosted too
         if abs(1.0 + BOOST * p * dt) >= 1.0:
@@ -183,7 +209,8 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_rate=k_rate, k_bank=k_bank,
                  util_max=util_max, mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time,
-                 gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel)
+                 gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel,
+                 use_start=use_start, use_full=use_full, bank_hold=bank_hold)
 
 
 @kernel
@@ -198,14 +225,18 @@ def _pitch_compensated(ax, pitch_gradient, out):
 
 
 @kernel
-def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max):
+def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit):
     """Addition 0 in place on ``fy`` (4, n): |F_y| <= sqrt((mu_max F_z)^2 - F_x^2), with the
-    eq. (6) loads F_z (>= 0) left in ``fz``."""
+    eq. (6) loads F_z (>= 0) left in ``fz``; ``limit`` (n,) the largest friction use that eq. (12)
+    claims before the bound, max_i |(F_x, F_y)_i| / (mu_max F_z,i) (F_z >= 100 N; addition 12)."""
+    for k in range(fx.shape[1]):
+        limit[k] = 0.0
     for i in range(fx.shape[0]):
         for k in range(fx.shape[1]):
             load = maximum(normal_load(ax[k], ay[k], c0[i], c_ax[i], c_ay[i]), 0.0)
             fz[i, k] = load
             cap = load * mu_max
+            limit[k] = maximum(limit[k], math.hypot(fx[i, k], fy[i, k]) / maximum(cap, 100.0))
             cap = math.sqrt(maximum(cap * cap - fx[i, k] * fx[i, k], 0.0))
             fy[i, k] = maximum(minimum(fy[i, k], cap), -cap)
 
@@ -259,9 +290,9 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
 
 @kernel
 def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr_offset,
-                 eps, u_y, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
+                 eps, u_y, limit, hold, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
                  fresh_ax, dt, k_v, k_grade_g, k_rate_g, grade_rate, used, k_bank_g, l_rear,
-                 rest_k, drag, mass):
+                 rest_k, drag, mass, use_start, inv_span, hold_k):
     """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
     ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
     k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test."""
@@ -279,8 +310,15 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
             step_rate = 0.0
         sin_grade[k] = minimum(maximum(sin_grade[k] + eps[k] * (-dt * k_grade_g) + step_rate,
                                        -0.5), 0.5)
+        # addition 12: at the friction limit the lateral sliding term is taken back out of v_y
+        # (eq. (16) without it: the kinematics, v_y' = a_y - g sin(phi) - r v_x - g sin(bank))
+        # with the weight w of the friction use the model claims, and the bank loop waits until
+        # bank_hold s after w has fallen (hold = max(w, hold - dt/bank_hold))
+        w = minimum(maximum((limit[k] - use_start) * inv_span, 0.0), 1.0)
+        vy[k] = vy[k] - u_y[k] * w * dt
+        hold[k] = maximum(w, hold[k] - hold_k)
         if not stand[k]:                         # g sin(bank) -= dt k_bank u_y while moving
-            sin_bank[k] = sin_bank[k] + u_y[k] * (-dt * k_bank_g)
+            sin_bank[k] = sin_bank[k] + u_y[k] * (1.0 - hold[k]) * (-dt * k_bank_g)
         sin_bank[k] = minimum(maximum(sin_bank[k], -0.5), 0.5)
         vy[k] = vy[k] + sin_bank[k] * (-dt * G)  # v_y -= dt g sin(bank)
         # addition 7: with (almost) no lateral tire force, |a_y - g sin(phi)| < KIN_ALAT, the
@@ -376,6 +414,10 @@ class Variant(paper.Chain):
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._u_y = self.velocity.sliding_rows[1]
         self._vxi, self._fz = z4(), z4()
+        self._limit = np.zeros(n)
+        """Friction use that eq. (12) claims, the largest of the four wheels (addition 12)."""
+        self._hold = np.zeros(n)
+        """Addition 12's bank-loop hold, 0..1."""
         self._ax = np.zeros(n)
         """Addition 8: a_x compensated for the body pitch, m/s^2."""
         self._omega_prev, self._domega = z4(), z4()
@@ -417,6 +459,8 @@ class Variant(paper.Chain):
         self.ax_lp.fill(0.0)
         self.rr_offset.fill(0.0)
         self.used.fill(0.0)
+        self._limit.fill(0.0)
+        self._hold.fill(0.0)
         self._stand.fill(False)
         self._allstop.fill(False)
         self._age = 0.0
@@ -428,7 +472,8 @@ class Variant(paper.Chain):
         self.sin_bank[mask] = 0.0
         # the additions' own states restart too: an overflowed rr_offset or wheel history
         # would otherwise keep F_x (and the gates) NaN after the facade's reset
-        for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset):
+        for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset,
+                      self._limit, self._hold):
             state[mask] = 0.0
         self._used_prev[mask] = 0.0
         self.grade_rate[mask] = 0.0
@@ -458,7 +503,8 @@ class Variant(paper.Chain):
         c0, c_ax, c_ay = self._loads
         ax = self._ax
         _pitch_compensated(i.ax, p.pitch_gradient, ax)
-        _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max)
+        _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max,
+                        self._limit)
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
@@ -474,12 +520,13 @@ class Variant(paper.Chain):
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
         _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
-                     self._stand, self._allstop, self.rr_offset, self.eps, self._u_y,
+                     self._stand, self._allstop, self.rr_offset, self.eps, self._u_y, self._limit, self._hold,
                      self._omega, self.roll.phi, ax, i.ay, i.yaw_rate, wheel.force,
                      fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
                      self.grade_rate, self.used, g.k_bank / G, p.l_rear,
-                     dt / g.rest_time, p.drag_coefficient, p.mass)
+                     dt / g.rest_time, p.drag_coefficient, p.mass, g.use_start,
+                     1.0 / (g.use_full - g.use_start), dt / g.bank_hold)
         _store_row(self._grade_history, self.sin_grade, self._slot)
         self._slot = (self._slot + 1) % self._grade_history.shape[0]
         _outputs(o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank, self._out_fx,
