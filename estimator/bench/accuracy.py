@@ -30,8 +30,8 @@ SETTLE_S = 1.0
 SETTLE_ROAD_S = 3.0
 """Time left out of the grade and bank errors, s ("once converged")."""
 SEED = 0
-QUICK = {"paper_slalom": 8.0, "paper_sudden_steer": 9.0, "banked_turn": 6.0, "ice_acceleration": 6.0,
-         "braking_downhill": 6.0, "standstill_banked": 4.0}
+QUICK = {"paper_slalom": 8.0, "paper_sudden_steer": 9.0, "banked_turn": 6.0,
+         "ice_acceleration": 6.0, "braking_downhill": 6.0, "standstill_banked": 4.0}
 """``--quick`` (and the regression test): manoeuvre -> simulated seconds, from its start."""
 DEFAULT_SERVICE = Path(__file__).resolve().parents[2] / "config" / "service.yaml"
 

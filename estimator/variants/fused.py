@@ -520,9 +520,10 @@ class Variant(paper.Chain):
         boost = BOOST if self._age < BOOST_TIME else 1.0
         self._age += dt
         _corrections(v.vx, v.vy, self.sin_grade, self.sin_bank, self.ax_lp, self.stopped,
-                     self._stand, self._allstop, self.rr_offset, self.eps, self._u_y, self._limit, self._hold,
-                     self._omega, self.roll.phi, ax, i.ay, i.yaw_rate, wheel.force,
-                     fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure, fresh.ax,
+                     self._stand, self._allstop, self.rr_offset, self.eps, self._u_y,
+                     self._limit, self._hold, self._omega, self.roll.phi, ax, i.ay,
+                     i.yaw_rate, wheel.force, fresh.wheel_speed, fresh.motor_torque,
+                     fresh.brake_pressure, fresh.ax,
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
                      self.grade_rate, self.used, g.k_bank / G, p.l_rear,
                      dt / g.rest_time, p.drag_coefficient, p.mass, g.use_start,
