@@ -172,3 +172,17 @@ def test_limit_weight_fades_the_lateral_feedback_out():
     before = float(variant.sin_bank[0])
     est.step()
     assert abs(float(variant.sin_bank[0]) - before) > 10 * step_near
+
+
+def test_axle_forces_at_the_limit_follow_the_specific_force_and_yaw_moment():
+    """Addition 13: over paper_sudden_steer's limit cornering (6-8 s) each axle's F_y output is
+    within 300 N RMS of the plant's (measured 129 N front, 126 N rear; eq. (12) alone, bounded:
+    1050 and 1074 N)."""
+    from estimator.bench.accuracy import evaluate
+    from estimator.config import load_service_config
+
+    _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 8.0)
+    limit = (t >= 6.0) & (t <= 8.0)
+    for axle in (slice(0, 2), slice(2, 4)):
+        err = est["fused"]["fy"][limit][:, axle].sum(1) - truth["fy"][limit][:, axle].sum(1)
+        assert np.sqrt(np.mean(err ** 2)) < 300.0

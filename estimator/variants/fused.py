@@ -90,6 +90,20 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    bank 1.39 -> 0.98 deg, grade 1.04 -> 0.83 deg; no other run changes by more than 0.003.
    What is left is the road's bank changing (1.4 deg/s) while it is held: during 7-8.5 s v_y
    drifts by 0.65 m/s; at that friction use no tire model without mu can see it.
+13. Axle forces from the specific force and the yaw moment.  Where the lateral loop no longer
+   closes the force balance (addition 12), and wherever eq. (12)'s front/rear split is off,
+   the F_y outputs disagree with what the IMU measures.  Two balances give the axles' lateral
+   forces without a tire model (eq. (3), the yaw line of eq. (1)): F_f + F_r = m (a_y -
+   g sin(phi)) - sum F_x,i sin(d_i), and l_F F_f - l_R F_r = (l_F A_f - l_R A_r) + J_z u_r,
+   where A_f, A_r are eq. (12)'s axle forces (F_y,i cos(d_i) summed) and u_r, the yaw sliding
+   term of eq. (16) (low-passed over U_R_TIME), is the yaw moment the model misses (r_hat'
+   = M_z_hat/J_z + u_r follows the gyro).  Each axle's F_y outputs are scaled by F_f/A_f,
+   F_r/A_r (bounded to [SCALE_MIN, SCALE_MAX]; one common factor if an axle carries under
+   FY_MIN), with weight max(hold, |a_y - g sin(phi)|/FY_ALAT) so that straight running keeps
+   eq. (12)'s forces.  The left/right share within an axle stays eq. (12)'s.  Measured:
+   paper_sudden_steer F_y RMS 405 -> 195 N (per axle over 6-8 s: 1050 -> 129 N front, 1074 ->
+   126 N rear), paper_slalom 215 -> 195 N, banked_turn 132 -> 130 N, split_mu_braking 71 ->
+   75 N.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -139,6 +153,16 @@ ROLLBACK_TIME = 0.25
 """s, addition 10: how far back the grade goes when the last usable wheel is lost."""
 RATE_MAX = 0.05
 """1/s, bound of the grade-rate state (third grade pole): 3 deg/s of grade change."""
+FY_ALAT = 4.0
+"""m/s^2: addition 13 scales the F_y outputs fully from this lateral specific force up (and at
+the friction limit of addition 12), in proportion below."""
+U_R_TIME = 0.05
+"""s, low-pass of the yaw sliding term u_r before it is read as a yaw-moment error (addition
+13; J_z u_r carries the gyro noise times l_r = 100 1/s)."""
+FY_MIN = 100.0
+"""N: an axle whose eq. (12) force is below this is not rescaled by addition 13."""
+SCALE_MIN, SCALE_MAX = 0.3, 3.0
+"""Bounds of addition 13's scale factors."""
 GATE_GROWTH = 2.0
 """m/s per s without a usable wheel while the four wheels agree with each other: the residual
 gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
@@ -379,26 +403,52 @@ def _store_row(history, row, slot):
 @kernel
 def _outputs(out_vx, out_vy, out_beta, out_r, out_roll, out_grade, out_bank, out_fx, out_fy,
              vx, vy, r_hat, sin_grade, sin_bank, v_min, force_x, force_y, rr_offset, fz,
-             allstop, phi, ax, ay):
+             allstop, phi, ax, ay, hold, cos_d, sin_d, u_r, u_r_lp, u_r_k, mass, l_front,
+             l_rear, yaw_inertia):
     """The outputs: v_x, v_y, beta (velocity.sideslip's equation), r_hat and phi as the
     observers hold them, grade and bank from their sines; F_x, F_y (4, n): addition 6
     (F_x - offset), or addition 5 at four stopped wheels (at rest, or locked in a slide), whose
     forces are held by unknown brake torques so that eq. (7) says nothing: the specific force
     shared by the eq. (6) loads, F_x,i = a_x F_z,i/g, F_y,i = (a_y - g sin(phi)) F_z,i/g
-    (eq. (3))."""
+    (eq. (3)).  Addition 13 scales the F_y outputs of each axle (``hold`` addition 12's weight,
+    ``u_r`` the yaw sliding term, ``u_r_lp`` its low-pass state, ``u_r_k`` = dt/U_R_TIME)."""
     for k in range(ax.shape[0]):
         out_vx[k], out_vy[k], out_r[k], out_roll[k] = vx[k], vy[k], r_hat[k], phi[k]
         out_beta[k] = beta(vx[k], vy[k], v_min)
         out_grade[k] = math.asin(sin_grade[k])
         out_bank[k] = math.asin(sin_bank[k])
         ay_level = math.sin(phi[k]) * -G + ay[k]
+        # addition 13: the axles' lateral forces that the specific force and the yaw moment
+        # imply, F_f + F_r = m (a_y - g sin(phi)) - sum F_x sin(d) and
+        # l_F F_f - l_R F_r = M_y,hat + J_z LP(u_r), against eq. (12)'s A_f, A_r
+        front, rear, side = 0.0, 0.0, 0.0
+        for i in range(4):
+            if i < 2:
+                front += force_y[i, k] * cos_d[i, k]
+            else:
+                rear += force_y[i, k] * cos_d[i, k]
+            side += force_x[i, k] * sin_d[i, k]
+        u_r_lp[k] = u_r_lp[k] + (u_r[k] - u_r_lp[k]) * u_r_k
+        weight = maximum(hold[k], minimum(abs(ay_level) * (1.0 / FY_ALAT), 1.0))
+        total = ay_level * mass - side
+        s_f, s_r = 1.0, 1.0
+        if abs(front) > FY_MIN and abs(rear) > FY_MIN:
+            new_front = (total * l_rear + front * l_front - rear * l_rear
+                         + yaw_inertia * u_r_lp[k]) / (l_front + l_rear)
+            s_f = minimum(maximum((new_front / front), SCALE_MIN), SCALE_MAX)
+            s_r = minimum(maximum(((total - new_front) / rear), SCALE_MIN), SCALE_MAX)
+        elif abs(front + rear) > FY_MIN:
+            s_f = minimum(maximum(total / (front + rear), SCALE_MIN), SCALE_MAX)
+            s_r = s_f
+        s_f = (s_f - 1.0) * weight + 1.0
+        s_r = (s_r - 1.0) * weight + 1.0
         for i in range(4):
             if allstop[k]:
                 out_fx[i, k] = fz[i, k] * ax[k] * (1.0 / G)
                 out_fy[i, k] = fz[i, k] * ay_level * (1.0 / G)
             else:
                 out_fx[i, k] = force_x[i, k] - rr_offset[k]
-                out_fy[i, k] = force_y[i, k]
+                out_fy[i, k] = force_y[i, k] * (s_f if i < 2 else s_r)
 
 
 class Variant(paper.Chain):
@@ -418,6 +468,8 @@ class Variant(paper.Chain):
         """Friction use that eq. (12) claims, the largest of the four wheels (addition 12)."""
         self._hold = np.zeros(n)
         """Addition 12's bank-loop hold, 0..1."""
+        self._u_r_lp = np.zeros(n)
+        """Low-passed yaw sliding term u_r, rad/s^2 (addition 13)."""
         self._ax = np.zeros(n)
         """Addition 8: a_x compensated for the body pitch, m/s^2."""
         self._omega_prev, self._domega = z4(), z4()
@@ -461,6 +513,7 @@ class Variant(paper.Chain):
         self.used.fill(0.0)
         self._limit.fill(0.0)
         self._hold.fill(0.0)
+        self._u_r_lp.fill(0.0)
         self._stand.fill(False)
         self._allstop.fill(False)
         self._age = 0.0
@@ -473,7 +526,7 @@ class Variant(paper.Chain):
         # the additions' own states restart too: an overflowed rr_offset or wheel history
         # would otherwise keep F_x (and the gates) NaN after the facade's reset
         for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset,
-                      self._limit, self._hold):
+                      self._limit, self._hold, self._u_r_lp):
             state[mask] = 0.0
         self._used_prev[mask] = 0.0
         self.grade_rate[mask] = 0.0
@@ -533,4 +586,6 @@ class Variant(paper.Chain):
         _outputs(o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank, self._out_fx,
                  self._out_fy, v.vx, v.vy, v.r_hat, self.sin_grade, self.sin_bank, g.base.v_min,
                  wheel.force, lat.force, self.rr_offset, self._fz, self._allstop,
-                 self.roll.phi, ax, i.ay)
+                 self.roll.phi, ax, i.ay, self._hold, self._cos_d, self._sin_d,
+                 v.sliding_rows[2], self._u_r_lp, dt / (U_R_TIME + dt), p.mass, p.l_front,
+                 p.l_rear, p.yaw_inertia)
