@@ -107,9 +107,10 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     gate_accel: 2.0  # m/s^2, |R domega/dt - a_x - r v_y|: spin or lock onset (covers 11 deg grade)
   road:              # additions 0 and 3
     k_bank: 2.0      # 1/s, bank by integral action on u_y
-    mu_max: 1.0      # -, friction bound |F| <= mu_max F_z on eq. (12)'s lateral forces
+    mu_max: 1.0      # -, friction bound on eq. (12)'s F_y: the Dugoff tire at mu_max, and
+                     #   |F| <= mu_max F_z (dry asphalt; an upper bound, not the road's mu)
     rest_time: 0.5   # s, road angles relax to their static values at standstill (addition 4)
   limit:             # addition 12: v_y by the kinematics alone at the friction limit
-    use_start: 0.6   # -, friction use max_i |F_i|/(mu_max F_z,i) that eq. (12) claims, at
-    use_full: 1.0    #   which the lateral tire feedback starts to fade, and is gone
+    use_start: 0.7   # -, friction use max_i |F_i|/(mu_max F_z,i) that eq. (12) claims, at
+    use_full: 1.1    #   which the lateral tire feedback starts to fade, and is gone
     bank_hold: 1.0   # s, the bank loop waits this long after the limit

@@ -7,8 +7,8 @@ times 1.25 (1.5 for ``paper``, whose figures are kept as measured: it is the ref
 bad) plus a small floor per signal; units as the benchmark (m/s, N, deg, deg/s).
 ``fused`` re-measured at 23:30 UTC after additions 8-10 (pitch compensation, grade boost and
 rollback) and the third grade pole.  ``paper_sudden_steer`` (9 s: through its friction limit)
-added on 2026-12-15 with addition 12 (without it ``fused`` reads v_y 0.369, beta 1.0, bank 1.98
-there: over these limits).  A change that
+added on 2026-12-15 with additions 12 and 13 and the Dugoff bound of addition 0 (without them
+``fused`` read v_y 0.369, beta 1.0, F_y 473, bank 1.98 there: over these limits).  A change that
 makes an estimate better passes; re-measure and lower the limits when it does.
 """
 
@@ -30,7 +30,7 @@ LIMITS = {
         'paper': (1.88, 1.21, 2.98, 1.75, 0.216, 75.9, 6.85e+03, 3.75, 3.33),
         'ekf': (0.0921, 0.239, 0.676, 0.211, 0.501, 85.7, 1.48e+03, 1.26, 1.66),
         'wheel': (0.205, 0.851, 2.36, 0.213, 0.494, 59.3, 1.43e+03, 2.34, 2.61),
-        'fused': (0.0459, 0.303, 0.843, 0.28, 0.18, 56.7, 688, 1.25, 1.63),
+        'fused': (0.0675, 0.194, 0.533, 0.15, 0.18, 56.7, 190, 1.42, 1.05),
     },
     'banked_turn': {
         'paper': (0.376, 1.57, 5.72, 2.21, 0.386, 73.1, 4.03e+03, 0.303, 5.89),

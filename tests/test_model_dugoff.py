@@ -16,8 +16,7 @@ CS, CA = P.long_stiffness, P.cornering_stiffness
 def _dugoff(sigma, tan_a, fz, mu):
     args = [np.full((1, 4), x, dtype=float) for x in (sigma, tan_a, fz)]
     fx, fy = np.zeros((1, 4)), np.zeros((1, 4))
-    scratch = [np.zeros((1, 4)) for _ in range(4)] + [np.zeros((1, 4), bool)]
-    dugoff_forces(*args, mu, CS, CA, fx, fy, *scratch)
+    dugoff_forces(*args, mu, CS, CA, fx, fy)
     return fx[0], fy[0]
 
 

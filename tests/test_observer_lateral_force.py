@@ -20,9 +20,8 @@ def _dugoff(sigma, tan_a, fz, mu):
     """Dugoff forces of the four tires (rows) of one vehicle, wheel-major (4, 1)."""
     args = [np.full((4, 1), x, dtype=float) for x in (sigma, tan_a, fz)]
     fx, fy = np.zeros((4, 1)), np.zeros((4, 1))
-    scratch = [np.zeros((4, 1)) for _ in range(4)] + [np.zeros((4, 1), bool)]
     dugoff_forces(*args, mu, P.long_stiffness.reshape(4, 1),
-                  P.cornering_stiffness.reshape(4, 1), fx, fy, *scratch)
+                  P.cornering_stiffness.reshape(4, 1), fx, fy)
     return fx[:, 0], fy[:, 0]
 
 

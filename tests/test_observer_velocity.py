@@ -35,8 +35,8 @@ def _plant(t_end, swa, torque, v0, mu=1.0, dt_out=0.01, sub=10):
     vx, vy, r, phi, rate, ax, ay = v0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     omega = np.full((4, 1), v0 / P.effective_radius)
     cos_d, sin_d = np.ones((4, 1)), z()
-    vwx, vwy, sig, ta, den, fx, fy, fz, s1, s2, s3, s4 = (z() for _ in range(12))
-    mask, body, tot = np.zeros((4, 1), bool), np.zeros((8, 1)), np.zeros((3, 1))
+    vwx, vwy, sig, ta, den, fx, fy, fz = (z() for _ in range(8))
+    body, tot = np.zeros((8, 1)), np.zeros((3, 1))
     rows = []
     for k in range(int(round(t_end / dt))):
         d = swa(k * dt) / P.steering_ratio
@@ -45,7 +45,7 @@ def _plant(t_end, swa, torque, v0, mu=1.0, dt_out=0.01, sub=10):
                          cos_d, sin_d, vwx, vwy)
         slips(omega, vwx, vwy, P.effective_radius, 0.1, sig, ta, den)
         normal_loads(coef, np.array([ax]), np.array([ay]), fz)
-        dugoff_forces(sig, ta, fz, mu, cs, ca, fx, fy, s1, s2, s3, s4, mask)
+        dugoff_forces(sig, ta, fz, mu, cs, ca, fx, fy)
         body_forces(fx, fy, cos_d, sin_d, body)
         total_forces(body, w, np.array([vx]), P.drag_coefficient, tot)
         f_x, f_y, m_z = tot[:, 0]

@@ -26,7 +26,7 @@ VEHICLE = load_vehicle()
     ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -2.0, -0.5, -1.0]",
      "fused.wheel_speed.grade_poles"),                                  # four poles
     ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
-    ("use_full: 1.0 ", "use_full: 0.5 ", "fused.limit.use_full"),      # below use_start
+    ("use_full: 1.1 ", "use_full: 0.5 ", "fused.limit.use_full"),      # below use_start
     ("bank_hold: 1.0 ", "bank_hold: -1.0 ", "fused.limit.bank_hold"),
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
@@ -186,3 +186,28 @@ def test_axle_forces_at_the_limit_follow_the_specific_force_and_yaw_moment():
     for axle in (slice(0, 2), slice(2, 4)):
         err = est["fused"]["fy"][limit][:, axle].sum(1) - truth["fy"][limit][:, axle].sum(1)
         assert np.sqrt(np.mean(err ** 2)) < 300.0
+
+
+def test_a_coasting_tire_past_the_linear_range_gets_the_dugoff_force():
+    """Addition 0: eq. (12) with the held Dugoff factor of a coasting wheel is the linear tire;
+    the bound replaces it by eqs. (4)-(5) at mu_max wherever that is smaller (5 deg of front
+    steer at 20 m/s: the linear tire claims C_alpha tan(alpha) > mu_max F_z)."""
+    from estimator.model.dugoff import dugoff_g
+
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    variant, mu_max = est._variant, est.config.gains["fused"].mu_max
+    speed = 20.0
+    est.inputs.wheel_speed[:] = speed / VEHICLE.effective_radius
+    est.step()                                 # v_x from the wheels
+    est.inputs.steering_wheel_angle[:] = np.radians(5.0) * VEHICLE.steering_ratio
+    est.step()
+    for i in range(4):
+        tan_a, sigma, fz = (float(a[i, 0]) for a in (variant._tan_alpha, variant._sigma,
+                                                      variant._fz))
+        c_a = VEHICLE.cornering_stiffness[i]
+        dugoff = abs(c_a * tan_a * dugoff_g(sigma, tan_a, fz, mu_max,
+                                            VEHICLE.long_stiffness[i], c_a))
+        assert abs(variant.lateral.force[i, 0]) <= dugoff + 1e-9
+        if i < 2:                              # the steered tires: the bound is what acts
+            assert abs(c_a * tan_a) > mu_max * fz
+            assert abs(variant.lateral.force[i, 0]) == pytest.approx(dugoff, rel=1e-9)

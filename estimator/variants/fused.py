@@ -5,10 +5,20 @@ estimator.variants.paper: wheel forces eqs. (9)-(11), lateral forces eq. (12), r
 velocities eqs. (16)-(19); its observers, constants and arrays are ``paper.Chain``, which this
 Variant extends) with its gains in ``fused.base``.  Added inside the chain:
 
-0. Friction bound on eq. (12): |F_y,i| <= sqrt((mu_max F_z,i)^2 - F_x,i^2) (F_z from eq. (6)).
-   Eq. (12) divides by the slip; at a locked or spinning wheel, or while F_x and sigma disagree
-   in sign (held Dugoff factor over a small 1 + sigma), it returns forces no tire can carry and
-   the lateral loop of eq. (16) diverges (measured on braking_downhill, docs/accuracy.md).
+0. Friction bound on eq. (12), two parts.  (a) The Dugoff tire at mu_max, eqs. (4)-(5):
+   |F_y,i| <= |C_alpha tan(alpha_i)| g(sigma_i, alpha_i, F_z,i, mu_max) (model.dugoff.dugoff_g,
+   F_z from eq. (6)).  A coasting wheel's held Dugoff factor relaxes to 1, the linear tire,
+   which near the friction limit claims up to 3.4 mu_max F_z (paper_sudden_steer); Dugoff's own
+   curve at mu_max = 1 fits the plant's tires there (a common mu of 1.01-1.05
+   reproduces both axles' forces of that run at its true slip angles; 0.51 those of the slalom,
+   mu 0.45).  A driven wheel's factor, learnt from its F_x, is lower than the bound where the
+   road is below mu_max, so the bound does not act there.  Measured (with addition 12 at
+   use_start/use_full 0.6/1.0): paper_sudden_steer v_y 0.178 -> 0.154 m/s, yaw rate 0.178 ->
+   0.114 deg/s, F_y 195 -> 131 N; with the limit at 0.7/1.1 (addition 12) see there.
+   (b) |F_y| <= sqrt((mu_max F_z)^2 - F_x^2).  Eq. (12) divides by the slip; at a locked or
+   spinning wheel, or while F_x and sigma disagree in sign (held Dugoff factor over a small
+   1 + sigma), it returns forces no tire can carry and the lateral loop of eq. (16) diverges
+   (measured on braking_downhill, docs/accuracy.md).
 
 Then, as a second (Lie-split) Euler step on the same velocity state, the additions below.  Each
 closes an observability gap of eq. (16) that the notes describe and docs/accuracy.md measures:
@@ -86,10 +96,15 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    bank of before (as the EKF does by skipping its cornering pseudo-measurement above a
    friction use).  The bank loop is held as long (weight 1 - hold, hold = max(w, hold -
    dt/bank_hold)): when the lateral feedback returns v_y must first converge before u_y means
-   bank again.  Measured: paper_sudden_steer v_y RMS 0.27 -> 0.18 m/s, beta 0.73 -> 0.50 deg,
-   bank 1.39 -> 0.98 deg, grade 1.04 -> 0.83 deg; no other run changes by more than 0.003.
-   What is left is the road's bank changing (1.4 deg/s) while it is held: during 7-8.5 s v_y
-   drifts by 0.65 m/s; at that friction use no tire model without mu can see it.
+   bank again.  Measured (with the hard cap of 0(b) alone, limit 0.6/1.0): paper_sudden_steer
+   v_y RMS 0.27 -> 0.18 m/s, beta 0.73 -> 0.50 deg, bank 1.39 -> 0.98 deg, grade 1.04 -> 0.83
+   deg; no other run changes by more than 0.003.  With the Dugoff bound 0(a) the tire model
+   stays right further into the limit and the fade starts later: use_start/use_full 0.7/1.1,
+   chosen on the robustness sweep's median (32 perturbed vehicles, mu +-20 %): sudden-steer
+   v_y 0.157 (0.6/1.0), 0.127 (0.7/1.1), 0.136 m/s (0.8/1.2), and 1.0/1.5 has a tail (95th
+   percentile 1.0 m/s) where the road is below mu_max; seed 0: v_y 0.114 m/s, beta 0.31 deg.
+   What is left is the road's bank changing while it is held: no tire model without the road's
+   mu sees v_y at a friction use of 0.9-1.0 on all four tires.
 13. Axle forces from the specific force and the yaw moment.  Where the lateral loop no longer
    closes the force balance (addition 12), and wherever eq. (12)'s front/rear split is off,
    the F_y outputs disagree with what the IMU measures.  Two balances give the axles' lateral
@@ -100,10 +115,10 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    = M_z_hat/J_z + u_r follows the gyro).  Each axle's F_y outputs are scaled by F_f/A_f,
    F_r/A_r (bounded to [SCALE_MIN, SCALE_MAX]; one common factor if an axle carries under
    FY_MIN), with weight max(hold, |a_y - g sin(phi)|/FY_ALAT) so that straight running keeps
-   eq. (12)'s forces.  The left/right share within an axle stays eq. (12)'s.  Measured:
-   paper_sudden_steer F_y RMS 405 -> 195 N (per axle over 6-8 s: 1050 -> 129 N front, 1074 ->
-   126 N rear), paper_slalom 215 -> 195 N, banked_turn 132 -> 130 N, split_mu_braking 71 ->
-   75 N.
+   eq. (12)'s forces.  The left/right share within an axle stays eq. (12)'s.  Measured (before
+   the Dugoff bound): paper_sudden_steer F_y RMS 405 -> 195 N (per axle over 6-8 s: 1050 -> 129
+   N front, 1074 -> 126 N rear), paper_slalom 215 -> 195 N, banked_turn 132 -> 130 N,
+   split_mu_braking 71 -> 75 N.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -117,6 +132,7 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, maximum, minimum
+from estimator.model.dugoff import dugoff_g
 from estimator.model.forces import body_forces, total_forces
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
@@ -249,7 +265,8 @@ def _pitch_compensated(ax, pitch_gradient, out):
 
 
 @kernel
-def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit):
+def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit, sigma, tan_alpha,
+                    c_sigma, c_alpha):
     """Addition 0 in place on ``fy`` (4, n): |F_y| <= sqrt((mu_max F_z)^2 - F_x^2), with the
     eq. (6) loads F_z (>= 0) left in ``fz``; ``limit`` (n,) the largest friction use that eq. (12)
     claims before the bound, max_i |(F_x, F_y)_i| / (mu_max F_z,i) (F_z >= 100 N; addition 12)."""
@@ -261,6 +278,11 @@ def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit):
             fz[i, k] = load
             cap = load * mu_max
             limit[k] = maximum(limit[k], math.hypot(fx[i, k], fy[i, k]) / maximum(cap, 100.0))
+            # the Dugoff tire's lateral force at this slip on a road of mu_max, eqs. (4)-(5)
+            lat = abs(c_alpha[i] * tan_alpha[i, k] * dugoff_g(sigma[i, k], tan_alpha[i, k],
+                                                              load, mu_max, c_sigma[i],
+                                                              c_alpha[i]))
+            fy[i, k] = maximum(minimum(fy[i, k], lat), -lat)
             cap = math.sqrt(maximum(cap * cap - fx[i, k] * fx[i, k], 0.0))
             fy[i, k] = maximum(minimum(fy[i, k], cap), -cap)
 
@@ -459,7 +481,9 @@ class Variant(paper.Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains.base, n, dt, inputs, outputs)
         self.g = gains
-        self._inv_cs = 1.0 / np.asarray(vehicle.long_stiffness, dtype=float)
+        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
+        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
+        self._inv_cs = 1.0 / self._c_sigma
         self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._u_y = self.velocity.sliding_rows[1]
@@ -557,7 +581,8 @@ class Variant(paper.Chain):
         ax = self._ax
         _pitch_compensated(i.ax, p.pitch_gradient, ax)
         _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max,
-                        self._limit)
+                        self._limit, self._sigma, self._tan_alpha, self._c_sigma,
+                        self._c_alpha)
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
