@@ -100,9 +100,10 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    v_y RMS 0.27 -> 0.18 m/s, beta 0.73 -> 0.50 deg, bank 1.39 -> 0.98 deg, grade 1.04 -> 0.83
    deg; no other run changes by more than 0.003.  With the Dugoff bound 0(a) the tire model
    stays right further into the limit and the fade starts later: use_start/use_full 0.7/1.1,
-   chosen on the robustness sweep's median (32 perturbed vehicles, mu +-20 %): sudden-steer
-   v_y 0.157 (0.6/1.0), 0.127 (0.7/1.1), 0.136 m/s (0.8/1.2), and 1.0/1.5 has a tail (95th
-   percentile 1.0 m/s) where the road is below mu_max; seed 0: v_y 0.114 m/s, beta 0.31 deg.
+   chosen on 128 perturbed vehicles (mu +-20 %): the medians of 0.6/1.0-0.8/1.2 agree (v_y
+   0.165-0.168 m/s) and 0.7/1.1 has the most vehicles inside the v_y and beta targets (31 %,
+   36 %; 0.6/1.0 17 %, 24 %); 1.0/1.5 has a tail (95th percentile 0.96 m/s) where the road is
+   below mu_max.  Seed 0: v_y 0.114 m/s, beta 0.31 deg.
    What is left is the road's bank changing while it is held: no tire model without the road's
    mu sees v_y at a friction use of 0.9-1.0 on all four tires.
 13. Axle forces from the specific force and the yaw moment.  Where the lateral loop no longer
