@@ -29,8 +29,10 @@ def dugoff_g(sigma: float, tan_alpha: float, fz: float, mu: float, c_sigma: floa
     """g = f(lambda) / (1 + sigma) of eqs. (4)-(5), 1/(1 + sigma) units: F_x = C_sigma sigma g,
     F_y = C_alpha tan(alpha) g (N, with F_z in N, C_sigma in N, C_alpha in N/rad)."""
     one_plus = maximum(sigma + 1.0, _MIN_ONE_PLUS_SIGMA)
-    q = mu * fz * 0.5 / maximum(math.hypot(c_sigma * sigma, c_alpha * tan_alpha), _MIN_S)
-    lam = q * one_plus                                     # lambda
+    a, b = c_sigma * sigma, c_alpha * tan_alpha
+    q = mu * fz * 0.5 / maximum(math.sqrt(a * a + b * b), _MIN_S)   # mu F_z / (2 S)
+    lam = q * one_plus
+    # both branches computed, one selected: no jump, so that kernels over wheels vectorise
     return (2.0 - lam) * q if lam < 1.0 else 1.0 / one_plus
 
 

@@ -278,7 +278,9 @@ def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit, sigma, ta
             load = maximum(normal_load(ax[k], ay[k], c0[i], c_ax[i], c_ay[i]), 0.0)
             fz[i, k] = load
             cap = load * mu_max
-            limit[k] = maximum(limit[k], math.hypot(fx[i, k], fy[i, k]) / maximum(cap, 100.0))
+            # sqrt, not math.hypot: hypot does not vectorise and costs 10x here
+            use = math.sqrt(fx[i, k] * fx[i, k] + fy[i, k] * fy[i, k]) / maximum(cap, 100.0)
+            limit[k] = maximum(limit[k], use)
             # the Dugoff tire's lateral force at this slip on a road of mu_max, eqs. (4)-(5)
             lat = abs(c_alpha[i] * tan_alpha[i, k] * dugoff_g(sigma[i, k], tan_alpha[i, k],
                                                               load, mu_max, c_sigma[i],
@@ -309,7 +311,8 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
             vxi[i, k] = v
             load = maximum(fz[i, k], 100.0)
             fz[i, k] = load
-            use = 1.0 if math.hypot(fx[i, k], fy[i, k]) / load < util_lim else 0.0
+            force = math.sqrt(fx[i, k] * fx[i, k] + fy[i, k] * fy[i, k])   # (not hypot: slower)
+            use = 1.0 if force / load < util_lim else 0.0
             if abs(v) >= gate:                   # outside the residual gate
                 use = 0.0
             # acceleration gate: R domega/dt (low-passed over ACCEL_TIME) against a_x + r v_y
