@@ -106,7 +106,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     gate_ratio: 0.05 # -
     gate_accel: 2.0  # m/s^2, |R domega/dt - a_x - r v_y|: spin or lock onset (covers 11 deg grade)
   road:              # additions 0 and 3
-    k_bank: 2.0      # 1/s, bank by integral action on u_y
+    k_bank: 0.5      # 1/s, bank by integral action on u_y (its rate comes from the roll gyro, addition 14)
     mu_max: 1.0      # -, friction bound on eq. (12)'s F_y: the Dugoff tire at mu_max, and
                      #   |F| <= mu_max F_z (dry asphalt; an upper bound, not the road's mu)
     rest_time: 0.5   # s, road angles relax to their static values at standstill (addition 4)

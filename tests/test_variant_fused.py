@@ -25,7 +25,7 @@ VEHICLE = load_vehicle()
      "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
     ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -2.0, -0.5, -1.0]",
      "fused.wheel_speed.grade_poles"),                                  # four poles
-    ("k_bank: 2.0 ", "k_bank: 500.0 ", "fused.road.k_bank"),
+    ("k_bank: 0.5 ", "k_bank: 500.0 ", "fused.road.k_bank"),
     ("use_full: 1.1 ", "use_full: 0.5 ", "fused.limit.use_full"),      # below use_start
     ("bank_hold: 1.0 ", "bank_hold: -1.0 ", "fused.limit.bank_hold"),
 ])
@@ -211,3 +211,27 @@ def test_a_coasting_tire_past_the_linear_range_gets_the_dugoff_force():
         if i < 2:                              # the steered tires: the bound is what acts
             assert abs(c_a * tan_a) > mu_max * fz
             assert abs(variant.lateral.force[i, 0]) == pytest.approx(dugoff, rel=1e-9)
+
+
+def test_bank_rate_comes_from_the_roll_gyro():
+    """Addition 14: driving straight at 20 m/s onto a road whose bank grows at 1 deg/s for 3 s,
+    with the sensors that road gives (a_y = g sin(bank); the roll gyro reads the bank rate plus
+    the suspension's roll rate under that a_y), the bank is within 0.15 deg of the road's at the
+    end of the ramp and 1 s later.  Through the lateral loop alone (k_bank 0.5 1/s) the lag would
+    be rate/k_bank = 2 deg."""
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    dt, rate, speed = est.dt, np.radians(1.0), 20.0
+    gain = VEHICLE.sprung_mass * VEHICLE.roll_arm / VEHICLE.roll_stiffness   # phi per a_y
+    est.inputs.wheel_speed[:] = speed / VEHICLE.effective_radius
+    bank_prev = 0.0
+    for k in range(int(6.0 / dt)):
+        t = k * dt
+        bank = rate * min(max(t - 1.0, 0.0), 3.0)
+        ay = G * np.sin(bank)
+        body_rate = gain * G * np.cos(bank) * (bank - bank_prev) / dt     # d(gain a_y)/dt
+        est.inputs.ay[:] = ay
+        est.inputs.roll_rate[:] = (bank - bank_prev) / dt + body_rate
+        bank_prev = bank
+        est.step()
+        if abs(t - 4.0) < dt / 2 or abs(t - 5.0) < dt / 2:
+            assert np.degrees(est.outputs.bank[0]) == pytest.approx(np.degrees(bank), abs=0.15)

@@ -49,7 +49,8 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    dv_x/dt", but through the observer instead of a differentiated speed).  The paper's
    reconstruction from u_x (observers.road_angles) cannot work: grade is absent from
    a_x - F_x/m (notes); u_x keeps its job of rejecting accelerometer bias and noise.
-3. Road bank by integral action on the lateral sliding term.  In eq. (16) v_y' lacks the
+3. Road bank by integral action on the lateral sliding term (and its rate from the roll gyro,
+   addition 14).  In eq. (16) v_y' lacks the
    -g sin(phi_r) of the kinematics (conventions), so on a bank u_y must carry it and e_y stays
    off zero, i.e. F_y_hat and v_y are biased.  With
        g*sin(phi_r_hat) += -dt*k_bank*u_y,    v_y += -dt*g*sin(phi_r_hat)
@@ -120,6 +121,23 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    the Dugoff bound): paper_sudden_steer F_y RMS 405 -> 195 N (per axle over 6-8 s: 1050 -> 129
    N front, 1074 -> 126 N rear), paper_slalom 215 -> 195 N, banked_turn 132 -> 130 N,
    split_mu_braking 71 -> 75 N.
+14. Bank rate from the roll gyro.  The gyro measures the body's absolute roll rate: the
+   suspension's roll relative to the road plus the rate at which the road's bank changes under
+   the car (sim/sensors.py: w_x = d(bank)/dt + d(phi)/dt).  The suspension's part is eq. (13)
+   driven by a_y alone (the lateral specific force the body feels, whatever the bank), run
+   open loop here; the difference is the bank rate, and d sin(bank)/dt = cos(bank) times it is
+   added to the bank state of addition 3 every step (not at standstill).  The lateral loop's
+   integral action then only removes the gyro's bias (a steady error of bias/k_bank), so
+   k_bank drops from 2 to 0.5 1/s and takes in much less of eq. (12)'s force error (which in the
+   slalom oscillated the bank by 2 deg), and while addition 12 holds the bank loop at the
+   friction limit the bank still follows the road.  Measured offline on the plant's sensors:
+   the difference tracks the road's bank rate with 0.13 deg/s RMS error (the gyro's noise is
+   0.11 deg/s) against 0.6-0.8 deg/s of bank rate, gain 1.00, correlation 0.98 (the roll
+   observer's own residual, which the gyro pulls, reads it at twice its size).  RMS, before ->
+   after: paper_slalom bank 0.83 -> 0.24 deg, v_y 0.081 -> 0.074 m/s; paper_sudden_steer bank
+   0.66 -> 0.12 deg, v_y 0.114 -> 0.056 m/s, beta 0.31 -> 0.15 deg, grade 0.88 -> 0.82 deg;
+   banked_turn bank 0.26 -> 0.08 deg; on the straight runs v_y 0.015-0.020 -> 0.001 m/s and bank
+   0.10-0.14 -> 0.01-0.07 deg (less of the yaw-gyro bias times v_x is taken for bank).
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -342,7 +360,7 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
 def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr_offset,
                  eps, u_y, limit, hold, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
                  fresh_ax, dt, k_v, k_grade_g, k_rate_g, grade_rate, used, k_bank_g, l_rear,
-                 rest_k, drag, mass, use_start, inv_span, hold_k):
+                 rest_k, drag, mass, use_start, inv_span, hold_k, bank_rate):
     """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
     ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
     k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test."""
@@ -369,6 +387,9 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
         hold[k] = maximum(w, hold[k] - hold_k)
         if not stand[k]:                         # g sin(bank) -= dt k_bank u_y while moving
             sin_bank[k] = sin_bank[k] + u_y[k] * (1.0 - hold[k]) * (-dt * k_bank_g)
+            # addition 14: d sin(bank)/dt = cos(bank) d(bank)/dt, the rate from the roll gyro
+            cos_bank = math.sqrt(maximum(1.0 - sin_bank[k] * sin_bank[k], 0.0))
+            sin_bank[k] = sin_bank[k] + bank_rate[k] * cos_bank * dt
         sin_bank[k] = minimum(maximum(sin_bank[k], -0.5), 0.5)
         vy[k] = vy[k] + sin_bank[k] * (-dt * G)  # v_y -= dt g sin(bank)
         # addition 7: with (almost) no lateral tire force, |a_y - g sin(phi)| < KIN_ALAT, the
@@ -407,6 +428,27 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
             total = force_x[0, k] + force_x[1, k] + force_x[2, k] + force_x[3, k]
             b = (total - abs(vx[k]) * vx[k] * drag - ax[k] * mass) * 0.25
             rr_offset[k] = rr_offset[k] + (b - rr_offset[k]) * (dt / RR_TIME)
+
+
+@kernel
+def _bank_rate(phi_m, rate_m, bank_rate, roll_rate, ay, c, k_s, b, dt):
+    """Addition 14: the suspension's roll (eq. (13) driven by a_y alone, not by the gyro;
+    ``c`` = C_roll/J_x 1/s, ``k_s`` = K_roll/J_x 1/s^2, ``b`` = m_s h_roll/J_x rad/m), by
+    semi-implicit Euler (stable for this lightly damped pair at dt = 1-10 ms), and ``bank_rate``
+    = the roll gyro minus the suspension's roll rate, rad/s."""
+    for k in range(ay.shape[0]):
+        rate_m[k] = rate_m[k] + dt * (-c * rate_m[k] - k_s * phi_m[k] + b * ay[k])
+        phi_m[k] = phi_m[k] + dt * rate_m[k]
+        bank_rate[k] = roll_rate[k] - rate_m[k]
+
+
+@kernel
+def _static_roll(phi_m, rate_m, ay, gain, mask):
+    """The suspension model at rest under a_y (phi = m_s h_roll a_y / K_roll), where ``mask``."""
+    for k in range(ay.shape[0]):
+        if mask[k]:
+            phi_m[k] = gain * ay[k]
+            rate_m[k] = 0.0
 
 
 @kernel
@@ -497,6 +539,12 @@ class Variant(paper.Chain):
         self._hold = np.zeros(n)
         """Addition 12's bank-loop hold, 0..1."""
         self._u_r_lp = np.zeros(n)
+        self._phi_m, self._rate_m = np.zeros(n), np.zeros(n)
+        """Addition 14: the suspension model's roll, rad, and roll rate, rad/s."""
+        self._bank_rate = np.zeros(n)
+        """Addition 14: the road's bank rate seen by the roll gyro, rad/s."""
+        self._all = np.ones(n, dtype=bool)
+        self._static_gain = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness
         """Low-passed yaw sliding term u_r, rad/s^2 (addition 13)."""
         self._ax = np.zeros(n)
         """Addition 8: a_x compensated for the body pitch, m/s^2."""
@@ -542,6 +590,9 @@ class Variant(paper.Chain):
         self._limit.fill(0.0)
         self._hold.fill(0.0)
         self._u_r_lp.fill(0.0)
+        self._phi_m.fill(0.0)
+        self._rate_m.fill(0.0)
+        self._bank_rate.fill(0.0)
         self._stand.fill(False)
         self._allstop.fill(False)
         self._age = 0.0
@@ -554,18 +605,20 @@ class Variant(paper.Chain):
         # the additions' own states restart too: an overflowed rr_offset or wheel history
         # would otherwise keep F_x (and the gates) NaN after the facade's reset
         for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset,
-                      self._limit, self._hold, self._u_r_lp):
+                      self._limit, self._hold, self._u_r_lp, self._bank_rate):
             state[mask] = 0.0
         self._used_prev[mask] = 0.0
         self.grade_rate[mask] = 0.0
         self._grade_history[:, mask] = 0.0
         self._omega_prev[:, mask] = self._omega[:, mask]
         self._domega[:, mask] = 0.0
+        _static_roll(self._phi_m, self._rate_m, self.inputs.ay, self._static_gain, mask)
 
     def _prime(self) -> None:
         """First step: the chain's start (paper.Chain._prime), and no wheel acceleration."""
         np.copyto(self._omega_prev, self._omega)
         self._domega.fill(0.0)
+        _static_roll(self._phi_m, self._rate_m, self.inputs.ay, self._static_gain, self._all)
         super()._prime()
 
     def step(self) -> None:
@@ -590,6 +643,9 @@ class Variant(paper.Chain):
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
+        _bank_rate(self._phi_m, self._rate_m, self._bank_rate, i.roll_rate, i.ay,
+                   p.roll_damping / p.roll_inertia, p.roll_stiffness / p.roll_inertia,
+                   p.sprung_mass * p.roll_arm / p.roll_inertia, dt)
         v.step(ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         # additions 1-4, 6, 7 (module doc)
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
@@ -609,7 +665,7 @@ class Variant(paper.Chain):
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
                      self.grade_rate, self.used, g.k_bank / G, p.l_rear,
                      dt / g.rest_time, p.drag_coefficient, p.mass, g.use_start,
-                     1.0 / (g.use_full - g.use_start), dt / g.bank_hold)
+                     1.0 / (g.use_full - g.use_start), dt / g.bank_hold, self._bank_rate)
         _store_row(self._grade_history, self.sin_grade, self._slot)
         self._slot = (self._slot + 1) % self._grade_history.shape[0]
         _outputs(o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank, self._out_fx,
