@@ -12,9 +12,13 @@ rolled by phi relative to the road (estimator/conventions.py):
     -> a_x ~ dv_x/dt - r v_y + g sin(theta_r + theta_p),  a_y ~ dv_y/dt + r v_x + g sin(phi_r + phi)
 
 The translation of the IMU with the body roll is neglected.  The gyros read the body rates: the
-road frame turns at (d phi_r/dt, -d theta_r/dt, r), the body adds (phi', -theta_p', 0) and the
-sum is rotated into the body the same way; so the roll-rate gyro also sees the bank changing
-under the car, as a real one would.
+road frame turns at (d phi_r/dt, -d theta_r/dt, 0) along the road plus its heading's turn, which
+is about the world vertical (roads curve horizontally): with yaw rate r about the road normal
+that vertical rate is r / (cos theta_r cos phi_r) and adds r tan(theta_r)/cos(phi_r) about the
+road's x (the world vertical leans forward in a nose-up road frame) and r tan(phi_r) about its
+y.  The body adds (phi', -theta_p', 0) and the sum is rotated into the body the same way; so the
+roll-rate gyro also sees the bank changing under the car, and a turn on a grade, as a real one
+would.
 """
 
 from __future__ import annotations
@@ -54,7 +58,11 @@ def imu_truth(truth: dict[str, np.ndarray], spec_force_road: np.ndarray) -> dict
     dgrade = np.gradient(truth["grade"], t, axis=-1)
     dbank = np.gradient(truth["bank"], t, axis=-1)
     dpitch = np.gradient(truth["pitch"], t, axis=-1)
-    w_road = np.stack([dbank + truth["roll_rate"], -(dgrade + dpitch), truth["yaw_rate"]], axis=-1)
+    # the road turns about the world vertical: its yaw r about the road normal comes with
+    # r tan(theta_r)/cos(phi_r) about the road's x and r tan(phi_r) about its y (module doc)
+    grade, bank, r = truth["grade"], truth["bank"], truth["yaw_rate"]
+    w_road = np.stack([dbank + truth["roll_rate"] + r * np.tan(grade) / np.cos(bank),
+                       -(dgrade + dpitch) + r * np.tan(bank), r], axis=-1)
     w = body_rotation(w_road, truth["pitch"], truth["roll"])
     return {"ax": f[..., 0], "ay": f[..., 1], "az": f[..., 2],
             "roll_rate": w[..., 0], "pitch_rate": w[..., 1], "yaw_rate": w[..., 2]}

@@ -2,15 +2,14 @@
 short runs of six manoeuvres, seed 0, through the simulator's CAN frames, the real CAN edge and
 the service's frame-time loop) must not get worse for any variant.
 
-LIMITS are the RMS errors measured on 2026-12-14 (``estimator bench accuracy --quick --json``)
-times 1.25 (1.5 for ``paper``, whose figures are kept as measured: it is the reference, good or
-bad) plus a small floor per signal; units as the benchmark (m/s, N, deg, deg/s).
-``fused`` re-measured at 23:30 UTC after additions 8-10 (pitch compensation, grade boost and
-rollback) and the third grade pole.  ``paper_sudden_steer`` (9 s: through its friction limit)
-added on 2026-12-15 with additions 12 and 13 and the Dugoff bound of addition 0 (without them
-``fused`` read v_y 0.369, beta 1.0, F_y 473, bank 1.98 there: over these limits).  Every
-``fused`` row re-measured after addition 14 (bank rate from the roll gyro, k_bank 2 -> 0.5).
-A change that makes an estimate better passes; re-measure and lower the limits when it does.
+LIMITS are the RMS errors measured on 2026-12-15 at 01:55 UTC (``estimator bench accuracy --quick
+--json``) times 1.25 (1.5 for ``paper``, whose figures are kept as measured: it is the reference,
+good or bad) plus a small floor per signal; units as the benchmark (m/s, N, deg, deg/s).  All
+rows were re-measured then because the simulator's gyros gained the turn-on-a-grade term
+(sim/sensors.py), which every variant reads through its roll-rate input; ``paper_sudden_steer``
+(9 s: through its friction limit) joined the set with ``fused``'s additions 12-14 (without them
+``fused`` read v_y 0.369, beta 1.0, F_y 473, bank 1.98 there).  A change that makes an
+estimate better passes; re-measure and lower the limits when it does.
 """
 
 import pytest
@@ -22,39 +21,39 @@ from estimator.variants import VARIANTS
 SIGNAL_ORDER = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")
 LIMITS = {
     'paper_slalom': {
-        'paper': (1.06, 1.1, 3.28, 1.16, 0.155, 74.3, 4.11e+03, 2.72, 2.64),
-        'ekf': (0.0472, 0.128, 0.358, 0.25, 0.371, 44.3, 280, 1.25, 1.39),
-        'wheel': (0.0523, 0.274, 0.78, 0.251, 0.393, 62.7, 312, 0.498, 1.68),
-        'fused': (0.0239, 0.103, 0.297, 0.15, 0.121, 25.8, 249, 0.252, 0.351),
+        'paper': (1.05, 1.09, 3.28, 1.14, 0.127, 64.3, 4.12e+03, 2.7, 2.61),
+        'ekf': (0.0372, 0.118, 0.337, 0.229, 0.335, 34.3, 270, 1.23, 1.36),
+        'wheel': (0.0423, 0.269, 0.773, 0.231, 0.35, 52.7, 302, 0.479, 1.65),
+        'fused': (0.0239, 0.103, 0.297, 0.149, 0.106, 25.8, 249, 0.253, 0.352),
     },
     'paper_sudden_steer': {
-        'paper': (1.88, 1.21, 2.98, 1.75, 0.216, 75.9, 6.85e+03, 3.75, 3.33),
-        'ekf': (0.0921, 0.239, 0.676, 0.211, 0.501, 85.7, 1.48e+03, 1.26, 1.66),
-        'wheel': (0.205, 0.851, 2.36, 0.213, 0.494, 59.3, 1.43e+03, 2.34, 2.61),
-        'fused': (0.063, 0.0941, 0.252, 0.164, 0.18, 56.7, 197, 1.27, 0.139),
+        'paper': (1.87, 1.25, 3.09, 1.92, 0.315, 75.9, 6.94e+03, 3.75, 3.36),
+        'ekf': (0.0922, 0.217, 0.613, 0.206, 0.733, 86.2, 1.48e+03, 1.25, 1.66),
+        'wheel': (0.205, 0.838, 2.32, 0.208, 0.76, 59.3, 1.43e+03, 2.3, 2.88),
+        'fused': (0.0655, 0.118, 0.325, 0.161, 0.263, 56.7, 205, 1.29, 0.819),
     },
     'banked_turn': {
-        'paper': (0.376, 1.57, 5.72, 2.21, 0.386, 73.1, 4.03e+03, 0.303, 5.89),
-        'ekf': (0.018, 0.0602, 0.2, 0.158, 0.938, 42.2, 170, 0.0436, 3.1),
-        'wheel': (0.0216, 0.303, 1.07, 0.16, 0.866, 62.5, 171, 0.385, 2.11),
-        'fused': (0.01, 0.01, 0.02, 0.122, 0.313, 27.2, 139, 0.039, 0.198),
+        'paper': (0.369, 1.57, 5.72, 2.18, 0.376, 63.1, 4.03e+03, 0.283, 5.86),
+        'ekf': (0.01, 0.0504, 0.181, 0.139, 0.928, 32.2, 160, 0.0237, 3.06),
+        'wheel': (0.0116, 0.294, 1.06, 0.141, 0.856, 52.5, 161, 0.367, 2.07),
+        'fused': (0.01, 0.01, 0.02, 0.125, 0.313, 27.2, 139, 0.039, 0.177),
     },
     'ice_acceleration': {
-        'paper': (0.552, 0.0384, 0.202, 0.14, 0.0142, 84.4, 15.2, 0.577, 0.0232),
-        'ekf': (0.414, 0.0105, 0.0237, 0.153, 0.0171, 62.2, 42.4, 0.454, 0.0588),
-        'wheel': (0.0592, 0.0129, 0.0446, 0.156, 0.0174, 82.7, 37.8, 0.375, 0.0738),
+        'paper': (0.542, 0.0284, 0.182, 0.12, 0.01, 74.9, 5.11, 0.557, 0.02),
+        'ekf': (0.344, 0.01, 0.02, 0.133, 0.01, 52.4, 32.4, 0.339, 0.0387),
+        'wheel': (0.0398, 0.01, 0.0246, 0.136, 0.01, 73.6, 27.8, 0.385, 0.0537),
         'fused': (0.0641, 0.01, 0.02, 0.132, 0.01, 51.5, 15.9, 0.0593, 0.02),
     },
     'braking_downhill': {
-        'paper': (18.9, 0.0644, 0.157, 0.182, 0.0142, 3.93e+03, 20.3, 36.4, 0.0254),
-        'ekf': (0.621, 0.0112, 0.0345, 0.153, 0.0179, 3.25e+03, 42.2, 0.058, 0.0812),
-        'wheel': (1.69, 0.0138, 0.115, 0.156, 0.0174, 3.39e+03, 37.8, 1.6, 0.0821),
-        'fused': (0.0366, 0.01, 0.0272, 0.147, 0.01, 972, 27, 0.087, 0.0305),
+        'paper': (19.1, 0.0546, 0.137, 0.161, 0.01, 3.97e+03, 10.3, 36.5, 0.02),
+        'ekf': (0.621, 0.01, 0.02, 0.133, 0.01, 1.72e+03, 32.1, 0.0541, 0.0612),
+        'wheel': (1.67, 0.01, 0.0959, 0.136, 0.01, 3.41e+03, 27.8, 1.57, 0.0621),
+        'fused': (0.0366, 0.01, 0.0201, 0.147, 0.01, 972, 27, 0.087, 0.0261),
     },
     'standstill_banked': {
-        'paper': (0.193, 0.0464, 6.96, 2.39, 0.0131, 606, 9.33e+03, 0.783, 1.15),
-        'ekf': (0.0106, 0.0106, 0.0875, 0.151, 0.0225, 138, 57, 0.179, 0.123),
-        'wheel': (0.01, 0.0114, 0.176, 0.157, 0.0216, 518, 47.2, 0.0843, 0.223),
+        'paper': (0.182, 0.0364, 6.94, 2.37, 0.01, 596, 9.32e+03, 0.763, 1.13),
+        'ekf': (0.01, 0.01, 0.0675, 0.131, 0.0125, 129, 46.9, 0.159, 0.103),
+        'wheel': (0.01, 0.01, 0.156, 0.137, 0.0116, 508, 37.2, 0.0643, 0.203),
         'fused': (0.01, 0.01, 0.02, 0.128, 0.01, 26.9, 28.7, 0.189, 0.0543),
     },
 }

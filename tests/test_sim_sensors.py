@@ -51,3 +51,21 @@ def test_noise_has_the_configured_size(bank_ramp):
     assert np.std(err_w) == pytest.approx(p.wheel_speed_noise, rel=0.1)
     err_swa = sens["steering_wheel_angle"] - truth["steering_wheel_angle"]
     assert np.std(err_swa) == pytest.approx(p.steering_noise, rel=0.1)
+
+
+def test_a_turn_on_a_grade_shows_in_the_roll_gyro():
+    """A steady left turn up a constant 5 % grade (a helical ramp): the road turns about the world
+    vertical, which leans forward in the road frame, so the roll gyro reads r tan(grade) and the
+    yaw gyro r (the rates of a frame turning at r / cos(grade) about the vertical)."""
+    from sim.sensors import imu_truth
+
+    t = np.arange(0.0, 2.0, 0.01)
+    grade, r = np.arctan(0.05), 0.3
+    zero = np.zeros_like(t)
+    truth = {"t": t, "grade": zero + grade, "bank": zero, "pitch": zero, "roll": zero,
+             "roll_rate": zero, "yaw_rate": zero + r}
+    imu = imu_truth(truth, np.zeros((len(t), 3)))
+    vertical = r / np.cos(grade)
+    np.testing.assert_allclose(imu["roll_rate"], vertical * np.sin(grade), rtol=1e-12)
+    np.testing.assert_allclose(imu["yaw_rate"], r, rtol=1e-12)
+    np.testing.assert_allclose(imu["pitch_rate"], 0.0, atol=1e-15)

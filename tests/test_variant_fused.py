@@ -235,3 +235,25 @@ def test_bank_rate_comes_from_the_roll_gyro():
         est.step()
         if abs(t - 4.0) < dt / 2 or abs(t - 5.0) < dt / 2:
             assert np.degrees(est.outputs.bank[0]) == pytest.approx(np.degrees(bank), abs=0.15)
+
+
+def test_a_turn_on_a_grade_is_not_taken_for_a_bank_rate():
+    """Addition 14 against sim/sensors.py: turning at r on a road of grade theta (the road turns
+    about the vertical), the roll gyro reads r tan(theta)/cos(bank) with no bank change; with
+    the grade known, the bank rate left is 0 (and r tan(theta) without the correction)."""
+    from estimator.variants.fused import _bank_rate
+
+    grade, bank, r, ay = np.arctan(0.05), np.radians(2.0), 0.3, 4.0
+    gain = VEHICLE.sprung_mass * VEHICLE.roll_arm / VEHICLE.roll_stiffness
+    phi_m, rate_m, out = np.array([gain * ay]), np.zeros(1), np.zeros(1)
+    gyro = np.array([r * np.tan(grade) / np.cos(bank)])
+    args = (VEHICLE.roll_damping / VEHICLE.roll_inertia,
+            VEHICLE.roll_stiffness / VEHICLE.roll_inertia,
+            VEHICLE.sprung_mass * VEHICLE.roll_arm / VEHICLE.roll_inertia, 0.01)
+    for _ in range(100):
+        _bank_rate(phi_m, rate_m, out, gyro, np.array([ay]), np.array([r]),
+                   np.array([np.sin(grade)]), np.array([np.sin(bank)]), *args)
+        assert abs(out[0]) < 1e-9
+    _bank_rate(phi_m, rate_m, out, gyro, np.array([ay]), np.array([r]), np.zeros(1),
+               np.zeros(1), *args)
+    assert out[0] == pytest.approx(gyro[0], rel=1e-6)

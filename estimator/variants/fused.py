@@ -122,22 +122,28 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    N front, 1074 -> 126 N rear), paper_slalom 215 -> 195 N, banked_turn 132 -> 130 N,
    split_mu_braking 71 -> 75 N.
 14. Bank rate from the roll gyro.  The gyro measures the body's absolute roll rate: the
-   suspension's roll relative to the road plus the rate at which the road's bank changes under
-   the car (sim/sensors.py: w_x = d(bank)/dt + d(phi)/dt).  The suspension's part is eq. (13)
-   driven by a_y alone (the lateral specific force the body feels, whatever the bank), run
-   open loop here; the difference is the bank rate, and d sin(bank)/dt = cos(bank) times it is
-   added to the bank state of addition 3 every step (not at standstill).  The lateral loop's
-   integral action then only removes the gyro's bias (a steady error of bias/k_bank), so
-   k_bank drops from 2 to 0.5 1/s and takes in much less of eq. (12)'s force error (which in the
-   slalom oscillated the bank by 2 deg), and while addition 12 holds the bank loop at the
-   friction limit the bank still follows the road.  Measured offline on the plant's sensors:
-   the difference tracks the road's bank rate with 0.13 deg/s RMS error (the gyro's noise is
-   0.11 deg/s) against 0.6-0.8 deg/s of bank rate, gain 1.00, correlation 0.98 (the roll
-   observer's own residual, which the gyro pulls, reads it at twice its size).  RMS, before ->
-   after: paper_slalom bank 0.83 -> 0.24 deg, v_y 0.081 -> 0.074 m/s; paper_sudden_steer bank
-   0.66 -> 0.12 deg, v_y 0.114 -> 0.056 m/s, beta 0.31 -> 0.15 deg, grade 0.88 -> 0.82 deg;
-   banked_turn bank 0.26 -> 0.08 deg; on the straight runs v_y 0.015-0.020 -> 0.001 m/s and bank
-   0.10-0.14 -> 0.01-0.07 deg (less of the yaw-gyro bias times v_x is taken for bank).
+   suspension's roll relative to the road, plus the rate at which the road's bank changes under
+   the car, plus the road's turn about the vertical seen in a frame pitched by the grade,
+   r tan(theta_r)/cos(phi_r) (sim/sensors.py).  The suspension's part is eq. (13) driven by a_y
+   alone (the lateral specific force the body feels, whatever the bank), run open loop here;
+   the turn uses the measured r and the grade and bank of the additions; what is left is the
+   bank rate, and d sin(bank)/dt = cos(bank) times it is added to the bank state of addition 3
+   every step (not at standstill).  The lateral loop's integral action then only removes the
+   gyro's bias (a steady error of bias/k_bank), so k_bank drops from 2 to 0.5 1/s and takes in
+   much less of eq. (12)'s force error (which in the slalom oscillated the bank by 2 deg), and
+   while addition 12 holds the bank loop at the friction limit the bank still follows the road.
+   Measured offline on the plant's sensors (before the simulator had the turn term): the
+   difference tracks the road's bank rate with 0.13 deg/s RMS error (the gyro's noise is 0.11
+   deg/s) against 0.6-0.8 deg/s of bank rate, gain 1.00, correlation 0.98 (the roll observer's
+   own residual, which the gyro pulls, reads it at twice its size).  RMS, before (k_bank 2, no
+   gyro rate) -> after, on the simulator with the turn term: paper_slalom bank 0.83 -> 0.24 deg,
+   v_y 0.081 -> 0.074 m/s; paper_sudden_steer bank 0.75 -> 0.62 deg, v_y 0.108 -> 0.070 m/s,
+   beta 0.30 -> 0.19 deg, grade 0.89 -> 0.83 deg; banked_turn bank 0.26 -> 0.09 deg; on the
+   straight runs v_y 0.015-0.020 -> 0.001 m/s and bank 0.10-0.14 -> 0.01-0.07 deg (less of the
+   yaw-gyro bias times v_x is taken for bank).  Without the turn term the sudden steer's bank
+   reads 1.10 deg and v_y 0.245 m/s; with it the bank keeps the grade's error through
+   r tan(theta): 2.6 deg of grade held through the limit at r = 0.4 rad/s is 1 deg/s of false
+   bank rate.  (On the simulator before it had the turn term, sudden-steer bank 0.12 deg.)
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -431,15 +437,20 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
 
 
 @kernel
-def _bank_rate(phi_m, rate_m, bank_rate, roll_rate, ay, c, k_s, b, dt):
+def _bank_rate(phi_m, rate_m, bank_rate, roll_rate, ay, yaw_rate, sin_grade, sin_bank, c, k_s,
+               b, dt):
     """Addition 14: the suspension's roll (eq. (13) driven by a_y alone, not by the gyro;
     ``c`` = C_roll/J_x 1/s, ``k_s`` = K_roll/J_x 1/s^2, ``b`` = m_s h_roll/J_x rad/m), by
     semi-implicit Euler (stable for this lightly damped pair at dt = 1-10 ms), and ``bank_rate``
-    = the roll gyro minus the suspension's roll rate, rad/s."""
+    = the roll gyro minus the suspension's roll rate minus the turn on the grade,
+    r tan(theta_r)/cos(phi_r) (the road turns about the vertical), rad/s."""
     for k in range(ay.shape[0]):
         rate_m[k] = rate_m[k] + dt * (-c * rate_m[k] - k_s * phi_m[k] + b * ay[k])
         phi_m[k] = phi_m[k] + dt * rate_m[k]
-        bank_rate[k] = roll_rate[k] - rate_m[k]
+        cos_grade = math.sqrt(maximum(1.0 - sin_grade[k] * sin_grade[k], 1e-6))
+        cos_bank = math.sqrt(maximum(1.0 - sin_bank[k] * sin_bank[k], 1e-6))
+        turn = yaw_rate[k] * sin_grade[k] / (cos_grade * cos_bank)
+        bank_rate[k] = roll_rate[k] - rate_m[k] - turn
 
 
 @kernel
@@ -643,9 +654,10 @@ class Variant(paper.Chain):
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
-        _bank_rate(self._phi_m, self._rate_m, self._bank_rate, i.roll_rate, i.ay,
-                   p.roll_damping / p.roll_inertia, p.roll_stiffness / p.roll_inertia,
-                   p.sprung_mass * p.roll_arm / p.roll_inertia, dt)
+        _bank_rate(self._phi_m, self._rate_m, self._bank_rate, i.roll_rate, i.ay, i.yaw_rate,
+                   self.sin_grade, self.sin_bank, p.roll_damping / p.roll_inertia,
+                   p.roll_stiffness / p.roll_inertia, p.sprung_mass * p.roll_arm / p.roll_inertia,
+                   dt)
         v.step(ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         # additions 1-4, 6, 7 (module doc)
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
