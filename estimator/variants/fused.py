@@ -94,7 +94,7 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    claims, max_i |(F_x, F_y)_i| / (mu_max F_z,i) before the bound (addition 0), weighs the
    lateral sliding term out of v_y: w = 0 below ``use_start``, 1 at ``use_full``, linear between,
    and v_y -= dt w u_y after eq. (16), so at the limit v_y integrates the kinematics with the
-   bank of before (as the EKF does by skipping its cornering pseudo-measurement above a
+   bank of addition 14 (as the EKF does by skipping its cornering pseudo-measurement above a
    friction use).  The bank loop is held as long (weight 1 - hold, hold = max(w, hold -
    dt/bank_hold)): when the lateral feedback returns v_y must first converge before u_y means
    bank again.  Measured (with the hard cap of 0(b) alone, limit 0.6/1.0): paper_sudden_steer
@@ -104,9 +104,11 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    chosen on 128 perturbed vehicles (mu +-20 %): the medians of 0.6/1.0-0.8/1.2 agree (v_y
    0.165-0.168 m/s) and 0.7/1.1 has the most vehicles inside the v_y and beta targets (31 %,
    36 %; 0.6/1.0 17 %, 24 %); 1.0/1.5 has a tail (95th percentile 0.96 m/s) where the road is
-   below mu_max.  Seed 0: v_y 0.114 m/s, beta 0.31 deg.
-   What is left is the road's bank changing while it is held: no tire model without the road's
-   mu sees v_y at a friction use of 0.9-1.0 on all four tires.
+   below mu_max.  Seed 0: v_y 0.114 m/s, beta 0.31 deg.  Re-checked with addition 14 (96
+   vehicles): v_y median / 95th percentile 0.069/0.158, 0.063/0.161, 0.082/0.163, 0.126/0.375
+   m/s for 0.6/1.0, 0.7/1.1, 0.8/1.2, 1.0/1.5.  While the bank loop is held, addition 14 still
+   moves the bank with the roll gyro; no tire model without the road's mu sees v_y at a
+   friction use of 0.9-1.0 on all four tires, so the kinematics are all v_y has there.
 13. Axle forces from the specific force and the yaw moment.  Where the lateral loop no longer
    closes the force balance (addition 12), and wherever eq. (12)'s front/rear split is off,
    the F_y outputs disagree with what the IMU measures.  Two balances give the axles' lateral
