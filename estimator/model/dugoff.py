@@ -32,7 +32,6 @@ def dugoff_g(sigma: float, tan_alpha: float, fz: float, mu: float, c_sigma: floa
     a, b = c_sigma * sigma, c_alpha * tan_alpha
     q = mu * fz * 0.5 / maximum(math.sqrt(a * a + b * b), _MIN_S)   # mu F_z / (2 S)
     lam = q * one_plus
-    # both branches computed, one selected: no jump, so that kernels over wheels vectorise
     return (2.0 - lam) * q if lam < 1.0 else 1.0 / one_plus
 
 

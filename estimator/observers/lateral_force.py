@@ -83,8 +83,9 @@ class LateralForceObserver:
 
     def __init__(self, vehicle: VehicleParams, gains: LateralForceGains, n: int, dt: float):
         self.gains = gains
-        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
-        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
+        self.c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
+        self.c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
+        """C_sigma, N, and C_alpha, N/rad, per wheel (4,)."""
         self._relax = dt / gains.relax_time
         self.factor = np.ones((4, n))
         self.force = np.zeros((4, n))
@@ -108,5 +109,5 @@ class LateralForceObserver:
         speed - v_trust), 0)) and the held/updated factor a blend f = f_held + w (f_new - f_held),
         so the cost does not depend on the data."""
         g = self.gains
-        _step(self.force, self.factor, fx, sigma, tan_alpha, speed, self._c_sigma,
-              self._c_alpha, g.sigma_min, g.v_trust, self._relax)
+        _step(self.force, self.factor, fx, sigma, tan_alpha, speed, self.c_sigma,
+              self.c_alpha, g.sigma_min, g.v_trust, self._relax)

@@ -89,6 +89,9 @@ class RollObserver:
         c = vehicle.roll_damping / vehicle.roll_inertia
         k = vehicle.roll_stiffness / vehicle.roll_inertia
         b = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_inertia
+        self.model = (c, k, b)
+        """Eq. (13) as varphi' = -c varphi - k phi + b a_y: C_roll/J_x 1/s, K_roll/J_x 1/s^2,
+        m_s h_roll/J_x rad/m."""
         # [phi_hat, varphi_hat]_{k+1} = W @ [varphi, a_y, phi_hat, varphi_hat]_k
         self._w = np.array([[dt * (1.0 + kp), 0.0, 1.0, -dt * kp],
                             [dt * (kv - c), dt * b, -dt * k, 1.0 - dt * kv]])

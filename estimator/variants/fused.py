@@ -294,8 +294,10 @@ def _pitch_compensated(ax, pitch_gradient, out):
 @kernel
 def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit, sigma, tan_alpha,
                     c_sigma, c_alpha):
-    """Addition 0 in place on ``fy`` (4, n): |F_y| <= sqrt((mu_max F_z)^2 - F_x^2), with the
-    eq. (6) loads F_z (>= 0) left in ``fz``; ``limit`` (n,) the largest friction use that eq. (12)
+    """Addition 0 in place on ``fy`` (4, n): |F_y| no more than the Dugoff tire gives at mu_max
+    (eqs. (4)-(5), with ``sigma``, ``tan_alpha`` and the per-wheel ``c_sigma``, ``c_alpha``), and
+    |F_y| <= sqrt((mu_max F_z)^2 - F_x^2), with the eq. (6) loads F_z (>= 0) left in ``fz``;
+    ``limit`` (n,) the largest friction use that eq. (12)
     claims before the bound, max_i |(F_x, F_y)_i| / (mu_max F_z,i) (F_z >= 100 N; addition 12)."""
     for k in range(fx.shape[1]):
         limit[k] = 0.0
@@ -371,7 +373,9 @@ def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr
                  rest_k, drag, mass, use_start, inv_span, hold_k, bank_rate):
     """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
     ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
-    k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test."""
+    k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test;
+    addition 12: ``limit`` the friction use eq. (12) claims, ``inv_span`` = 1/(use_full -
+    use_start), ``hold_k`` = dt/bank_hold, ``hold`` its state; addition 14: ``bank_rate``, rad/s."""
     for k in range(vx.shape[0]):
         # v_x += dt (k_v eps - g sin(grade)),   g sin(grade) -= dt k_grade eps
         vx[k] = vx[k] + (sin_grade[k] * -G + eps[k] * k_v) * dt
@@ -516,8 +520,8 @@ def _outputs(out_vx, out_vy, out_beta, out_r, out_roll, out_grade, out_bank, out
         if abs(front) > FY_MIN and abs(rear) > FY_MIN:
             new_front = (total * l_rear + front * l_front - rear * l_rear
                          + yaw_inertia * u_r_lp[k]) / (l_front + l_rear)
-            s_f = minimum(maximum((new_front / front), SCALE_MIN), SCALE_MAX)
-            s_r = minimum(maximum(((total - new_front) / rear), SCALE_MIN), SCALE_MAX)
+            s_f = minimum(maximum(new_front / front, SCALE_MIN), SCALE_MAX)
+            s_r = minimum(maximum((total - new_front) / rear, SCALE_MIN), SCALE_MAX)
         elif abs(front + rear) > FY_MIN:
             s_f = minimum(maximum(total / (front + rear), SCALE_MIN), SCALE_MAX)
             s_r = s_f
@@ -540,9 +544,7 @@ class Variant(paper.Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains.base, n, dt, inputs, outputs)
         self.g = gains
-        self._c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
-        self._c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
-        self._inv_cs = 1.0 / self._c_sigma
+        self._inv_cs = 1.0 / self.lateral.c_sigma
         self._loads = normal_load_coefficients(vehicle)
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._u_y = self.velocity.sliding_rows[1]
@@ -552,13 +554,15 @@ class Variant(paper.Chain):
         self._hold = np.zeros(n)
         """Addition 12's bank-loop hold, 0..1."""
         self._u_r_lp = np.zeros(n)
+        """Low-passed yaw sliding term u_r, rad/s^2 (addition 13)."""
         self._phi_m, self._rate_m = np.zeros(n), np.zeros(n)
         """Addition 14: the suspension model's roll, rad, and roll rate, rad/s."""
         self._bank_rate = np.zeros(n)
         """Addition 14: the road's bank rate seen by the roll gyro, rad/s."""
         self._all = np.ones(n, dtype=bool)
-        self._static_gain = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness
-        """Low-passed yaw sliding term u_r, rad/s^2 (addition 13)."""
+        _, k_roll, b_roll = self.roll.model
+        self._static_gain = b_roll / k_roll
+        """Addition 14's suspension at rest: roll per a_y, m_s h_roll / K_roll, rad s^2/m."""
         self._ax = np.zeros(n)
         """Addition 8: a_x compensated for the body pitch, m/s^2."""
         self._omega_prev, self._domega = z4(), z4()
@@ -651,15 +655,12 @@ class Variant(paper.Chain):
         ax = self._ax
         _pitch_compensated(i.ax, p.pitch_gradient, ax)
         _friction_bound(self._fz, lat.force, wheel.force, ax, i.ay, c0, c_ax, c_ay, g.mu_max,
-                        self._limit, self._sigma, self._tan_alpha, self._c_sigma,
-                        self._c_alpha)
+                        self._limit, self._sigma, self._tan_alpha, lat.c_sigma, lat.c_alpha)
         body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
         total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
         self.roll.step(i.roll_rate, i.ay)
         _bank_rate(self._phi_m, self._rate_m, self._bank_rate, i.roll_rate, i.ay, i.yaw_rate,
-                   self.sin_grade, self.sin_bank, p.roll_damping / p.roll_inertia,
-                   p.roll_stiffness / p.roll_inertia, p.sprung_mass * p.roll_arm / p.roll_inertia,
-                   dt)
+                   self.sin_grade, self.sin_bank, *self.roll.model, dt)
         v.step(ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
         # additions 1-4, 6, 7 (module doc)
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
