@@ -35,6 +35,17 @@ def dugoff_g(sigma: float, tan_alpha: float, fz: float, mu: float, c_sigma: floa
     return (2.0 - lam) * q if lam < 1.0 else 1.0 / one_plus
 
 
+@scalar
+def dugoff_f_of_use(use: float) -> float:
+    """f(lambda) of eqs. (4)-(5) from the friction use u = |F| / (mu F_z) that the tire carries
+    (-): for lambda < 1, |F| = (2 - lambda) mu F_z / 2, so lambda = 2 (1 - u) and
+    f = 4 u (1 - u) for 1/2 < u < 1; 1 in the linear range (u <= 1/2); 0 from u = 1 on (the
+    tire slides: no slip gives the force)."""
+    if use <= 0.5:
+        return 1.0
+    return 4.0 * use * (1.0 - use) if use < 1.0 else 0.0
+
+
 _g_array = np.vectorize(dugoff_g, otypes=[float])
 
 
