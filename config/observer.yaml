@@ -99,11 +99,11 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
       filter_time: 2.0
   wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
-    grade_poles: [-1.5, -2.0, -0.5]   # 1/s: k_v = 4 1/s, k_grade = 4.75 1/s^2, k_rate = 1.5 1/s^3
-    util_max: 0.6    # -, wheel used while |F|/(mu_ref F_z) < util_max
-    mu_ref: 1.0      # -
-    gate_speed: 0.5  # m/s, residual gate
-    gate_ratio: 0.05 # -
+    grade_poles: [-2.0, -2.5, -1.0]   # 1/s: k_v = 5.5 1/s, k_grade = 9.5 1/s^2, k_rate = 5 1/s^3
+    slip_tol: 0.05   # m/s, wheel used while the slip its linear correction may miss is below this
+    mu_ref: 1.0      # -, friction coefficient of that estimate (Dugoff's f at |F|/(mu_ref F_z))
+    gate_speed: 0.35 # m/s, residual gate
+    gate_ratio: 0.02 # -
     gate_accel: 2.0  # m/s^2, |R domega/dt - a_x - r v_y|: spin or lock onset (covers 11 deg grade)
   road:              # additions 0 and 3
     k_bank: 0.5      # 1/s, bank by integral action on u_y (its rate comes from the roll gyro, addition 14)

@@ -19,15 +19,17 @@ VEHICLE = load_vehicle()
 
 
 @pytest.mark.parametrize(("old", "new", "key"), [
-    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, 2.0, -0.5]",
+    ("grade_poles: [-2.0, -2.5, -1.0]", "grade_poles: [-2.0, 2.5, -1.0]",
      "fused.wheel_speed.grade_poles"),
-    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -250.0]",
+    ("grade_poles: [-2.0, -2.5, -1.0]", "grade_poles: [-1.5, -250.0]",
      "fused.wheel_speed.grade_poles"),                                  # Euler-unstable at dt
-    ("grade_poles: [-1.5, -2.0, -0.5]", "grade_poles: [-1.5, -2.0, -0.5, -1.0]",
+    ("grade_poles: [-2.0, -2.5, -1.0]", "grade_poles: [-2.0, -2.5, -1.0, -1.5]",
      "fused.wheel_speed.grade_poles"),                                  # four poles
     ("k_bank: 0.5 ", "k_bank: 500.0 ", "fused.road.k_bank"),
     ("use_full: 1.1 ", "use_full: 0.5 ", "fused.limit.use_full"),      # below use_start
     ("bank_hold: 1.0 ", "bank_hold: -1.0 ", "fused.limit.bank_hold"),
+    ("slip_tol: 0.05 ", "slip_tol: -0.05 ", "fused.wheel_speed.slip_tol"),
+    ("slip_tol: 0.05 ", "util_max: 0.6 ", "fused.wheel_speed.slip_tol"),   # the old key
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     text = DEFAULT_OBSERVER.read_text()
@@ -43,7 +45,7 @@ def test_grade_poles_give_the_loop_polynomial():
     """Three poles p: s^3 + k_v s^2 + k_grade s + k_rate = prod (s - p); two: k_rate = 0."""
     gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
     poles = np.roots([1.0, gains.k_v, gains.k_grade, gains.k_rate])
-    np.testing.assert_allclose(np.sort(poles.real), [-2.0, -1.5, -0.5], atol=1e-9)
+    np.testing.assert_allclose(np.sort(poles.real), [-2.5, -2.0, -1.0], atol=1e-9)
 
 
 def test_lateral_forces_stay_inside_the_friction_circle_under_full_braking():
@@ -99,6 +101,142 @@ def test_pitch_compensation_recovers_the_road_frame_specific_force():
     np.testing.assert_allclose(out, f_x, atol=1e-3)
     _pitch_compensated(a_x, 0.0, out)                     # no pitch gradient: a_x unchanged
     np.testing.assert_array_equal(out, a_x)
+
+
+def _residual_args(n_steps_state, fx, fy, fz, omega, vx, ax=0.0):
+    """Arguments of fused._wheel_residual for one vehicle driving straight (r = v_y = 0, no
+    steer) with the given per-wheel forces, loads and wheel speeds; the gains of the file."""
+    gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
+    col = lambda a: np.asarray(a, dtype=float).reshape(4, 1).copy()  # noqa: E731
+    one = lambda x: np.array([float(x)])  # noqa: E731
+    eps, used, unused = n_steps_state
+    omega = col(omega)
+    return [eps, used, unused, np.zeros((4, 1)), col(fz), omega.copy(), np.zeros((4, 1)),
+            col(fx), col(fy), omega, one(vx), one(0.0), one(0.0), one(ax), np.ones((4, 1)),
+            np.zeros((4, 1)), np.zeros(4), np.zeros(4), 1.0 / VEHICLE.long_stiffness,
+            VEHICLE.effective_radius, 0.01, 1.0 / gains.mu_ref, gains.slip_tol,
+            gains.gate_ratio, gains.gate_speed, gains.gate_accel, 2.0]
+
+
+def test_a_coasting_wheel_near_the_limit_measures_v_x():
+    """Addition 1's slip-model gate: at 20 m/s, a wheel at friction use 0.8 that coasts
+    (F_x 220 N: the linear slip speed 0.055 m/s, Dugoff's f = 0.64 misses 0.031 m/s) is used; the
+    same use with F_x 2000 N (misses 0.28 m/s) is not, nor a wheel at use 1 (sliding); a wheel
+    at use 0.3 is.  The friction-use gate of before (use < 0.6) kept only the last."""
+    from estimator.variants.fused import _wheel_residual
+
+    vx, fz = 20.0, 4000.0
+    fx = np.array([220.0, 2000.0, 0.0, 500.0])
+    use = np.array([0.8, 0.8, 1.0, 0.3])
+    fy = np.sqrt((use * fz) ** 2 - fx ** 2)
+    # each wheel turns at the speed its linear slip correction maps to v_x exactly
+    omega = vx / (VEHICLE.effective_radius * (1.0 - fx / VEHICLE.long_stiffness))
+    state = (np.zeros(1), np.zeros(1), np.zeros(1))
+    args = _residual_args(state, fx, fy, np.full(4, fz), omega, vx)
+    _wheel_residual(*args)
+    eps, used, _ = state
+    assert used[0] == 2.0
+    np.testing.assert_allclose(args[3][:, 0], 0.0, atol=1e-9)    # residuals
+    assert eps[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_gate_widens_to_two_rolling_wheels_beside_two_locked_ones():
+    """Addition 1's widening: after a split-mu stop v_x_hat is 1.5 m/s below the two rolling
+    (left) wheels, outside the residual gate, and the right wheels are locked.  The two rolling
+    wheels agree, so the gate widens (GATE_GROWTH 2 m/s per s) until they are caught; then the
+    widening shrinks step by step (a reset to zero would close the gate again on the next
+    step), and while it is widened the grade does not learn (addition 15)."""
+    from estimator.variants.fused import GATE_GROWTH, _wheel_residual
+
+    vx = 12.0
+    radius = VEHICLE.effective_radius
+    omega = np.array([(vx + 1.5) / radius, 0.0, (vx + 1.5) / radius, 0.0])
+    state = (np.zeros(1), np.zeros(1), np.zeros(1))
+    args = _residual_args(state, np.zeros(4), np.zeros(4), np.full(4, 4000.0), omega, vx,
+                          ax=-1.0)             # locked wheels: R domega/dt = 0 within 2 of a_x
+    eps, used, unused = state
+    gate = 0.35 + 0.02 * vx
+    steps = 0
+    while used[0] == 0.0:
+        _wheel_residual(*args)
+        steps += 1
+        assert steps < 100
+    assert used[0] == 2.0 and eps[0] == pytest.approx(1.5)
+    assert steps * 0.01 * GATE_GROWTH == pytest.approx(1.5 - gate, abs=0.05)   # +1 step
+    widened = unused[0]
+    args[10][0] += 0.5                         # v_x converges towards the caught wheels
+    _wheel_residual(*args)
+    assert used[0] == 2.0
+    assert 0.0 < unused[0] < widened           # shrinking, not reset
+
+
+def _corrections_args(vx, used, unused, settle, eps, sin_grade):
+    """Arguments of fused._corrections for one vehicle driving straight at vx on fresh inputs."""
+    gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
+    one = lambda x: np.array([float(x)])  # noqa: E731
+    zeros4 = np.zeros((4, 1))
+    omega = np.full((4, 1), vx / VEHICLE.effective_radius)
+    true = np.ones(1, dtype=bool)
+    return [one(vx), one(0.0), sin_grade, one(0.0), one(0.0), one(0.0),
+            np.zeros(1, dtype=bool), np.zeros(1, dtype=bool), one(0.0), one(eps), one(0.0),
+            one(0.0), one(0.0), omega, one(0.0), one(0.0), one(0.0), one(0.0), zeros4, true,
+            true, true, true, 0.01, gains.k_v, gains.k_grade / G, gains.k_rate / G, one(0.0),
+            one(used), gains.k_bank / G, VEHICLE.l_rear, 0.01 / gains.rest_time,
+            VEHICLE.drag_coefficient, VEHICLE.mass, gains.use_start,
+            1.0 / (gains.use_full - gains.use_start), 0.01 / gains.bank_hold, one(0.0),
+            one(unused), settle]
+
+
+@pytest.mark.parametrize(("case", "vx", "used", "unused", "settle", "learns"), [
+    ("two wheels, settled", 20.0, 2.0, 0.0, 0.5, True),
+    ("one wheel", 20.0, 1.0, 0.0, 0.5, False),
+    ("two wheels, just back", 20.0, 2.0, 0.0, 0.0, False),
+    ("gate widened", 20.0, 2.0, 0.3, 0.5, False),
+    ("below V_GRADE", 0.8, 4.0, 0.0, 0.5, False),
+])
+def test_when_the_wheels_teach_the_grade(case, vx, used, unused, settle, learns):
+    """Addition 15: a residual of 0.1 m/s always corrects v_x (k_v eps dt), but moves the grade
+    only from two or more wheels used for SETTLE_TIME, outside a widened gate, above V_GRADE."""
+    from estimator.variants.fused import _corrections
+
+    sin_grade, settle_state = np.array([0.02]), np.array([settle])
+    args = _corrections_args(vx, used, unused, settle_state, 0.1, sin_grade)
+    gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
+    _corrections(*args)
+    vx_new = args[0][0]
+    assert vx_new == pytest.approx(vx + (0.1 * gains.k_v - G * 0.02) * 0.01)
+    if learns:
+        assert sin_grade[0] < 0.02
+    else:
+        assert sin_grade[0] == 0.02
+
+
+def test_the_grade_is_followed_through_the_friction_limit():
+    """paper_sudden_steer's limit cornering (6-8.5 s): the outer wheels coast at friction use
+    0.8-0.9 and pass the slip-model gate, so the grade follows the road's from 3.1 to 0.9 deg
+    (RMS error 0.64 deg; 1.49 deg with the friction-use gate of before, which held it)."""
+    from estimator.bench.accuracy import evaluate
+    from estimator.config import load_service_config
+
+    _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 9.0)
+    limit = (t > 6.0) & (t < 8.5)
+    err = np.degrees(est["fused"]["grade"][limit] - truth["grade"][limit])
+    assert np.sqrt(np.mean(err ** 2)) < 0.9
+
+
+def test_the_stop_does_not_pull_the_grade():
+    """braking_downhill stops at 6 s on its 6 % slope: the locked wheels' stop transient no
+    longer teaches the grade (addition 15, V_GRADE), so from 5.5 s on the grade stays within
+    0.9 deg (the body's pitch rebound, through the standstill relaxation) and 0.25 deg RMS;
+    before, 1.76 deg and 0.50 deg RMS."""
+    from estimator.bench.accuracy import evaluate
+    from estimator.config import load_service_config
+
+    _, t, truth, est = evaluate("braking_downhill", ("fused",), load_service_config(), 0, 10.0)
+    after = t > 5.5
+    err = np.degrees(est["fused"]["grade"][after] - truth["grade"][after])
+    assert np.max(np.abs(err)) < 0.9
+    assert np.sqrt(np.mean(err ** 2)) < 0.25
 
 
 def test_grade_found_before_a_lock_survives_it():

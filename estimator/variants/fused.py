@@ -29,9 +29,31 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    F_x = C_sigma sigma/(1 + sigma), so R*omega/(1 + sigma) = R*omega*(1 - F_x/C_sigma)) gives the
    wheel-centre speed, projected to the CoG as in notes item 6:
        v_x,i = (R omega_i (1 - F_xi/C_sigma,i) - (v_y + r x_i) sin d_i) / cos d_i + r y_i.
-   A wheel is used only while its friction use |F_i|/(mu_ref F_zi) (F_z from eq. (6)) is below
-   ``util_max``, its residual is within ``gate_speed + gate_ratio*|v_x|`` and its acceleration
+   A wheel is used only while the slip that this linear correction may miss is small: Dugoff's
+   f(lambda) is a function of the friction use u_i = |F_i|/(mu_ref F_zi) alone (eqs. (4)-(5):
+   |F| = (1 - lambda/2) mu F_z for lambda < 1, so f = 4u(1 - u) above u = 1/2, 1 below;
+   model.dugoff.dugoff_f_of_use; F_z from eq. (6)), and the slip the tire needs for its F_x
+   is 1/f times the linear one, so the wheel is used while
+       R |omega_i| |F_xi|/C_sigma,i (1/f_i - 1) < ``slip_tol``   (and u_i < 1),
+   its residual is within ``gate_speed + gate_ratio*|v_x|`` and its acceleration
    R domega/dt within ``gate_accel`` of a_x + r v_y (wheel spin or lock beyond the tire model).
+   Until 15 Dec the first test was u_i < 0.6: in paper_sudden_steer's limit cornering that
+   left no wheel while the outer wheels, at u 0.8-0.9 but coasting (F_x 220 N), read v_x to
+   0.03-0.05 m/s (their true slip 4-5e-3, the linear one 3e-3), and the grade was held at
+   3.5 deg while the road's fell from 3.1 to 0.9 deg; the inner wheels (u ~1, slip 15-21e-3
+   against 3.5e-3 linear) stay out.  A braking front wheel at u = 0.7 (F_x 3300 N, linear slip
+   speed 0.83 m/s at 20 m/s) misses 0.16 m/s and stays out too.  Measured (seed 0, the poles
+   then -1.5/-2/-0.5, slip_tol 0.05 m/s): paper_sudden_steer grade RMS 0.83 -> 0.64 deg, bank
+   0.62 -> 0.53 deg, v_x 0.043 -> 0.025 m/s, v_y 0.070 -> 0.058 m/s; the other runs within
+   0.01.  Dugoff's 1/f also as a correction of the slip (not only as its uncertainty) was
+   tried: v_y 0.064 m/s, grade 0.645 deg, not kept.  GATE_GROWTH widens the residual gate
+   (widening ``unused``) to catch v_x again after it left the wheels; before 15 Dec it needed
+   all four wheels to agree, which a split-mu stop with two locked wheels never gives, and it
+   fell back to zero the step a wheel came in, so the gate closed again before v_x had
+   converged (docs/accuracy.md).  The residual gate was 0.5 m/s + 5 %; a wheel slowly locking
+   (split-mu, or a tire on a road below mu_ref) reads up to 1 m/s low inside it and pulled
+   v_x: at 0.35 m/s + 2 % the split_mu_braking 95th percentile of v_x over 96 perturbed
+   vehicles went 0.92 -> 0.54 m/s (with addition 15; 0.53 before the new gate of 15 Dec).
    The mean residual eps of the used wheels drives
        v_x += dt*(k_v*eps - g*sin(theta_hat)),    g*sin(theta_hat) += dt*(q - k_grade*eps),
        q += -dt*k_rate*eps   (q: the grade's rate of change, d(g sin(theta))/dt)
@@ -41,7 +63,10 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    poles -1.5/-2): paper_slalom grade RMS 0.65 -> 0.46 deg, paper_sudden_steer 1.23 -> 1.04 deg,
    v_x 0.035 -> 0.022 and 0.053 -> 0.032 m/s; the price is at the slip onsets that addition 10
    rolls back: braking_downhill grade 0.30 -> 0.41 deg, ice_acceleration 0.11 -> 0.18 deg and
-   v_x 0.037 -> 0.043 m/s (all inside their targets).  q is bounded by RATE_MAX, is zero at rest
+   v_x 0.037 -> 0.043 m/s (all inside their targets).  Since 15 Dec the poles are -2/-2.5/-1:
+   addition 15 removed what kept them slower (braking_downhill's stop); seed 0 sudden-steer
+   grade 0.64 -> 0.40 deg, bank 0.53 -> 0.41, slalom grade 0.46 -> 0.28 deg, ice_acceleration
+   v_x 0.042 -> 0.057 m/s (docs/accuracy.md, item 11).  q is bounded by RATE_MAX, is zero at rest
    and without a usable wheel (a rate must not be extrapolated while the wheels slip).  With no
    usable wheel the correction is off and v_x integrates a_x with the last grade (as an ESC
    does while slipping).
@@ -146,6 +171,18 @@ closes an observability gap of eq. (16) that the notes describe and docs/accurac
    reads 1.10 deg and v_y 0.245 m/s; with it the bank keeps the grade's error through
    r tan(theta): 2.6 deg of grade held through the limit at r = 0.4 rad/s is 1 deg/s of false
    bank rate.  (On the simulator before it had the turn term, sudden-steer bank 0.12 deg.)
+15. When the wheels teach the grade.  The residual of addition 1 corrects v_x whenever a wheel
+   is used, but it drives the grade (and its rate q) only (a) above V_GRADE: at the stop the
+   locked wheels' residual is the stop transient (braking_downhill pulled the grade 2.5 deg
+   off at 6.2 s; seed 0 with the poles below: grade RMS 0.63 -> 0.14 deg, standstill_banked
+   0.135 -> 0.028 deg); (b) while the gate of addition 1 is not widened: a re-acquisition's
+   residual is v_x's drift while no wheel was usable, not grade (a split-mu stop pulled the
+   grade to -8.9 deg at re-acquisition); (c) from two or more wheels: one wheel slowly
+   locking or spinning cannot be told from a grade, two that agree can (split_mu_braking over
+   96 vehicles: grade 95th percentile 2.0 -> 1.1 deg, v_x 1.14 -> 0.92 m/s); (d) after those
+   wheels have been used for SETTLE_TIME: a wheel coming back from spin or lock still carries
+   slip the linear correction misses (ice_acceleration seed 0, grade RMS 0.21 -> 0.04 deg).
+   Otherwise the grade holds and q is zero.
 Outputs: v_x, v_y, beta from the corrected state, grade and bank from 2 and 3, the rest from the
 paper chain.
 """
@@ -159,7 +196,7 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, maximum, minimum
-from estimator.model.dugoff import dugoff_g
+from estimator.model.dugoff import dugoff_f_of_use, dugoff_g
 from estimator.model.forces import body_forces, total_forces
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
@@ -181,13 +218,17 @@ T_STOP = 1.0
 """... and |v_x| < V_STOP or the two above held this long, s: the car is at rest."""
 ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""
-BOOST, BOOST_TIME = 5.0, 1.0
+BOOST, BOOST_TIME = 3.0, 1.0
 """For BOOST_TIME s after a start or reset the grade loop's poles are BOOST times faster (as a
 Kalman filter's gain is large while its initial covariance is): the grade starts at 0 and must be
 found before the first manoeuvre.  Measured on braking_downhill, which brakes at 1 s on a 6 %
-slope (with addition 8): v_x RMS 0.26 m/s (3x for 0.6 s) -> 0.092 m/s, grade 0.67 -> 0.40 deg;
-the price is ice_acceleration, whose spin-up pulls a faster loop harder: v_x 0.052 -> 0.073 m/s
-(docs/accuracy.md)."""
+slope (with addition 8, poles -1.5/-2/-0.5 and BOOST 5): v_x RMS 0.26 m/s (3x for 0.6 s) ->
+0.092 m/s, grade 0.67 -> 0.40 deg; the price is ice_acceleration, whose spin-up pulls a faster
+loop harder: v_x 0.052 -> 0.073 m/s (docs/accuracy.md).  With the faster poles of 15 Dec
+(-2/-2.5/-1) 3x gives about the old boosted loop (-6/-7.5/-3 1/s); over 96 perturbed vehicles
+(median / 95th percentile) braking_downhill v_x 0.123/0.232 m/s and ice_acceleration
+0.052/0.103 m/s, against 0.127/0.242 and 0.055/0.124 at 4x (5x: a noisier grade at the lock,
+0.13 deg off on seed 0)."""
 KIN_ALAT, KIN_TIME = 0.3, 2.0
 """m/s^2, s: addition 7 (v_y -> l_R r at small lateral specific force, over KIN_TIME)."""
 RR_TIME = 5.0
@@ -207,9 +248,18 @@ FY_MIN = 100.0
 SCALE_MIN, SCALE_MAX = 0.3, 3.0
 """Bounds of addition 13's scale factors."""
 GATE_GROWTH = 2.0
-"""m/s per s without a usable wheel while the four wheels agree with each other: the residual
-gate widens so that an estimate that left the wheels (a misjudged slide) is caught again
-instead of being locked out forever; spinning or locking wheels disagree and do not widen it."""
+"""m/s per s without a usable wheel while two or more candidate wheels (rolling, inside the
+slip-model and acceleration gates) agree with each other: the residual gate widens so that an
+estimate that left the wheels (a misjudged slide) is caught again instead of being locked out
+forever; spinning or locking wheels fail the acceleration gate or disagree and do not widen it.
+Once a wheel is caught, the widening shrinks at twice this rate (not at once: the gate would
+close on the residual before v_x has converged to it)."""
+V_GRADE = 1.0
+"""m/s: below this |v_x| the wheels still correct v_x but do not teach the grade (addition 15;
+at the stop the residual is the tire's stop transient, and at rest addition 4 takes over)."""
+SETTLE_TIME = 0.5
+"""s: two or more wheels must have been used this long before they teach the grade (addition
+15: a wheel coming back from spin or lock still carries slip the linear correction misses)."""
 
 
 @dataclass(frozen=True)
@@ -219,7 +269,7 @@ class Gains:
     k_grade: float         # 1/s^2, wheel-speed residual into g sin(grade)
     k_rate: float          # 1/s^3, wheel-speed residual into d(g sin(grade))/dt (0: no rate)
     k_bank: float          # 1/s, lateral sliding term into g sin(bank)
-    util_max: float        # -, friction use above which a wheel is not used
+    slip_tol: float        # m/s, slip the linear correction may miss for a wheel to be used
     mu_ref: float          # -, friction coefficient for the friction use
     mu_max: float          # -, friction coefficient of the bound on eq. (12)
     rest_time: float       # s, relaxation of the road angles to their static values at rest
@@ -245,7 +295,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
         k_v, k_grade, k_rate = -(p1 + p2), p1 * p2, 0.0
     else:                                        # s^3 + k_v s^2 + k_grade s + k_rate
         k_v, k_grade, k_rate = -(p1 + p2 + p3), p1 * p2 + p1 * p3 + p2 * p3, -p1 * p2 * p3
-    util_max = ws.number("util_max", lo=0.0, lo_open=True, hi=1.0)
+    slip_tol = ws.positive("slip_tol", unit="m/s")
     mu_ref = ws.number("mu_ref", lo=0.05, hi=1.5)
     gate_speed = ws.positive("gate_speed", unit="m/s")
     gate_ratio = ws.number("gate_ratio", lo=0.0, hi=1.0)
@@ -275,7 +325,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
         raise road.error("k_bank", f"k_bank*(l_y + rho_y/eta_y)*dt = {k_bank * k_y * dt:.3g} "
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_rate=k_rate, k_bank=k_bank,
-                 util_max=util_max, mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time,
+                 slip_tol=slip_tol, mu_ref=mu_ref, mu_max=mu_max, rest_time=rest_time,
                  gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel,
                  use_start=use_start, use_full=use_full, bank_hold=bank_hold)
 
@@ -320,29 +370,32 @@ def _friction_bound(fz, fy, fx, ax, ay, c0, c_ax, c_ay, mu_max, limit, sigma, ta
 
 @kernel
 def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omega, vx, vy, r,
-                    ax, cos_d, sin_d, xw, yw, inv_cs, radius, dt, util_lim, gate_ratio,
-                    gate_speed, gate_accel, growth):
+                    ax, cos_d, sin_d, xw, yw, inv_cs, radius, dt, inv_mu_ref, slip_tol,
+                    gate_ratio, gate_speed, gate_accel, growth):
     """Addition 1 of the module doc: per vehicle, eps = mean over the usable wheels of the
     slip-corrected wheel speed minus v_x (0 if none); ``used`` their number; ``unused`` the
-    gate widening; ``vxi`` (4, n) the residual per wheel; ``fz`` bounded below by 100 N;
+    gate widening, m/s; ``vxi`` (4, n) the residual per wheel; ``fz`` bounded below by 100 N;
     ``omega_prev`` and ``domega`` (low-passed R domega/dt) the acceleration gate's state."""
     for k in range(vx.shape[0]):
         gate = abs(vx[k]) * gate_ratio + gate_speed + unused[k]   # + GATE_GROWTH * time unused
         accel_body = r[k] * vy[k] + ax[k]        # a_x + r v_y: without the grade estimate,
         n_used, total = 0.0, 0.0                 # which must not gate its own correction
-        hi, lo = -math.inf, math.inf
+        n_cand, hi, lo = 0.0, -math.inf, math.inf
         for i in range(4):
             # slip-corrected wheel-centre speed R omega (1 - F_x/C_sigma), projected to the CoG
-            v = (1.0 - fx[i, k] * inv_cs[i]) * omega[i, k] * radius
+            rim = omega[i, k] * radius
+            slip_speed = fx[i, k] * inv_cs[i] * rim  # R omega sigma/(1 + sigma), linear tire
+            v = rim - slip_speed
             v = (v - (r[k] * xw[i] + vy[k]) * sin_d[i, k]) / cos_d[i, k] + r[k] * yw[i]
             v = v - vx[k]
             vxi[i, k] = v
             load = maximum(fz[i, k], 100.0)
             fz[i, k] = load
-            force = math.sqrt(fx[i, k] * fx[i, k] + fy[i, k] * fy[i, k])   # (not hypot: slower)
-            use = 1.0 if force / load < util_lim else 0.0
-            if abs(v) >= gate:                   # outside the residual gate
-                use = 0.0
+            # slip-model gate: the slip the linear correction misses, R omega |F_x|/C_sigma
+            # (1/f - 1), with Dugoff's f at the friction use |F|/(mu_ref F_z) (not hypot: slower)
+            f = dugoff_f_of_use(math.sqrt(fx[i, k] * fx[i, k] + fy[i, k] * fy[i, k]) / load
+                                * inv_mu_ref)
+            use = 1.0 if f > 0.0 and abs(slip_speed) * (1.0 - f) < slip_tol * f else 0.0
             # acceleration gate: R domega/dt (low-passed over ACCEL_TIME) against a_x + r v_y
             # (the car's up to g sin(grade): gate_accel covers grades); spin-up or lock departs
             # at once, before its residual leaves the gate, and must not pull the grade
@@ -353,16 +406,20 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
             domega[i, k] = d
             if abs(d - accel_body) > gate_accel:
                 use = 0.0
+            if use > 0.5 and abs(omega[i, k]) >= OMEGA_STOP:   # a candidate for the widening
+                n_cand += 1.0
+                hi, lo = maximum(hi, v), minimum(lo, v)
+            if abs(v) >= gate:                   # outside the residual gate
+                use = 0.0
             n_used += use
             total += v * use
-            hi, lo = maximum(hi, v), minimum(lo, v)
         used[k] = n_used
-        # the gate grows only while the four wheels agree (spread below the gate): spinning or
-        # locking wheels disagree
-        if hi - lo < gate - unused[k]:
+        # the gate widens only while two or more candidates agree (spread below the gate);
+        # once a wheel is in, the widening shrinks while v_x converges to it
+        if n_cand > 1.5 and hi - lo < gate - unused[k]:
             unused[k] = unused[k] + growth * dt
         if n_used > 0.5:
-            unused[k] = 0.0
+            unused[k] = maximum(unused[k] - 2.0 * growth * dt, 0.0)
         eps[k] = total / maximum(n_used, 1.0)
 
 
@@ -370,26 +427,30 @@ def _wheel_residual(eps, used, unused, vxi, fz, omega_prev, domega, fx, fy, omeg
 def _corrections(vx, vy, sin_grade, sin_bank, ax_lp, stopped, stand, allstop, rr_offset,
                  eps, u_y, limit, hold, omega, phi, ax, ay, r, force_x, fresh_w, fresh_m, fresh_b,
                  fresh_ax, dt, k_v, k_grade_g, k_rate_g, grade_rate, used, k_bank_g, l_rear,
-                 rest_k, drag, mass, use_start, inv_span, hold_k, bank_rate):
+                 rest_k, drag, mass, use_start, inv_span, hold_k, bank_rate, unused, settle):
     """Additions 1-4 and the learning of addition 6 (module doc), in place, per vehicle.
     ``k_v`` and ``k_grade_g`` = k_grade / g include the start-up boost; ``k_bank_g`` =
     k_bank / g; ``rest_k`` = dt / rest_time; ``stand`` holds the last step's standstill test;
     addition 12: ``limit`` the friction use eq. (12) claims, ``inv_span`` = 1/(use_full -
-    use_start), ``hold_k`` = dt/bank_hold, ``hold`` its state; addition 14: ``bank_rate``, rad/s."""
+    use_start), ``hold_k`` = dt/bank_hold, ``hold`` its state; addition 14: ``bank_rate``, rad/s;
+    addition 15: ``unused`` the gate widening of addition 1, m/s, ``settle`` s that two or more
+    wheels have been used."""
     for k in range(vx.shape[0]):
         # v_x += dt (k_v eps - g sin(grade)),   g sin(grade) -= dt k_grade eps
         vx[k] = vx[k] + (sin_grade[k] * -G + eps[k] * k_v) * dt
-        # third pole: the grade's rate of change, used only while the wheels are (without them
-        # a rate would be extrapolated into the grade and v_x for as long as they slip)
-        if used[k] > 0.5:
+        # addition 15: the wheels teach the grade only above V_GRADE, outside a re-acquisition
+        # (widened gate: the residual is v_x's drift, not grade) and from two or more wheels
+        # used for SETTLE_TIME; otherwise the grade holds
+        settle[k] = settle[k] + dt if used[k] > 1.5 else 0.0
+        if abs(vx[k]) >= V_GRADE and unused[k] <= 0.0 and settle[k] >= SETTLE_TIME:
+            # third pole: the grade's rate of change, used only while the wheels teach (else
+            # a rate would be extrapolated into the grade and v_x for as long as they slip)
             grade_rate[k] = minimum(maximum(grade_rate[k] + eps[k] * (-dt * k_rate_g),
                                             -RATE_MAX), RATE_MAX)
-            step_rate = grade_rate[k] * dt
+            sin_grade[k] = sin_grade[k] + eps[k] * (-dt * k_grade_g) + grade_rate[k] * dt
         else:
             grade_rate[k] = 0.0
-            step_rate = 0.0
-        sin_grade[k] = minimum(maximum(sin_grade[k] + eps[k] * (-dt * k_grade_g) + step_rate,
-                                       -0.5), 0.5)
+        sin_grade[k] = minimum(maximum(sin_grade[k], -0.5), 0.5)
         # addition 12: at the friction limit the lateral sliding term is taken back out of v_y
         # (eq. (16) without it: the kinematics, v_y' = a_y - g sin(phi) - r v_x - g sin(bank))
         # with the weight w of the friction use the model claims, and the bank loop waits until
@@ -559,6 +620,9 @@ class Variant(paper.Chain):
         """Addition 14: the suspension model's roll, rad, and roll rate, rad/s."""
         self._bank_rate = np.zeros(n)
         """Addition 14: the road's bank rate seen by the roll gyro, rad/s."""
+        self._settle = np.full(n, SETTLE_TIME)
+        """Addition 15: s that two or more wheels have been used without a break (SETTLE_TIME
+        at a start: no wheel is coming back from a slip)."""
         self._all = np.ones(n, dtype=bool)
         _, k_roll, b_roll = self.roll.model
         self._static_gain = b_roll / k_roll
@@ -610,6 +674,7 @@ class Variant(paper.Chain):
         self._phi_m.fill(0.0)
         self._rate_m.fill(0.0)
         self._bank_rate.fill(0.0)
+        self._settle.fill(SETTLE_TIME)
         self._stand.fill(False)
         self._allstop.fill(False)
         self._age = 0.0
@@ -624,6 +689,7 @@ class Variant(paper.Chain):
         for state in (self.eps, self.used, self.unused, self.stopped, self.ax_lp, self.rr_offset,
                       self._limit, self._hold, self._u_r_lp, self._bank_rate):
             state[mask] = 0.0
+        self._settle[mask] = SETTLE_TIME
         self._used_prev[mask] = 0.0
         self.grade_rate[mask] = 0.0
         self._grade_history[:, mask] = 0.0
@@ -666,7 +732,7 @@ class Variant(paper.Chain):
         _wheel_residual(self.eps, self.used, self.unused, self._vxi, self._fz, self._omega_prev,
                         self._domega, wheel.force, lat.force, self._omega, v.vx, v.vy,
                         i.yaw_rate, ax, self._cos_d, self._sin_d, self._wheel_x, self._wheel_y,
-                        self._inv_cs, p.effective_radius, dt, g.util_max * g.mu_ref,
+                        self._inv_cs, p.effective_radius, dt, 1.0 / g.mu_ref, g.slip_tol,
                         g.gate_ratio, g.gate_speed, g.gate_accel, GATE_GROWTH)
         _grade_rollback(self.sin_grade, self._grade_history, self.used, self._used_prev,
                         self._slot)
@@ -680,7 +746,8 @@ class Variant(paper.Chain):
                      dt, g.k_v * boost, g.k_grade * boost * boost / G, g.k_rate / G,
                      self.grade_rate, self.used, g.k_bank / G, p.l_rear,
                      dt / g.rest_time, p.drag_coefficient, p.mass, g.use_start,
-                     1.0 / (g.use_full - g.use_start), dt / g.bank_hold, self._bank_rate)
+                     1.0 / (g.use_full - g.use_start), dt / g.bank_hold, self._bank_rate,
+                     self.unused, self._settle)
         _store_row(self._grade_history, self.sin_grade, self._slot)
         self._slot = (self._slot + 1) % self._grade_history.shape[0]
         _outputs(o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank, self._out_fx,
