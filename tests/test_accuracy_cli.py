@@ -32,3 +32,16 @@ def test_robustness_reports_median_and_p95_per_variant(tmp_path, capsys):
         for signal in SIGNALS:
             assert stats[signal]["median"] <= stats[signal]["p95"]
     assert "| coast_down | fused |" in capsys.readouterr().out
+
+
+def test_a_manoeuvre_draws_the_same_vehicles_alone_as_among_others(tmp_path):
+    """The perturbations of a manoeuvre come from the seed and its name, not from the order of
+    the run: coast_down alone and after standstill_banked give the same figures."""
+    alone, after = tmp_path / "alone.json", tmp_path / "after.json"
+    common = ["bench", "robustness", "-n", "3", "--seconds", "2", "--variant", "wheel"]
+    assert main(common + ["--maneuver", "coast_down", "--json", str(alone)]) == 0
+    assert main(common + ["--maneuver", "standstill_banked", "--maneuver", "coast_down",
+                          "--json", str(after)]) == 0
+    first = json.loads(alone.read_text())["results"]["coast_down"]
+    second = json.loads(after.read_text())["results"]["coast_down"]
+    assert first == second

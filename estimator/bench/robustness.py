@@ -4,12 +4,13 @@ N vehicles are simulated at once (``sim.run.simulate_batch``), each with its own
 own plant perturbed against the estimator's vehicle file: mass +-10 %, tire grip (the plant's
 mu scale, which moves the tire's friction and so its effective stiffness at a given slip)
 +-20 %, inverter torque scale error +-2 %, accelerometer bias +-0.1 m/s^2, yaw-gyro bias
-+-0.005 rad/s, drawn uniformly.  The estimator keeps the nominal parameters, and, to perturb
-the effective rolling radius by +-1 %, the wheel-speed sensors are scaled by (1 + e_R) before
-the estimator sees them.  Every variant then runs the N vehicles as one batch through the
-facade (the batch path feeds the sensor values directly: no CAN quantization, unlike
-``estimator bench accuracy``).  Printed: the median and 95th percentile over the N runs of each
-signal's RMS error (units as the accuracy benchmark: m/s, N, deg, deg/s).
++-0.005 rad/s, drawn uniformly from a generator of the seed and the manoeuvre's name (the same
+vehicles whichever manoeuvres run with it).  The estimator keeps the nominal parameters, and,
+to perturb the effective rolling radius by +-1 %, the wheel-speed sensors are scaled by
+(1 + e_R) before the estimator sees them.  Every variant then runs the N vehicles as one batch
+through the facade (the batch path feeds the sensor values directly: no CAN quantization,
+unlike ``estimator bench accuracy``).  Printed: the median and 95th percentile over the N runs
+of each signal's RMS error (units as the accuracy benchmark: m/s, N, deg, deg/s).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +40,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="cut each manoeuvre to its first SECONDS")
     parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--json", metavar="FILE", help="write the distribution as JSON")
+
+
+def maneuver_rng(seed: int, name: str) -> np.random.Generator:
+    """The generator of one manoeuvre's perturbations, from the seed and the manoeuvre's name
+    alone: a manoeuvre draws the same vehicles on its own (``--maneuver``) as among others."""
+    return np.random.default_rng([seed, zlib.crc32(name.encode())])
 
 
 def perturbations(n: int, rng: np.random.Generator, vehicle) -> dict[str, np.ndarray]:
@@ -99,7 +107,6 @@ def run(args) -> int:
     vehicle = load_vehicle()
     observer = load_observer_config(vehicle=vehicle)
     variants = args.variant or list(VARIANTS)
-    rng = np.random.default_rng(args.seed)
     seeds = list(range(args.seed, args.seed + args.n))
     doc: dict = {"n": args.n, "spread": SPREAD, "units": UNITS, "results": {}}
     print(f"Monte Carlo, N = {args.n} per manoeuvre; RMS error median / 95th percentile "
@@ -111,7 +118,7 @@ def run(args) -> int:
         if args.seconds:
             import dataclasses
             man = dataclasses.replace(man, duration=min(man.duration, args.seconds))
-        pert = perturbations(args.n, rng, vehicle)
+        pert = perturbations(args.n, maneuver_rng(args.seed, name), vehicle)
         radius = pert.pop("radius")
         sim = simulate_batch(man, seeds, pert)
         sensors = dict(sim.sensors)
