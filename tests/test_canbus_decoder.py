@@ -393,3 +393,25 @@ def test_a_frame_read_after_its_timeout_is_late_skipped_and_the_counter_resyncs(
     dec2.feed(accel(1.0, 1, 10.0))
     dec2.feed(accel(1.0, 2, -1e9))
     assert dec2.stats.late == 0
+
+
+def test_a_frame_from_the_future_ages_from_the_read_time():
+    """A frame stamped 1000 s ahead of the live loop's clock (a sender's clock ahead) is decoded,
+    but its input goes stale one timeout after read time + timeout, not 1000 s later; in frame
+    time (replay, no reading()) its own timestamp counts."""
+    inputs = estimator().inputs
+    dec = InputDecoder(reference_mapping(), inputs)
+    timeout = reference_mapping().signals["ax"].timeout
+    dec.reading(10.0)
+    dec.feed(frame(VEH, "IMU_ACCEL", {"AccelX": 1.5, "AccelY": 0.0, "AccelZ": 9.8}, counter=1,
+                   timestamp=1010.0))
+    assert dec.stats.accepted == 1
+    dec.publish(10.0 + 1.5 * timeout)
+    assert inputs.ax[0] == pytest.approx(1.5) and not dec.stale["ax"]
+    dec.publish(10.0 + 2.5 * timeout)          # no newer frame: stale
+    assert np.isnan(inputs.ax[0]) and dec.stale["ax"]
+    replay = InputDecoder(reference_mapping(), estimator().inputs)
+    replay.feed(frame(VEH, "IMU_ACCEL", {"AccelX": 1.5, "AccelY": 0.0, "AccelZ": 9.8}, counter=1,
+                      timestamp=1010.0))
+    replay.publish(1010.0 + 0.5 * timeout)
+    assert not replay.stale["ax"]

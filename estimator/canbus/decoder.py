@@ -22,6 +22,11 @@ or later, so a loop that fell behind reads its backlog at the cost of the receiv
 message's alive counter resynchronises on the next frame (the skipped ones are no counter
 error).  Frame time (replay) never calls ``reading``: nothing is late there.
 
+**Frames from the future** (the live loop only): a frame stamped more than its message's
+timeout after ``now`` (a sender's or the receive path's clock ahead of the loop's) is decoded,
+but its age is counted from ``now`` + timeout: otherwise its inputs would stay fresh for as long
+as the clock is ahead, whether the sensor still sends or not.
+
 :meth:`InputDecoder.feed_raw` is :meth:`feed` for a frame read from a raw SocketCAN socket
 (estimator/service/socketcan.py), without a ``can.Message``: the same checks and counts.
 :meth:`InputDecoder.publish` writes, before each estimator step, the latest accepted value of
@@ -145,11 +150,12 @@ class InputDecoder:
         self._raw_handlers = {(k - EXTENDED) | _EFF if k >= EXTENDED else k: h
                               for k, h in self._handlers.items()}
         self.stale_mask = sum(self._bits)
-        self._read_at = -math.inf
+        self._read_at = -math.inf           # frames older than this less their timeout: late
+        self._read_limit = math.inf         # ... and ahead of this plus their timeout: future
 
     def reading(self, now: float) -> None:
         """Frames fed from now on are read at ``now`` (s, frame clock): see *late frames*."""
-        self._read_at = now
+        self._read_at = self._read_limit = now
 
     @property
     def can_filters(self) -> list[dict]:
@@ -216,6 +222,7 @@ class InputDecoder:
         t = float(timestamp)
         if not math.isfinite(t):
             return "decode"                 # an age from it would never run out
+        t = min(t, self._read_limit + h.timeout)     # from the future: see the module doc
         raw = h.raw
         try:
             if h.fast is not None:          # plain integer signals: bit-identical to cantools
