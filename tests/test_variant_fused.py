@@ -103,19 +103,22 @@ def test_pitch_compensation_recovers_the_road_frame_specific_force():
     np.testing.assert_array_equal(out, a_x)
 
 
-def _residual_args(n_steps_state, fx, fy, fz, omega, vx, ax=0.0):
+def _residual_args(state, fx, fy, fz, omega, vx, ax=0.0):
     """Arguments of fused._wheel_residual for one vehicle driving straight (r = v_y = 0, no
-    steer) with the given per-wheel forces, loads and wheel speeds; the gains of the file."""
+    steer) with the given per-wheel forces, loads and wheel speeds; the gains of the file.
+    ``state`` = (eps, used, unused), arrays (1,) the kernel writes."""
+    from estimator.variants.fused import GATE_GROWTH
+
     gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
     col = lambda a: np.asarray(a, dtype=float).reshape(4, 1).copy()  # noqa: E731
     one = lambda x: np.array([float(x)])  # noqa: E731
-    eps, used, unused = n_steps_state
+    eps, used, unused = state
     omega = col(omega)
     return [eps, used, unused, np.zeros((4, 1)), col(fz), omega.copy(), np.zeros((4, 1)),
             col(fx), col(fy), omega, one(vx), one(0.0), one(0.0), one(ax), np.ones((4, 1)),
             np.zeros((4, 1)), np.zeros(4), np.zeros(4), 1.0 / VEHICLE.long_stiffness,
             VEHICLE.effective_radius, 0.01, 1.0 / gains.mu_ref, gains.slip_tol,
-            gains.gate_ratio, gains.gate_speed, gains.gate_accel, 2.0]
+            gains.gate_ratio, gains.gate_speed, gains.gate_accel, GATE_GROWTH]
 
 
 def test_a_coasting_wheel_near_the_limit_measures_v_x():
