@@ -27,39 +27,22 @@ import math
 
 import numpy as np
 
+from estimator import signals
 from estimator.gains import ObserverConfig
 from estimator.jit import kernel
 from estimator.params import VehicleParams
+from estimator.signals import layout
 from estimator.variants import variant_module
 
-INPUTS: tuple[tuple[str, int], ...] = (
-    ("wheel_speed", 4),           # rad/s, positive rolling forward
-    ("motor_torque", 4),          # N m at the wheel, positive driving forward
-    ("brake_pressure", 4),        # Pa, caliper pressure (0 where not mapped)
-    ("ax", 1),                    # m/s^2, longitudinal specific force
-    ("ay", 1),                    # m/s^2, lateral specific force
-    ("yaw_rate", 1),              # rad/s
-    ("roll_rate", 1),             # rad/s
-    ("steering_wheel_angle", 1),  # rad (road-wheel angle = this / steering_ratio, front)
-)
-"""Input name and width (1: shape (n,), 4: shape (n, 4) in wheel order), in block order."""
+INPUTS: tuple[tuple[str, int], ...] = layout(signals.INPUTS)
+"""Input name and width (1: shape (n,), 4: shape (n, 4) in wheel order), in block order
+(units and meaning: :data:`estimator.signals.INPUTS`)."""
 
-OUTPUTS: tuple[tuple[str, int], ...] = (
-    ("vx", 1), ("vy", 1), ("beta", 1), ("yaw_rate", 1), ("roll", 1), ("grade", 1), ("bank", 1),
-    ("fx", 4), ("fy", 4),
-)
-"""Output name and width: m/s, m/s, rad, rad/s, rad, rad, rad, N (n, 4), N (n, 4)."""
+OUTPUTS: tuple[tuple[str, int], ...] = layout(signals.OUTPUTS)
+"""Output name and width, in block order (:data:`estimator.signals.OUTPUTS`)."""
 
-_ALL = tuple(name for name, _ in INPUTS)
-DEPENDS: dict[str, tuple[str, ...]] = {
-    "vx": _ALL, "vy": _ALL, "beta": _ALL, "yaw_rate": _ALL, "grade": _ALL, "bank": _ALL,
-    "fy": _ALL,
-    "roll": ("roll_rate", "ay"),
-    "fx": ("wheel_speed", "motor_torque", "brake_pressure"),
-}
-"""Which inputs each output depends on (the paper's chain, Figure 3): the roll observer reads
-only the roll rate and a_y, the wheel observer only wheel speeds and torques; F_y needs the
-slips (velocities, steering, yaw rate), and the velocity observer closes the loop over all."""
+DEPENDS: dict[str, tuple[str, ...]] = signals.DEPENDS
+"""Which inputs each output depends on (:data:`estimator.signals.OUTPUTS`)."""
 
 
 @kernel

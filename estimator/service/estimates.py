@@ -15,25 +15,26 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator.conventions import WHEELS
+from estimator.signals import OUTPUTS, columns
 
-SCALARS = ("vx", "vy", "beta", "yaw_rate", "roll", "grade", "bank")
-ESTIMATES: tuple[str, ...] = SCALARS + tuple(f"fx_{w}" for w in WHEELS) + tuple(
-    f"fy_{w}" for w in WHEELS)
-"""Estimate columns, in order."""
+SCALARS: tuple[str, ...] = tuple(o.name for o in OUTPUTS if o.width == 1)
+ESTIMATES: tuple[str, ...] = columns(OUTPUTS)
+"""Estimate columns, in order (the facade's output block order)."""
 
-FLAGS: tuple[str, ...] = SCALARS + ("fx", "fy")
+FLAGS: tuple[str, ...] = tuple(o.name for o in OUTPUTS)
 """Facade validity flags (``est.valid.<name>``); column ``valid_<name>``."""
 
-UNITS = {"vx": "m/s", "vy": "m/s", "beta": "rad", "yaw_rate": "rad/s", "roll": "rad",
-         "grade": "rad", "bank": "rad", **{c: "N" for c in ESTIMATES[7:]}}
+UNITS: dict[str, str] = {c: o.unit for o in OUTPUTS for c in columns((o,))}
 
 COLUMNS: tuple[str, ...] = ("t",) + ESTIMATES + tuple(f"valid_{f}" for f in FLAGS)
 
 
+_FLAG_OF = {c: o.name for o in OUTPUTS for c in columns((o,))}
+
+
 def flag_of(column: str) -> str:
     """The validity flag that covers estimate ``column`` (``fx_fl`` -> ``fx``)."""
-    return column.split("_")[0] if column[:3] in ("fx_", "fy_") else column
+    return _FLAG_OF[column]
 
 
 class EstimateRecorder:
@@ -41,8 +42,8 @@ class EstimateRecorder:
 
     def __init__(self, est, index: int = 0) -> None:
         out, valid, i = est.outputs, est.valid, index
-        self._reads = [(getattr(out, c), i) for c in SCALARS]
-        self._reads += [(out.fx, (i, k)) for k in range(4)] + [(out.fy, (i, k)) for k in range(4)]
+        self._reads = [(getattr(out, o.name), i if o.width == 1 else (i, k))
+                       for o in OUTPUTS for k in range(o.width)]
         self._flags = [(getattr(valid, f), i) for f in FLAGS]
         self.rows: list[tuple] = []
         # the facade's blocks hold the columns in this order (docs/architecture.md): then one

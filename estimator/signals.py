@@ -1,0 +1,135 @@
+"""The catalogue of the estimator's signals: every input and output, once.
+
+Everything that lists inputs or outputs derives from the two tables here: the facade's buffers
+(:mod:`estimator.facade`), the CAN mapping's input names and stale bits
+(:mod:`estimator.canbus.mapping`), the output DBC's estimate and flag signals, the estimates
+table of a run (:mod:`estimator.service.estimates`) and the docs' tables.  Adding an input is
+its entry here, its signal in the car's DBC mapping and the variant that reads it.
+
+Names:
+  * ``name`` is the facade attribute (``est.inputs.<name>``, ``est.outputs.<name>``) and the
+    stem of every derived name: mapping keys ``<name>`` or ``<name>_fl .. _rr`` for per-wheel
+    signals, estimate columns ``<name>`` or ``<name>_fl .. _rr``, flags ``valid_<name>``;
+  * ``dbc`` is the CamelCase stem in ``dbc/estimator.dbc``: the stale bit of an input is
+    ``Stale_<dbc>`` (``Stale_<dbc>_FL ..`` per wheel), an output's value signal ``<dbc>``
+    (``<dbc>_FL ..``) and its status bits ``Valid_<dbc>`` and ``Saturated_<dbc>``.
+
+Units are SI (conventions: ISO 8855 axes, wheels FL, FR, RL, RR).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from estimator.conventions import WHEELS
+
+# Physical quantities of the inputs; the CAN edge converts a DBC unit only to its own quantity
+# (estimator.canbus.units).
+ANGULAR_SPEED = "angular speed"
+ANGLE = "angle"
+ACCELERATION = "acceleration"
+TORQUE = "torque"
+PRESSURE = "pressure"
+SPEED = "speed"
+WHEEL_SPEED = "wheel speed"
+"""A wheel's angular speed (rad/s), given on the bus either as an angular or a linear speed."""
+
+
+@dataclass(frozen=True)
+class Input:
+    """One estimator input: ``width`` 1 is (n,) per vehicle, 4 is (n, 4) in wheel order."""
+
+    name: str
+    width: int
+    unit: str          # SI unit of the facade array
+    quantity: str      # what the CAN edge converts it from (one of the quantities above)
+    required: bool     # False: reads 0 where the car's mapping does not carry it
+    dbc: str           # CamelCase stem of its stale bit in dbc/estimator.dbc
+    doc: str
+
+
+@dataclass(frozen=True)
+class Output:
+    """One estimate: ``depends`` are the inputs it needs fresh to be valid."""
+
+    name: str
+    width: int
+    unit: str
+    dbc: str           # CamelCase stem of its signals in dbc/estimator.dbc
+    depends: tuple[str, ...]
+    doc: str
+
+
+INPUTS: tuple[Input, ...] = (
+    Input("wheel_speed", 4, "rad/s", WHEEL_SPEED, True, "WheelSpeed",
+          "wheel angular speed, positive rolling forward"),
+    Input("motor_torque", 4, "N*m", TORQUE, True, "MotorTorque",
+          "inverter torque at the wheel, positive driving forward"),
+    Input("brake_pressure", 4, "Pa", PRESSURE, False, "BrakePressure",
+          "friction-brake caliper pressure (0 where not mapped)"),
+    Input("ax", 1, "m/s^2", ACCELERATION, True, "Ax",
+          "longitudinal specific force (body-fixed accelerometer)"),
+    Input("ay", 1, "m/s^2", ACCELERATION, True, "Ay",
+          "lateral specific force (body-fixed accelerometer)"),
+    Input("yaw_rate", 1, "rad/s", ANGULAR_SPEED, True, "YawRate",
+          "yaw rate gyro, positive turning left"),
+    Input("roll_rate", 1, "rad/s", ANGULAR_SPEED, True, "RollRate",
+          "roll rate gyro, positive rolling left side up"),
+    Input("steering_wheel_angle", 1, "rad", ANGLE, True, "SteeringWheelAngle",
+          "steering-wheel angle, positive steering left (road wheel = this / steering_ratio)"),
+)
+"""Every input, in buffer order (and the order of the stale-input bits)."""
+
+_ALL = tuple(i.name for i in INPUTS)
+
+OUTPUTS: tuple[Output, ...] = (
+    Output("vx", 1, "m/s", "Vx", _ALL, "longitudinal velocity of the CoG"),
+    Output("vy", 1, "m/s", "Vy", _ALL, "lateral velocity of the CoG"),
+    Output("beta", 1, "rad", "Beta", _ALL, "sideslip angle atan(v_y / v_x)"),
+    Output("yaw_rate", 1, "rad/s", "YawRate", _ALL, "yaw rate, positive turning left"),
+    Output("roll", 1, "rad", "Roll", ("roll_rate", "ay"),
+           "body roll angle relative to the road, positive left side up"),
+    Output("grade", 1, "rad", "Grade", _ALL, "road grade, positive nose up"),
+    Output("bank", 1, "rad", "Bank", _ALL, "road bank, positive left side up"),
+    Output("fx", 4, "N", "Fx", ("wheel_speed", "motor_torque", "brake_pressure"),
+           "longitudinal tire force in each wheel's frame"),
+    Output("fy", 4, "N", "Fy", _ALL, "lateral tire force in each wheel's frame"),
+)
+"""Every estimate, in buffer order.  ``depends`` is the paper's chain (Figure 3): the roll
+observer reads only the roll rate and a_y, the wheel observer only wheel speeds and torques;
+F_y needs the slips (velocities, steering, yaw rate), and the velocity observer closes the loop
+over all.  A variant may declare other dependencies (its module's ``DEPENDS``)."""
+
+REJECT_REASONS: tuple[str, ...] = ("length", "checksum", "counter", "range", "nonfinite",
+                                   "decode")
+"""Why the CAN edge rejects an input frame or signal, in the order status lines list them."""
+
+
+def input_named(name: str) -> Input:
+    """The input ``name`` (KeyError naming the known ones)."""
+    for entry in INPUTS:
+        if entry.name == name:
+            return entry
+    raise KeyError(f"unknown input {name!r}; known: {', '.join(_ALL)}")
+
+
+def layout(entries) -> tuple[tuple[str, int], ...]:
+    """(name, width) of ``entries`` in order: the layout of a facade Buffer."""
+    return tuple((e.name, e.width) for e in entries)
+
+
+def per_wheel(stem: str, sep: str = "_", upper: bool = False) -> tuple[str, ...]:
+    """``stem`` with each wheel suffix, in wheel order (``fx`` -> ``fx_fl .. fx_rr``)."""
+    return tuple(f"{stem}{sep}{w.upper() if upper else w}" for w in WHEELS)
+
+
+def columns(entries) -> tuple[str, ...]:
+    """Scalar column names of ``entries``: ``name``, or ``name_fl .. name_rr`` per wheel."""
+    out: list[str] = []
+    for e in entries:
+        out.extend((e.name,) if e.width == 1 else per_wheel(e.name))
+    return tuple(out)
+
+
+DEPENDS: dict[str, tuple[str, ...]] = {o.name: o.depends for o in OUTPUTS}
+"""Output name -> the inputs it depends on (the default of every variant)."""
