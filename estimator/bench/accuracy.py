@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
+
+from estimator.bench.report import write_json
 
 SIGNALS = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")
 """Signal names of the JSON and the table, in order."""
@@ -186,5 +187,5 @@ def run(args) -> int:
     if args.json:
         doc = {"results": results, "mean_speed_mps": speeds, "seed": args.seed,
                "quick": bool(args.quick), "units": UNITS}
-        Path(args.json).write_text(json.dumps(doc, indent=1))
+        write_json(args.json, doc)
     return 0

@@ -8,10 +8,10 @@ cycle, as the service does.  Figures are wall-clock microseconds on this machine
 from __future__ import annotations
 
 import dataclasses
-import json
 import statistics
 import time
 
+from estimator.bench.report import write_json
 from estimator.canbus.decoder import InputDecoder
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.canbus.mapping import load_output_spec
@@ -89,6 +89,5 @@ def run(args) -> int:
           f"(7 frames), {figures['encode_us_per_cycle_fd']:.2f} us FD (1 frame)")
     print(f"  edge share of one core at {cfg.rate_hz:g} Hz with these frames: {share:.2%}")
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(figures, fh, indent=2)
+        write_json(args.json, figures)
     return 0

@@ -30,7 +30,6 @@ candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers a
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
 import tempfile
@@ -39,6 +38,8 @@ import time
 from pathlib import Path
 
 import can
+
+from estimator.bench.report import write_json
 
 RATES = (100, 1000)
 
@@ -307,5 +308,5 @@ def run(args) -> int:
         print(f"replay of a 100 Hz log: {r['replay_speed']:.0f}x real time "
               f"({r['replay_log_seconds']:.1f} s of log in {r['replay_wall_seconds']:.2f} s)")
     if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+        write_json(args.json, results)
     return 0

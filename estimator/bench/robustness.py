@@ -16,14 +16,13 @@ of each signal's RMS error (units as the accuracy benchmark: m/s, N, deg, deg/s)
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import zlib
-from pathlib import Path
 
 import numpy as np
 
 from estimator.bench.accuracy import ANGLES, SETTLE_ROAD_S, SETTLE_S, SIGNALS, UNITS
+from estimator.bench.report import write_json
 
 DEFAULT_MANEUVERS = ("paper_slalom", "paper_sudden_steer", "braking_downhill")
 SPREAD = {"mass": 0.10, "mu_scale": 0.20, "torque_scale_error": 0.02, "imu_bias_ax": 0.1,
@@ -135,5 +134,5 @@ def run(args) -> int:
             print(f"| {name} | {mode} | " + " | ".join(cells) + " |")
             print(f"{name} {mode}: done", file=sys.stderr)
     if args.json:
-        Path(args.json).write_text(json.dumps(doc, indent=1))
+        write_json(args.json, doc)
     return 0

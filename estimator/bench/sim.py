@@ -9,8 +9,9 @@ N = 1.
 
 from __future__ import annotations
 
-import json
 import time
+
+from estimator.bench.report import write_json
 
 
 def add_arguments(parser) -> None:
@@ -59,6 +60,5 @@ def run(args) -> int:
     figures["_batch"] = {"maneuver": man.name, "n": n, "wall_s": wall,
                          "vehicle_s_per_s": n * man.duration / wall}
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(figures, fh, indent=2)
+        write_json(args.json, figures)
     return 0

@@ -11,12 +11,12 @@ Figures are wall-clock on this machine, shared with whatever else runs on it.
 
 from __future__ import annotations
 
-import json
 import statistics
 import time
 
 import numpy as np
 
+from estimator.bench.report import write_json
 from estimator.facade import Estimator
 from estimator.gains import DEFAULT_OBSERVER, load_observer_config
 from estimator.params import DEFAULT_VEHICLE, load_vehicle
@@ -106,7 +106,5 @@ def run(args) -> int:
           f"({per_step * 1e3:.2f} ms per step; best {best / 1e6:.2f} M, by CPU time "
           f"{rate_cpu / 1e6:.2f} M; target >= {TARGET_BATCH / 1e6:g} M)")
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(figures, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, figures)
     return 0
