@@ -1,8 +1,10 @@
 """Observer configuration (``config/observer.yaml``): mode, step and every variant's gains.
 
-Top level: ``mode`` (a name in :data:`estimator.variants.VARIANTS`), ``dt`` (s), and one section
-per variant, each read and checked at ``dt`` by that variant's ``parse_gains`` (so every gain set
-in the file is known to be stable at the step, not only the selected one).
+Top level: ``mode`` (a name in :data:`estimator.variants.VARIANTS`), ``dt`` (s), ``warmup`` (s),
+and one section per variant.  Only the section of the mode that runs (the file's ``mode``, or
+the ``mode`` override of ``--mode``) is required, read and checked at ``dt`` by that variant's
+``parse_gains``; the other sections need only be named after a known variant, so one file can
+hold the gains of every mode and a car that runs one of them need not make the others stable.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ DT_MIN, DT_MAX = 1e-4, 0.05
 
 @dataclass(frozen=True)
 class ObserverConfig:
-    """``mode``: the variant to run; ``dt``: fixed step, s; ``gains``: variant name -> Gains;
+    """``mode``: the variant to run; ``dt``: fixed step, s; ``gains``: {mode: its Gains};
     ``warmup``: s after a start or reset during which every output is flagged invalid (the
     observers converge from their initial state meanwhile)."""
 
@@ -70,7 +72,10 @@ def load_observer_config(path: str | Path = DEFAULT_OBSERVER,
             continue
         if name not in VARIANTS:
             raise sec.error(name, f"unknown key (variant sections: {', '.join(VARIANTS)})")
-        gains[name] = variant_module(name).parse_gains(sec.section(name), vehicle, dt)
+        if name == mode:
+            gains[name] = variant_module(name).parse_gains(sec.section(name), vehicle, dt)
+        else:
+            sec.raw(name)                       # another mode's gains: not read, not checked
     if mode not in gains:
         raise sec.error(mode, f"required section for mode {mode!r} is missing")
     sec.done()

@@ -7,19 +7,30 @@ import pytest
 from estimator.errors import ConfigError
 from estimator.gains import DEFAULT_OBSERVER, load_observer_config
 from estimator.params import load_vehicle
+from estimator.variants import VARIANTS
 
 VEHICLE = load_vehicle()
 
 
-def test_shipped_config_loads_every_section_at_100_hz_and_1_khz():
+def test_shipped_config_loads_every_mode_at_100_hz_and_1_khz():
     cfg = load_observer_config(vehicle=VEHICLE)
     assert cfg.mode == "fused" and cfg.dt == 0.01   # the default mode (docs/accuracy.md)
-    assert set(cfg.gains) >= {"paper", "ekf", "wheel", "fused"}
-    assert cfg.mode_gains is cfg.gains["fused"]
-    fast = load_observer_config(vehicle=VEHICLE, dt=0.001)
-    assert fast.dt == 0.001
-    roll = cfg.gains["paper"].roll
+    assert set(cfg.gains) == {"fused"}               # only the mode that runs is read
+    for mode in VARIANTS:
+        for dt in (0.01, 0.001):
+            other = load_observer_config(vehicle=VEHICLE, mode=mode, dt=dt)
+            assert other.mode == mode and other.dt == dt and set(other.gains) == {mode}
+    roll = load_observer_config(vehicle=VEHICLE, mode="paper").mode_gains.roll
     assert roll.poles == (-8.0, -10.0) and roll.k_phi < 0 < roll.k_varphi
+
+
+def test_only_the_selected_mode_is_checked(tmp_path):
+    """A broken section of another mode does not stop the mode that runs (issue 13)."""
+    path = _write(tmp_path, "    rho: 3000.0 ", "    rho: lots ")      # in paper's section
+    assert load_observer_config(path, VEHICLE).mode == "fused"
+    with pytest.raises(ConfigError) as info:
+        load_observer_config(path, VEHICLE, mode="paper")
+    assert info.value.key == "paper.wheel_force.rho"
 
 
 def _write(tmp_path: Path, old: str, new: str) -> Path:
@@ -58,8 +69,9 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
 )
 def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, problem):
     path = _write(tmp_path, old, new)
+    mode = key.split(".")[0] if "." in key else None
     with pytest.raises(ConfigError) as info:
-        load_observer_config(path, VEHICLE)
+        load_observer_config(path, VEHICLE, mode=mode)
     err = info.value
     assert (err.file, err.key) == (str(path), key), str(err)
     assert problem in err.problem, str(err)
@@ -67,7 +79,7 @@ def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, probl
 
 def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step():
     with pytest.raises(ConfigError) as info:
-        load_observer_config(vehicle=VEHICLE, dt=0.05)
+        load_observer_config(vehicle=VEHICLE, mode="paper", dt=0.05)
     assert info.value.key == "paper.wheel_force.rho" and "dt = 0.05" in info.value.problem
 
 

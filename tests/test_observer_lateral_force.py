@@ -12,7 +12,7 @@ from estimator.observers.lateral_force import LateralForceObserver
 from estimator.params import load_vehicle
 
 P = load_vehicle()
-GAINS = load_observer_config(vehicle=P).gains["paper"].lateral_force
+GAINS = load_observer_config(vehicle=P, mode="paper").mode_gains.lateral_force
 DT = 0.01
 
 

@@ -15,7 +15,7 @@ from estimator.params import load_vehicle
 from estimator.yamlfile import Section
 
 P = load_vehicle()
-GAINS = load_observer_config(vehicle=P).gains["paper"].roll
+GAINS = load_observer_config(vehicle=P, mode="paper").mode_gains.roll
 
 
 @pytest.mark.parametrize("poles", [(-8.0, -10.0), (-3.0, -3.0), (-5 + 4j, -5 - 4j)])

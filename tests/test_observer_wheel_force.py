@@ -10,7 +10,7 @@ from estimator.observers.wheel_force import WheelForceObserver, wheel_torque
 from estimator.params import load_vehicle
 
 VEHICLE = load_vehicle()
-GAINS = load_observer_config(vehicle=VEHICLE).gains["paper"].wheel_force
+GAINS = load_observer_config(vehicle=VEHICLE, mode="paper").mode_gains.wheel_force
 J, R = VEHICLE.wheel_inertia, VEHICLE.effective_radius
 
 
