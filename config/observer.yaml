@@ -71,7 +71,8 @@ wheel:               # estimator/variants/wheel.py: production-ESC baseline; doc
   tau_deriv: 0.1     # s, low-pass of the reference acceleration
 
 fused:               # estimator/variants/fused.py: the paper chain + additions; docs/accuracy.md
-  base:              # the paper chain's gains, same keys and checks as paper:
+  base:              # the paper chain's gains, paper's keys and checks but road_angles
+                     #   (grade and bank come from the observers below):
     slip:
       v_min: 1.0
     wheel_force:
@@ -96,8 +97,6 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       l_r: 100.0    # r_hat follows the gyro (M_z_hat is poor in saturation)
       rho_r: 0.02
       eta_r: 0.02
-    road_angles:     # unused by fused's outputs (grade/bank come from the loops below)
-      filter_time: 2.0
   wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
     grade_poles: [-2.0, -2.5, -1.0]   # 1/s: k_v = 5.5 1/s, k_grade = 9.5 1/s^2, k_rate = 5 1/s^3
     slip_tol: 0.05   # m/s, wheel used while the slip its linear correction may miss is below this

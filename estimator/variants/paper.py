@@ -17,7 +17,7 @@ estimate), v_y at 0, r_hat at the measured yaw rate; the wheel observer at omega
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -50,30 +50,43 @@ from estimator.yamlfile import Section
 
 
 @dataclass(frozen=True)
-class Gains:
+class ChainGains:
+    """The gains of the observers in :class:`Chain` (``fused.base`` has these alone)."""
+
     v_min: float                 # m/s, low-speed guard of slips and beta
     wheel_force: WheelForceGains
     lateral_force: LateralForceGains
     roll: RollGains
     velocity: VelocityGains
+
+
+@dataclass(frozen=True)
+class Gains(ChainGains):
     road_angles: RoadAngleGains
 
 
-def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
-    """Read the ``paper:`` section of config/observer.yaml and check it at ``dt``."""
+def parse_chain_gains(section: Section, vehicle: VehicleParams, dt: float) -> ChainGains:
+    """Read the chain's keys (slip, wheel_force, lateral_force, roll, velocity) of ``section``
+    and check them at ``dt``; the caller reads the rest and calls ``section.done()``."""
     slip = section.section("slip")
     v_min = slip.positive("v_min", hi=10.0, unit="m/s")
     slip.done()
-    gains = Gains(
+    return ChainGains(
         v_min=v_min,
         wheel_force=parse_wheel_force_gains(section.section("wheel_force"), vehicle, dt),
         lateral_force=parse_lateral_force_gains(section.section("lateral_force"), vehicle, dt),
         roll=parse_roll_gains(section.section("roll"), vehicle, dt),
         velocity=parse_velocity_gains(section.section("velocity"), vehicle, dt, v_min),
-        road_angles=parse_road_angle_gains(section.section("road_angles"), vehicle, dt),
     )
+
+
+def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
+    """Read the ``paper:`` section of config/observer.yaml and check it at ``dt``."""
+    chain = parse_chain_gains(section, vehicle, dt)
+    road = parse_road_angle_gains(section.section("road_angles"), vehicle, dt)
     section.done()
-    return gains
+    return Gains(**{f.name: getattr(chain, f.name) for f in fields(ChainGains)},
+                 road_angles=road)
 
 
 @dataclass(frozen=True)
@@ -101,7 +114,7 @@ def chain_constants(vehicle: VehicleParams) -> ChainConstants:
 class Chain:
     """The observers of eqs. (9)-(11), (12), (14) and (16)-(19), the constants they take from
     the vehicle and the chain's working arrays for n vehicles, and how they start and restart:
-    what :class:`Variant` and ``fused.Variant`` share.  ``gains`` are this module's Gains.
+    what :class:`Variant` and ``fused.Variant`` share (``gains``: :class:`ChainGains`).
 
     Internally wheel-major: per-wheel arrays are (4, n), so every call runs over contiguous
     rows (``inputs.wheel_speed.T`` is such a view when the facade's buffers are used)."""

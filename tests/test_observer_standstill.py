@@ -1,0 +1,70 @@
+"""observers.standstill: rest, a locked slide, and the road angles at rest."""
+
+import numpy as np
+import pytest
+
+from estimator.conventions import G
+from estimator.observers import grade_loop, road_bank
+from estimator.observers.block import Block
+from estimator.observers.standstill import A_STOP, T_STOP, V_STOP, Standstill, zero_velocity_update
+
+DT = 0.01
+
+
+class Car:
+    def __init__(self, vx, omega, ax, ay=0.0, phi=0.0, rest_time=0.5):
+        self.obs = Standstill(rest_time, 1, DT)
+        self.grade = Block(grade_loop.layout(DT), 1)
+        self.bank = Block(road_bank.LAYOUT, 1)
+        self.velocity = np.array([[vx], [0.3], [0.0]])
+        self.omega = np.full((4, 1), float(omega))
+        self.ax, self.ay, self.phi = np.array([ax]), np.array([ay]), np.array([phi])
+
+    def step(self):
+        zero_velocity_update(self.obs.state.rows, self.obs.params, self.omega, self.ax, self.ay,
+                             self.phi, self.velocity, self.grade.rows, self.bank.rows)
+        return self.obs.state
+
+
+def test_at_rest_the_velocities_are_zero_and_the_road_angles_relax_to_the_specific_force():
+    """Parked on 3 % grade, 2 % bank (a_x = g sin(grade), a_y = g (sin(bank) + sin(phi))):
+    v_x = v_y = 0 and after 5 rest_time the road angles are within 1 % of the static ones."""
+    phi = 0.004
+    car = Car(0.2, 0.0, G * 0.03, G * (0.02 + np.sin(phi)), phi)
+    for _ in range(int(2.5 / DT)):
+        state = car.step()
+    assert state.rest[0] == 1.0 and state.wheels_stopped[0] == 1.0
+    assert car.velocity[0, 0] == 0.0 and car.velocity[1, 0] == 0.0
+    assert car.grade.sin_grade[0] == pytest.approx(0.03, rel=0.01)
+    assert car.bank.sin_bank[0] == pytest.approx(0.02, rel=0.01)
+
+
+def test_four_locked_wheels_at_speed_are_a_slide_until_t_stop():
+    """Locked at 8 m/s on a slope where the low-passed a_x stays below A_STOP: not at rest
+    (|v_x| > V_STOP) until both tests have held for T_STOP; v_x is never driven below 0."""
+    car = Car(8.0, 0.0, -0.5 * A_STOP)
+    assert 8.0 > V_STOP
+    steps = 0
+    while car.step().rest[0] == 0.0:
+        assert car.obs.state.wheels_stopped[0] == 1.0
+        steps += 1
+        assert steps < 200
+    assert steps * DT == pytest.approx(T_STOP, abs=1.5 * DT)
+    assert car.velocity[0, 0] == 0.0
+
+
+def test_a_decelerating_body_is_not_at_rest():
+    """Wheels stopped but |LP(a_x)| >= A_STOP (a locked slide braking at mu g, the low-pass
+    settled): never rest, even below V_STOP."""
+    car = Car(0.5, 0.0, -1.5 * A_STOP)
+    car.obs.state.ax_lp[0] = -1.5 * A_STOP
+    for _ in range(300):
+        assert car.step().rest[0] == 0.0
+    assert car.obs.state.stopped[0] == 0.0
+
+
+def test_rolling_wheels_are_not_stopped():
+    car = Car(-2.0, 10.0, 0.0)
+    state = car.step()
+    assert state.wheels_stopped[0] == 0.0 and state.rest[0] == 0.0
+    assert car.velocity[0, 0] == -2.0                    # reversing is allowed while rolling
