@@ -29,8 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator.model.forces import body_forces, total_forces
-from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
 from estimator.observers import (
     axle_forces,
     estimate_outputs,
@@ -179,22 +177,12 @@ class Variant(paper.Chain):
         fb, ws, gr, fa = self.friction.state, self.wheel_speed.state, self.grade.state, self.fade
         bk, st, rr, ax = self.bank.state, self.standstill.state, self.rolling_resistance, self.axle
         vel, f_x, u_y, u_r = v.rows, self.f_x, v.sliding_rows[1], v.sliding_rows[2]
-        return (
-            (steering_cos_sin, (i.steering_wheel_angle, p.steering_ratio, self._cos_d,
-                                self._sin_d)),
-            (wheel.step, (self._omega, self._motor, self._brake)),
-            (wheel_velocities, (v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
-                                self._cos_d, self._sin_d, self._vwx, self._vwy)),
-            (slips, (self._omega, self._vwx, self._vwy, p.effective_radius, base.v_min,
-                     self._sigma, self._tan_alpha, self._den)),
-            (lat.step, (wheel.force, self._sigma, self._tan_alpha, self._den)),
+        return self._tire_calls() + (
             (pitch_compensated, (i.ax, p.pitch_gradient, f_x)),
             (friction_bound.bound_lateral_forces, (fb.rows, self.friction.params, wheel.force,
                                                    lat.force, self._sigma, self._tan_alpha,
                                                    f_x, i.ay)),
-            (body_forces, (wheel.force, lat.force, self._cos_d, self._sin_d, self._body)),
-            (total_forces, (self._body, self._w, v.vx, self._drag, self._accel3)),
-            (roll.step, (i.roll_rate, i.ay)),
+        ) + self._body_calls() + (
             (road_bank.gyro_bank_rate, (bk.rows, self.bank.params, i.roll_rate, i.ay,
                                         i.yaw_rate, gr.sin_grade)),
             (v.step, (f_x, i.ay, i.yaw_rate, roll.phi, self._accel3)),

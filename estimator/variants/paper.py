@@ -1,9 +1,8 @@
 """The ``paper`` mode: the paper's observers in the order of its Figure 3.
 
 Per step (fixed dt):
-  1. steering: front road-wheel angle = steering-wheel angle / ratio, rear 0 (model.slips);
-     cos(delta) as sqrt(1 - sin^2(delta)) (a road-wheel angle is below 90 deg; one
-     transcendental call instead of two);
+  1. steering: front road-wheel angle = steering-wheel angle / ratio, rear 0, and its cos
+     and sin (model.slips.steering_cos_sin);
   2. wheel forces F_x, eqs. (9)-(11), from wheel speeds and net torques (observers.wheel_force);
   3. slips from the current velocity estimate and the measured yaw rate (notes item 6);
   4. lateral forces F_y, eq. (12) with the small-slip rule (observers.lateral_force);
@@ -11,8 +10,10 @@ Per step (fixed dt):
   6. roll angle, eq. (14) corrected (observers.roll);
   7. velocities and yaw rate, eqs. (16)-(19) corrected (observers.velocity);
   8. grade and bank from the sliding terms (observers.road_angles), beta from the velocities.
-First step after construction or reset: v_x starts at R_eff * mean(omega) (free-rolling
-estimate), v_y at 0, r_hat at the measured yaw rate; the wheel observer at omega_hat = omega.
+A step is these calls in order, built once as (function, arguments) on arrays allocated at
+construction.  First step after construction or reset: v_x starts at R_eff * mean(omega)
+(free-rolling estimate), v_y at 0, r_hat at the measured yaw rate; the wheel observer at
+omega_hat = omega.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from estimator.model.forces import body_forces, force_matrix, total_forces
-from estimator.model.slips import slips, steering_angles, wheel_velocities
+from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
 from estimator.observers.lateral_force import (
     LateralForceGains,
     LateralForceObserver,
@@ -164,6 +165,29 @@ class Chain:
         np.copyto(v.r_hat, self.inputs.yaw_rate)
         self._primed = True
 
+    def _tire_calls(self) -> tuple:
+        """Steps 1-4 of the module doc as (function, arguments): steering, F_x, slips, F_y."""
+        i, v, p, wheel = self.inputs, self.velocity, self.vehicle, self.wheel
+        return (
+            (steering_cos_sin, (i.steering_wheel_angle, p.steering_ratio, self._cos_d,
+                                self._sin_d)),
+            (wheel.step, (self._omega, self._motor, self._brake)),
+            (wheel_velocities, (v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
+                                self._cos_d, self._sin_d, self._vwx, self._vwy)),
+            (slips, (self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
+                     self._sigma, self._tan_alpha, self._den)),
+            (self.lateral.step, (wheel.force, self._sigma, self._tan_alpha, self._den)),
+        )
+
+    def _body_calls(self) -> tuple:
+        """Steps 5-6 of the module doc: total forces and yaw moment, roll."""
+        i, lat = self.inputs, self.lateral
+        return (
+            (body_forces, (self.wheel.force, lat.force, self._cos_d, self._sin_d, self._body)),
+            (total_forces, (self._body, self._w, self.velocity.vx, self._drag, self._accel3)),
+            (self.roll.step, (i.roll_rate, i.ay)),
+        )
+
 
 class Variant(Chain):
     """The paper's observer chain for n vehicles, reading ``inputs`` and writing ``outputs``."""
@@ -172,9 +196,7 @@ class Variant(Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains, n, dt, inputs, outputs)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._delta_front = np.zeros((2, n))
-        self._cos_front, self._sin_front = self._cos_d[:2], self._sin_d[:2]
-        self._sliding_xy = self.velocity.sliding_rows[:2]
+        self._sequence = self._build_sequence()
 
     def reset(self) -> None:
         self._reset_chain()
@@ -186,31 +208,23 @@ class Variant(Chain):
         self.road.reset_vehicles(mask)
 
     def step(self) -> None:
-        i, o, v, wheel, lat = self.inputs, self.outputs, self.velocity, self.wheel, self.lateral
         if not self._primed:
             self._prime()
-        steering_angles(i.steering_wheel_angle, self.vehicle.steering_ratio, self._delta_front)
-        np.sin(self._delta_front, out=self._sin_front)
-        np.multiply(self._sin_front, self._sin_front, out=self._cos_front)
-        np.subtract(1.0, self._cos_front, out=self._cos_front)
-        np.sqrt(self._cos_front, out=self._cos_front)      # cos = sqrt(1 - sin^2), |delta| < 90 deg
-        wheel.step(self._omega, self._motor, self._brake)
-        wheel_velocities(v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
-                         self._cos_d, self._sin_d, self._vwx, self._vwy)
-        slips(self._omega, self._vwx, self._vwy, self.vehicle.effective_radius,
-              self.gains.v_min, self._sigma, self._tan_alpha, self._den)
-        lat.step(wheel.force, self._sigma, self._tan_alpha, self._den)
-        body_forces(wheel.force, lat.force, self._cos_d, self._sin_d, self._body)
-        total_forces(self._body, self._w, v.vx, self._drag, self._accel3)
-        self.roll.step(i.roll_rate, i.ay)
-        v.step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)
-        self.road.step(self._sliding_xy)
-        np.copyto(o.vx, v.vx)
-        np.copyto(o.vy, v.vy)
-        np.copyto(o.yaw_rate, v.r_hat)
-        np.copyto(o.roll, self.roll.phi)
-        np.copyto(o.grade, self.road.grade)
-        np.copyto(o.bank, self.road.bank)
-        np.copyto(self._out_fx, wheel.force)
-        np.copyto(self._out_fy, lat.force)
-        sideslip(v.vx, v.vy, self.gains.v_min, o.beta)
+        for function, args in self._sequence:
+            function(*args)
+
+    def _build_sequence(self) -> tuple:
+        i, o, v = self.inputs, self.outputs, self.velocity
+        return self._tire_calls() + self._body_calls() + (
+            (v.step, (i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)),
+            (self.road.step, (self.velocity.sliding_rows[:2],)),
+            (np.copyto, (o.vx, v.vx)),
+            (np.copyto, (o.vy, v.vy)),
+            (np.copyto, (o.yaw_rate, v.r_hat)),
+            (np.copyto, (o.roll, self.roll.phi)),
+            (np.copyto, (o.grade, self.road.grade)),
+            (np.copyto, (o.bank, self.road.bank)),
+            (np.copyto, (self._out_fx, self.wheel.force)),
+            (np.copyto, (self._out_fy, self.lateral.force)),
+            (sideslip, (v.vx, v.vy, self.gains.v_min, o.beta)),
+        )
