@@ -97,19 +97,19 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       l_r: 100.0    # r_hat follows the gyro (M_z_hat is poor in saturation)
       rho_r: 0.02
       eta_r: 0.02
-  wheel_speed:       # addition 1+2: slip-corrected wheel speeds -> v_x and grade
+  wheel_speed:       # observers.wheel_speed, grade_loop: slip-corrected wheel speeds -> v_x, grade
     grade_poles: [-2.0, -2.5, -1.0]   # 1/s: k_v = 5.5 1/s, k_grade = 9.5 1/s^2, k_rate = 5 1/s^3
     slip_tol: 0.05   # m/s, wheel used while the slip its linear correction may miss is below this
     mu_ref: 1.0      # -, friction coefficient of that estimate (Dugoff's f at |F|/(mu_ref F_z))
     gate_speed: 0.35 # m/s, residual gate
     gate_ratio: 0.02 # -
     gate_accel: 2.0  # m/s^2, |R domega/dt - a_x - r v_y|: spin or lock onset (covers 11 deg grade)
-  road:              # additions 0 and 3
-    k_bank: 0.5      # 1/s, bank by integral action on u_y (its rate comes from the roll gyro, addition 14)
+  road:              # observers.friction_bound, road_bank, standstill
+    k_bank: 0.5      # 1/s, bank by integral action on u_y (its rate comes from the roll gyro)
     mu_max: 1.0      # -, friction bound on eq. (12)'s F_y: the Dugoff tire at mu_max, and
                      #   |F| <= mu_max F_z (dry asphalt; an upper bound, not the road's mu)
-    rest_time: 0.5   # s, road angles relax to their static values at standstill (addition 4)
-  limit:             # addition 12: v_y by the kinematics alone at the friction limit
+    rest_time: 0.5   # s, road angles relax to their static values at standstill
+  limit:             # observers.friction_fade: v_y by the kinematics alone at the friction limit
     use_start: 0.7   # -, friction use max_i |F_i|/(mu_max F_z,i) that eq. (12) claims, at
     use_full: 1.1    #   which the lateral tire feedback starts to fade, and is gone
     bank_hold: 1.0   # s, the bank loop waits this long after the limit

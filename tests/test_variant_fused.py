@@ -50,7 +50,7 @@ def test_grade_poles_give_the_loop_polynomial():
 
 def test_lateral_forces_stay_inside_the_friction_circle_under_full_braking():
     """braking_downhill locks the wheels; eq. (12) alone divides by 1 + sigma -> 0 there.
-    With addition 0 every |F_y| stays below mu_max times the heaviest eq. (6) load."""
+    With the friction bound every |F_y| stays below mu_max times the heaviest eq. (6) load."""
     man = dataclasses.replace(load_maneuver("braking_downhill"), duration=4.0)
     sensors = simulate(man, seed=0, frames=False).sensors
     est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
@@ -73,7 +73,7 @@ def test_grade_is_reconstructed_from_the_wheel_speed_loop():
     est.inputs.wheel_speed[:] = speed / (1 - force / VEHICLE.long_stiffness) / (
         VEHICLE.effective_radius)
     est.inputs.motor_torque[:] = force * VEHICLE.effective_radius
-    # the body-fixed accelerometer also reads the body's pitch under g sin(grade) (addition 8)
+    # the body-fixed accelerometer also reads the body's pitch under g sin(grade) (observers.pitch)
     est.inputs.ax[:] = G * np.sin(grade + VEHICLE.pitch_gradient * G * np.sin(grade))
     for _ in range(1000):
         est.step()
@@ -96,7 +96,7 @@ def test_the_grade_is_followed_through_the_friction_limit():
 
 def test_the_stop_does_not_pull_the_grade():
     """braking_downhill stops at 6 s on its 6 % slope: the locked wheels' stop transient no
-    longer teaches the grade (addition 15, V_GRADE), so from 5.5 s on the grade stays within
+    longer teaches the grade (grade_loop.V_GRADE), so from 5.5 s on the grade stays within
     0.9 deg (the body's pitch rebound, through the standstill relaxation) and 0.25 deg RMS;
     before, 1.76 deg and 0.50 deg RMS."""
     from estimator.bench.accuracy import evaluate
@@ -111,8 +111,8 @@ def test_the_stop_does_not_pull_the_grade():
 
 def test_grade_found_before_a_lock_survives_it():
     """braking_downhill brakes at 1 s on a 6 % slope and locks the wheels: from then on v_x is
-    a_x integrated with the grade found in the first second.  The boost (5x for 1 s) finds it,
-    the rollback (addition 10) undoes the pull of the slip onset: while the wheels are locked
+    a_x integrated with the grade found in the first second.  The boost (3x for 1 s) finds it,
+    the rollback (grade_loop) undoes the pull of the slip onset: while the wheels are locked
     the grade is within 0.1 deg and v_x within 0.05 m/s (without the rollback: 0.24 deg)."""
     from estimator.bench.accuracy import evaluate
     from estimator.config import load_service_config
@@ -128,8 +128,8 @@ def test_at_the_friction_limit_v_y_follows_the_kinematics():
     """paper_sudden_steer runs into the friction limit at 5.5 s (mu 0.9).  There eq. (12)'s
     front/rear split is wrong (front too high, rear too low) and the lateral loop settled at too
     small a slip angle, whose force error the bank loop then took for bank (v_y error up to
-    0.95 m/s and bank 4.8 deg off before addition 12).  With the lateral feedback faded out and
-    the bank held, over 5.5-7 s: v_y within 0.35 m/s (measured 0.25), bank within 2 deg
+    0.95 m/s and bank 4.8 deg off before the friction fade).  With the lateral feedback faded
+    out and the bank held, over 5.5-7 s: v_y within 0.35 m/s (measured 0.25), bank within 2 deg
     (measured 1.5: the road's bank changes by 1.4 deg while it is held)."""
     from estimator.bench.accuracy import evaluate
     from estimator.config import load_service_config
@@ -184,9 +184,9 @@ def test_limit_weight_fades_the_lateral_feedback_out():
 
 
 def test_axle_forces_at_the_limit_follow_the_specific_force_and_yaw_moment():
-    """Addition 13: over paper_sudden_steer's limit cornering (6-8 s) each axle's F_y output is
-    within 300 N RMS of the plant's (measured 129 N front, 126 N rear; eq. (12) alone, bounded:
-    1050 and 1074 N)."""
+    """observers.axle_forces: over paper_sudden_steer's limit cornering (6-8 s) each axle's F_y
+    output is within 300 N RMS of the plant's (measured 129 N front, 126 N rear; eq. (12) alone,
+    bounded: 1050 and 1074 N)."""
     from estimator.bench.accuracy import evaluate
     from estimator.config import load_service_config
 
@@ -198,11 +198,11 @@ def test_axle_forces_at_the_limit_follow_the_specific_force_and_yaw_moment():
 
 
 def test_bank_rate_comes_from_the_roll_gyro():
-    """Addition 14: driving straight at 20 m/s onto a road whose bank grows at 1 deg/s for 3 s,
-    with the sensors that road gives (a_y = g sin(bank); the roll gyro reads the bank rate plus
-    the suspension's roll rate under that a_y), the bank is within 0.15 deg of the road's at the
-    end of the ramp and 1 s later.  Through the lateral loop alone (k_bank 0.5 1/s) the lag would
-    be rate/k_bank = 2 deg."""
+    """The gyro bank rate (observers.road_bank): driving straight at 20 m/s onto a road whose bank
+    grows at 1 deg/s for 3 s, with the sensors that road gives (a_y = g sin(bank); the roll gyro
+    reads the bank rate plus the suspension's roll rate under that a_y), the bank is within 0.15
+    deg of the road's at the end of the ramp and 1 s later. Through the lateral loop alone
+    (k_bank 0.5 1/s) the lag would be rate/k_bank = 2 deg."""
     est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
     dt, rate, speed = est.dt, np.radians(1.0), 20.0
     gain = VEHICLE.sprung_mass * VEHICLE.roll_arm / VEHICLE.roll_stiffness   # phi per a_y
