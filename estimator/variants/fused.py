@@ -136,7 +136,8 @@ class Variant(paper.Chain):
         self.grade = grade_loop.GradeLoop(g.k_v, g.k_grade, g.k_rate, n, dt)
         self.fade = friction_fade.FrictionFade(g.use_start, g.use_full, g.bank_hold, n, dt)
         self.bank = road_bank.RoadBank(g.k_bank, self.roll.model, n, dt)
-        self.kinematic_vy = kinematic_vy.kinematic_vy_params(vehicle.l_rear, dt)
+        self.kinematic_vy_params = kinematic_vy.kinematic_vy_params(vehicle.l_rear, dt)
+        """kinematic_vy has no state, only this record."""
         self.standstill = standstill.Standstill(g.rest_time, n, dt)
         self.rolling_resistance = rolling_resistance.RollingResistance(vehicle, n, dt)
         self.axle = axle_forces.AxleForces(vehicle, n, dt)
@@ -193,7 +194,7 @@ class Variant(paper.Chain):
             (friction_fade.fade_lateral_feedback, (fa.state.rows, fa.params, fb.use, u_y, vel)),
             (road_bank.integrate_bank, (bk.rows, self.bank.params, u_y, fa.state.hold, st.rest,
                                         vel)),
-            (kinematic_vy.anchor_vy, (self.kinematic_vy, vel, roll.phi, i.ay, i.yaw_rate)),
+            (kinematic_vy.anchor_vy, (self.kinematic_vy_params, vel, roll.phi, i.ay, i.yaw_rate)),
             (standstill.zero_velocity_update, (st.rows, self.standstill.params, self._omega,
                                                f_x, i.ay, roll.phi, vel, gr.rows, bk.rows)),
             (rolling_resistance.learn_offset, (rr.state.rows, rr.params, wheel.force, vel, f_x,
