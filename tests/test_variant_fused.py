@@ -41,6 +41,26 @@ def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     assert err.value.key == key
 
 
+def test_the_base_section_has_no_road_angles(tmp_path: Path):
+    """fused's grade and bank come from its own observers: ``fused.base`` takes the paper
+    chain's keys without ``road_angles`` (an unknown key there), while ``paper`` still
+    requires it."""
+    text = DEFAULT_OBSERVER.read_text()
+    base = "  base:"
+    assert text.count(base) == 1
+    path = tmp_path / "observer.yaml"
+    path.write_text(text.replace(base, base + "\n    road_angles:\n      filter_time: 2.0", 1))
+    with pytest.raises(ConfigError) as err:
+        load_observer_config(path, VEHICLE)
+    assert (err.value.key, err.value.problem) == ("fused.base.road_angles", "unknown key")
+    paper_road = "  road_angles:\n    filter_time: 2.0"
+    assert text.count(paper_road) == 1
+    path.write_text(text.replace(paper_road, "  road_angles_gone:\n    filter_time: 2.0"))
+    with pytest.raises(ConfigError) as err:
+        load_observer_config(path, VEHICLE)
+    assert err.value.key == "paper.road_angles"
+
+
 def test_grade_poles_give_the_loop_polynomial():
     """Three poles p: s^3 + k_v s^2 + k_grade s + k_rate = prod (s - p); two: k_rate = 0."""
     gains = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains
