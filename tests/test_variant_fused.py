@@ -57,7 +57,7 @@ def test_the_base_section_has_no_road_angles(tmp_path: Path):
     assert text.count(paper_road) == 1
     path.write_text(text.replace(paper_road, "  road_angles_gone:\n    filter_time: 2.0"))
     with pytest.raises(ConfigError) as err:
-        load_observer_config(path, VEHICLE)
+        load_observer_config(path, VEHICLE, mode="paper")
     assert err.value.key == "paper.road_angles"
 
 
