@@ -13,8 +13,9 @@ import can
 import cantools
 import numpy as np
 
-from estimator.canbus.e2e import CHECKSUMS
+from estimator.canbus import e2e
 from estimator.errors import ConfigError
+from estimator.yamlfile import Section
 
 DEFAULT_DBC = Path(__file__).resolve().parent.parent / "dbc" / "vehicle.dbc"
 CHECKSUM = "crc8_j1850_id"
@@ -82,7 +83,6 @@ def encode_frames(t: np.ndarray, sensors: dict[str, np.ndarray], extra: dict[str
     """Frames for every sample time ``t`` (samples,) s, sorted by timestamp."""
     db = load_dbc(dbc)
     source = {**sensors, **extra}
-    crc = CHECKSUMS[CHECKSUM]
     per_message = []
     for name, (offset, mapping) in FRAME_SIGNALS.items():
         msg = db.get_message_by_name(name)
@@ -91,18 +91,20 @@ def encode_frames(t: np.ndarray, sensors: dict[str, np.ndarray], extra: dict[str
         counter = next(s for s in sigs if s.endswith("_Counter"))
         checksum = next(s for s in sigs if s.endswith("_Checksum"))
         state = next((s for s in sigs if s.startswith("InvState")), None)
-        cs_byte = sigs[checksum].start // 8
-        per_message.append((offset, msg, values, counter, checksum, state, cs_byte))
+        layout = e2e.Layout.of(msg.length, e2e.Field.of(sigs[checksum]),
+                               e2e.Field.of(sigs[counter]))
+        protect = e2e.protection(CHECKSUM, Section({}, str(dbc), f"{name}.{checksum}"), layout)
+        per_message.append((offset, msg, values, counter, checksum, state, protect))
     frames: list[can.Message] = []
     for j, tj in enumerate(np.asarray(t, dtype=float)):
-        for offset, msg, values, counter, checksum, state, cs_byte in per_message:
+        for offset, msg, values, counter, checksum, state, protect in per_message:
             data = {sig: float(v[j]) for sig, v in values.items()}
             data[counter] = j % 16
             data[checksum] = 0
             if state is not None:
                 data[state] = INVERTER_STATE_TORQUE_CONTROL
             payload = bytearray(msg.encode(data, scaling=True, strict=True))
-            payload[cs_byte] = crc(msg.frame_id, payload, cs_byte)
+            protect.apply(msg.frame_id, payload)
             frames.append(can.Message(timestamp=round(float(tj) + offset, 6),
                                       arbitration_id=msg.frame_id, is_extended_id=False,
                                       data=payload, dlc=len(payload)))

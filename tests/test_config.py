@@ -96,7 +96,8 @@ def test_bad_values(tmp_path):
     assert e.key == "inputs.messages.IMU_RATES.algorithm" and "crc8_j1850_id" in e.problem
     e = bad(tmp_path, lambda d: d["inputs"]["messages"]["IMU_RATES"].update(
         checksum="IMR_Counter"))
-    assert "unsigned 8-bit signal on a byte boundary" in e.problem
+    assert e.key == "inputs.messages.IMU_RATES.algorithm"
+    assert e.problem == "CRC-8/SAE-J1850 is 8 bits; the checksum signal is 4 bits"
     e = bad(tmp_path, lambda d: d["inputs"]["messages"]["IMU_RATES"].update(counter="YawRate"))
     assert "unsigned integer signal" in e.problem
     e = bad(tmp_path, lambda d: d["bus"].update(channel=["can0"]))

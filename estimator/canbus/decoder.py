@@ -5,11 +5,13 @@ never raises.  A frame of a mapped message is checked in this order and rejected
 reason, on the first failure:
 
 ``length``    payload length differs from the DBC message length (classic and FD alike);
-``checksum``  the checksum byte differs from the configured algorithm's value;
+``checksum``  the checksum field differs from the configured algorithm's value
+              (:class:`estimator.canbus.e2e.Protection`);
 ``decode``    cantools could not decode it, its timestamp is not finite, or anything else
               went wrong with the frame object (messages of plain integer signals are
               decoded without cantools, to the same values: estimator/canbus/rawdecode.py);
-``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
+``counter``   the alive counter did not advance by 1..max_delta modulo its counter_modulo
+              (a repeat, a step back, or a longer jump);
 ``nonfinite`` a mapped signal decodes to NaN or inf (float signals), or its SI value overflows;
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
 
@@ -40,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from estimator.canbus.e2e import CHECKSUMS, counter_ok
+from estimator.canbus.e2e import counter_ok
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
 from estimator.canbus.rawdecode import extract, plan
 
@@ -85,18 +87,18 @@ REASONS = ("length", "checksum", "counter", "range", "nonfinite", "decode")
 class _Handler:
     """Precomputed per-ID work: the DBC message, its checks and the input slots it fills."""
 
-    __slots__ = ("message", "length", "frame_id", "checksum_fn", "checksum_byte", "counter",
-                 "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots",
+    __slots__ = ("message", "length", "frame_id", "protection", "counter", "counter_bits",
+                 "counter_modulo", "max_delta", "timeout", "last_counter", "last_time", "slots",
                  "si", "names", "raw", "fast")
 
     def __init__(self, spec, slots) -> None:
         self.message = spec.dbc
         self.length = spec.length
         self.frame_id = spec.frame_id
-        self.checksum_fn = CHECKSUMS[spec.algorithm] if spec.checksum else None
-        self.checksum_byte = spec.checksum_byte
+        self.protection = spec.protection
         self.counter = spec.counter
         self.counter_bits = spec.counter_bits
+        self.counter_modulo = spec.counter_modulo or (1 << spec.counter_bits)
         self.max_delta = spec.max_delta
         self.timeout = spec.timeout
         self.last_counter: int | None = None
@@ -216,8 +218,7 @@ class InputDecoder:
             return "late"
         if len(data) != h.length:
             return "length"
-        if h.checksum_fn is not None and \
-                h.checksum_fn(h.frame_id, data, h.checksum_byte) != data[h.checksum_byte]:
+        if h.protection is not None and not h.protection.ok(h.frame_id, data):
             return "checksum"
         t = float(timestamp)
         if not math.isfinite(t):
@@ -241,7 +242,7 @@ class InputDecoder:
             if t - h.last_time > h.timeout:
                 prev = None                 # after a gap longer than the timeout: resync
             h.last_time = t
-            if not counter_ok(prev, cur, h.counter_bits, h.max_delta):
+            if not counter_ok(prev, cur, h.counter_bits, h.max_delta, h.counter_modulo):
                 if cur != prev:
                     h.last_counter = cur    # a jump: the new value is the next reference
                 return "counter"            # (a repeat keeps the old one)

@@ -3,7 +3,8 @@
 Each cycle :meth:`OutputEncoder.encode` reads the facade's output and validity arrays of one
 vehicle and the loop's :class:`ServiceStatus`, and returns one frame per message of the chosen
 variant (classic CAN: EST_VELOCITY .. EST_DIAG; CAN FD: EST_ALL_FD), each with its alive counter
-(+1 per frame modulo 16) and ``crc8_j1850_id`` checksum in byte 0.
+(+1 per frame modulo 16) and ``crc8_j1850_id`` checksum in byte 0, written by the same
+:class:`estimator.canbus.e2e.Protection` that checks input frames.
 
 Value rules (docs/integration.md, "Output DBC"):
 
@@ -23,7 +24,6 @@ from dataclasses import dataclass
 
 import can
 
-from estimator.canbus.e2e import CHECKSUMS
 from estimator.canbus.mapping import (
     ESTIMATE_FLAGS,
     INPUT_BIT,
@@ -49,16 +49,15 @@ class ServiceStatus:
 class _Frame:
     """One output message: its signal plan and alive counter."""
 
-    __slots__ = ("spec", "names", "counter", "counter_mod", "checksum_fn", "checksum_byte",
-                 "frame_id", "extended", "fd", "length", "fields", "slots", "counter_slot")
+    __slots__ = ("spec", "names", "counter", "counter_mod", "protection", "frame_id",
+                 "extended", "fd", "length", "fields", "slots", "counter_slot")
 
     def __init__(self, msg) -> None:
         self.spec = msg.dbc
         self.names = tuple(s.name for s in msg.dbc.signals)
         self.counter = msg.counter
         self.counter_mod = 1 << msg.counter_bits
-        self.checksum_fn = CHECKSUMS[msg.algorithm]
-        self.checksum_byte = msg.checksum_byte
+        self.protection = msg.protection
         self.frame_id = msg.dbc.frame_id
         self.extended = msg.dbc.is_extended_frame
         self.fd = bool(msg.dbc.is_fd)
@@ -179,8 +178,8 @@ class OutputEncoder:
                 data = bytearray(f.spec.encode(
                     {n: vals[k] for n, k in zip(f.names, f.slots, strict=True)},
                     scaling=False, padding=False, strict=False))
-            if f.checksum_fn is not None:
-                data[f.checksum_byte] = f.checksum_fn(f.frame_id, data, f.checksum_byte)
+            if f.protection is not None:
+                f.protection.apply(f.frame_id, data)
             frames.append(can.Message(timestamp=now, arbitration_id=f.frame_id,
                                       is_extended_id=f.extended, is_fd=f.fd,
                                       bitrate_switch=f.fd, data=data, check=False))

@@ -14,8 +14,7 @@ from pathlib import Path
 
 import cantools
 
-from estimator.canbus import units
-from estimator.canbus.e2e import CHECKSUMS
+from estimator.canbus import e2e, units
 from estimator.conventions import WHEELS
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
@@ -91,10 +90,12 @@ class MessageSpec:
     inputs: tuple[str, ...]
     counter: str | None = None       # alive-counter signal name
     counter_bits: int = 0
-    max_delta: int = 1
+    max_delta: int = 1               # accepted counter steps 1..max_delta
+    counter_modulo: int = 0          # the counter wraps to 0 here (2**counter_bits by default)
     checksum: str | None = None      # checksum signal name
-    checksum_byte: int = 0
+    checksum_byte: int = 0           # first payload byte of the checksum signal
     algorithm: str = "none"
+    protection: e2e.Protection | None = None   # the checksum check; None: none
     timeout: float = 0.0    # s, longest timeout of its inputs: a longer gap resyncs the counter
 
 
@@ -117,6 +118,7 @@ class OutputMessage:
     checksum: str
     checksum_byte: int
     algorithm: str = "crc8_j1850_id"
+    protection: e2e.Protection | None = None
 
 
 @dataclass(frozen=True)
@@ -322,29 +324,75 @@ def _message_specs(sec: Section, used, signals: dict[str, InputSignal]) -> dict[
 
 def _checks(entry: Section, msg, src: str) -> dict:
     out: dict = {}
+    counter = None
     if "counter" in entry:
         sig = _signal(entry, "counter", msg, src)
-        if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 16:
+        if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 32:
             raise entry.error("counter", f"{sig.name} must be an unsigned integer signal of at "
-                              "most 16 bits with scale 1 and offset 0")
-        out.update(counter=sig.name, counter_bits=sig.length,
-                   max_delta=entry.integer("max_delta", 1, lo=1, hi=(1 << sig.length) - 1))
+                              "most 32 bits with scale 1 and offset 0")
+        modulo = entry.integer("counter_modulo", 1 << sig.length, lo=2, hi=1 << sig.length)
+        out.update(counter=sig.name, counter_bits=sig.length, counter_modulo=modulo,
+                   max_delta=entry.integer("max_delta", 1, lo=1, hi=modulo - 1))
+        counter = e2e.Field.of(sig)
+    elif "max_delta" in entry or "counter_modulo" in entry:
+        raise entry.error("max_delta" if "max_delta" in entry else "counter_modulo",
+                          "applies to a counter: name its signal under counter")
     if "checksum" in entry or "algorithm" in entry:
-        algorithm = entry.string("algorithm", choices=tuple(CHECKSUMS))
         sig = _signal(entry, "checksum", msg, src)
-        out.update(checksum=sig.name, algorithm=algorithm,
-                   checksum_byte=checksum_byte(sig, lambda p: entry.error("checksum", p)))
+        name, options = _algorithm(entry)
+        out.update(checksum=sig.name, algorithm=name,
+                   checksum_byte=min(e2e.Field.of(sig).byte_masks()),
+                   protection=protection(name, options, sig, msg.length, counter,
+                                         entry.key("checksum")))
     entry.done()
     return out
 
 
-def checksum_byte(sig, error) -> int:
-    """Byte index of an 8-bit, byte-aligned checksum signal (from its start bit)."""
-    aligned = (sig.start % 8 == 0) if sig.byte_order == "little_endian" else (sig.start % 8 == 7)
-    if sig.length != 8 or not aligned or sig.is_float or sig.is_signed:
-        raise error(f"{sig.name} must be an unsigned 8-bit signal on a byte boundary "
-                    f"(start bit {sig.start}, length {sig.length})")
-    return sig.start // 8
+def _algorithm(entry: Section) -> tuple[str, Section]:
+    """The ``algorithm`` key: a name, or a mapping with ``name`` and the algorithm's options."""
+    known = e2e.algorithms()
+    if isinstance(entry.raw("algorithm"), dict):
+        options = entry.section("algorithm")
+        name, key = options.string("name"), options.key("name")
+    else:
+        name, key = entry.string("algorithm"), entry.key("algorithm")
+        options = Section({}, entry.file, entry.key("algorithm"))
+    if name not in known:
+        close = difflib.get_close_matches(name, list(known), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(entry.file, key, f"unknown checksum algorithm {name!r}{hint}; known: "
+                          f"{', '.join(known)}; more can come from entry points of the group "
+                          f"{e2e.ENTRY_POINT_GROUP!r}")
+    return name, options
+
+
+def protection(name: str, options: Section, sig, length: int, counter: e2e.Field | None,
+               sig_key: str) -> e2e.Protection | None:
+    """The checksum check of signal ``sig`` (config key ``sig_key``) by algorithm ``name``
+    (None for ``none``) over the bytes ``options.bytes`` (``[first, last]``, default all) of a
+    ``length``-byte payload; the algorithm reads its options from ``options``."""
+    if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 64:
+        raise ConfigError(options.file, sig_key, f"{sig.name} must be an unsigned integer "
+                          "signal of at most 64 bits with scale 1 and offset 0")
+    first, last = 0, length - 1
+    if "bytes" in options:
+        span = options.items("bytes")
+        if len(span) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
+                                     for v in span):
+            raise options.error("bytes", "must be [first, last], two byte indices")
+        first, last = span
+    try:
+        layout = e2e.Layout.of(length, e2e.Field.of(sig), counter, first, last)
+    except ValueError as exc:
+        raise options.error("bytes", str(exc)) from None
+    try:
+        make = e2e.factory(name)
+    except (ImportError, AttributeError, TypeError) as exc:
+        raise options.error("name", f"checksum algorithm {name!r} does not load "
+                            f"({type(exc).__name__}: {exc})") from None
+    fn = make(options, layout)
+    options.done()
+    return None if fn is None else e2e.Protection(layout, fn)
 
 
 def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
@@ -381,8 +429,10 @@ def load_output_spec(sec: Section) -> OutputSpec:
             if s not in counters and s not in checksums and not output_signal_known(s.name):
                 raise err(f"signal {s.name} has no source in the estimator "
                           "(see docs/integration.md, output DBC)")
-        messages.append(OutputMessage(dbc=msg, counter=counters[0].name,
-                                      counter_bits=counters[0].length,
-                                      checksum=checksums[0].name,
-                                      checksum_byte=checksum_byte(checksums[0], err)))
+        options = Section({}, str(path), f"{msg.name}.{checksums[0].name}")
+        messages.append(OutputMessage(
+            dbc=msg, counter=counters[0].name, counter_bits=counters[0].length,
+            checksum=checksums[0].name, checksum_byte=min(e2e.Field.of(checksums[0]).byte_masks()),
+            protection=protection("crc8_j1850_id", options, checksums[0], msg.length,
+                                  e2e.Field.of(counters[0]), msg.name)))
     return OutputSpec(path=str(path), database=db, fd=fd, messages=tuple(messages))
