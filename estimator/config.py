@@ -17,9 +17,10 @@ from typing import Any
 from estimator.canbus.mapping import InputMapping, OutputSpec, load_input_mapping, load_output_spec
 from estimator.gains import ObserverConfig, load_observer_config
 from estimator.params import VehicleParams, load_vehicle
+from estimator.resources import CONFIG_DIR
 from estimator.yamlfile import Section, read_yaml
 
-DEFAULT_SERVICE = Path(__file__).resolve().parent.parent / "config" / "service.yaml"
+DEFAULT_SERVICE = CONFIG_DIR / "service.yaml"
 
 MAX_RATE_HZ = 1000.0
 

@@ -15,10 +15,11 @@ from typing import Any
 
 from estimator.errors import ConfigError
 from estimator.params import VehicleParams, load_vehicle
+from estimator.resources import CONFIG_DIR
 from estimator.variants import VARIANTS, variant_module
 from estimator.yamlfile import read_yaml
 
-DEFAULT_OBSERVER = Path(__file__).resolve().parent.parent / "config" / "observer.yaml"
+DEFAULT_OBSERVER = CONFIG_DIR / "observer.yaml"
 
 DT_MIN, DT_MAX = 1e-4, 0.05
 """Accepted fixed steps, s (10 kHz .. 20 Hz)."""

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from estimator.conventions import G
+from estimator.resources import CONFIG_DIR
 from estimator.yamlfile import Section, read_yaml
 
-DEFAULT_VEHICLE = Path(__file__).resolve().parent.parent / "config" / "vehicle.yaml"
+DEFAULT_VEHICLE = CONFIG_DIR / "vehicle.yaml"
 
 
 @dataclass(frozen=True)

@@ -15,9 +15,10 @@ import numpy as np
 
 from estimator.canbus import e2e
 from estimator.errors import ConfigError
+from estimator.resources import DBC_DIR
 from estimator.yamlfile import Section
 
-DEFAULT_DBC = Path(__file__).resolve().parent.parent / "dbc" / "vehicle.dbc"
+DEFAULT_DBC = DBC_DIR / "vehicle.dbc"
 CHECKSUM = "crc8_j1850_id"
 """Algorithm named in the DBC comments (byte 0 of every message)."""
 

@@ -1,10 +1,12 @@
-"""The plant imports nothing of the estimator but its data, conventions and checksum modules."""
+"""The plant imports nothing of the estimator but its data, conventions, checksum and
+default-file modules."""
 
 import subprocess
 import sys
 
 ALLOWED = {"estimator", "estimator.params", "estimator.conventions", "estimator.canbus",
-           "estimator.canbus.e2e", "estimator.yamlfile", "estimator.errors"}
+           "estimator.canbus.e2e", "estimator.yamlfile", "estimator.errors",
+           "estimator.resources"}
 
 
 def test_sim_imports_only_allowed_estimator_modules():

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from estimator.resources import CONFIG_DIR
+
 SIGNALS = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")
 """Signal names of the JSON and the table, in order."""
 ANGLES = frozenset({"beta", "yaw_rate", "roll", "grade", "bank"})
@@ -33,7 +35,7 @@ SEED = 0
 QUICK = {"paper_slalom": 8.0, "paper_sudden_steer": 9.0, "banked_turn": 6.0,
          "ice_acceleration": 6.0, "braking_downhill": 6.0, "standstill_banked": 4.0}
 """``--quick`` (and the regression test): manoeuvre -> simulated seconds, from its start."""
-DEFAULT_SERVICE = Path(__file__).resolve().parents[2] / "config" / "service.yaml"
+DEFAULT_SERVICE = CONFIG_DIR / "service.yaml"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -15,6 +15,7 @@ from estimator.errors import EXIT_CONFIG, ConfigError
 SUBCOMMANDS: tuple[str, ...] = (
     "bench",
     "check_config",
+    "config_export",
     "demo",
     "run",
     "replay",
