@@ -27,9 +27,13 @@ def test_pyproject_lists_every_package_of_the_tree():
              for top in ("estimator", "sim") for p in (ROOT / top).rglob("__init__.py")}
     listed = set(tool["packages"])
     assert found <= listed, f"add to pyproject.toml packages: {sorted(found - listed)}"
-    data = {name for name in listed if name.startswith("estimator._data.")}
-    assert listed - data == found
-    assert {tool["package-dir"][name] for name in data} == {"config", "dbc"}
+    data = listed - found           # directories of data files only
+    assert data == {"sim.maneuvers", "estimator._data.config", "estimator._data.dbc"}
+    dirs = {name: ROOT / tool["package-dir"].get(name, name.replace(".", "/")) for name in data}
+    assert dirs["estimator._data.config"] == ROOT / "config"
+    assert dirs["estimator._data.dbc"] == ROOT / "dbc"
+    for name, path in dirs.items():
+        assert not list(path.glob("*.py")) and tool["package-data"][name]
 
 
 def test_the_defaults_are_the_checkout_directories():
