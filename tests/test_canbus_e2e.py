@@ -145,9 +145,12 @@ def test_profiles_and_a_motorola_crc16_decode_frames_of_independent_encoders(tmp
 def test_profile1_counter_modulo_15_wraps_14_to_0_and_rejects_15(tmp_path):
     mapping, _ = mapping_of(tmp_path, **PROFILES)
     dec = InputDecoder(mapping, estimator().inputs)
-    for k, c in enumerate((13, 14, 0, 15)):
+    verdicts = []
+    for k, c in enumerate((13, 14, 15, 0, 1)):    # 15 is no value: 14 stays the reference
+        before = dec.stats.accepted
         dec.feed(roll_frame(0.0, c, 0.01 * k))
-    assert (dec.stats.accepted, dec.stats.counter) == (3, 1)
+        verdicts.append(dec.stats.accepted > before)
+    assert verdicts == [True, True, False, True, True] and dec.stats.counter == 1
 
 
 def test_counter_window_on_a_lossy_bus(tmp_path):

@@ -200,7 +200,7 @@ def test_a_payload_that_is_no_bytes_is_rejected_as_decode_on_both_paths(payload)
             for h in dec._handlers.values():
                 h.fast = None
         h = dec._handlers[0xC0]
-        h.checksum_fn = None                    # reach the decoding step
+        h.protection = None                     # reach the decoding step
         good = frame(DBS["vehicle"], "STEERING",
                      {"SteeringWheelAngle": 1.0, "SteeringWheelSpeed": 0})
         good.data = payload

@@ -243,9 +243,9 @@ class InputDecoder:
                 prev = None                 # after a gap longer than the timeout: resync
             h.last_time = t
             if not counter_ok(prev, cur, h.counter_bits, h.max_delta, h.counter_modulo):
-                if cur != prev:
+                if cur != prev and cur < h.counter_modulo:
                     h.last_counter = cur    # a jump: the new value is the next reference
-                return "counter"            # (a repeat keeps the old one)
+                return "counter"            # (a repeat or a value past the modulo keeps it)
             h.last_counter = cur
         si = h.si
         for k, (_, _name, gain, offset, lo, hi) in enumerate(h.slots):
