@@ -2,9 +2,12 @@
 
 :func:`load_service_config` reads it strictly (every key known, see docs/integration.md) and
 resolves everything it names: the vehicle parameter file, the observer config, the input DBC
-files with the signal mapping, and the output DBC.  Any problem raises
-:class:`~estimator.errors.ConfigError` naming the file, the key and the problem; the service
-exits with code 2 on it.
+files with the signal mapping, and the output DBC, and lints the mapped DBC signals
+(estimator/canbus/lint.py: errors raise, warnings are kept in ``ServiceConfig.findings``).  Any
+problem raises :class:`~estimator.errors.ConfigError` naming the file, the key and the
+problem; the service exits with code 2 on it.  :func:`run_bus_settings` is what ``run`` adds
+before it opens the bus (python-can settings merged and checked, FD against the bus);
+``check-config`` calls the same function, so it accepts exactly what ``run`` accepts.
 """
 
 from __future__ import annotations
@@ -14,7 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from estimator.canbus.lint import Finding, errors, lint
 from estimator.canbus.mapping import InputMapping, OutputSpec, load_input_mapping, load_output_spec
+from estimator.errors import ConfigError
 from estimator.gains import ObserverConfig, load_observer_config
 from estimator.params import VehicleParams, load_vehicle
 from estimator.yamlfile import Section, read_yaml
@@ -35,27 +40,59 @@ class ServiceConfig:
     inputs: InputMapping
     outputs: OutputSpec
     source: str = ""            # the file it was read from
+    findings: tuple[Finding, ...] = ()   # DBC lint warnings (estimator.canbus.lint)
 
 
 def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
     """Read and check a service config and every file it names (paths relative to it)."""
     sec = read_yaml(path)
     base = Path(sec.file).resolve().parent
-    vehicle = load_vehicle(_path(base, sec.string("vehicle")))
+    vehicle = load_vehicle(_file(sec, base, "vehicle"))
     bus = _bus(sec.section("bus", None))
     inputs = load_input_mapping(sec.section("inputs"), vehicle.effective_radius)
     outputs = load_output_spec(sec.section("outputs"))
-    _check_fd(sec, bus, inputs, outputs)
-    observer = load_observer_config(_path(base, sec.string("observer")), vehicle)
+    if outputs.fd and bus.get("fd") is False:
+        raise sec.error("bus.fd", "must be true: outputs.fd is true")
+    _raise_first(sec.file, errors(inputs, outputs, bus.get("fd") if "fd" in bus else None))
+    observer = load_observer_config(_file(sec, base, "observer"), vehicle)
     rate_hz = _rate(sec, float(observer.dt))
     sec.done()
     return ServiceConfig(vehicle=vehicle, observer=observer, rate_hz=rate_hz, bus=bus,
-                         inputs=inputs, outputs=outputs, source=str(path))
+                         inputs=inputs, outputs=outputs, source=str(path),
+                         findings=tuple(lint(inputs, vehicle.effective_radius)))
 
 
-def _path(base: Path, raw: str) -> Path:
+def run_bus_settings(config: ServiceConfig, *, interface: str | None = None,
+                     channel: str | None = None) -> dict[str, Any]:
+    """The python-can settings ``run`` opens the bus with (CLI flags, the config's ``bus:``,
+    python-can's own config), checked: a known interface, and ``fd`` where FD frames go in or
+    out.  ConfigError (file = the service config) otherwise."""
+    from estimator.service.bus import bus_settings
+
+    settings = bus_settings(config.bus, config.source, interface=interface, channel=channel)
+    if not settings.get("fd"):
+        if config.outputs.fd:
+            raise ConfigError(config.source, "bus.fd", "outputs.fd is true (CAN FD output "
+                              "frames): the bus must be opened with fd: true")
+        _raise_first(config.source, errors(config.inputs, config.outputs, False))
+    return settings
+
+
+def _raise_first(file: str, found: list[Finding]) -> None:
+    if found:
+        f = found[0]
+        raise ConfigError(file, f.key, f"{f.where} ({f.file}): {f.problem}; fix: {f.fix}")
+
+
+def _file(sec: Section, base: Path, key: str) -> Path:
+    """The file named by ``key`` (relative to the config); missing: an error at that key."""
+    raw = sec.string(key)
     p = Path(raw)
-    return p if p.is_absolute() else base / p
+    p = p if p.is_absolute() else base / p
+    if not p.is_file():
+        raise sec.error(key, f"file not found: {p}" if not p.exists() else
+                        f"not a regular file: {p}")
+    return p
 
 
 def _rate(sec: Section, dt: float) -> float:
@@ -70,17 +107,6 @@ def _rate(sec: Section, dt: float) -> float:
         raise sec.error("rate_hz", f"{rate:g} Hz does not match the observer's dt {dt:g} s "
                         f"(the estimator steps by dt; use rate_hz {1.0 / dt:g} or change dt)")
     return rate
-
-
-def _check_fd(sec: Section, bus: dict[str, Any], inputs: InputMapping,
-              outputs: OutputSpec) -> None:
-    """CAN FD frames in or out need a bus opened with ``fd: true`` (when the config says)."""
-    if bus.get("fd", True) is not False:
-        return
-    fd_in = [m.name for m in inputs.messages.values() if m.is_fd]
-    if outputs.fd or fd_in:
-        what = "outputs.fd is true" if outputs.fd else f"input messages {', '.join(fd_in)} are FD"
-        raise sec.error("bus.fd", f"must be true: {what}")
 
 
 def _bus(sec: Section) -> dict[str, Any]:

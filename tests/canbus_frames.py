@@ -117,7 +117,7 @@ def extra_mapping(tmp_path: Path) -> dict:
     sig["motor_torque_fl"] = {"message": "INV_FD_STATUS", "signal": "TorqueFloat",
                               "unit": "N*m", "timeout": 0.05}
     sig["yaw_rate"] = {"message": "INV_FD_STATUS", "signal": "YawNarrow", "unit": "deg/s",
-                       "timeout": 0.05, "sign": -1}
+                       "timeout": 0.05, "invert": True}
     sig["ax"] = {"message": "MUXED_ACCEL", "signal": "AccelG", "unit": "g", "timeout": 0.05}
     inputs["messages"]["INV_FD_STATUS"] = {"counter": "FD_Counter", "checksum": "FD_Checksum",
                                            "algorithm": "xor8", "max_delta": 2}

@@ -21,7 +21,7 @@ from canbus_frames import (
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from estimator.canbus.decoder import REASONS, InputDecoder
+from estimator.canbus.decoder import REASONS, InputDecoder, format_rejections
 from estimator.canbus.e2e import crc8_j1850_id
 from estimator.canbus.mapping import INPUT_BIT, load_input_mapping
 from estimator.conventions import G
@@ -77,14 +77,14 @@ def test_km_h_wheel_speed_uses_the_effective_radius(tmp_path):
     d = {"inputs": read_yaml(SERVICE_YAML).raw("inputs")}
     d["inputs"]["dbc"][0]["path"] = str(VEHICLE_DBC)
     d["inputs"]["signals"]["wheel_speed_fl"]["unit"] = "km/h"
-    d["inputs"]["signals"]["wheel_speed_fr"].update(unit="m/s", scale=2.0, offset=1.0)
+    d["inputs"]["signals"]["wheel_speed_fr"].update(unit="m/s", factor=2.0)
     mapping = load_input_mapping(read_yaml(write_config(tmp_path, d)).section("inputs"), R_EFF)
     inputs = estimator().inputs
     dec = InputDecoder(mapping, inputs)
     dec.feed(frame(VEH, "WHEEL_SPEED_FRONT", {"WheelSpeed_FL": 72.0, "WheelSpeed_FR": 10.0}))
     dec.publish(0.0)
     assert inputs.wheel_speed[0, 0] == pytest.approx(20.0 / R_EFF)
-    assert inputs.wheel_speed[0, 1] == pytest.approx(2.0 * 10.0 / R_EFF + 1.0)
+    assert inputs.wheel_speed[0, 1] == pytest.approx(2.0 * 10.0 / R_EFF)
 
 
 def test_extended_fd_float_and_multiplexed_inputs(extra):
@@ -107,7 +107,7 @@ def test_extended_fd_float_and_multiplexed_inputs(extra):
     dec.publish(0.0)
     assert inputs.roll_rate[0] == pytest.approx(-12.34 * DEG)
     assert inputs.motor_torque[0, 0] == pytest.approx(123.5)
-    assert inputs.yaw_rate[0] == pytest.approx(-10.0 * DEG)        # sign: -1
+    assert inputs.yaw_rate[0] == pytest.approx(-10.0 * DEG)        # invert: true
     assert inputs.ax[0] == pytest.approx(0.5 * G)
     np.testing.assert_array_equal(inputs.brake_pressure[0], 0.0)   # not mapped: 0 Pa
     # the same ID as a standard frame is another frame: not mapped
@@ -161,7 +161,17 @@ def test_every_rejection_reason_with_real_frames(extra):
     dec.publish(0.009)
     assert inputs.motor_torque[0, 0] == pytest.approx(50.0)
     assert dec.stats.frames == dec.stats.accepted + dec.stats.rejected + dec.stats.unmapped
-    assert {r: getattr(dec.stats, r) > 0 for r in REASONS} == dict.fromkeys(REASONS, True)
+    whole = [r for r in REASONS if r not in ("qualifier", "direction")]  # per input: see
+    assert {r: getattr(dec.stats, r) > 0 for r in whole} == dict.fromkeys(whole, True)  # below
+    # and by where they were found: the signal for range and nonfinite, else the message
+    assert dec.stats.rejections_by_signal == {
+        ("length", "INV_FD_STATUS"): 1, ("length", "WHEEL_SPEED_FRONT"): 1,
+        ("checksum", "INV_FD_STATUS"): 1, ("counter", "INV_FD_STATUS"): 2,
+        ("nonfinite", "INV_FD_STATUS.TorqueFloat"): 2, ("range", "INV_FD_STATUS.YawNarrow"): 1,
+        ("range", "INV_FD_STATUS.TorqueFloat"): 1, ("decode", "MUXED_ACCEL"): 1}
+    assert format_rejections(dec.stats, limit=3) == (
+        "counter: INV_FD_STATUS 2, nonfinite: INV_FD_STATUS.TorqueFloat 2, "
+        "checksum: INV_FD_STATUS 1, ... 5 more")
 
 
 def test_feed_survives_objects_that_are_not_frames():

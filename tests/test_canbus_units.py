@@ -40,7 +40,8 @@ def test_linear_wheel_speed_is_divided_by_the_effective_radius():
     ("deg", units.ACCELERATION, "use one of m/s^2, g"),
     ("bar", units.TORQUE, "does not convert to torque"),
     ("rpm", units.ANGLE, "does not convert to angle"),
-    ("mph", units.WHEEL_SPEED, "unknown unit 'mph'"),
+    ("furlong/h", units.WHEEL_SPEED, "unknown unit 'furlong/h'"),
+    ("grad/s", units.ANGULAR_SPEED, "unknown unit 'grad/s'"),     # degrees or gon?
 ])
 def test_units_that_do_not_convert(unit, quantity, why):
     with pytest.raises(ValueError, match=re.escape(why)):
@@ -48,5 +49,35 @@ def test_units_that_do_not_convert(unit, quantity, why):
 
 
 def test_every_unit_the_contract_names_is_known():
-    named = "m/s km/h rad/s rpm deg/s rad deg g m/s^2 N*m Pa bar kPa".split()
+    named = "m/s km/h mph rad/s rpm deg/s rad deg g m/s^2 N*m Pa bar kPa mbar psi".split()
     assert set(named) == set(units.UNITS)
+
+
+@pytest.mark.parametrize(("spelling", "name"), [
+    ("Nm", "N*m"), ("N.m", "N*m"), ("nm", "N*m"), ("N m", "N*m"), ("Unit_NewtoMeter", "N*m"),
+    ("km/h", "km/h"), ("kph", "km/h"), ("Kph", "km/h"), ("km^h", "km/h"), ("KM/H", "km/h"),
+    ("Unit_KiloMeterPerHour", "km/h"), ("mph", "mph"),
+    ("deg/s", "deg/s"), ("Deg/s", "deg/s"), ("\u00b0/s", "deg/s"), ("deg/sec", "deg/s"),
+    ("\u00c2\u00b0/s", "deg/s"),                      # a UTF-8 degree sign read as Latin-1
+    ("\ufffd/s", "deg/s"),                            # a Latin-1 degree sign read as UTF-8
+    ("Unit_DegreOfArcPerSecon", "deg/s"), ("degrees/second", "deg/s"),
+    ("Degrees", "deg"), ("\u00b0", "deg"), ("Unit_DegreOfArc", "deg"),
+    ("g", "g"), ("G", "g"), ("Unit_ForceOfGravi", "g"),
+    ("m/s2", "m/s^2"), ("m/s\u00b2", "m/s^2"), ("M/S^2", "m/s^2"),
+    ("rpm", "rpm"), ("RPM", "rpm"), ("1/min", "rpm"), ("U/min", "rpm"),
+    ("BAR", "bar"), ("hPa", "mbar"), ("rad/sec", "rad/s"),
+])
+def test_spellings_of_real_dbcs(spelling, name):
+    assert units.canonical(spelling) == name
+    q, factor = units.UNITS[name]
+    assert units.si_factor(spelling, q, 0.3) == factor
+
+
+@pytest.mark.parametrize("spelling", ["", "grad", "grad/s", "None", "Unitless", "%", "degC"])
+def test_spellings_not_taken(spelling):
+    assert units.canonical(spelling) is None
+
+
+def test_mph_and_psi_factors():
+    assert units.si_factor("mph", units.SPEED, 0.3) * 60.0 == pytest.approx(26.8224)
+    assert units.si_factor("psi", units.PRESSURE, 0.3) * 14.5038 == pytest.approx(1.0e5, rel=1e-5)

@@ -88,8 +88,8 @@ def test_units_that_do_not_convert(tmp_path):
 
 
 def test_bad_values(tmp_path):
-    e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(sign=2))
-    assert e.key == "inputs.signals.ax.sign"
+    e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(invert=-1))
+    assert e.key == "inputs.signals.ax.invert"
     e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(timeout=0))
     assert e.key == "inputs.signals.ax.timeout"
     e = bad(tmp_path, lambda d: d["inputs"]["messages"]["IMU_RATES"].update(algorithm="crc16"))
@@ -221,10 +221,14 @@ def test_check_config_warns_where_the_unit_differs_from_the_dbc(tmp_path):
     d["inputs"]["signals"]["ax"]["timeout"] = 0.012                # 1.2 cycles of 10 ms
     cfg = load_service_config(write_config(tmp_path, d))
     text = describe(cfg)
-    assert "warnings:\n" in text
-    assert "  wheel_speed_fl: the config says unit 'rad/s', the DBC writes 'rpm'" in text
-    assert "  ax: timeout 12 ms is not 2-10 cycles of IMU_ACCEL (10 ms)" in text
-    assert text.count("\n  ") - text.split("warnings:")[0].count("\n  ") == 2   # only those
+    assert "warnings (2, DBC lint):\n" in text
+    assert (f"  {VEHICLE_DBC}: WHEEL_SPEED_FRONT.WheelSpeed_FL: the mapping says unit 'rad/s', "
+            "the DBC writes 'rpm'; the mapping's unit is used; fix: unit: rpm if the DBC is "
+            "right [inputs.signals.wheel_speed_fl.unit]\n") in text
+    assert (f"  {VEHICLE_DBC}: IMU_ACCEL.AccelX: timeout 12 ms is not 2-10 cycles of IMU_ACCEL "
+            "(10 ms); fix: timeout: 0.03 .. 0.05 (3-5 cycles is usual) "
+            "[inputs.signals.ax.timeout]\n") in text
+    assert [f.kind for f in cfg.findings] == ["unit", "cycle"]
 
 
 def test_fd_outputs_with_an_fd_bus(tmp_path):

@@ -11,9 +11,19 @@ reason, on the first failure:
               decoded without cantools, to the same values: estimator/canbus/rawdecode.py);
 ``counter``   the alive counter did not advance by 1..max_delta (a repeat or a jump);
 ``nonfinite`` a mapped signal decodes to NaN or inf (float signals), or its SI value overflows;
-``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
+``range``     a mapped signal is outside its range (the DBC's ``[min|max]`` or the mapping's
+              ``range``), by more than half its resolution (the DBC maximum itself, 32767 x 0.1
+              = 3276.7000000000003 against 3276.7, is in range);
+``qualifier`` an input's ``valid_when`` signal has a value not accepted;
+``direction`` an input's ``direction`` signal has a value meaning neither forward nor backward.
 
-A rejected frame changes no input: the previous good values stay and age out by their timeout.
+A frame rejected for the first six reasons changes no input: the previous good values stay and
+age out by their timeout.  ``qualifier`` and ``direction`` are per input: that input is stale
+from the next publish on, the frame's other inputs are taken, and the frame counts once, under
+the first such reason, not as accepted.  Every rejection is also counted by where it was found
+(:attr:`DecoderStats.rejections_by_signal`: ``(reason, "MESSAGE.SIGNAL")``, or the message
+alone for the reasons of the whole frame); :func:`format_rejections` writes them for logs and
+summaries.
 
 **Late frames** (the live loop only): after :meth:`InputDecoder.reading` ``(now)``, a frame
 stamped more than its message's timeout (the longest of its inputs') before ``now`` is counted
@@ -38,7 +48,7 @@ estimates invalid (docs/architecture.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 from estimator.canbus.e2e import CHECKSUMS, counter_ok
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
@@ -67,19 +77,37 @@ class DecoderStats:
     range: int = 0
     nonfinite: int = 0
     decode: int = 0
+    qualifier: int = 0
+    direction: int = 0
+    rejections_by_signal: dict[tuple[str, str], int] = field(default_factory=dict)
+    """(reason, "MESSAGE.SIGNAL" or "MESSAGE") -> frames; per reason they sum to its count."""
 
     @property
     def rejected(self) -> int:
         return (self.length + self.checksum + self.counter + self.range + self.nonfinite
-                + self.decode)
+                + self.decode + self.qualifier + self.direction)
 
     def as_dict(self) -> dict[str, int]:
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        """The counters (not :attr:`rejections_by_signal`) and ``rejected``."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)
+             if f.name != "rejections_by_signal"}
         d["rejected"] = self.rejected
         return d
 
 
-REASONS = ("length", "checksum", "counter", "range", "nonfinite", "decode")
+REASONS = ("length", "checksum", "counter", "range", "nonfinite", "decode", "qualifier",
+           "direction")
+
+
+def format_rejections(stats: DecoderStats, limit: int = 8) -> str:
+    """Rejected frames by reason and by message/signal, most first, e.g.
+    ``range: STEERING.SteerAngle 495, checksum: IMU_RATES 3``; ``limit`` entries at most
+    (``... N more`` after them); "" when nothing was rejected."""
+    items = sorted(stats.rejections_by_signal.items(), key=lambda kv: (-kv[1], kv[0]))
+    parts = [f"{reason}: {where} {n}" for (reason, where), n in items[:limit]]
+    if len(items) > limit:
+        parts.append(f"... {len(items) - limit} more")
+    return ", ".join(parts)
 
 
 class _Handler:
@@ -87,7 +115,7 @@ class _Handler:
 
     __slots__ = ("message", "length", "frame_id", "checksum_fn", "checksum_byte", "counter",
                  "counter_bits", "max_delta", "timeout", "last_counter", "last_time", "slots",
-                 "si", "names", "raw", "fast")
+                 "si", "names", "raw", "fast", "where", "per_input")
 
     def __init__(self, spec, slots) -> None:
         self.message = spec.dbc
@@ -101,14 +129,41 @@ class _Handler:
         self.timeout = spec.timeout
         self.last_counter: int | None = None
         self.last_time = -math.inf
-        # (input slot index, signal name, gain, offset, lo, hi)
-        self.slots = slots
+        self.where = spec.name              # where a rejection of the whole frame is counted
+        # the DBC values it needs: the counter (if checked) first, then one per slot, then
+        # the direction and qualifier signals of the slots
+        names = ((spec.counter,) if spec.counter is not None else ()) + tuple(
+            s.signal for _, s in slots)
+        extra = [n for _, s in slots for n in (s.direction[0] if s.direction else None,
+                                               s.valid_when[0] if s.valid_when else None)
+                 if n is not None]
+        names += tuple(dict.fromkeys(n for n in extra if n not in names))
+        index = {n: i for i, n in enumerate(names)}
+        # (input slot index, "MESSAGE.SIGNAL", a, b, gain, lo, hi, per-input checks or None);
+        # per-input checks: (qualifier value index or -1, accepted values, direction value
+        # index or -1, forward values, backward values)
+        self.slots = tuple(
+            (k, f"{spec.name}.{s.signal}", s.a, s.b, s.gain, *_limits(s),
+             None if s.direction is None and s.valid_when is None else (
+                 index[s.valid_when[0]] if s.valid_when else -1,
+                 s.valid_when[1] if s.valid_when else frozenset(),
+                 index[s.direction[0]] if s.direction else -1,
+                 s.direction[1] if s.direction else frozenset(),
+                 s.direction[2] if s.direction else frozenset()))
+            for k, s in slots)
+        self.per_input = any(sl[7] is not None for sl in self.slots)
         self.si = [0.0] * len(slots)        # SI values of the frame being checked
-        # the DBC values it needs: the counter (if checked) first, then one per slot
-        self.names = ((spec.counter,) if spec.counter is not None else ()) + tuple(
-            s[1] for s in slots)
+        self.names = names
         self.raw = [0] * len(self.names)     # their DBC values in the frame being checked
         self.fast = plan(spec.dbc, self.names)  # None: decode with cantools
+
+
+def _limits(s) -> tuple[float, float]:
+    """The range of p checked per frame: the input's range widened by half a resolution."""
+    tol = 0.5 * s.resolution
+    lo = -math.inf if s.minimum is None else s.minimum - tol
+    hi = math.inf if s.maximum is None else s.maximum + tol
+    return lo, hi
 
 
 class InputDecoder:
@@ -138,12 +193,7 @@ class InputDecoder:
         self._handlers: dict[int, _Handler] = {}
         slot = {k: i for i, k in enumerate(self.names)}
         for spec in mapping.messages.values():
-            slots = []
-            for k in spec.inputs:
-                s = mapping.signals[k]
-                lo = -math.inf if s.minimum is None else s.minimum
-                hi = math.inf if s.maximum is None else s.maximum
-                slots.append((slot[k], s.signal, s.gain, s.offset, lo, hi))
+            slots = [(slot[k], mapping.signals[k]) for k in spec.inputs]
             key = spec.frame_id + (EXTENDED if spec.extended else 0)
             self._handlers[key] = _Handler(spec, tuple(slots))
         # the same handlers keyed by the SocketCAN can_id word of their frames (feed_raw)
@@ -152,6 +202,7 @@ class InputDecoder:
         self.stale_mask = sum(self._bits)
         self._read_at = -math.inf           # frames older than this less their timeout: late
         self._read_limit = math.inf         # ... and ahead of this plus their timeout: future
+        self._where = ""                    # where the frame being checked was rejected
 
     def reading(self, now: float) -> None:
         """Frames fed from now on are read at ``now`` (s, frame clock): see *late frames*."""
@@ -178,10 +229,11 @@ class InputDecoder:
             reason = self._check(h, msg.data, msg.timestamp)
         except Exception:  # noqa: BLE001 - a malformed frame object must not reach the loop
             reason = "decode"
+            self._where = h.where
         if reason is None:
             stats.accepted += 1
         else:
-            setattr(stats, reason, getattr(stats, reason) + 1)
+            self._count(reason)
 
     def feed_raw(self, can_id: int, data: bytes, timestamp: float) -> None:
         """:meth:`feed` for a frame read from a raw SocketCAN socket, without a message object.
@@ -205,12 +257,22 @@ class InputDecoder:
             reason = self._check(h, data, timestamp)
         except Exception:  # noqa: BLE001 - as feed: nothing reaches the loop
             reason = "decode"
+            self._where = h.where
         if reason is None:
             stats.accepted += 1
         else:
-            setattr(stats, reason, getattr(stats, reason) + 1)
+            self._count(reason)
+
+    def _count(self, reason: str) -> None:
+        stats = self.stats
+        setattr(stats, reason, getattr(stats, reason) + 1)
+        if reason != "late":
+            by = stats.rejections_by_signal
+            key = (reason, self._where)
+            by[key] = by.get(key, 0) + 1
 
     def _check(self, h: _Handler, data, timestamp) -> str | None:
+        self._where = h.where
         if self._read_at - timestamp > h.timeout:
             h.last_counter = None           # frames skipped: the counter resyncs on the next
             return "late"
@@ -247,18 +309,62 @@ class InputDecoder:
                 return "counter"            # (a repeat keeps the old one)
             h.last_counter = cur
         si = h.si
-        for k, (_, _name, gain, offset, lo, hi) in enumerate(h.slots):
+        if h.per_input:
+            return self._take_per_input(h, raw, i, t)
+        for k, (_, where, a, b, gain, lo, hi, _) in enumerate(h.slots):
             v = raw[i + k]
-            si[k] = x = gain * v + offset     # inf when a huge float signal overflows
+            p = a * v + b
+            si[k] = x = gain * p              # inf when a huge float signal overflows
             if not (math.isfinite(v) and math.isfinite(x)):
+                self._where = where
                 return "nonfinite"
-            if v < lo or v > hi:
+            if p < lo or p > hi:
+                self._where = where
                 return "range"
         value, time = self._value, self._time
         for k, slot in enumerate(h.slots):
             value[slot[0]] = si[k]
             time[slot[0]] = t
         return None
+
+    def _take_per_input(self, h: _Handler, raw, i: int, t: float) -> str | None:
+        """The slot loop of :meth:`_check` for a message with ``valid_when`` or ``direction``
+        inputs: a failing qualifier or direction drops that input alone (see the module doc)."""
+        si = h.si
+        failed: list[str | None] = [None] * len(h.slots)
+        first: tuple[str, str] | None = None
+        for k, (_, where, a, b, gain, lo, hi, checks) in enumerate(h.slots):
+            if checks is not None:
+                qi, accepted, di, forward, backward = checks
+                if qi >= 0 and raw[qi] not in accepted:
+                    failed[k] = "qualifier"
+                elif di >= 0 and raw[di] in backward:
+                    gain = -gain
+                elif di >= 0 and raw[di] not in forward:
+                    failed[k] = "direction"
+                if failed[k] is not None:
+                    first = first or (failed[k], where)
+                    continue
+            v = raw[i + k]
+            p = a * v + b
+            si[k] = x = gain * p
+            if not (math.isfinite(v) and math.isfinite(x)):
+                self._where = where
+                return "nonfinite"
+            if p < lo or p > hi:
+                self._where = where
+                return "range"
+        value, time = self._value, self._time
+        for k, slot in enumerate(h.slots):
+            if failed[k] is None:
+                value[slot[0]] = si[k]
+                time[slot[0]] = t
+            else:
+                time[slot[0]] = -math.inf   # stale from the next publish on
+        if first is None:
+            return None
+        self._where = first[1]
+        return first[0]
 
     def publish(self, now: float) -> None:
         """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""

@@ -9,6 +9,7 @@ is a :class:`~estimator.errors.ConfigError` naming the file, the key and the pro
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -62,19 +63,34 @@ INPUT_BIT: dict[str, int] = {name: i for i, name in enumerate(INPUTS)}
 
 @dataclass(frozen=True)
 class InputSignal:
-    """One mapped input: where it is on the bus and how it becomes SI."""
+    """One mapped input: where it is on the bus and how it becomes SI.
+
+    The decoder takes the DBC's physical value ``v`` of the signal (raw * DBC scale + DBC
+    offset), makes it the *config's physical value* ``p = a * v + b`` (``a = 1, b = 0`` unless
+    ``scale`` / ``offset`` replace the DBC's), checks ``p`` against ``[minimum|maximum]`` (the
+    DBC's range or the config's ``range``; ``None``: no check) within half a resolution, and
+    writes ``SI = gain * p`` (times -1 when the ``direction`` signal says backward)."""
 
     name: str               # estimator input name (a key of INPUTS)
     message: str            # DBC message name
     signal: str             # DBC signal name
-    unit: str               # unit of the DBC's physical value, as the config states it
+    unit: str               # unit of the physical value, as the config states it
     dbc_unit: str           # the unit the DBC itself writes (for display; may be empty)
-    gain: float             # SI value = gain * DBC value + offset (unit factor * sign * scale)
-    offset: float           # SI units
+    gain: float             # SI value = gain * p (unit factor * factor * (-1 if invert))
     timeout: float          # s; older than this -> stale (NaN)
-    minimum: float | None   # DBC [min|max] of the physical value, None where not given
+    minimum: float | None   # range of p checked per frame, None where not checked
     maximum: float | None
     kind: InputKind
+    a: float = 1.0          # p = a * v + b (scale / offset overrides, else 1 and 0)
+    b: float = 0.0
+    resolution: float = 0.0  # |step of p| per raw count (0: float signal)
+    key: str = ""           # the mapping entry's dotted key (inputs.signals.<name>)
+    source: str = ""        # DBC file of the message
+    range_from: str = "dbc"  # "dbc", "config" or "ignore": where minimum/maximum come from
+    direction: tuple[str, frozenset, frozenset] | None = None
+    """(signal, values meaning forward, values meaning backward) of the same message."""
+    valid_when: tuple[str, frozenset] | None = None
+    """(qualifier signal of the same message, its accepted values)."""
 
 
 @dataclass(frozen=True)
@@ -85,7 +101,7 @@ class MessageSpec:
     frame_id: int
     extended: bool
     length: int             # bytes, from the DBC; any other length is rejected
-    is_fd: bool
+    is_fd: bool             # the DBC's FD frame format, or longer than 8 bytes
     dbc: cantools.database.can.Message
     source: str             # DBC file it comes from
     inputs: tuple[str, ...]
@@ -272,6 +288,11 @@ def _signal(entry: Section, key: str, msg, src: str):
         raise entry.error(key, f"no signal {name!r} in message {msg.name} ({src}){hint}") from None
 
 
+def is_fd(msg) -> bool:
+    """A CAN FD message: the DBC says so (VFrameFormat), or it is longer than 8 bytes."""
+    return bool(msg.is_fd) or msg.length > 8
+
+
 def _input_signal(entry: Section, name: str, kind: InputKind, src: str, msg,
                   radius: float) -> InputSignal:
     sig = _signal(entry, "signal", msg, src)
@@ -280,24 +301,101 @@ def _input_signal(entry: Section, name: str, kind: InputKind, src: str, msg,
                           "not supported")
     unit = entry.string("unit")
     try:
-        factor = units.si_factor(unit, kind.quantity, radius)
+        unit_factor = units.si_factor(unit, kind.quantity, radius)
     except ValueError as exc:
         raise entry.error("unit", str(exc)) from None
     timeout = entry.positive("timeout", hi=60.0, unit="s")
-    sign = entry.number("sign", 1)
-    if sign not in (1.0, -1.0):
-        raise entry.error("sign", f"must be 1 or -1, got {sign:g}")
-    scale = entry.number("scale", 1.0)
-    if scale == 0.0:
-        raise entry.error("scale", "must not be 0")
-    offset = entry.number("offset", 0.0)
+    invert = entry.boolean("invert", False)
+    factor = entry.number("factor", 1.0)
+    if factor == 0.0:
+        raise entry.error("factor", "must not be 0")
+    a, b, resolution = 1.0, 0.0, 0.0 if sig.is_float else abs(float(sig.scale))
+    if "scale" in entry or "offset" in entry:
+        if sig.is_float:
+            raise entry.error("scale" if "scale" in entry else "offset",
+                              f"{sig.name} is a float signal: it has no scale and offset")
+        if sig.scale == 0:
+            raise entry.error("scale", f"the DBC's scale of {sig.name} is 0; it cannot be "
+                              "replaced")
+        scale = entry.number("scale", float(sig.scale))
+        if scale == 0.0:
+            raise entry.error("scale", "must not be 0")
+        offset = entry.number("offset", float(sig.offset))
+        a = scale / float(sig.scale)           # p = raw * scale + offset, from v = raw * s + o
+        b = offset - float(sig.offset) * a
+        resolution = abs(scale)
+    lo, hi, range_from = _range(entry, sig, a, b)
     return InputSignal(
         name=name, message=msg.name, signal=sig.name, unit=unit, dbc_unit=sig.unit or "",
-        gain=factor * sign * scale, offset=offset, timeout=timeout,
-        minimum=None if sig.minimum is None else float(sig.minimum),
-        maximum=None if sig.maximum is None else float(sig.maximum),
-        kind=kind,
+        gain=unit_factor * factor * (-1.0 if invert else 1.0), timeout=timeout,
+        minimum=lo, maximum=hi, kind=kind, a=a, b=b, resolution=resolution,
+        key=entry.prefix, source=src, range_from=range_from,
+        direction=_direction(entry, msg, src, sig), valid_when=_valid_when(entry, msg, src),
     )
+
+
+def _range(entry: Section, sig, a: float, b: float) -> tuple[float | None, float | None, str]:
+    """The checked range of p: ``range: [lo, hi]`` or ``ignore``, else the DBC's (through
+    the scale/offset overrides)."""
+    if "range" not in entry:
+        lo = None if sig.minimum is None else a * float(sig.minimum) + b
+        hi = None if sig.maximum is None else a * float(sig.maximum) + b
+        if lo is not None and hi is not None and lo > hi:
+            lo, hi = hi, lo                     # a negative scale override flips it
+        return lo, hi, "dbc"
+    value = entry.raw("range")
+    if value == "ignore":
+        return None, None, "ignore"
+    if (not isinstance(value, list) or len(value) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                       and math.isfinite(v) for v in value) or not value[0] < value[1]):
+        raise entry.error("range", f"must be [min, max] (finite numbers, min < max, in the "
+                          f"unit of the entry) or ignore, got {value!r}")
+    return float(value[0]), float(value[1]), "config"
+
+
+def _choice_values(entry: Section, key: str, sig, values) -> frozenset:
+    """Numbers (or names of the signal's DBC value table) -> the set of DBC values."""
+    if not isinstance(values, list) or not values:
+        raise entry.error(key, f"must be a list of values of {sig.name}, got {values!r}")
+    names = {str(v): k for k, v in (sig.choices or {}).items()}
+    out = set()
+    for v in values:
+        if isinstance(v, str):
+            if v not in names:
+                known = ", ".join(names) or "it has no value table"
+                raise entry.error(key, f"{v!r} is not a value name of {sig.name} ({known})")
+            out.add(float(sig.conversion.raw_to_scaled(names[v], decode_choices=False)))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            out.add(float(v))
+        else:
+            raise entry.error(key, f"{v!r} is not a number or value name of {sig.name}")
+    return frozenset(out)
+
+
+def _direction(entry: Section, msg, src: str, mapped) -> tuple[str, frozenset, frozenset] | None:
+    if "direction" not in entry:
+        return None
+    sec = entry.section("direction")
+    sig = _signal(sec, "signal", msg, src)
+    if sig.name == mapped.name:
+        raise sec.error("signal", "must be another signal than the input's own")
+    fwd = _choice_values(sec, "forward", sig, sec.raw("forward"))
+    back = _choice_values(sec, "backward", sig, sec.raw("backward"))
+    if fwd & back:
+        raise sec.error("backward", f"values {sorted(fwd & back)} are also forward")
+    sec.done()
+    return sig.name, fwd, back
+
+
+def _valid_when(entry: Section, msg, src: str) -> tuple[str, frozenset] | None:
+    if "valid_when" not in entry:
+        return None
+    sec = entry.section("valid_when")
+    sig = _signal(sec, "signal", msg, src)
+    values = _choice_values(sec, "values", sig, sec.raw("values"))
+    sec.done()
+    return sig.name, values
 
 
 def _message_specs(sec: Section, used, signals: dict[str, InputSignal]) -> dict[str, MessageSpec]:
@@ -311,7 +409,7 @@ def _message_specs(sec: Section, used, signals: dict[str, InputSignal]) -> dict[
     for mname, (src, msg) in used.items():
         inputs = tuple(n for n, s in signals.items() if s.message == mname)
         spec = dict(name=mname, frame_id=msg.frame_id, extended=msg.is_extended_frame,
-                    length=msg.length, is_fd=bool(msg.is_fd), dbc=msg, source=src,
+                    length=msg.length, is_fd=is_fd(msg), dbc=msg, source=src,
                     inputs=inputs, timeout=max(signals[n].timeout for n in inputs))
         if mname in checks:
             spec.update(_checks(checks[mname], msg, src))

@@ -1,5 +1,7 @@
 """``estimator check-config FILE``: validate a service config against its DBC files and print
-what maps to what.  Exit 0 when usable; a bad config or DBC exits 2 with FILE: KEY: PROBLEM.
+what maps to what, and the DBC lint's warnings (estimator/canbus/lint.py).  It checks exactly
+what ``estimator run`` checks before it opens the bus (the same ``--interface`` / ``--channel``
+flags): exit 0 when ``run`` would start; a bad config or DBC exits 2 with FILE: KEY: PROBLEM.
 """
 
 from __future__ import annotations
@@ -7,7 +9,7 @@ from __future__ import annotations
 import sys
 
 from estimator.canbus.mapping import INPUTS
-from estimator.config import DEFAULT_SERVICE, ServiceConfig, load_service_config
+from estimator.config import DEFAULT_SERVICE, ServiceConfig, load_service_config, run_bus_settings
 
 SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",
       "acceleration": "m/s^2", "torque": "N*m", "pressure": "Pa"}
@@ -17,11 +19,14 @@ def add_parser(sub) -> None:
     p = sub.add_parser("check-config", help="validate a service config and print its mapping")
     p.add_argument("file", nargs="?", default=str(DEFAULT_SERVICE),
                    help="service config (default: %(default)s)")
+    p.add_argument("--interface", metavar="I", help="as estimator run's --interface")
+    p.add_argument("--channel", metavar="C", help="as estimator run's --channel")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     cfg = load_service_config(args.file)   # ConfigError -> exit 2 in estimator.cli.main
+    run_bus_settings(cfg, interface=args.interface, channel=args.channel)
     sys.stdout.write(describe(cfg))
     return 0
 
@@ -40,25 +45,30 @@ def describe(cfg: ServiceConfig) -> str:
              f"bus      {cfg.bus or '(from CLI flags / python-can config)'}",
              "input DBCs:"]
     lines += [f"  {src}  ({len(db.messages)} messages)" for src, db in cfg.inputs.databases]
-    lines.append("inputs (estimator input <- message.signal [unit] -> SI = gain*x + offset):")
-    warnings = []
+    lines.append("inputs (estimator input <- message.signal [unit] [range] -> SI = gain*p):")
     for name in INPUTS:
         s = cfg.inputs.signals.get(name)
         if s is None:
             lines.append(f"  {name:21s} not mapped: 0 {SI[INPUTS[name].quantity]}")
             continue
         spec = cfg.inputs.messages[s.message]
-        rng = f"[{s.minimum:g}|{s.maximum:g}]" if s.minimum is not None else "[no range]"
+        rng = (f"[{s.minimum:g}|{s.maximum:g}]" if s.minimum is not None else
+               "[range ignored]" if s.range_from == "ignore" else "[no range]")
+        if s.range_from == "config":
+            rng += " (mapping)"
         lines.append(f"  {name:21s} <- {s.message}.{s.signal} [{s.unit}] {rng}  "
-                     f"-> {SI[s.kind.quantity]} = {s.gain:.6g}*x + {s.offset:g}, "
+                     f"-> {SI[s.kind.quantity]} = {s.gain:.6g}*p, "
                      f"timeout {s.timeout * 1e3:g} ms  ({_frame(spec)})")
-        cycle = (spec.dbc.cycle_time or 0) * 1e-3      # s, the DBC's GenMsgCycleTime
-        if cycle > 0 and not 2 * cycle <= s.timeout <= 10 * cycle:
-            warnings.append(f"  {name}: timeout {s.timeout * 1e3:g} ms is not 2-10 cycles of "
-                            f"{s.message} ({cycle * 1e3:g} ms); 3-5 cycles is usual")
-        if s.dbc_unit and s.dbc_unit != s.unit:
-            warnings.append(f"  {name}: the config says unit {s.unit!r}, the DBC writes "
-                            f"{s.dbc_unit!r} for {s.signal}")
+        extra = []
+        if (s.a, s.b) != (1.0, 0.0):
+            extra.append(f"p = {s.a:.6g}*DBC value + {s.b:.6g} (scale/offset replaced)")
+        if s.direction is not None:
+            sig, fwd, back = s.direction
+            extra.append(f"direction {sig}: forward {_vals(fwd)}, backward {_vals(back)}")
+        if s.valid_when is not None:
+            extra.append(f"valid when {s.valid_when[0]} in {_vals(s.valid_when[1])}")
+        if extra:
+            lines.append(f"  {'':21s}    {'; '.join(extra)}")
     lines.append("checks per message:")
     for spec in cfg.inputs.messages.values():
         counter = (f"counter {spec.counter} ({spec.counter_bits} bit, max step "
@@ -72,7 +82,11 @@ def describe(cfg: ServiceConfig) -> str:
         sigs = [s.name for s in m.dbc.signals if s.name not in (m.counter, m.checksum)]
         lines.append(f"  0x{m.dbc.frame_id:03X} {m.dbc.name} {m.dbc.length} B: "
                      f"{', '.join(sigs)}")
-    if warnings:
-        lines.append("warnings:")
-        lines += warnings
+    if cfg.findings:
+        lines.append(f"warnings ({len(cfg.findings)}, DBC lint):")
+        lines += [f"  {f}" for f in cfg.findings]
     return "\n".join(lines) + "\n"
+
+
+def _vals(values) -> str:
+    return "[" + ", ".join(f"{v:g}" for v in sorted(values)) + "]"

@@ -37,6 +37,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import can
 
+    from estimator.canbus.decoder import format_rejections
     from estimator.config import load_service_config
     from estimator.service.demo import run_demo
     from estimator.service.estimates import format_error_table, write_columns
@@ -64,6 +65,8 @@ def run(args) -> int:
           f"{mode}, {demo.wall_seconds:.1f} s wall")
     print(f"inputs: accepted {dec.accepted}, rejected {dec.rejected}; service cycles "
           f"{demo.service.cycles}")
+    if dec.rejected:
+        print(f"rejected by reason and signal: {format_rejections(dec, limit=20)}")
     print(f"errors against the truth (after the first {args.skip:g} s, valid estimates only):")
     print(format_error_table(demo.errors))
     return 0

@@ -34,6 +34,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    from estimator.canbus.decoder import format_rejections
+    from estimator.cli.run import log_findings
     from estimator.config import load_service_config
     from estimator.service.estimates import error_table, format_error_table
     from estimator.service.replay import Progress, open_log, replay
@@ -41,6 +43,7 @@ def run(args) -> int:
     if args.plot:
         _require_matplotlib()
     config = load_service_config(args.config)
+    log_findings(config, log)
     truth = _read_truth(args.truth) if args.truth else None
     open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read
     progress = None if args.no_progress else Progress(Path(args.log).stat().st_size)
@@ -50,6 +53,8 @@ def run(args) -> int:
     print(f"{result.frames} frames, {result.cycles} cycles over {result.log_seconds:.2f} s of "
           f"log in {result.wall_seconds:.2f} s ({result.speed:.0f}x real time); "
           f"accepted {dec.accepted}, rejected {dec.rejected}, unmapped {dec.unmapped}")
+    if dec.rejected:
+        print(f"rejected by reason and signal: {format_rejections(dec, limit=20)}")
     print(f"estimates written to {args.out}")
     est = result.recorder.arrays()
     if truth is not None:

@@ -29,19 +29,13 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import can
 
-    from estimator.config import load_service_config
-    from estimator.service.bus import bus_settings
+    from estimator.config import load_service_config, run_bus_settings
     from estimator.service.loop import Service
     from estimator.service.sdnotify import Notifier
 
     config = load_service_config(args.config)
-    settings = bus_settings(config.bus, config.source, interface=args.interface,
-                            channel=args.channel)
-    if config.outputs.fd and not settings.get("fd"):
-        from estimator.errors import ConfigError
-
-        raise ConfigError(config.source, "bus.fd", "outputs.fd is true (CAN FD output frames): "
-                          "the bus must be opened with fd: true")
+    settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
+    log_findings(config, log)
     stop = threading.Event()
 
     def on_signal(signum, _frame) -> None:
@@ -56,3 +50,9 @@ def run(args) -> int:
                       name=str(settings.get("channel") or settings.get("interface")))
     service.run()
     return 0
+
+
+def log_findings(config, logger) -> None:
+    """The DBC lint's warnings of ``config``, one log line each (``run`` and ``replay``)."""
+    for f in config.findings:
+        logger.warning("DBC lint: %s", f)

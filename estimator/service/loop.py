@@ -55,7 +55,7 @@ from collections.abc import Callable, Iterable
 
 import can
 
-from estimator.canbus.decoder import InputDecoder
+from estimator.canbus.decoder import InputDecoder, format_rejections
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.canbus.mapping import INPUT_BIT
 from estimator.config import ServiceConfig
@@ -382,6 +382,8 @@ class Service:
             log.info("frames: %d read, %d accepted, %d rejected, %d unmapped, %d late (read "
                      "after their timeout, not decoded)", st.frames, st.accepted, st.rejected,
                      st.unmapped, st.late)
+            if st.rejected:
+                log.info("rejected by reason and signal: %s", format_rejections(st, limit=20))
 
     # -- health, status and logging -------------------------------------------------------
 
@@ -402,9 +404,10 @@ class Service:
         bus = "bus up" if link is not None and link.up else "bus down, reconnecting"
         stale = bin(self.dec.stale_mask).count("1")
         missed = f", missed {k.missed}, late {k.late}" if k is not None else ""
+        why = f" ({format_rejections(self.dec.stats, limit=2)})" if st.rejected_frames else ""
         return (f"{bus}; {self.config.rate_hz:g} Hz, {self.cycles} cycles{missed}; "
-                f"stale inputs {stale}/{len(self.dec.names)}; rejected {st.rejected_frames}; "
-                f"send errors {st.send_errors}")
+                f"stale inputs {stale}/{len(self.dec.names)}; rejected {st.rejected_frames}"
+                f"{why}; send errors {st.send_errors}")
 
     def _log_stale(self) -> None:
         mask = self.dec.stale_mask
@@ -424,10 +427,8 @@ class Service:
         if stats.rejected == self._rejected_logged:
             return
         if now - self._rejected_at >= REPORT_EVERY:
-            counts = {r: getattr(stats, r) for r in ("length", "checksum", "counter", "range",
-                                                     "nonfinite", "decode")}
             log.warning("rejected %d frames so far (%s)", stats.rejected,
-                        ", ".join(f"{r} {n}" for r, n in counts.items() if n))
+                        format_rejections(stats))
             self._rejected_logged = stats.rejected
             self._rejected_at = now
 
