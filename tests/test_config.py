@@ -237,3 +237,18 @@ def test_fd_outputs_with_an_fd_bus(tmp_path):
     d["outputs"]["fd"] = True
     cfg = load_service_config(write_config(tmp_path, d))
     assert [m.dbc.name for m in cfg.outputs.messages] == ["EST_ALL_FD"] and cfg.outputs.fd
+
+
+@pytest.mark.parametrize("key", ["vehicle", "observer"])
+def test_a_missing_vehicle_or_observer_file_names_the_key_that_named_it(tmp_path, key):
+    d = service_dict()
+    d[key] = "no-such-file.yaml"
+    path = write_config(tmp_path, d)
+    with pytest.raises(ConfigError) as e:
+        load_service_config(path)
+    assert (e.value.file, e.value.key) == (str(path), key)
+    assert e.value.problem == f"file not found: {tmp_path / 'no-such-file.yaml'}"
+    d[key] = str(tmp_path)                            # a directory
+    with pytest.raises(ConfigError) as e:
+        load_service_config(write_config(tmp_path, d))
+    assert e.value.key == key and e.value.problem.startswith("not a regular file: ")

@@ -34,8 +34,8 @@ def run(args) -> int:
     from estimator.service.sdnotify import Notifier
 
     config = load_service_config(args.config)
-    settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     log_findings(config, log)
+    settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     stop = threading.Event()
 
     def on_signal(signum, _frame) -> None:
