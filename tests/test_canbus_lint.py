@@ -50,9 +50,9 @@ WARNINGS = {
     "clipping_range.dbc": (
         {}, "range", f"{KEY}.range",
         "the DBC's range [-20|20] deg/s clips normal driving values (about "
-        "[-57.2958|57.2958] deg/s): frames beyond it are rejected as range",
-        "range: [-57.2958, 57.2958] or range: ignore (no range check)",
-        {"range": [-57.2958, 57.2958]}),
+        "[-40.107|40.107] deg/s): frames beyond it are rejected as range",
+        "range: [-40.107, 40.107] or range: ignore (no range check)",
+        {"range": [-40.107, 40.107]}),
     "no_cycle_time.dbc": (
         {}, "cycle", f"{KEY}.timeout",
         "the DBC gives no cycle time (GenMsgCycleTime): the timeout check was skipped",

@@ -29,7 +29,7 @@ from estimator.canbus import units
 from estimator.canbus.mapping import InputMapping, InputSignal, OutputSpec
 
 NORMAL: dict[str, tuple[float, float]] = {
-    units.ANGULAR_SPEED: (-1.0, 1.0),                        # rad/s, about +-57 deg/s
+    units.ANGULAR_SPEED: (-0.7, 0.7),                        # rad/s, about +-40 deg/s
     units.ANGLE: (-math.radians(450.0), math.radians(450.0)),  # rad, steering wheel
     units.ACCELERATION: (-7.5, 7.5),                         # m/s^2, about +-0.76 g
     units.TORQUE: (-100.0, 100.0),                           # N*m: both signs (drive, regen)
@@ -126,7 +126,7 @@ def _range(s: InputSignal, sig, radius: float) -> list[Finding]:
     tol = 0.5 * s.resolution
     enc = _encodable(s, sig)
 
-    def finding(problem: str, fix: str) -> Finding:
+    def finding(problem: str, fix: str, key: str = key) -> Finding:
         return Finding("warning", s.source, key, where, "range", problem, fix)
 
     ignore = "range: ignore (no range check)"
@@ -155,15 +155,24 @@ def _range(s: InputSignal, sig, radius: float) -> list[Finding]:
     nlo, nhi = normal(s.kind.quantity, radius)
     if s.direction is not None:
         nlo, nhi = 0.0, max(abs(nlo), abs(nhi))             # p is a magnitude
-    si = sorted((s.gain * lo, s.gain * hi))
-    if si[0] > nlo + abs(s.gain) * tol or si[1] < nhi - abs(s.gain) * tol:
-        want = sorted((nlo / s.gain, nhi / s.gain))
+    want = sorted((nlo / s.gain, nhi / s.gain))      # normal driving in the entry's unit
+    normal_text = f"normal driving values (about [{_g(want[0])}|{_g(want[1])}] {s.unit})"
+    if enc is not None and not _covers(enc, want, tol):
+        found.append(finding(
+            f"the {sig.length}-bit field itself encodes only [{_g(enc[0])}|{_g(enc[1])}] "
+            f"{s.unit}, less than {normal_text}",
+            "check the DBC's scale and offset against the sensor (scale: / offset: replace "
+            "them); if they are right, this input saturates in hard driving", f"{s.key}.scale"))
+    elif not _covers((lo, hi), want, tol):
         cover = [min(want[0], lo), max(want[1], hi)]
         found.append(finding(
-            f"{what} clips normal driving values (about [{_g(want[0])}|{_g(want[1])}] "
-            f"{s.unit}): frames beyond it are rejected as range",
+            f"{what} clips {normal_text}: frames beyond it are rejected as range",
             f"range: [{_g(cover[0])}, {_g(cover[1])}] or {ignore}"))
     return found
+
+
+def _covers(have: tuple[float, float], want: list[float], tol: float) -> bool:
+    return have[0] <= want[0] + tol and have[1] >= want[1] - tol
 
 
 def _unit(s: InputSignal) -> list[Finding]:

@@ -6,7 +6,8 @@ asks for: a wheel speed given as a linear speed (m/s, km/h) becomes a wheel angu
 dividing by the vehicle's effective rolling radius (``omega = v / R_eff``, rad/s).
 
 Real DBC files spell units in many ways (``Nm``, ``N.m``, ``kph``, ``km^h``, ``Deg/s``, a
-degree sign mis-decoded as ``Â°`` or ``\\ufffd``, VW's ``Unit_KiloMeterPerHour``).
+degree sign mis-decoded as ``Â°`` or ``\\ufffd``, the ``Unit_*`` names of VW's files, as
+opendbc's copies of them spell them: ``Unit_KiloMeterPerHour``, ``Unit_NewtoMeter``).
 :func:`canonical` maps each spelling of :data:`SPELLINGS` to one name of :data:`UNITS`; the
 lookup ignores case and repeated blanks; only the spellings listed are taken, nothing is
 guessed (``grad/s`` could be degrees or gon: refused).
@@ -57,27 +58,27 @@ SPELLINGS: dict[str, str] = {
     "rad/sec": "rad/s", "radians/s": "rad/s", "radians/second": "rad/s", "radian/s": "rad/s",
     "deg/sec": "deg/s", "degree/s": "deg/s", "degrees/s": "deg/s", "degrees/second": "deg/s",
     "degs/s": "deg/s", "deg/sek": "deg/s",
-    "unit_degreofarcpersecon": "deg/s",
+    "unit_degreofarcpersecon": "deg/s", "unit_degreepersecond": "deg/s",
     **{f"{d}/s": "deg/s" for d in _DEGREE_SIGNS}, **{f"{d}/sec": "deg/s" for d in _DEGREE_SIGNS},
     "1/min": "rpm", "u/min": "rpm", "r/min": "rpm", "rev/min": "rpm", "min^-1": "rpm",
-    "min-1": "rpm", "unit_minutinver": "rpm", "unit_revolutionsperminut": "rpm",
+    "min-1": "rpm", "unit_minutinver": "rpm",
     # angle
     "degree": "deg", "degrees": "deg", "degs": "deg", "unit_degreofarc": "deg",
-    **dict.fromkeys(_DEGREE_SIGNS, "deg"),
+    "unit_degreeofarc": "deg", **dict.fromkeys(_DEGREE_SIGNS, "deg"),
     "radian": "rad", "radians": "rad",
     # acceleration
-    "m/s2": "m/s^2", "m/s²": "m/s^2", "m/s/s": "m/s^2", "m/s**2": "m/s^2", "m/(s^2)": "m/s^2",
-    "m/sec^2": "m/s^2", "m/sec2": "m/s^2", "mps2": "m/s^2", "unit_meterpersecosquar": "m/s^2",
-    "unit_forceofgravi": "g", "gravity": "g",
+    "m/s2": "m/s^2", "m/s²": "m/s^2", "m/s/s": "m/s^2", "m/s**2": "m/s^2", "m/sec^2": "m/s^2",
+    "m/sec2": "m/s^2", "unit_meterperseconsquar": "m/s^2",
+    "unit_meterpersquaresecond": "m/s^2", "unit_forceofgravi": "g",
     # torque
-    "nm": "N*m", "n.m": "N*m", "n m": "N*m", "n·m": "N*m", "n-m": "N*m", "newton meter": "N*m",
-    "unit_newtomete": "N*m", "unit_newtometer": "N*m",
+    "nm": "N*m", "n.m": "N*m", "n m": "N*m", "n·m": "N*m", "n-m": "N*m",
+    "unit_newtometer": "N*m",
     # pressure
-    "unit_bar": "bar", "hpa": "mbar",
+    "unit_bar": "bar", "unit_millibar": "mbar", "hpa": "mbar",
     # speed
     "kph": "km/h", "kmh": "km/h", "km/hr": "km/h", "km^h": "km/h", "kmph": "km/h",
-    "unit_kilometerperhour": "km/h", "mi/h": "mph", "mps": "m/s", "m/sec": "m/s",
-    "unit_meterperseco": "m/s",
+    "unit_kilometerperhour": "km/h", "mi/h": "mph", "m/sec": "m/s",
+    "unit_meterpersecond": "m/s", "unit_meterpersecon": "m/s",
 }
 """Other spellings (matched ignoring case) -> canonical name in :data:`UNITS`."""
 
