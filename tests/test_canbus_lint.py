@@ -154,3 +154,15 @@ def test_check_config_refuses_the_bus_interface_run_refuses(tmp_path, command):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert f"ERROR estimator: {path}: bus.interface: Unknown interface type" in r.stderr
     assert r.stdout == ""
+
+
+def test_check_config_takes_runs_interface_and_channel_flags():
+    from canbus_frames import SERVICE_YAML
+
+    r = run_cli("check-config", str(SERVICE_YAML), "--interface", "nosuchbus")
+    assert r.returncode == 2
+    assert f"{SERVICE_YAML}: bus.interface: Unknown interface type" in r.stderr
+    r = run_cli("check-config", str(SERVICE_YAML), "--interface", "virtual", "--channel",
+                "bring-up")
+    assert r.returncode == 0, r.stderr
+    assert "warnings" not in r.stdout
