@@ -9,7 +9,9 @@ mapping key that fixes it without an edit of the DBC file (docs/integration.md):
 ``range``      a declared ``[min|max]`` that the field's length, signedness, scale and offset
                contradict (a signed field whose range excludes every negative value), that no
                encodable value reaches, or that clips values of normal driving
-               (:data:`NORMAL`) -> ``range: [lo, hi]`` or ``range: ignore``;
+               (:data:`NORMAL`) -> ``range: [lo, hi]`` or ``range: ignore``; and a field
+               whose length, scale and offset cannot encode normal driving values -> check
+               ``scale:`` / ``offset:``;
 ``fd``         a message longer than 8 bytes without an FD frame format in the DBC: taken as
                CAN FD (and ``bus.fd: false`` is then an error, :func:`errors`);
 ``cycle``      no cycle time in the DBC (the timeout check was skipped), or a ``timeout`` that
