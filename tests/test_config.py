@@ -90,6 +90,8 @@ def test_units_that_do_not_convert(tmp_path):
 def test_bad_values(tmp_path):
     e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(invert=-1))
     assert e.key == "inputs.signals.ax.invert"
+    e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(sign=-1))
+    assert e.key == "inputs.signals.ax.sign" and "write invert: true" in e.problem
     e = bad(tmp_path, lambda d: d["inputs"]["signals"]["ax"].update(timeout=0))
     assert e.key == "inputs.signals.ax.timeout"
     e = bad(tmp_path, lambda d: d["inputs"]["messages"]["IMU_RATES"].update(algorithm="crc16"))

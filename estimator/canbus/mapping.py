@@ -305,6 +305,10 @@ def _input_signal(entry: Section, name: str, kind: InputKind, src: str, msg,
     except ValueError as exc:
         raise entry.error("unit", str(exc)) from None
     timeout = entry.positive("timeout", hi=60.0, unit="s")
+    if "sign" in entry:
+        raise entry.error("sign", "is no key any more: write invert: true for sign: -1 (and "
+                          "factor: for what scale: multiplied before; scale: and offset: now "
+                          "replace the DBC's)")
     invert = entry.boolean("invert", False)
     factor = entry.number("factor", 1.0)
     if factor == 0.0:
