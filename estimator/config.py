@@ -59,7 +59,7 @@ def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
     sec.done()
     return ServiceConfig(vehicle=vehicle, observer=observer, rate_hz=rate_hz, bus=bus,
                          inputs=inputs, outputs=outputs, source=str(path),
-                         findings=tuple(lint(inputs, vehicle.effective_radius)))
+                         findings=tuple(lint(inputs, vehicle.effective_radius, bus.get("fd"))))
 
 
 def run_bus_settings(config: ServiceConfig, *, interface: str | None = None,

@@ -92,9 +92,17 @@ def test_a_message_longer_than_8_bytes_is_fd_and_a_classic_bus_is_an_error(tmp_p
         f"YAW_MSG ({LINT / 'fd_by_length.dbc'}): input message YAW_MSG is CAN FD (it is 16 "
         "bytes (more than 8: CAN FD)) and the bus is classic; fix: bus.fd: true")
     cfg = load_service_config(config(tmp_path, "fd_by_length.dbc", fd=True))
-    assert cfg.inputs.messages["YAW_MSG"].is_fd
+    assert cfg.inputs.messages["YAW_MSG"].is_fd and cfg.findings == ()
+    d = service_dict()                               # bus.fd not given: a warning
+    d["inputs"]["dbc"].append({"path": str(LINT / "fd_by_length.dbc")})
+    d["inputs"]["signals"]["yaw_rate"] = {"message": "YAW_MSG", "signal": "Yaw",
+                                          "unit": "deg/s", "timeout": 0.05}
+    del d["bus"]["fd"]
+    cfg = load_service_config(write_config(tmp_path, d))
     assert [(f.kind, f.key, f.where) for f in cfg.findings] == [("fd", "bus.fd", "YAW_MSG")]
-    assert "is 16 bytes but the DBC gives no CAN FD frame format" in cfg.findings[0].problem
+    assert cfg.findings[0].problem == ("is 16 bytes but the DBC gives no CAN FD frame format "
+                                       "(VFrameFormat): taken as CAN FD")
+    assert cfg.findings[0].fix.startswith("open the bus with bus.fd: true")
 
 
 def test_an_fd_attribute_on_a_classic_bus_is_an_error(tmp_path):

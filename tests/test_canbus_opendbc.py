@@ -158,10 +158,10 @@ CARS = {
          "wheel_speed_rl": step(100.0, 0.05924739) * KPH / R,
          "wheel_speed_rr": step(485.0, 0.05924739) * KPH / R,
          "steering_wheel_angle": -30 * DEG},
-        # 64 bytes and no VFrameFormat: FD by length; [0|8191] Kph and [0|65535] degs are raw
-        # ranges (unreachable); 13 bits of 0.05 deg reach 409.55 deg, less than 450
-        {("fd", "WHEEL_SPEEDS"): 1,
-         **{("range", f"WHEEL_SPEEDS.{v}_WHEEL_SPEED"): 1
+        # 64 bytes and no VFrameFormat: FD by length (bus.fd: true, so no warning); [0|8191]
+        # Kph and [0|65535] degs are raw ranges (unreachable); 13 bits of 0.05 deg reach
+        # 409.55 deg, less than 450
+        {**{("range", f"WHEEL_SPEEDS.{v}_WHEEL_SPEED"): 1
             for v in ("FRONT_LEFT", "FRONT_RIGHT", "REAR_LEFT", "REAR_RIGHT")},
          ("range", "STEER_AND_AP_STALK.STEERING_ANGLE"): 2,
          ("cycle", "WHEEL_SPEEDS"): 1, ("cycle", "STEER_AND_AP_STALK"): 1}),

@@ -69,8 +69,10 @@ def normal(quantity: str, radius: float) -> tuple[float, float]:
     return NORMAL[quantity]
 
 
-def lint(mapping: InputMapping, radius: float) -> list[Finding]:
-    """Warnings about the mapped signals and messages of ``mapping``, in mapping order."""
+def lint(mapping: InputMapping, radius: float, bus_fd: bool | None = None) -> list[Finding]:
+    """Warnings about the mapped signals and messages of ``mapping``, in mapping order.
+    ``bus_fd``: the config's ``bus.fd`` (None: not given); an FD message by its length is
+    worth a warning only while the config does not say ``fd: true``."""
     out: list[Finding] = []
     for s in mapping.signals.values():
         spec = mapping.messages[s.message]
@@ -79,7 +81,7 @@ def lint(mapping: InputMapping, radius: float) -> list[Finding]:
         out += _unit(s)
     for spec in mapping.messages.values():
         first = mapping.signals[spec.inputs[0]]
-        if spec.length > 8 and not spec.dbc.is_fd:
+        if spec.length > 8 and not spec.dbc.is_fd and bus_fd is not True:
             out.append(Finding(
                 "warning", spec.source, "bus.fd", spec.name, "fd",
                 f"is {spec.length} bytes but the DBC gives no CAN FD frame format "
