@@ -104,3 +104,18 @@ def test_the_live_loop_logs_the_rejections_by_signal_when_it_stops(weave_log, ca
     assert n >= 5 and svc.dec.stats.rejected == n
     assert f"rejected by reason and signal: range: STEERING.SteeringWheelAngle {n}\n" in \
         caplog.text + "\n"
+
+
+def test_demo_prints_the_rejections_by_reason_and_signal(weave_log, capsys):
+    _, cfg, _, _ = weave_log
+    frames = simulate("split_mu_braking", seed=0).frames
+    db = cantools.database.load_file(str(VEHICLE_DBC))
+    steer = db.get_message_by_name("STEERING")
+    negative = sum(1 for f in frames if f.arbitration_id == steer.frame_id
+                   and steer.decode(f.data)["SteeringWheelAngle"] < 0)
+    assert negative > 0
+    assert main(["demo", "--maneuver", "split_mu_braking", "--config", str(cfg)]) == 0
+    out = capsys.readouterr().out
+    assert f"rejected {negative};" in out
+    assert (f"rejected by reason and signal: range: STEERING.SteeringWheelAngle {negative}\n"
+            in out)
