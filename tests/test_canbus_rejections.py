@@ -45,9 +45,11 @@ def weave_log(tmp_path_factory):
     return log, write_config(d, cfg), frames, negative
 
 
-def test_replay_prints_the_rejections_by_reason_and_signal(weave_log, tmp_path, capsys):
+def test_replay_prints_the_rejections_by_reason_and_signal(weave_log, tmp_path, capsys,
+                                                           caplog):
     log, cfg, _, negative = weave_log
     assert negative > 20
+    caplog.set_level(logging.WARNING, logger="estimator.replay")
     rc = main(["replay", str(log), "--config", str(cfg), "--out", str(tmp_path / "e.csv"),
                "--no-progress"])
     assert rc == 0
@@ -55,6 +57,9 @@ def test_replay_prints_the_rejections_by_reason_and_signal(weave_log, tmp_path, 
     assert f"rejected {negative}," in out
     assert (f"rejected by reason and signal: range: STEERING.SteeringWheelAngle {negative}\n"
             in out)
+    # and the lint said so at start: the mapping's range excludes every left turn
+    assert (f"DBC lint: {VEHICLE_DBC}: STEERING.SteeringWheelAngle: the mapping's range "
+            "[0|255] deg excludes every negative value") in caplog.text
 
 
 def test_the_status_line_names_the_signal(weave_log):

@@ -62,6 +62,13 @@ class Finding:
         return f"{self.file}: {self.where}: {self.problem}; fix: {self.fix} [{self.key}]"
 
 
+def log_findings(findings, logger) -> None:
+    """One warning line per finding, ``DBC lint: FILE: WHERE: PROBLEM; fix: ... [KEY]``
+    (``run`` and ``replay`` at start)."""
+    for f in findings:
+        logger.warning("DBC lint: %s", f)
+
+
 def normal(quantity: str, radius: float) -> tuple[float, float]:
     """The SI interval normal driving reaches for ``quantity`` (``radius``: m, wheel speeds)."""
     if quantity == units.WHEEL_SPEED:

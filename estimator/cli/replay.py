@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from estimator.canbus.decoder import format_rejections
-    from estimator.cli.run import log_findings
+    from estimator.canbus.lint import log_findings
     from estimator.config import load_service_config
     from estimator.service.estimates import error_table, format_error_table
     from estimator.service.replay import Progress, open_log, replay
@@ -43,7 +43,7 @@ def run(args) -> int:
     if args.plot:
         _require_matplotlib()
     config = load_service_config(args.config)
-    log_findings(config, log)
+    log_findings(config.findings, log)
     truth = _read_truth(args.truth) if args.truth else None
     open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read
     progress = None if args.no_progress else Progress(Path(args.log).stat().st_size)

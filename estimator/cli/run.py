@@ -29,12 +29,13 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import can
 
+    from estimator.canbus.lint import log_findings
     from estimator.config import load_service_config, run_bus_settings
     from estimator.service.loop import Service
     from estimator.service.sdnotify import Notifier
 
     config = load_service_config(args.config)
-    log_findings(config, log)
+    log_findings(config.findings, log)
     settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     stop = threading.Event()
 
@@ -50,9 +51,3 @@ def run(args) -> int:
                       name=str(settings.get("channel") or settings.get("interface")))
     service.run()
     return 0
-
-
-def log_findings(config, logger) -> None:
-    """The DBC lint's warnings of ``config``, one log line each (``run`` and ``replay``)."""
-    for f in config.findings:
-        logger.warning("DBC lint: %s", f)
