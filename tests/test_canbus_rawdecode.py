@@ -1,13 +1,16 @@
 """The decoder's fast path (estimator/canbus/rawdecode.py) against cantools' own decode: the
 same value, bit for bit and of the same type, on random payloads, for every plain signal of
 dbc/vehicle.dbc, dbc/estimator.dbc, the tests' extra DBC (extended-ID CAN FD, float,
-multiplexed, Motorola) and a DBC of odd layouts; the signals it must leave to cantools get no
-plan; and a decoder on the fast path publishes what one on cantools alone publishes."""
+multiplexed, Motorola), a DBC of odd layouts, tests/dbc/car_faults.dbc and the messages of
+eight real cars' files that tests/test_canbus_opendbc.py maps; the signals it must leave to
+cantools get no plan; and a decoder on the fast path publishes what one on cantools alone
+publishes."""
 
 from __future__ import annotations
 
 import math
 import struct
+from pathlib import Path
 
 import cantools
 import pytest
@@ -85,7 +88,23 @@ def _databases():
         "estimator": load_dbc(ESTIMATOR_DBC),
         "extra": cantools.database.load_string(EXTRA_DBC, "dbc", strict=True),
         "odd": cantools.database.load_string(ODD_DBC, "dbc", strict=True),
+        "car_faults": load_dbc(Path(__file__).parent / "dbc" / "car_faults.dbc"),
+        **_opendbc(),
     }
+
+
+def _opendbc():
+    """The messages test_canbus_opendbc maps, from real cars' files (Intel and Motorola, a
+    negative scale, 4- and 64-byte messages)."""
+    from test_canbus_opendbc import CARS, car_db
+
+    out = {}
+    for car, (_, _, _, signals, *_rest) in CARS.items():
+        db = car_db(car)
+        names = {e["message"] for e in signals.values()} - {"INVERTER_FR_STATUS"}
+        out[car] = cantools.database.can.Database(
+            messages=[db.get_message_by_name(n) for n in sorted(names)])
+    return out
 
 
 DBS = _databases()
