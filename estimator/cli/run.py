@@ -29,19 +29,14 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import can
 
-    from estimator.config import load_service_config
-    from estimator.service.bus import bus_settings
+    from estimator.canbus.lint import log_findings
+    from estimator.config import load_service_config, run_bus_settings
     from estimator.service.loop import Service
     from estimator.service.sdnotify import Notifier
 
     config = load_service_config(args.config)
-    settings = bus_settings(config.bus, config.source, interface=args.interface,
-                            channel=args.channel)
-    if config.outputs.fd and not settings.get("fd"):
-        from estimator.errors import ConfigError
-
-        raise ConfigError(config.source, "bus.fd", "outputs.fd is true (CAN FD output frames): "
-                          "the bus must be opened with fd: true")
+    log_findings(config.findings, log)
+    settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     stop = threading.Event()
 
     def on_signal(signum, _frame) -> None:
