@@ -1,7 +1,9 @@
 """The paper's vehicle model as in-place functions over a leading batch axis (n vehicles).
 
 - :mod:`.loads`: normal loads, eq. (6).
-- :mod:`.slips`: steering angles, wheel-centre velocities, slips and sideslips (notes item 6).
+- :mod:`.geometry`: wheel positions, steering, the wheel-centre projection both ways and the
+  standstill test (notes item 6).
+- :mod:`.slips`: slips and sideslips (notes item 6).
 - :mod:`.dugoff`: Dugoff tire forces, eqs. (4)-(5).
 - :mod:`.forces`: total forces and yaw moment, eqs. (2)-(3), drag as notes item 5.
 
