@@ -64,6 +64,16 @@ def steering_angles(swa: np.ndarray, steering_ratio: float, out_delta_front: np.
     return np.multiply(swa, 1.0 / steering_ratio, out=out_delta_front)
 
 
+def _steer_cos_sin(swa: float, gain: float) -> tuple[float, float]:
+    """cos and sin of a wheel's steering angle delta = swa * gain (``swa`` rad, ``gain`` the
+    wheel's :attr:`Geometry.steer`)."""
+    delta = swa * gain
+    return math.cos(delta), math.sin(delta)
+
+
+steer_cos_sin = scalar(_steer_cos_sin)
+
+
 @kernel
 def steering_cos_sin(swa: np.ndarray, steering_ratio: float, out_cos: np.ndarray,
                      out_sin: np.ndarray) -> None:
@@ -71,8 +81,7 @@ def steering_cos_sin(swa: np.ndarray, steering_ratio: float, out_cos: np.ndarray
     delta = swa * (1 / steering_ratio), the rear at 0 (their rows are left as they are: 1 and 0
     from the caller)."""
     for k in range(swa.shape[0]):
-        delta = swa[k] * (1.0 / steering_ratio)
-        c, s = math.cos(delta), math.sin(delta)
+        c, s = steer_cos_sin(swa[k], 1.0 / steering_ratio)
         out_cos[0, k], out_cos[1, k], out_sin[0, k], out_sin[1, k] = c, c, s, s
 
 

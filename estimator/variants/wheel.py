@@ -2,9 +2,8 @@
 
 Velocity (longitudinal), per vehicle and step:
     Each wheel's rolling speed R_eff*omega_i is projected to the centre of gravity by inverting the
-    wheel-centre kinematics of notes item 6 (v_wx = (v_x - r*y_i) cos(delta_i) + (v_y + r*x_i)
-    sin(delta_i)) with the current v_y:  v_x,i = (R*omega_i - (v_y + r*x_i) sin(delta_i)) /
-    cos(delta_i) + r*y_i.
+    wheel-centre kinematics of notes item 6 with the current v_y (model.geometry.cog_vx):
+    v_x,i = (R*omega_i - (v_y + r*x_i) sin(delta_i)) / cos(delta_i) + r*y_i.
     Reference: all four wheels are driven, so there is no free-rolling wheel; the least-slipping
     wheel is the slowest while driving (sum of wheel torques > +torque_band), the fastest while
     braking (< -torque_band), else the mean of the middle two.
@@ -13,8 +12,8 @@ Velocity (longitudinal), per vehicle and step:
     exceeds slip_speed + slip_ratio*|v_x|, or the reference's acceleration differs from the
     kinematic one by more than slip_accel.  While slipping (and for slip_hold seconds after) the
     correction is off and v_x is the integral of a_x alone.
-Standstill (all |omega| < OMEGA_STOP, |v_x| < V_STOP, |a_x| < A_STOP): v_x = v_y = 0
-(zero-velocity update).
+Standstill (model.geometry.at_rest: all |omega| < OMEGA_STOP, |v_x| < V_STOP, |a_x| < A_STOP):
+v_x = v_y = 0 (zero-velocity update).
 Lateral: v_y <- v_y + dt*(a_y - r*v_x - g*sin(phi_hat) - g*sin(bank_hat) - v_y/tau_vy): the
     kinematics of eq. (1) with the sign of the gravity term for ISO roll (estimator.conventions),
     plus a leak (time constant tau_vy) that bounds the drift of an open integration.
@@ -26,34 +25,36 @@ Road angles (as an ESC does, from the steady-state residuals, first-order low-pa
 Forces (no tire model): F_x,i = (T_i - J_R*domega_i/dt)/R_eff, eq. (7) solved for the force with
     a filtered derivative (tau_force); F_y from the static axle split of m*(a_y - g sin(phi_hat)),
     F_y,front = m*a_lat*l_R/L and F_y,rear = m*a_lat*l_F/L, halved per wheel.
-Wheel torque: observers.wheel_force.wheel_torque (brake torque opposing the rotation).
+Wheel torque: observers.wheel_force.torque (brake torque opposing the rotation).
+
+Code: one kernel per step over the batch (:func:`_step`), per vehicle the four stages above as
+scalars; state as named rows of one block (:class:`State`), constants as one record
+(:class:`Constants`), the facade's buffers as wheel-major views (:class:`Inputs`, :class:`Outputs`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from estimator.conventions import IS_FRONT, G
-from estimator.observers.velocity import sideslip
-from estimator.observers.wheel_force import wheel_torque
+from estimator.conventions import G
+from estimator.jit import kernel, maximum, minimum, scalar
+from estimator.model.geometry import at_rest, cog_vx, geometry, max_abs_wheel_speed, steer_cos_sin
+from estimator.observers.velocity import beta
+from estimator.observers.wheel_force import torque
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
 """Low-speed guard for beta = atan2(v_y, max(|v_x|, V_MIN)), m/s."""
-OMEGA_STOP = 1.0
-"""All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""
 RESYNC = 2.0
 """s: a residual beyond the slip threshold for this long, with wheel accelerations that match
 a_x, re-synchronises v_x to the wheels (an ESC's reference re-initialisation)."""
-V_STOP = 1.0
-"""... and |v_x| estimated below this, m/s (four locked wheels at speed are a slide) ..."""
-A_STOP = 2.0
-"""... and |a_x| below this, m/s^2 (a locked slide decelerates at mu g): the car is at rest."""
 OMEGA_BRAKE = 1.0
-"""omega_b of the smoothed brake-torque sign (observers.wheel_force.wheel_torque), rad/s."""
+"""omega_b of the smoothed brake-torque sign (observers.wheel_force.torque), rad/s."""
 
 
 @dataclass(frozen=True)
@@ -98,213 +99,212 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     return g
 
 
+class Constants(NamedTuple):
+    """Everything :func:`_step` needs besides state and buffers, by name."""
+
+    x: np.ndarray           # (4,) m, wheel positions from the CoG (model.geometry)
+    y: np.ndarray           # (4,) m
+    steer: np.ndarray       # (4,) rad/rad, road-wheel angle per steering-wheel angle
+    brake_gain: np.ndarray  # (4,) N m/Pa
+    fy_share: np.ndarray    # (4,) kg, m l_R/(2L) front, m l_F/(2L) rear
+    radius: float           # R_eff, m
+    wheel_inertia: float    # J_R, kg m^2
+    roll_gain: float        # m_s h_roll / K_roll, rad per m/s^2
+    dt: float               # s
+    k_dt: float             # k_wheel dt, -
+    slip_speed: float       # m/s
+    slip_ratio: float       # -
+    slip_accel: float       # m/s^2
+    hold_time: float        # max(slip_hold, dt), s
+    torque_band: float      # N m
+    tau_vy: float           # s
+    tau_roll: float         # s
+    road_k: float           # dt / tau_road, -
+    force_k: float          # dt / tau_force, -
+    deriv_k: float          # dt / tau_deriv, -
+
+
+def constants(vehicle: VehicleParams, g: Gains, dt: float) -> Constants:
+    """The :class:`Constants` of ``vehicle`` with gains ``g`` at step ``dt``."""
+    geo, L = geometry(vehicle), vehicle.wheelbase
+    share = np.array([vehicle.l_rear, vehicle.l_rear, vehicle.l_front, vehicle.l_front])
+    return Constants(
+        x=geo.x, y=geo.y, steer=geo.steer,
+        brake_gain=np.ascontiguousarray(vehicle.brake_gain, dtype=float),
+        fy_share=share / L * vehicle.mass / 2.0,
+        radius=vehicle.effective_radius, wheel_inertia=vehicle.wheel_inertia,
+        roll_gain=vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness,
+        dt=dt, k_dt=g.k_wheel * dt, slip_speed=g.slip_speed, slip_ratio=g.slip_ratio,
+        slip_accel=g.slip_accel, hold_time=max(g.slip_hold, dt), torque_band=g.torque_band,
+        tau_vy=g.tau_vy, tau_roll=g.tau_roll, road_k=dt / g.tau_road,
+        force_k=dt / g.tau_force, deriv_k=dt / g.tau_deriv)
+
+
+STATE_ROWS = ("vx", "vy", "roll", "sin_grade", "sin_bank", "vref_prev", "dvref", "hold",
+              "resid_time")
+
+
+class State(NamedTuple):
+    """Per-vehicle state rows (n,) of one block, per-wheel rows (4, n), and the start flags."""
+
+    vx: np.ndarray          # m/s, v_x at the CoG
+    vy: np.ndarray          # m/s, v_y at the CoG
+    roll: np.ndarray        # rad, phi
+    sin_grade: np.ndarray   # -, sin(theta_r)
+    sin_bank: np.ndarray    # -, sin(phi_r)
+    vref_prev: np.ndarray   # m/s, last reference speed
+    dvref: np.ndarray       # m/s^2, low-passed reference acceleration
+    hold: np.ndarray        # s left with the wheel correction off
+    resid_time: np.ndarray  # s the residual alone has flagged slip
+    omega_prev: np.ndarray  # (4, n) rad/s, last wheel speeds
+    domega: np.ndarray      # (4, n) rad/s^2, low-passed wheel acceleration
+    torque: np.ndarray      # (4, n) N m, this step's wheel torque (scratch)
+    started: np.ndarray     # (n,) bool, the vehicle has had its first step
+
+
+def new_state(n: int) -> State:
+    """A zeroed :class:`State` for ``n`` vehicles: rows of one (9, n) and one (3, 4, n) block."""
+    rows, wheels = np.zeros((len(STATE_ROWS), n)), np.zeros((3, 4, n))
+    return State(*rows, *wheels, np.zeros(n, dtype=bool))
+
+
+class Inputs(NamedTuple):
+    """The facade's input buffer as the kernel reads it: per-wheel (4, n), per-vehicle (n,)."""
+
+    omega: np.ndarray       # rad/s
+    motor: np.ndarray       # N m
+    brake: np.ndarray       # Pa
+    ax: np.ndarray          # m/s^2
+    ay: np.ndarray          # m/s^2
+    yaw_rate: np.ndarray    # rad/s
+    roll_rate: np.ndarray   # rad/s
+    swa: np.ndarray         # rad, steering-wheel angle
+
+
+class Outputs(NamedTuple):
+    """The facade's output buffer as the kernel writes it."""
+
+    vx: np.ndarray
+    vy: np.ndarray
+    beta: np.ndarray
+    yaw_rate: np.ndarray
+    roll: np.ndarray
+    grade: np.ndarray
+    bank: np.ndarray
+    fx: np.ndarray          # (4, n) N
+    fy: np.ndarray          # (4, n) N
+
+
+def _reference(s: State, i: Inputs, c: Constants, k: int) -> float:
+    """Wheel speeds projected to the CoG and the reference speed v_ref, m/s (module doc); the
+    first step of a vehicle starts v_x from the mean of the middle two."""
+    r, vy = i.yaw_rate[k], s.vy[k]
+    lo, hi, total, tsum = math.inf, -math.inf, 0.0, 0.0
+    for w in range(4):
+        cos_d, sin_d = steer_cos_sin(i.swa[k], c.steer[w])
+        v = cog_vx(i.omega[w, k] * c.radius, vy, r, c.x[w], c.y[w], cos_d, sin_d)
+        lo = v if w == 0 else minimum(lo, v)
+        hi = v if w == 0 else maximum(hi, v)
+        total = v if w == 0 else total + v
+        t = torque(i.motor[w, k], i.brake[w, k], i.omega[w, k], c.brake_gain[w], OMEGA_BRAKE)
+        s.torque[w, k] = t
+        tsum = t if w == 0 else tsum + t
+    mid = ((total - lo) - hi) * 0.5
+    vref = mid
+    if tsum > c.torque_band:            # driving: the slowest wheel slips least
+        vref = lo
+    if tsum < -c.torque_band:           # braking: the fastest
+        vref = hi
+    if not s.started[k]:
+        s.vx[k], s.vref_prev[k] = mid, vref
+        for w in range(4):
+            s.omega_prev[w, k] = i.omega[w, k]
+        s.started[k] = True
+    return vref
+
+
+def _longitudinal(s: State, i: Inputs, c: Constants, k: int, vref: float) -> None:
+    """v_x: prediction by eq. (1), wheel correction unless slipping, standstill, grade."""
+    r, ax, dt = i.yaw_rate[k], i.ax[k], c.dt
+    s.dvref[k] = s.dvref[k] + (((vref - s.vref_prev[k]) / dt - s.dvref[k]) * c.deriv_k)
+    s.vref_prev[k] = vref
+    accel = (r * s.vy[k] + ax) - s.sin_grade[k] * G       # a_x + r v_y - g sin(grade), eq. (1)
+    resid = vref - s.vx[k]
+    slip = abs(resid) > abs(s.vx[k]) * c.slip_ratio + c.slip_speed
+    s.resid_time[k] = s.resid_time[k] + dt if slip else 0.0
+    slip = slip and not s.resid_time[k] > RESYNC         # a lasting residual: re-synchronise
+    slip = slip or abs(s.dvref[k] - accel) > c.slip_accel
+    s.hold[k] = c.hold_time if slip else maximum(s.hold[k] - dt, 0.0)
+    correct = not s.hold[k] > 0.0
+    s.vx[k] = s.vx[k] + accel * dt
+    if correct:
+        s.vx[k] = s.vx[k] + resid * c.k_dt
+    if at_rest(max_abs_wheel_speed(i.omega, k), s.vx[k], ax):   # zero-velocity update
+        s.vx[k], s.vy[k], s.hold[k] = 0.0, 0.0, 0.0
+        correct = True
+    if correct:       # grade from the steady residual: sin = (a_x - dv_ref/dt + r v_y)/g
+        sin_grade = minimum(maximum((((r * s.vy[k] + ax) - s.dvref[k]) / G), -0.5), 0.5)
+        s.sin_grade[k] = s.sin_grade[k] + (sin_grade - s.sin_grade[k]) * c.road_k
+
+
+def _lateral(s: State, i: Inputs, c: Constants, k: int) -> float:
+    """Roll (complementary filter, eq. (13) steady state), bank, v_y (eq. (1)); sin(phi)."""
+    r, ay, dt = i.yaw_rate[k], i.ay[k], c.dt
+    s.roll[k] = s.roll[k] + (((ay * c.roll_gain - s.roll[k]) / c.tau_roll + i.roll_rate[k]) * dt)
+    sin_phi = math.sin(s.roll[k])
+    level = ay - r * s.vx[k]                               # a_y - r v_x
+    sin_bank = minimum(maximum(level / G - sin_phi, -0.5), 0.5)
+    s.sin_bank[k] = s.sin_bank[k] + (sin_bank - s.sin_bank[k]) * c.road_k
+    s.vy[k] = s.vy[k] + ((level - (sin_phi + s.sin_bank[k]) * G) - s.vy[k] / c.tau_vy) * dt
+    return sin_phi
+
+
+def _outputs(s: State, i: Inputs, c: Constants, o: Outputs, k: int, sin_phi: float) -> None:
+    """F_x by eq. (7) with a filtered d omega/dt, F_y by the static axle split, the rest."""
+    for w in range(4):
+        rate = (i.omega[w, k] - s.omega_prev[w, k]) / c.dt
+        s.domega[w, k] = s.domega[w, k] + (rate - s.domega[w, k]) * c.force_k
+        s.omega_prev[w, k] = i.omega[w, k]
+        o.fx[w, k] = (s.torque[w, k] - s.domega[w, k] * c.wheel_inertia) / c.radius
+        o.fy[w, k] = (i.ay[k] - sin_phi * G) * c.fy_share[w]
+    o.vx[k], o.vy[k] = s.vx[k], s.vy[k]
+    o.beta[k] = beta(s.vx[k], s.vy[k], V_MIN)
+    o.yaw_rate[k], o.roll[k] = i.yaw_rate[k], s.roll[k]
+    o.grade[k], o.bank[k] = math.asin(s.sin_grade[k]), math.asin(s.sin_bank[k])
+
+
+reference, longitudinal = scalar(_reference), scalar(_longitudinal)
+lateral, outputs = scalar(_lateral), scalar(_outputs)
+
+
+@kernel
+def _step(s: State, i: Inputs, c: Constants, o: Outputs) -> None:
+    """One step of every vehicle, in place on ``s`` and ``o``."""
+    for k in range(s.vx.shape[0]):
+        vref = reference(s, i, c, k)
+        longitudinal(s, i, c, k, vref)
+        sin_phi = lateral(s, i, c, k)
+        outputs(s, i, c, o, k, sin_phi)
+
+
 class Variant:
     """Production-style velocity estimator for a batch of ``n`` vehicles (see module doc)."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
-        self.p, self.g, self.n, self.dt = vehicle, gains, n, dt
-        self.inp, self.out = inputs, outputs
-        f = np.float64
-        self.x_pos = vehicle.wheel_x.astype(f).reshape(4, 1)
-        self.y_pos = vehicle.wheel_y.astype(f).reshape(4, 1)
-        self.front = IS_FRONT.astype(f).reshape(4, 1)
-        self.brake_gain = vehicle.brake_gain.astype(f).reshape(4)
-        self.steer_gain = self.front / vehicle.steering_ratio        # delta_i per rad of swa
-        self.roll_gain = vehicle.sprung_mass * vehicle.roll_arm / vehicle.roll_stiffness
-        L = vehicle.wheelbase
-        self.fy_share = np.array([vehicle.l_rear, vehicle.l_rear, vehicle.l_front,
-                                  vehicle.l_front]).reshape(4, 1) / L * vehicle.mass / 2.0
-        # state
-        self.vx = np.zeros(n)
-        self.vy = np.zeros(n)
-        self.roll = np.zeros(n)
-        self.sin_grade = np.zeros(n)
-        self.sin_bank = np.zeros(n)
-        self.vref_prev = np.zeros(n)
-        self.dvref = np.zeros(n)
-        self.omega_prev = np.zeros((4, n))
-        self.domega = np.zeros((4, n))
-        self.hold = np.zeros(n)             # s left with the wheel correction off
-        self.started = np.zeros(n, dtype=bool)
-        # scratch
-        self.delta = np.zeros((4, n))
-        self.cos_d = np.zeros((4, n))
-        self.sin_d = np.zeros((4, n))
-        self.w4 = np.zeros((4, n))
-        self.w4b = np.zeros((4, n))
-        self.torque = np.zeros((4, n))
-        self.vxi = np.zeros((4, n))
-        self.vmin = np.zeros(n)
-        self.vmax = np.zeros(n)
-        self.vmid = np.zeros(n)
-        self.vref = np.zeros(n)
-        self.tsum = np.zeros(n)
-        self.a = np.zeros(n)
-        self.b = np.zeros(n)
-        self.c = np.zeros(n)
-        self.slip = np.zeros(n, dtype=bool)
-        self.mask = np.zeros(n, dtype=bool)
-        self.mask2 = np.zeros(n, dtype=bool)
-        self.resid_time = np.zeros(n)       # s the residual alone has flagged slip
-        # wheel-major views of the facade's buffers (contiguous rows, no iterator buffers)
-        self.omega, self.motor, self.brake = (inputs.wheel_speed.T, inputs.motor_torque.T,
-                                              inputs.brake_pressure.T)
-        self.out_fx, self.out_fy = outputs.fx.T, outputs.fy.T
-        self.reset()
+        self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
+        self.constants = constants(vehicle, gains, dt)
+        self.state = new_state(n)
+        self._inputs = Inputs(inputs.wheel_speed.T, inputs.motor_torque.T,
+                              inputs.brake_pressure.T, inputs.ax, inputs.ay, inputs.yaw_rate,
+                              inputs.roll_rate, inputs.steering_wheel_angle)
+        self._outputs = Outputs(outputs.vx, outputs.vy, outputs.beta, outputs.yaw_rate,
+                                outputs.roll, outputs.grade, outputs.bank, outputs.fx.T,
+                                outputs.fy.T)
 
     def reset(self) -> None:
-        for arr in (self.vx, self.vy, self.roll, self.sin_grade, self.sin_bank, self.vref_prev,
-                    self.dvref, self.omega_prev, self.domega, self.hold, self.resid_time):
-            arr[...] = 0.0
-        self.started[...] = False
+        for arr in self.state:
+            arr[...] = 0
 
     def step(self) -> None:
-        inp, g, dt, p = self.inp, self.g, self.dt, self.p
-        r = inp.yaw_rate
-        # steering angles per wheel
-        np.multiply(inp.steering_wheel_angle, self.steer_gain, out=self.delta)
-        np.cos(self.delta, out=self.cos_d)
-        np.sin(self.delta, out=self.sin_d)
-        # v_x,i = (R*omega - (v_y + r*x_i) sin d)/cos d + r*y_i
-        np.multiply(r, self.x_pos, out=self.w4)
-        np.add(self.w4, self.vy, out=self.w4)
-        np.multiply(self.w4, self.sin_d, out=self.w4)
-        np.multiply(self.omega, p.effective_radius, out=self.vxi)
-        np.subtract(self.vxi, self.w4, out=self.vxi)
-        np.divide(self.vxi, self.cos_d, out=self.vxi)
-        np.multiply(r, self.y_pos, out=self.w4)
-        np.add(self.vxi, self.w4, out=self.vxi)
-        # reference: slowest driving, fastest braking, middle two otherwise
-        np.min(self.vxi, axis=0, out=self.vmin)
-        np.max(self.vxi, axis=0, out=self.vmax)
-        np.sum(self.vxi, axis=0, out=self.vmid)
-        np.subtract(self.vmid, self.vmin, out=self.vmid)
-        np.subtract(self.vmid, self.vmax, out=self.vmid)
-        np.multiply(self.vmid, 0.5, out=self.vmid)
-        wheel_torque(self.motor, self.brake, self.omega,
-                     self.brake_gain, OMEGA_BRAKE, self.torque)
-        np.sum(self.torque, axis=0, out=self.tsum)
-        np.copyto(self.vref, self.vmid)
-        np.greater(self.tsum, g.torque_band, out=self.mask)
-        np.copyto(self.vref, self.vmin, where=self.mask)
-        np.less(self.tsum, -g.torque_band, out=self.mask)
-        np.copyto(self.vref, self.vmax, where=self.mask)
-        # first step: start from the reference
-        np.logical_not(self.started, out=self.mask)
-        np.copyto(self.vx, self.vmid, where=self.mask)
-        np.copyto(self.vref_prev, self.vref, where=self.mask)
-        np.copyto(self.omega_prev, self.omega, where=self.mask)
-        self.started[...] = True
-        # reference acceleration, low-passed: dvref += (dt/tau_d)*((vref - prev)/dt - dvref)
-        np.subtract(self.vref, self.vref_prev, out=self.a)
-        np.divide(self.a, dt, out=self.a)
-        np.subtract(self.a, self.dvref, out=self.a)
-        np.multiply(self.a, dt / g.tau_deriv, out=self.a)
-        np.add(self.dvref, self.a, out=self.dvref)
-        np.copyto(self.vref_prev, self.vref)
-        # kinematic acceleration b = a_x + r*v_y - g*sin(grade)   (eq. (1))
-        np.multiply(r, self.vy, out=self.b)
-        np.add(self.b, inp.ax, out=self.b)
-        np.multiply(self.sin_grade, G, out=self.c)
-        np.subtract(self.b, self.c, out=self.b)
-        # slip detection
-        np.subtract(self.vref, self.vx, out=self.a)           # residual
-        np.abs(self.a, out=self.c)
-        np.abs(self.vx, out=self.vmin)                        # reuse vmin as |v_x|
-        np.multiply(self.vmin, g.slip_ratio, out=self.vmin)
-        np.add(self.vmin, g.slip_speed, out=self.vmin)
-        np.greater(self.c, self.vmin, out=self.slip)
-        np.add(self.resid_time, dt, out=self.resid_time)     # a residual that persists for
-        np.logical_not(self.slip, out=self.mask)              # RESYNC s with steady wheels
-        np.copyto(self.resid_time, 0.0, where=self.mask)      # is an estimate error, not slip:
-        np.greater(self.resid_time, RESYNC, out=self.mask)    # re-synchronise to the wheels
-        np.logical_not(self.mask, out=self.mask)
-        np.logical_and(self.slip, self.mask, out=self.slip)
-        np.subtract(self.dvref, self.b, out=self.c)
-        np.abs(self.c, out=self.c)
-        np.greater(self.c, g.slip_accel, out=self.mask)
-        np.logical_or(self.slip, self.mask, out=self.slip)
-        np.subtract(self.hold, dt, out=self.hold)
-        np.maximum(self.hold, 0.0, out=self.hold)
-        np.copyto(self.hold, max(g.slip_hold, dt), where=self.slip)
-        np.greater(self.hold, 0.0, out=self.mask)              # mask: correction off
-        # v_x update
-        np.multiply(self.b, dt, out=self.c)
-        np.add(self.vx, self.c, out=self.vx)
-        np.multiply(self.a, g.k_wheel * dt, out=self.a)
-        np.logical_not(self.mask, out=self.mask2)
-        np.add(self.vx, self.a, out=self.vx, where=self.mask2)
-        # standstill: all wheels stopped -> v_x = v_y = 0, no slip (zero-velocity update)
-        np.abs(self.omega, out=self.w4)
-        np.max(self.w4, axis=0, out=self.c)
-        np.less(self.c, OMEGA_STOP, out=self.mask)
-        np.abs(self.vx, out=self.c)                   # four locked wheels at speed: a slide
-        np.less(self.c, V_STOP, out=self.slip)
-        np.logical_and(self.mask, self.slip, out=self.mask)
-        np.abs(inp.ax, out=self.c)
-        np.less(self.c, A_STOP, out=self.slip)
-        np.logical_and(self.mask, self.slip, out=self.mask)
-        np.copyto(self.vx, 0.0, where=self.mask)
-        np.copyto(self.vy, 0.0, where=self.mask)
-        np.copyto(self.hold, 0.0, where=self.mask)
-        np.logical_or(self.mask2, self.mask, out=self.mask2)
-        # road grade while not slipping: sin = (a_x - dvref + r v_y)/g, low-pass tau_road
-        np.multiply(r, self.vy, out=self.c)
-        np.add(self.c, inp.ax, out=self.c)
-        np.subtract(self.c, self.dvref, out=self.c)
-        np.divide(self.c, G, out=self.c)
-        np.clip(self.c, -0.5, 0.5, out=self.c)
-        np.subtract(self.c, self.sin_grade, out=self.c)
-        np.multiply(self.c, dt / g.tau_road, out=self.c)
-        np.add(self.sin_grade, self.c, out=self.sin_grade, where=self.mask2)
-        # roll: phi += dt*(roll_rate + (gain*a_y - phi)/tau_roll)   (eq. (13) steady state)
-        np.multiply(inp.ay, self.roll_gain, out=self.c)
-        np.subtract(self.c, self.roll, out=self.c)
-        np.divide(self.c, g.tau_roll, out=self.c)
-        np.add(self.c, inp.roll_rate, out=self.c)
-        np.multiply(self.c, dt, out=self.c)
-        np.add(self.roll, self.c, out=self.roll)
-        # bank: sin = (a_y - r v_x)/g - sin(phi), low-pass tau_road
-        np.sin(self.roll, out=self.a)                          # a = sin(phi)
-        np.multiply(r, self.vx, out=self.c)
-        np.subtract(inp.ay, self.c, out=self.c)
-        np.divide(self.c, G, out=self.c)
-        np.subtract(self.c, self.a, out=self.c)
-        np.clip(self.c, -0.5, 0.5, out=self.c)
-        np.subtract(self.c, self.sin_bank, out=self.c)
-        np.multiply(self.c, dt / g.tau_road, out=self.c)
-        np.add(self.sin_bank, self.c, out=self.sin_bank)
-        # v_y += dt*(a_y - r v_x - g sin(phi) - g sin(bank) - v_y/tau_vy)
-        np.multiply(r, self.vx, out=self.c)
-        np.subtract(inp.ay, self.c, out=self.c)
-        np.add(self.a, self.sin_bank, out=self.b)
-        np.multiply(self.b, G, out=self.b)
-        np.subtract(self.c, self.b, out=self.c)
-        np.divide(self.vy, g.tau_vy, out=self.b)
-        np.subtract(self.c, self.b, out=self.c)
-        np.multiply(self.c, dt, out=self.c)
-        np.add(self.vy, self.c, out=self.vy)
-        # F_x from eq. (7): (T - J_R*domega/dt)/R, derivative low-passed with tau_force
-        np.subtract(self.omega, self.omega_prev, out=self.w4)
-        np.divide(self.w4, dt, out=self.w4)
-        np.subtract(self.w4, self.domega, out=self.w4)
-        np.multiply(self.w4, dt / g.tau_force, out=self.w4)
-        np.add(self.domega, self.w4, out=self.domega)
-        np.copyto(self.omega_prev, self.omega)
-        out = self.out
-        np.multiply(self.domega, p.wheel_inertia, out=self.w4)
-        np.subtract(self.torque, self.w4, out=self.w4)
-        np.divide(self.w4, p.effective_radius, out=self.out_fx)
-        # F_y: static axle split of m*(a_y - g sin(phi))
-        np.multiply(self.a, G, out=self.c)
-        np.subtract(inp.ay, self.c, out=self.c)
-        np.multiply(self.c, self.fy_share, out=self.out_fy)
-        # outputs
-        np.copyto(out.vx, self.vx)
-        np.copyto(out.vy, self.vy)
-        sideslip(self.vx, self.vy, V_MIN, out.beta)
-        np.copyto(out.yaw_rate, r)
-        np.copyto(out.roll, self.roll)
-        np.arcsin(self.sin_grade, out=out.grade)
-        np.arcsin(self.sin_bank, out=out.bank)
+        _step(self.state, self._inputs, self.constants, self._outputs)
