@@ -29,7 +29,7 @@ Wheel torque: observers.wheel_force.torque (brake torque opposing the rotation).
 
 Code: one kernel per step over the batch (:func:`_step`), per vehicle the four stages above as
 scalars; state as named rows of one block (:class:`State`), constants as one record
-(:class:`Constants`), the facade's buffers as wheel-major views (:class:`Inputs`, :class:`Outputs`).
+(:class:`Constants`), the facade's buffers as the records of :mod:`estimator.variants.records`.
 """
 
 from __future__ import annotations
@@ -46,6 +46,7 @@ from estimator.model.geometry import at_rest, cog_vx, geometry, max_abs_wheel_sp
 from estimator.observers.velocity import beta
 from estimator.observers.wheel_force import torque
 from estimator.params import VehicleParams
+from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
@@ -168,34 +169,7 @@ def new_state(n: int) -> State:
     return State(*rows, *wheels, np.zeros(n, dtype=bool))
 
 
-class Inputs(NamedTuple):
-    """The facade's input buffer as the kernel reads it: per-wheel (4, n), per-vehicle (n,)."""
-
-    omega: np.ndarray       # rad/s
-    motor: np.ndarray       # N m
-    brake: np.ndarray       # Pa
-    ax: np.ndarray          # m/s^2
-    ay: np.ndarray          # m/s^2
-    yaw_rate: np.ndarray    # rad/s
-    roll_rate: np.ndarray   # rad/s
-    swa: np.ndarray         # rad, steering-wheel angle
-
-
-class Outputs(NamedTuple):
-    """The facade's output buffer as the kernel writes it."""
-
-    vx: np.ndarray
-    vy: np.ndarray
-    beta: np.ndarray
-    yaw_rate: np.ndarray
-    roll: np.ndarray
-    grade: np.ndarray
-    bank: np.ndarray
-    fx: np.ndarray          # (4, n) N
-    fy: np.ndarray          # (4, n) N
-
-
-def _reference(s: State, i: Inputs, c: Constants, k: int) -> float:
+def _reference(s: State, i: SensorInputs, c: Constants, k: int) -> float:
     """Wheel speeds projected to the CoG and the reference speed v_ref, m/s (module doc); the
     first step of a vehicle starts v_x from the mean of the middle two."""
     r, vy = i.yaw_rate[k], s.vy[k]
@@ -223,7 +197,7 @@ def _reference(s: State, i: Inputs, c: Constants, k: int) -> float:
     return vref
 
 
-def _longitudinal(s: State, i: Inputs, c: Constants, k: int, vref: float) -> None:
+def _longitudinal(s: State, i: SensorInputs, c: Constants, k: int, vref: float) -> None:
     """v_x: prediction by eq. (1), wheel correction unless slipping, standstill, grade."""
     r, ax, dt = i.yaw_rate[k], i.ax[k], c.dt
     s.dvref[k] = s.dvref[k] + (((vref - s.vref_prev[k]) / dt - s.dvref[k]) * c.deriv_k)
@@ -247,7 +221,7 @@ def _longitudinal(s: State, i: Inputs, c: Constants, k: int, vref: float) -> Non
         s.sin_grade[k] = s.sin_grade[k] + (sin_grade - s.sin_grade[k]) * c.road_k
 
 
-def _lateral(s: State, i: Inputs, c: Constants, k: int) -> float:
+def _lateral(s: State, i: SensorInputs, c: Constants, k: int) -> float:
     """Roll (complementary filter, eq. (13) steady state), bank, v_y (eq. (1)); sin(phi)."""
     r, ay, dt = i.yaw_rate[k], i.ay[k], c.dt
     s.roll[k] = s.roll[k] + (((ay * c.roll_gain - s.roll[k]) / c.tau_roll + i.roll_rate[k]) * dt)
@@ -259,7 +233,7 @@ def _lateral(s: State, i: Inputs, c: Constants, k: int) -> float:
     return sin_phi
 
 
-def _outputs(s: State, i: Inputs, c: Constants, o: Outputs, k: int, sin_phi: float) -> None:
+def _outputs(s: State, i: SensorInputs, c: Constants, o: Estimates, k: int, sin_phi: float) -> None:
     """F_x by eq. (7) with a filtered d omega/dt, F_y by the static axle split, the rest."""
     for w in range(4):
         rate = (i.omega[w, k] - s.omega_prev[w, k]) / c.dt
@@ -278,7 +252,7 @@ lateral, outputs = scalar(_lateral), scalar(_outputs)
 
 
 @kernel
-def _step(s: State, i: Inputs, c: Constants, o: Outputs) -> None:
+def _step(s: State, i: SensorInputs, c: Constants, o: Estimates) -> None:
     """One step of every vehicle, in place on ``s`` and ``o``."""
     for k in range(s.vx.shape[0]):
         vref = reference(s, i, c, k)
@@ -295,12 +269,7 @@ class Variant:
         self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
         self.constants = constants(vehicle, gains, dt)
         self.state = new_state(n)
-        self._inputs = Inputs(inputs.wheel_speed.T, inputs.motor_torque.T,
-                              inputs.brake_pressure.T, inputs.ax, inputs.ay, inputs.yaw_rate,
-                              inputs.roll_rate, inputs.steering_wheel_angle)
-        self._outputs = Outputs(outputs.vx, outputs.vy, outputs.beta, outputs.yaw_rate,
-                                outputs.roll, outputs.grade, outputs.bank, outputs.fx.T,
-                                outputs.fy.T)
+        self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
 
     def reset(self) -> None:
         for arr in self.state:
