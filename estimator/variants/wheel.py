@@ -27,8 +27,8 @@ Forces (no tire model): F_x,i = (T_i - J_R*domega_i/dt)/R_eff, eq. (7) solved fo
     F_y,front = m*a_lat*l_R/L and F_y,rear = m*a_lat*l_F/L, halved per wheel.
 Wheel torque: observers.wheel_force.torque (brake torque opposing the rotation).
 
-Code: one kernel per step over the batch (:func:`_step`), per vehicle the four stages above as
-scalars; state as named rows of one block (:class:`State`), constants as one record
+Code: one kernel per step (:func:`_step`) running the four stages above, each a loop over the
+batch; state as named rows of one block (:class:`State`), constants as one record
 (:class:`Constants`), the facade's buffers as the records of :mod:`estimator.variants.records`.
 """
 
@@ -142,7 +142,7 @@ def constants(vehicle: VehicleParams, g: Gains, dt: float) -> Constants:
 
 
 STATE_ROWS = ("vx", "vy", "roll", "sin_grade", "sin_bank", "vref_prev", "dvref", "hold",
-              "resid_time")
+              "resid_time", "vref", "sin_phi")
 
 
 class State(NamedTuple):
@@ -157,6 +157,8 @@ class State(NamedTuple):
     dvref: np.ndarray       # m/s^2, low-passed reference acceleration
     hold: np.ndarray        # s left with the wheel correction off
     resid_time: np.ndarray  # s the residual alone has flagged slip
+    vref: np.ndarray        # m/s, this step's reference speed (scratch)
+    sin_phi: np.ndarray     # -, this step's sin(phi) (scratch)
     omega_prev: np.ndarray  # (4, n) rad/s, last wheel speeds
     domega: np.ndarray      # (4, n) rad/s^2, low-passed wheel acceleration
     torque: np.ndarray      # (4, n) N m, this step's wheel torque (scratch)
@@ -164,87 +166,95 @@ class State(NamedTuple):
 
 
 def new_state(n: int) -> State:
-    """A zeroed :class:`State` for ``n`` vehicles: rows of one (9, n) and one (3, 4, n) block."""
+    """A zeroed :class:`State` for ``n`` vehicles: rows of one (11, n) and one (3, 4, n) block."""
     rows, wheels = np.zeros((len(STATE_ROWS), n)), np.zeros((3, 4, n))
     return State(*rows, *wheels, np.zeros(n, dtype=bool))
 
 
-def _reference(s: State, i: SensorInputs, c: Constants, k: int) -> float:
-    """Wheel speeds projected to the CoG and the reference speed v_ref, m/s (module doc); the
-    first step of a vehicle starts v_x from the mean of the middle two."""
-    r, vy = i.yaw_rate[k], s.vy[k]
-    lo, hi, total, tsum = math.inf, -math.inf, 0.0, 0.0
-    for w in range(4):
-        cos_d, sin_d = steer_cos_sin(i.swa[k], c.steer[w])
-        v = cog_vx(i.omega[w, k] * c.radius, vy, r, c.x[w], c.y[w], cos_d, sin_d)
-        lo = v if w == 0 else minimum(lo, v)
-        hi = v if w == 0 else maximum(hi, v)
-        total = v if w == 0 else total + v
-        t = torque(i.motor[w, k], i.brake[w, k], i.omega[w, k], c.brake_gain[w], OMEGA_BRAKE)
-        s.torque[w, k] = t
-        tsum = t if w == 0 else tsum + t
-    mid = ((total - lo) - hi) * 0.5
-    vref = mid
-    if tsum > c.torque_band:            # driving: the slowest wheel slips least
-        vref = lo
-    if tsum < -c.torque_band:           # braking: the fastest
-        vref = hi
-    if not s.started[k]:
-        s.vx[k], s.vref_prev[k] = mid, vref
+def _reference(s: State, i: SensorInputs, c: Constants) -> None:
+    """Wheel speeds projected to the CoG, wheel torques and the reference speed v_ref, m/s
+    (module doc); the first step of a vehicle starts v_x from the mean of the middle two."""
+    for k in range(s.vx.shape[0]):
+        r, vy = i.yaw_rate[k], s.vy[k]
+        lo, hi, total, tsum = math.inf, -math.inf, 0.0, 0.0
         for w in range(4):
-            s.omega_prev[w, k] = i.omega[w, k]
-        s.started[k] = True
-    return vref
+            cos_d, sin_d = steer_cos_sin(i.swa[k], c.steer[w])
+            v = cog_vx(i.omega[w, k] * c.radius, vy, r, c.x[w], c.y[w], cos_d, sin_d)
+            lo = v if w == 0 else minimum(lo, v)
+            hi = v if w == 0 else maximum(hi, v)
+            total = v if w == 0 else total + v
+            t = torque(i.motor[w, k], i.brake[w, k], i.omega[w, k], c.brake_gain[w],
+                       OMEGA_BRAKE)
+            s.torque[w, k] = t
+            tsum = t if w == 0 else tsum + t
+        mid = ((total - lo) - hi) * 0.5
+        vref = mid
+        if tsum > c.torque_band:            # driving: the slowest wheel slips least
+            vref = lo
+        if tsum < -c.torque_band:           # braking: the fastest
+            vref = hi
+        s.vref[k] = vref
+        if not s.started[k]:
+            s.vx[k], s.vref_prev[k] = mid, vref
+            for w in range(4):
+                s.omega_prev[w, k] = i.omega[w, k]
+            s.started[k] = True
 
 
-def _longitudinal(s: State, i: SensorInputs, c: Constants, k: int, vref: float) -> None:
+def _longitudinal(s: State, i: SensorInputs, c: Constants) -> None:
     """v_x: prediction by eq. (1), wheel correction unless slipping, standstill, grade."""
-    r, ax, dt = i.yaw_rate[k], i.ax[k], c.dt
-    s.dvref[k] = s.dvref[k] + (((vref - s.vref_prev[k]) / dt - s.dvref[k]) * c.deriv_k)
-    s.vref_prev[k] = vref
-    accel = (r * s.vy[k] + ax) - s.sin_grade[k] * G       # a_x + r v_y - g sin(grade), eq. (1)
-    resid = vref - s.vx[k]
-    slip = abs(resid) > abs(s.vx[k]) * c.slip_ratio + c.slip_speed
-    s.resid_time[k] = s.resid_time[k] + dt if slip else 0.0
-    slip = slip and not s.resid_time[k] > RESYNC         # a lasting residual: re-synchronise
-    slip = slip or abs(s.dvref[k] - accel) > c.slip_accel
-    s.hold[k] = c.hold_time if slip else maximum(s.hold[k] - dt, 0.0)
-    correct = not s.hold[k] > 0.0
-    s.vx[k] = s.vx[k] + accel * dt
-    if correct:
-        s.vx[k] = s.vx[k] + resid * c.k_dt
-    if at_rest(max_abs_wheel_speed(i.omega, k), s.vx[k], ax):   # zero-velocity update
-        s.vx[k], s.vy[k], s.hold[k] = 0.0, 0.0, 0.0
-        correct = True
-    if correct:       # grade from the steady residual: sin = (a_x - dv_ref/dt + r v_y)/g
-        sin_grade = minimum(maximum((((r * s.vy[k] + ax) - s.dvref[k]) / G), -0.5), 0.5)
-        s.sin_grade[k] = s.sin_grade[k] + (sin_grade - s.sin_grade[k]) * c.road_k
+    dt = c.dt
+    for k in range(s.vx.shape[0]):
+        r, ax, vref = i.yaw_rate[k], i.ax[k], s.vref[k]
+        s.dvref[k] = s.dvref[k] + (((vref - s.vref_prev[k]) / dt - s.dvref[k]) * c.deriv_k)
+        s.vref_prev[k] = vref
+        accel = (r * s.vy[k] + ax) - s.sin_grade[k] * G   # a_x + r v_y - g sin(grade), eq. (1)
+        resid = vref - s.vx[k]
+        slip = abs(resid) > abs(s.vx[k]) * c.slip_ratio + c.slip_speed
+        s.resid_time[k] = s.resid_time[k] + dt if slip else 0.0
+        slip = slip and not s.resid_time[k] > RESYNC     # a lasting residual: re-synchronise
+        slip = slip or abs(s.dvref[k] - accel) > c.slip_accel
+        s.hold[k] = c.hold_time if slip else maximum(s.hold[k] - dt, 0.0)
+        correct = not s.hold[k] > 0.0
+        s.vx[k] = s.vx[k] + accel * dt
+        if correct:
+            s.vx[k] = s.vx[k] + resid * c.k_dt
+        if at_rest(max_abs_wheel_speed(i.omega, k), s.vx[k], ax):   # zero-velocity update
+            s.vx[k], s.vy[k], s.hold[k] = 0.0, 0.0, 0.0
+            correct = True
+        if correct:   # grade from the steady residual: sin = (a_x - dv_ref/dt + r v_y)/g
+            sin_grade = minimum(maximum((((r * s.vy[k] + ax) - s.dvref[k]) / G), -0.5), 0.5)
+            s.sin_grade[k] = s.sin_grade[k] + (sin_grade - s.sin_grade[k]) * c.road_k
 
 
-def _lateral(s: State, i: SensorInputs, c: Constants, k: int) -> float:
-    """Roll (complementary filter, eq. (13) steady state), bank, v_y (eq. (1)); sin(phi)."""
-    r, ay, dt = i.yaw_rate[k], i.ay[k], c.dt
-    s.roll[k] = s.roll[k] + (((ay * c.roll_gain - s.roll[k]) / c.tau_roll + i.roll_rate[k]) * dt)
-    sin_phi = math.sin(s.roll[k])
-    level = ay - r * s.vx[k]                               # a_y - r v_x
-    sin_bank = minimum(maximum(level / G - sin_phi, -0.5), 0.5)
-    s.sin_bank[k] = s.sin_bank[k] + (sin_bank - s.sin_bank[k]) * c.road_k
-    s.vy[k] = s.vy[k] + ((level - (sin_phi + s.sin_bank[k]) * G) - s.vy[k] / c.tau_vy) * dt
-    return sin_phi
+def _lateral(s: State, i: SensorInputs, c: Constants) -> None:
+    """Roll (complementary filter, eq. (13) steady state), bank, v_y (eq. (1))."""
+    dt = c.dt
+    for k in range(s.vx.shape[0]):
+        r, ay = i.yaw_rate[k], i.ay[k]
+        s.roll[k] = s.roll[k] + (((ay * c.roll_gain - s.roll[k]) / c.tau_roll
+                                  + i.roll_rate[k]) * dt)
+        sin_phi = math.sin(s.roll[k])
+        s.sin_phi[k] = sin_phi
+        level = ay - r * s.vx[k]                               # a_y - r v_x
+        sin_bank = minimum(maximum(level / G - sin_phi, -0.5), 0.5)
+        s.sin_bank[k] = s.sin_bank[k] + (sin_bank - s.sin_bank[k]) * c.road_k
+        s.vy[k] = s.vy[k] + ((level - (sin_phi + s.sin_bank[k]) * G) - s.vy[k] / c.tau_vy) * dt
 
 
-def _outputs(s: State, i: SensorInputs, c: Constants, o: Estimates, k: int, sin_phi: float) -> None:
+def _outputs(s: State, i: SensorInputs, c: Constants, o: Estimates) -> None:
     """F_x by eq. (7) with a filtered d omega/dt, F_y by the static axle split, the rest."""
-    for w in range(4):
-        rate = (i.omega[w, k] - s.omega_prev[w, k]) / c.dt
-        s.domega[w, k] = s.domega[w, k] + (rate - s.domega[w, k]) * c.force_k
-        s.omega_prev[w, k] = i.omega[w, k]
-        o.fx[w, k] = (s.torque[w, k] - s.domega[w, k] * c.wheel_inertia) / c.radius
-        o.fy[w, k] = (i.ay[k] - sin_phi * G) * c.fy_share[w]
-    o.vx[k], o.vy[k] = s.vx[k], s.vy[k]
-    o.beta[k] = beta(s.vx[k], s.vy[k], V_MIN)
-    o.yaw_rate[k], o.roll[k] = i.yaw_rate[k], s.roll[k]
-    o.grade[k], o.bank[k] = math.asin(s.sin_grade[k]), math.asin(s.sin_bank[k])
+    for k in range(s.vx.shape[0]):
+        for w in range(4):
+            rate = (i.omega[w, k] - s.omega_prev[w, k]) / c.dt
+            s.domega[w, k] = s.domega[w, k] + (rate - s.domega[w, k]) * c.force_k
+            s.omega_prev[w, k] = i.omega[w, k]
+            o.fx[w, k] = (s.torque[w, k] - s.domega[w, k] * c.wheel_inertia) / c.radius
+            o.fy[w, k] = (i.ay[k] - s.sin_phi[k] * G) * c.fy_share[w]
+        o.vx[k], o.vy[k] = s.vx[k], s.vy[k]
+        o.beta[k] = beta(s.vx[k], s.vy[k], V_MIN)
+        o.yaw_rate[k], o.roll[k] = i.yaw_rate[k], s.roll[k]
+        o.grade[k], o.bank[k] = math.asin(s.sin_grade[k]), math.asin(s.sin_bank[k])
 
 
 reference, longitudinal = scalar(_reference), scalar(_longitudinal)
@@ -253,12 +263,13 @@ lateral, outputs = scalar(_lateral), scalar(_outputs)
 
 @kernel
 def _step(s: State, i: SensorInputs, c: Constants, o: Estimates) -> None:
-    """One step of every vehicle, in place on ``s`` and ``o``."""
-    for k in range(s.vx.shape[0]):
-        vref = reference(s, i, c, k)
-        longitudinal(s, i, c, k, vref)
-        sin_phi = lateral(s, i, c, k)
-        outputs(s, i, c, o, k, sin_phi)
+    """One step of every vehicle, in place on ``s`` and ``o``: the four stages in order, each
+    over the batch (a record passed into an inlined function costs a reference count per
+    array it holds, so the stages are called once per step, not once per vehicle)."""
+    reference(s, i, c)
+    longitudinal(s, i, c)
+    lateral(s, i, c)
+    outputs(s, i, c, o)
 
 
 class Variant:
