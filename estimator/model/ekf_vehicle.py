@@ -50,6 +50,7 @@ import numpy as np
 from estimator.conventions import G
 from estimator.filters.ekf import Filter
 from estimator.jit import maximum, minimum, scalar
+from estimator.model.forces import body_x, body_y
 from estimator.model.geometry import centre_vx, geometry, steer_cos_sin
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.observers.wheel_force import torque
@@ -248,33 +249,43 @@ def _clear(h: np.ndarray) -> None:
 wheel_inputs, process, clear = scalar(_wheel_inputs), scalar(_process), scalar(_clear)
 
 
-def _accel_x(f: Filter, i: SensorInputs, c: Constants, w: Work, v: int) -> float:
-    """a_x of eq. (3) with drag (notes item 5): innovation; Jacobian row in w.h[v]."""
-    x, h, m = f.x[v], w.h[v], c.mass
-    clear(h)
+def _body_force(x: np.ndarray, w: Work, v: int, lateral: bool) -> float:
+    """sum_i X_i (or Y_i if ``lateral``) of eqs. (2)-(3), N: the tire forces of state x (k,)
+    in body axes (model.forces.body_x / body_y)."""
     total = 0.0
     for j in range(4):
-        h[FX + j] = w.cos_d[j, v] / m
-        term = x[FX + j] * w.cos_d[j, v] - axle_fy(x, j) * w.sin_d[j, v]
+        cd, sd = w.cos_d[j, v], w.sin_d[j, v]
+        fx, fy = x[FX + j], axle_fy(x, j)
+        term = body_y(fx, fy, cd, sd) if lateral else body_x(fx, fy, cd, sd)
         total = term if j == 0 else total + term
+    return total
+
+
+body_force = scalar(_body_force)
+
+
+def _accel_x(f: Filter, i: SensorInputs, c: Constants, w: Work, v: int) -> float:
+    """a_x = (sum X_i - C_x v_x|v_x|)/m, eq. (3) with drag (notes item 5): innovation;
+    Jacobian row in w.h[v]."""
+    x, h, m = f.x[v], w.h[v], c.mass
+    clear(h)
+    for j in range(4):
+        h[FX + j] = w.cos_d[j, v] / m
     h[FYF] = (w.sin_d[0, v] + w.sin_d[1, v]) * (-0.5 / m)
     h[VX] = abs(x[VX]) * (-2.0 * c.drag / m)
-    return i.ax[v] - (total - (abs(x[VX]) * x[VX]) * c.drag) / m
+    return i.ax[v] - (body_force(x, w, v, False) - (abs(x[VX]) * x[VX]) * c.drag) / m
 
 
 def _accel_y(f: Filter, i: SensorInputs, c: Constants, w: Work, v: int) -> float:
-    """a_y of eq. (3) plus g sin(phi) (specific force): innovation; row in w.h[v]."""
+    """a_y = sum Y_i/m + g sin(phi), eq. (3) as a specific force: innovation; row in w.h[v]."""
     x, h, m = f.x[v], w.h[v], c.mass
     clear(h)
-    total = 0.0
     for j in range(4):
         h[FX + j] = w.sin_d[j, v] / m
-        term = x[FX + j] * w.sin_d[j, v] + axle_fy(x, j) * w.cos_d[j, v]
-        total = term if j == 0 else total + term
     h[FYF] = (w.cos_d[0, v] + w.cos_d[1, v]) * (0.5 / m)
     h[FYR] = 1.0 / m
     h[PHI] = math.cos(x[PHI]) * G
-    return i.ay[v] - (total / m + math.sin(x[PHI]) * G)
+    return i.ay[v] - (body_force(x, w, v, True) / m + math.sin(x[PHI]) * G)
 
 
 def _friction_use(f: Filter, i: SensorInputs, c: Constants, w: Work, v: int) -> None:
