@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from estimator.filters import ekf as kf
 
@@ -34,14 +35,15 @@ def test_repeated_measurements_of_a_constant_give_the_weighted_mean():
     np.testing.assert_allclose(f.x[:, 0], post * (x0 / P0 + z.sum(axis=0) / R), rtol=1e-12)
 
 
-def test_prediction_is_F_P_Ft_plus_Q():
+@pytest.mark.parametrize("sparsity", [0.0, 0.7])
+def test_prediction_is_F_P_Ft_plus_Q(sparsity):
     rng = np.random.default_rng(4)
     n, k = 3, 6
     f = kf.new_filter(n, k)
     a = rng.normal(size=(n, k, k))
     f.P[...] = a @ a.transpose(0, 2, 1)
     P = f.P.copy()
-    F = rng.normal(size=(n, k, k))
+    F = rng.normal(size=(n, k, k)) * (rng.uniform(size=(n, k, k)) >= sparsity)
     Q = rng.uniform(0.1, 1.0, k)
     kf.predict(f, F, Q)
     np.testing.assert_allclose(f.P, F @ P @ F.transpose(0, 2, 1) + np.diag(Q), rtol=1e-12,
@@ -74,6 +76,15 @@ def test_scalar_updates_equal_the_joint_update_of_a_constant_velocity_model():
         np.testing.assert_allclose(f.P[0], P, rtol=1e-10, atol=1e-12)
     # converged: the position variance is below its measurement's variance
     assert f.P[0, 0, 0] < r[0]
+
+
+def test_a_structural_zero_of_F_does_not_spread_an_infinite_variance():
+    """State 1 does not feed state 0 (F[0, 1] = 0): state 0's variance stays finite."""
+    f = kf.new_filter(1, 2)
+    f.P[0] = [[1.0, 0.0], [0.0, np.inf]]
+    kf.predict(f, np.array([[[1.0, 0.0], [0.5, 1.0]]]), np.array([0.1, 0.1]))
+    assert f.P[0, 0, 0] == pytest.approx(1.1)
+    assert np.isinf(f.P[0, 1, 1])
 
 
 def test_state_update_equals_the_update_with_a_unit_row():

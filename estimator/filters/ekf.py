@@ -37,27 +37,43 @@ class Filter(NamedTuple):
     P: np.ndarray     # (n, k, k) its covariance
     FP: np.ndarray    # (n, k, k) scratch of the prediction, F P
     pht: np.ndarray   # (n, k) scratch of an update, P H^T
+    cols: np.ndarray  # (k, k) int64 scratch of the prediction: the nonzero columns of F's rows
+    count: np.ndarray  # (k,) int64 scratch: how many in each row
 
 
 def new_filter(n: int, k: int) -> Filter:
     """A :class:`Filter` of zeros for ``n`` systems of ``k`` states."""
-    return Filter(np.zeros((n, k)), np.zeros((n, k, k)), np.zeros((n, k, k)), np.zeros((n, k)))
+    return Filter(np.zeros((n, k)), np.zeros((n, k, k)), np.zeros((n, k, k)), np.zeros((n, k)),
+                  np.zeros((k, k), dtype=np.int64), np.zeros(k, dtype=np.int64))
 
 
 def _predict_one(f: Filter, F: np.ndarray, Q: np.ndarray, v: int) -> None:
-    """System v: P <- F P F^T + diag(Q), with F the (n, k, k) Jacobians."""
+    """System v: P <- F P F^T + diag(Q), with F the (n, k, k) Jacobians.  Each element is summed
+    over m in ascending order; the zero entries of F are skipped (a Jacobian is mostly zeros,
+    and a structural zero must not spread a non-finite P)."""
     k = Q.shape[0]
     P, FP, Fv = f.P[v], f.FP[v], F[v]
-    for i in range(k):
+    for i in range(k):                      # FP = F P, row by row
+        for j in range(k):
+            FP[i, j] = 0.0
+        for m in range(k):
+            a = Fv[i, m]
+            if a != 0.0:
+                for j in range(k):
+                    FP[i, j] += a * P[m, j]
+    cols, count = f.cols, f.count           # the nonzeros of each row of F
+    for j in range(k):
+        c = 0
+        for m in range(k):
+            if Fv[j, m] != 0.0:
+                cols[j, c] = m
+                c += 1
+        count[j] = c
+    for i in range(k):                      # P = FP F^T + Q
         for j in range(k):
             acc = 0.0
-            for m in range(k):
-                acc += Fv[i, m] * P[m, j]
-            FP[i, j] = acc
-    for i in range(k):
-        for j in range(k):
-            acc = 0.0
-            for m in range(k):
+            for t in range(count[j]):
+                m = cols[j, t]
                 acc += FP[i, m] * Fv[j, m]
             P[i, j] = acc + Q[i] if i == j else acc
 
@@ -79,18 +95,20 @@ def _correct(f: Filter, v: int, e: float, s: float, gate2: float) -> bool:
 
 
 def _innovation_variance(f: Filter, v: int, h: np.ndarray, var: float) -> float:
-    """System v: S = H P H^T + var for the Jacobian row ``h`` (k,); leaves P H^T in
-    ``f.pht[v]`` for :func:`correct`."""
+    """System v: S = H P H^T + var for the Jacobian row ``h`` (k,) (its zeros skipped); leaves
+    P H^T in ``f.pht[v]`` for :func:`correct`."""
     P, pht = f.P[v], f.pht[v]
     k = h.shape[0]
-    s = 0.0
     for i in range(k):
         acc = 0.0
         for m in range(k):
-            acc += P[i, m] * h[m]
+            if h[m] != 0.0:
+                acc += P[i, m] * h[m]
         pht[i] = acc
+    s = 0.0
     for i in range(k):
-        s += h[i] * pht[i]
+        if h[i] != 0.0:
+            s += h[i] * pht[i]
     return s + var
 
 
