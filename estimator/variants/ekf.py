@@ -50,7 +50,7 @@ from estimator.model.ekf_vehicle import (
 from estimator.model.geometry import at_rest, max_abs_wheel_speed
 from estimator.observers.velocity import beta
 from estimator.params import VehicleParams
-from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
+from estimator.variants.records import Estimates, SensorInputs, bind, estimates, sensor_inputs
 from estimator.yamlfile import Section
 
 P0_VARIANCE = {VX: 4.0, VY: 1.0, R: 0.01, W: 0.01, FX: 1000.0 ** 2, FYF: 3000.0 ** 2,
@@ -196,6 +196,8 @@ class Variant:
         self.Q = process_noise(gains, dt)
         self.work = model.new_work(n)
         self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
+        self._step = bind(_step, self.filter, self.F, self.Q, self._inputs, self.constants,
+                          self.work, self._outputs)
         self.reset()
 
     @property
@@ -216,5 +218,4 @@ class Variant:
         model.jacobian_constant_part(self.F, self.vehicle, self.dt)
 
     def step(self) -> None:
-        _step(self.filter, self.F, self.Q, self._inputs, self.constants, self.work,
-              self._outputs)
+        self._step()

@@ -46,7 +46,7 @@ from estimator.model.geometry import at_rest, cog_vx, geometry, max_abs_wheel_sp
 from estimator.observers.velocity import beta
 from estimator.observers.wheel_force import torque
 from estimator.params import VehicleParams
-from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
+from estimator.variants.records import Estimates, SensorInputs, bind, estimates, sensor_inputs
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
@@ -281,10 +281,11 @@ class Variant:
         self.constants = constants(vehicle, gains, dt)
         self.state = new_state(n)
         self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
+        self._step = bind(_step, self.state, self._inputs, self.constants, self._outputs)
 
     def reset(self) -> None:
         for arr in self.state:
             arr[...] = 0
 
     def step(self) -> None:
-        _step(self.state, self._inputs, self.constants, self._outputs)
+        self._step()
