@@ -24,7 +24,7 @@ def test_friction_use_above_one_is_refused(tmp_path: Path):
     path = tmp_path / "observer.yaml"
     path.write_text(text.replace(old, "  util_max: 1.5 "))
     with pytest.raises(ConfigError) as err:
-        load_observer_config(path, VEHICLE)
+        load_observer_config(path, VEHICLE, mode="ekf")
     assert err.value.key == "ekf.util_max"
 
 

@@ -29,7 +29,7 @@ def _with(tmp_path: Path, old: str, new: str) -> Path:
 ])
 def test_bad_gains_name_the_key(tmp_path, old, new, key):
     with pytest.raises(ConfigError) as err:
-        load_observer_config(_with(tmp_path, old, new), VEHICLE)
+        load_observer_config(_with(tmp_path, old, new), VEHICLE, mode="wheel")
     assert err.value.key == key
 
 
