@@ -101,8 +101,9 @@ F_y needs the slips (velocities, steering, yaw rate), and the velocity observer 
 over all.  A variant may declare other dependencies (its module's ``DEPENDS``)."""
 
 REJECT_REASONS: tuple[str, ...] = ("length", "checksum", "counter", "range", "nonfinite",
-                                   "decode")
-"""Why the CAN edge rejects an input frame or signal, in the order status lines list them."""
+                                   "decode", "qualifier", "direction")
+"""Why the CAN edge rejects an input frame or signal, in the order status lines list them
+(each is explained in :mod:`estimator.canbus.decoder`)."""
 
 
 def input_named(name: str) -> Input:

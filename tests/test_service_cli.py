@@ -135,8 +135,9 @@ def test_bench_loop_writes_the_figures_keyed_by_rate(tmp_path, capsys):
     import json
 
     data = json.loads(out.read_text())
-    assert set(data) == {"100", "1000"}
-    for rate, r in data.items():
+    assert set(data) == {"100", "1000", "machine"}      # bench.report.write_json's machine block
+    rates = {k: v for k, v in data.items() if k != "machine"}
+    for rate, r in rates.items():
         for key in ("cpu_share", "lateness_p99_ms", "lateness_max_ms", "missed_fraction"):
             assert isinstance(r[key], float) and r[key] >= 0.0, (rate, key)
         assert 0.0 <= r["cpu_share"] <= 1.5 and 0.0 <= r["missed_fraction"] <= 1.0

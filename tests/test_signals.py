@@ -72,3 +72,18 @@ def test_input_named_lists_the_known_inputs_when_unknown():
     assert signals.input_named("ax").unit == "m/s^2"
     with pytest.raises(KeyError, match="steering_wheel_angle"):
         signals.input_named("accel_x")
+
+
+def test_the_can_mapping_and_the_decoder_derive_from_the_catalogue():
+    from estimator.canbus import mapping
+    from estimator.canbus.decoder import REASONS
+
+    names = [f"{i.name}_{w}" if i.width == 4 else i.name
+             for i in signals.INPUTS for w in (("fl", "fr", "rl", "rr") if i.width == 4 else ("",))]
+    assert list(mapping.INPUTS) == names
+    assert {k.attribute for k in mapping.INPUTS.values()} == {i.name for i in signals.INPUTS}
+    assert [k for k, v in mapping.INPUTS.items() if not v.required] == list(
+        signals.per_wheel("brake_pressure"))
+    assert set(mapping.ESTIMATE_FLAGS.values()) == {o.name for o in signals.OUTPUTS}
+    assert len(mapping.OUTPUT_ESTIMATES) == len(signals.columns(signals.OUTPUTS))
+    assert REASONS == signals.REJECT_REASONS

@@ -55,6 +55,7 @@ from dataclasses import dataclass, field, fields
 from estimator.canbus.e2e import counter_ok
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
 from estimator.canbus.rawdecode import extract, plan
+from estimator.signals import REJECT_REASONS
 
 EXTENDED = 1 << 29
 """Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
@@ -97,8 +98,8 @@ class DecoderStats:
         return d
 
 
-REASONS = ("length", "checksum", "counter", "range", "nonfinite", "decode", "qualifier",
-           "direction")
+REASONS = REJECT_REASONS
+"""The reasons above, in the order status lines list them (:mod:`estimator.signals`)."""
 
 
 def format_rejections(stats: DecoderStats, limit: int = 8) -> str:

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import cantools
 
+from estimator import signals
 from estimator.canbus import e2e, units
-from estimator.conventions import WHEELS
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
 
@@ -33,23 +33,18 @@ class InputKind:
 
 
 def _inputs() -> dict[str, InputKind]:
+    """The mapping names of :data:`estimator.signals.INPUTS`: ``<name>`` for a per-vehicle
+    input, ``<name>_fl .. <name>_rr`` for a per-wheel one, with their stale bits."""
     table: dict[str, InputKind] = {}
-    for attr, camel, quantity, required in (
-        ("wheel_speed", "WheelSpeed", units.WHEEL_SPEED, True),
-        ("motor_torque", "MotorTorque", units.TORQUE, True),
-        ("brake_pressure", "BrakePressure", units.PRESSURE, False),
-    ):
-        for i, w in enumerate(WHEELS):
-            table[f"{attr}_{w}"] = InputKind(attr, i, quantity, required,
-                                             f"Stale_{camel}_{w.upper()}")
-    for attr, camel, quantity in (
-        ("ax", "Ax", units.ACCELERATION),
-        ("ay", "Ay", units.ACCELERATION),
-        ("yaw_rate", "YawRate", units.ANGULAR_SPEED),
-        ("roll_rate", "RollRate", units.ANGULAR_SPEED),
-        ("steering_wheel_angle", "SteeringWheelAngle", units.ANGLE),
-    ):
-        table[attr] = InputKind(attr, None, quantity, True, f"Stale_{camel}")
+    for entry in signals.INPUTS:
+        if entry.width == 1:
+            table[entry.name] = InputKind(entry.name, None, entry.quantity, entry.required,
+                                          f"Stale_{entry.dbc}")
+            continue
+        for i, (key, bit) in enumerate(zip(signals.per_wheel(entry.name),
+                                           signals.per_wheel(f"Stale_{entry.dbc}", upper=True),
+                                           strict=True)):
+            table[key] = InputKind(entry.name, i, entry.quantity, entry.required, bit)
     return table
 
 
@@ -148,18 +143,13 @@ class OutputSpec:
 
 
 OUTPUT_ESTIMATES: dict[str, tuple[str, int | None]] = {
-    "Vx": ("vx", None), "Vy": ("vy", None), "Beta": ("beta", None),
-    "YawRate": ("yaw_rate", None), "Roll": ("roll", None),
-    "Grade": ("grade", None), "Bank": ("bank", None),
-    **{f"Fx_{w.upper()}": ("fx", i) for i, w in enumerate(WHEELS)},
-    **{f"Fy_{w.upper()}": ("fy", i) for i, w in enumerate(WHEELS)},
+    sig: (o.name, None if o.width == 1 else i)
+    for o in signals.OUTPUTS
+    for i, sig in enumerate((o.dbc,) if o.width == 1 else signals.per_wheel(o.dbc, upper=True))
 }
-"""Output DBC signal -> (facade output name, wheel index or None)."""
+"""Output DBC signal -> (facade output name, wheel index or None), from the catalogue."""
 
-ESTIMATE_FLAGS: dict[str, str] = {
-    "Vx": "vx", "Vy": "vy", "Beta": "beta", "YawRate": "yaw_rate", "Roll": "roll",
-    "Grade": "grade", "Bank": "bank", "Fx": "fx", "Fy": "fy",
-}
+ESTIMATE_FLAGS: dict[str, str] = {o.dbc: o.name for o in signals.OUTPUTS}
 """Suffix of the Valid_* and Saturated_* status bits -> facade output name."""
 
 STATUS_FIELDS: dict[str, str] = {

@@ -18,15 +18,15 @@ from __future__ import annotations
 import math
 
 from estimator.conventions import G
-
-ANGULAR_SPEED = "angular speed"
-ANGLE = "angle"
-ACCELERATION = "acceleration"
-TORQUE = "torque"
-PRESSURE = "pressure"
-SPEED = "speed"
-WHEEL_SPEED = "wheel speed"
-"""A wheel's angular speed (rad/s), given either as an angular speed or as a linear speed."""
+from estimator.signals import (  # noqa: F401 - the quantities, named where the inputs are
+    ACCELERATION,
+    ANGLE,
+    ANGULAR_SPEED,
+    PRESSURE,
+    SPEED,
+    TORQUE,
+    WHEEL_SPEED,
+)
 
 UNITS: dict[str, tuple[str, float]] = {
     "rad/s": (ANGULAR_SPEED, 1.0),
