@@ -6,6 +6,13 @@ of ``config/service.yaml`` into the facade's inputs, and the facade steps at the
 ``dt`` in the frames' time, once per variant.  Errors are taken against the simulator's truth
 interpolated to the step times, after ``SETTLE_S`` (``SETTLE_ROAD_S`` for grade and bank: "once
 converged").  Units: m/s, N, and degrees (deg/s for the yaw rate).
+
+``--vehicle NAME`` simulates one of the reference vehicles of :mod:`sim.vehicles` (``all``: every
+one) and points the estimator at that car's vehicle file (:func:`service_for`: the service config
+as loaded, with the vehicle, its observer gains and its input mapping re-derived; the shipped
+files are not changed); the JSON then holds ``vehicles[NAME]`` with that car's ``results``.
+Without it the saloon runs with the config's own vehicle file and the JSON keeps its shape
+``results[manoeuvre][variant][signal]``.
 """
 
 from __future__ import annotations
@@ -47,6 +54,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--variant", action="append", help="only this variant (repeatable)")
     parser.add_argument("--config", default=str(DEFAULT_SERVICE),
                         help="service config with the CAN mapping (default config/service.yaml)")
+    parser.add_argument("--vehicle", metavar="NAME",
+                        help="reference vehicle of sim/vehicles.py (saloon, compact, suv) or all; "
+                             "the estimator reads that car's vehicle file and the JSON is keyed "
+                             "by vehicle (default: the saloon, the config's vehicle file)")
+
+
+# -- the estimator's config for a car and a mode ------------------------------------------------
+
+def service_for(service, vehicle_file=None, mode: str | None = None):
+    """``service`` (a loaded ServiceConfig) with the estimator reading ``vehicle_file`` instead of
+    the vehicle file the config names, and running observer ``mode``.  What depends on them is
+    derived again from the files ``service`` came from: the observer config is read and checked
+    for that vehicle and mode at the same dt, and the input mapping is resolved again when the
+    wheel radius differs (linear wheel-speed units).  No file is written or changed."""
+    from estimator.canbus.mapping import load_input_mapping
+    from estimator.gains import load_observer_config
+    from estimator.params import load_vehicle
+    from estimator.yamlfile import read_yaml
+
+    mode = mode or service.observer.mode
+    if vehicle_file is None and mode == service.observer.mode:
+        return service
+    vehicle = service.vehicle if vehicle_file is None else load_vehicle(vehicle_file)
+    observer = load_observer_config(service.observer.source, vehicle, mode=mode,
+                                    dt=service.observer.dt)
+    inputs = service.inputs
+    if vehicle.effective_radius != service.vehicle.effective_radius:
+        inputs = load_input_mapping(read_yaml(service.source).section("inputs"),
+                                    vehicle.effective_radius)
+    return dataclasses.replace(service, vehicle=vehicle, observer=observer, inputs=inputs)
 
 
 # -- running the estimator on frames ------------------------------------------------------------
@@ -56,12 +93,11 @@ def estimate_from_frames(frames, service, mode: str) -> dict:
     no bus: the CAN edge decodes, the facade steps at every deadline, the outputs are encoded)
     with the observer ``mode``.
 
-    Returns ``{"t": (k,), SIGNAL: (k,) or (k, 4)}`` in SI, one row per estimator cycle."""
+    Returns ``{"t": (k,), SIGNAL: (k,) or (k, 4)}`` in SI, one row per estimator cycle, and
+    ``"mass"``: the vehicle mass (kg) the estimator ran with."""
     from estimator.service.loop import Service
 
-    config = dataclasses.replace(service, observer=dataclasses.replace(service.observer,
-                                                                       mode=mode))
-    svc = Service(config, None)
+    svc = Service(service_for(service, mode=mode), None)
     out = svc.est.outputs
     times: list[float] = []
     rows = {key: [] for key in SIGNALS}
@@ -74,7 +110,7 @@ def estimate_from_frames(frames, service, mode: str) -> dict:
 
     svc.on_cycle.append(record)
     svc.play_all(frames)
-    res = {"t": np.asarray(times)}
+    res = {"t": np.asarray(times), "mass": float(svc.est.vehicle.mass)}
     for key in SIGNALS:
         res[key] = np.asarray(rows[key])
     return res
@@ -133,17 +169,21 @@ def markdown_table(results: dict) -> str:
 
 
 def evaluate(maneuver: str, variants, service, seed: int = SEED,
-             duration: float | None = None) -> tuple[dict, np.ndarray, dict, dict]:
-    """Simulate ``maneuver`` (its YAML name; cut to ``duration`` s if given) with ``seed`` and run
-    every variant on its frames.  Returns (errors by variant, step times, truth at those times,
-    estimates by variant)."""
+             duration: float | None = None, reference=None) -> tuple[dict, np.ndarray, dict, dict]:
+    """Simulate ``maneuver`` (its YAML name; cut to ``duration`` s if given) with ``seed`` on the
+    reference vehicle ``reference`` (a :class:`sim.vehicles.ReferenceVehicle`; default the
+    saloon) and run every variant on its frames with ``service`` (which names the estimator's
+    vehicle file: see :func:`service_for`).  Returns (errors by variant, step times, truth at
+    those times, estimates by variant)."""
     from sim.maneuver import load_maneuver
     from sim.run import simulate
+    from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle
 
+    ref = reference or reference_vehicle(DEFAULT_REFERENCE)
     man = load_maneuver(maneuver)
     if duration is not None:
         man = dataclasses.replace(man, duration=min(man.duration, duration))
-    sim = simulate(man, seed=seed)
+    sim = simulate(man, seed=seed, vehicle=ref.vehicle_file, plant=ref.plant_file)
     by_variant, estimates = {}, {}
     t = truth = None
     for variant in variants:
@@ -160,6 +200,7 @@ def run(args) -> int:
     from estimator.config import load_service_config
     from estimator.variants import VARIANTS
     from sim.maneuver import list_maneuvers
+    from sim.vehicles import select
 
     service = load_service_config(args.config)
     if args.maneuver:
@@ -167,25 +208,52 @@ def run(args) -> int:
     else:
         cases = dict(QUICK) if args.quick else {m: None for m in list_maneuvers()}
     variants = args.variant or list(VARIANTS)
-    results: dict = {}
-    speeds: dict = {}
-    for man, duration in cases.items():
-        by_variant, t, truth, estimates = evaluate(man, variants, service, args.seed, duration)
-        results[man] = by_variant
-        speeds[man] = mean_speed(truth, t)
-        print(f"{man}: done", file=sys.stderr)
-        if args.plots:
-            from estimator.plots import plot_errors, plot_maneuver
-            out_dir = Path(args.plots)
-            plot_maneuver(man, t, truth, estimates, out_dir)
-            plot_errors(man, t, truth, estimates, out_dir)
+    try:
+        refs = select(args.vehicle) if args.vehicle else [None]
+    except ValueError as exc:
+        print(f"estimator bench accuracy: --vehicle: {exc}", file=sys.stderr)
+        return 2
     print(f"Errors against the simulator's truth (seed {args.seed}): RMS / max; SI units, angles "
           f"in deg, yaw rate in deg/s; grade and bank after {SETTLE_ROAD_S:g} s, the rest after "
           f"{SETTLE_S:g} s.")
-    print()
-    print(markdown_table(results))
+    vehicles: dict = {}
+    for ref in refs:
+        config = service if ref is None else service_for(service, ref.vehicle_file)
+        results, speeds, masses = _run_vehicle(args, ref, config, cases, variants)
+        print()
+        if ref is not None:
+            print(f"vehicle {ref.name} ({ref.description}): {ref.files}")
+            print()
+            vehicles[ref.name] = {"results": results, "mean_speed_mps": speeds,
+                                  "vehicle_file": str(ref.vehicle_file),
+                                  "plant_file": str(ref.plant_file),
+                                  "estimator_mass_kg": masses}
+        print(markdown_table(results))
     if args.json:
-        doc = {"results": results, "mean_speed_mps": speeds, "seed": args.seed,
-               "quick": bool(args.quick), "units": UNITS}
+        doc = ({"vehicles": vehicles} if args.vehicle else
+               {"results": results, "mean_speed_mps": speeds})
+        doc.update(seed=args.seed, quick=bool(args.quick), units=UNITS)
         write_json(args.json, doc)
     return 0
+
+
+def _run_vehicle(args, ref, service, cases: dict, variants) -> tuple[dict, dict, dict]:
+    """Every case on one vehicle: (errors by manoeuvre and variant, mean speed by manoeuvre,
+    the estimator's vehicle mass by variant)."""
+    results: dict = {}
+    speeds: dict = {}
+    masses: dict = {}
+    label = f"{ref.name} " if ref is not None else ""
+    for man, duration in cases.items():
+        by_variant, t, truth, estimates = evaluate(man, variants, service, args.seed, duration,
+                                                   ref)
+        results[man] = by_variant
+        speeds[man] = mean_speed(truth, t)
+        masses.update({v: est["mass"] for v, est in estimates.items()})
+        print(f"{label}{man}: done", file=sys.stderr)
+        if args.plots:
+            from estimator.plots import plot_errors, plot_maneuver
+            out_dir = Path(args.plots) / ref.name if ref is not None else Path(args.plots)
+            plot_maneuver(man, t, truth, estimates, out_dir)
+            plot_errors(man, t, truth, estimates, out_dir)
+    return results, speeds, masses

@@ -11,6 +11,11 @@ to perturb the effective rolling radius by +-1 %, the wheel-speed sensors are sc
 through the facade (the batch path feeds the sensor values directly: no CAN quantization,
 unlike ``estimator bench accuracy``).  Printed: the median and 95th percentile over the N runs
 of each signal's RMS error (units as the accuracy benchmark: m/s, N, deg, deg/s).
+
+``--vehicle NAME`` perturbs one of the reference vehicles of :mod:`sim.vehicles` (``all``: each
+of them in turn) against its own vehicle file, which the estimator then reads; the JSON holds
+``vehicles[NAME]["results"]``.  Without it: the saloon and ``config/vehicle.yaml``, the JSON
+``results[manoeuvre][variant][signal]`` as before.
 """
 
 from __future__ import annotations
@@ -39,6 +44,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="cut each manoeuvre to its first SECONDS")
     parser.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     parser.add_argument("--json", metavar="FILE", help="write the distribution as JSON")
+    parser.add_argument("--vehicle", metavar="NAME",
+                        help="reference vehicle of sim/vehicles.py (saloon, compact, suv) or all "
+                             "(default: the saloon; with it the JSON is keyed by vehicle)")
 
 
 def maneuver_rng(seed: int, name: str) -> np.random.Generator:
@@ -61,13 +69,16 @@ def perturbations(n: int, rng: np.random.Generator, vehicle) -> dict[str, np.nda
 
 
 def run_batch(mode: str, sensors: dict, vehicle, observer) -> dict[str, np.ndarray]:
-    """Every vehicle of ``sensors`` (arrays (n, samples[, 4])) through one facade of n; returns
-    the estimates (n, samples[, 4]) per signal."""
+    """Every vehicle of ``sensors`` (arrays (n, samples[, 4])) through one facade of n, with
+    ``observer`` (an ObserverConfig) read again for ``vehicle`` and ``mode`` at its dt when its
+    mode differs; returns the estimates (n, samples[, 4]) per signal."""
     from estimator.facade import INPUTS, Estimator
+    from estimator.gains import load_observer_config
 
     n, samples = sensors["ax"].shape[:2]
-    import dataclasses
-    est = Estimator(vehicle, dataclasses.replace(observer, mode=mode), n)
+    if mode != observer.mode:
+        observer = load_observer_config(observer.source, vehicle, mode=mode, dt=observer.dt)
+    est = Estimator(vehicle, observer, n)
     out = {key: np.empty((n, samples, 4) if key in ("fx", "fy") else (n, samples))
            for key in SIGNALS}
     for k in range(samples):
@@ -97,42 +108,73 @@ def rms_per_vehicle(t: np.ndarray, est: dict, truth: dict) -> dict[str, np.ndarr
 
 
 def run(args) -> int:
+    from sim.vehicles import select
+
+    try:
+        refs = select(args.vehicle) if args.vehicle else [None]
+    except ValueError as exc:
+        print(f"estimator bench robustness: --vehicle: {exc}", file=sys.stderr)
+        return 2
+    doc: dict = {"n": args.n, "spread": SPREAD, "units": UNITS}
+    vehicles: dict = {}
+    print(f"Monte Carlo, N = {args.n} per manoeuvre; RMS error median / 95th percentile "
+          f"(m/s, N, deg, deg/s)")
+    for ref in refs:
+        print()
+        if ref is not None:
+            print(f"vehicle {ref.name} ({ref.description}): {ref.files}\n")
+        results = _run_vehicle(args, ref)
+        if ref is None:
+            doc["results"] = results
+        else:
+            vehicles[ref.name] = {"results": results, "vehicle_file": str(ref.vehicle_file),
+                                  "plant_file": str(ref.plant_file)}
+    if args.vehicle:
+        doc["vehicles"] = vehicles
+    if args.json:
+        write_json(args.json, doc)
+    return 0
+
+
+def _run_vehicle(args, ref) -> dict:
+    """Every manoeuvre and variant on one reference vehicle (None: the saloon, the shipped
+    files); prints the table and returns {manoeuvre: {variant: {signal: stats}}}."""
+    import dataclasses
+
     from estimator.gains import load_observer_config
     from estimator.params import load_vehicle
     from estimator.variants import VARIANTS
     from sim.maneuver import load_maneuver
     from sim.run import simulate_batch
+    from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle
 
-    vehicle = load_vehicle()
+    files = ref or reference_vehicle(DEFAULT_REFERENCE)
+    vehicle = load_vehicle(files.vehicle_file)
     observer = load_observer_config(vehicle=vehicle)
     variants = args.variant or list(VARIANTS)
     seeds = list(range(args.seed, args.seed + args.n))
-    doc: dict = {"n": args.n, "spread": SPREAD, "units": UNITS, "results": {}}
-    print(f"Monte Carlo, N = {args.n} per manoeuvre; RMS error median / 95th percentile "
-          f"(m/s, N, deg, deg/s)\n")
+    results: dict = {}
     print("| manoeuvre | variant | " + " | ".join(SIGNALS) + " |")
     print("|" + "---|" * (len(SIGNALS) + 2))
     for name in args.maneuver or DEFAULT_MANEUVERS:
         man = load_maneuver(name)
         if args.seconds:
-            import dataclasses
             man = dataclasses.replace(man, duration=min(man.duration, args.seconds))
         pert = perturbations(args.n, maneuver_rng(args.seed, name), vehicle)
         radius = pert.pop("radius")
-        sim = simulate_batch(man, seeds, pert)
+        sim = simulate_batch(man, seeds, pert, vehicle=files.vehicle_file,
+                             plant=files.plant_file)
         sensors = dict(sim.sensors)
         sensors["wheel_speed"] = sensors["wheel_speed"] * (1.0 + radius)[:, None, None]
         t = sim.truth["t"][0] if sim.truth["t"].ndim == 2 else sim.truth["t"]
-        doc["results"][name] = {}
+        results[name] = {}
         for mode in variants:
             est = run_batch(mode, sensors, vehicle, observer)
             rms = rms_per_vehicle(t, est, sim.truth)
             stats = {k: {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
                      for k, v in rms.items()}
-            doc["results"][name][mode] = stats
+            results[name][mode] = stats
             cells = [f"{stats[k]['median']:.3g} / {stats[k]['p95']:.3g}" for k in SIGNALS]
             print(f"| {name} | {mode} | " + " | ".join(cells) + " |")
-            print(f"{name} {mode}: done", file=sys.stderr)
-    if args.json:
-        write_json(args.json, doc)
-    return 0
+            print(f"{files.name} {name} {mode}: done", file=sys.stderr)
+    return results

@@ -3,10 +3,14 @@
 No hardware and no setup: the plant simulator plays a manoeuvre's sensor frames onto a
 python-can ``virtual`` bus, the service estimates from them and sends its outputs, a listener
 decodes those with cantools from dbc/estimator.dbc, and a table of the estimate errors against
-the simulator's truth (RMS and maximum) is printed.
+the simulator's truth (RMS and maximum) is printed.  ``--vehicle NAME`` simulates another
+reference vehicle of :mod:`sim.vehicles` and points the estimator at its vehicle file (the
+config's other files unchanged); by default the saloon, with the config's own vehicle file.
 """
 
 from __future__ import annotations
+
+import sys
 
 from estimator.config import DEFAULT_SERVICE
 
@@ -23,6 +27,9 @@ def add_parser(sub) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="play the frames on the wall clock and run the live loop (takes as long "
                         "as the manoeuvre); default: simulated time, as fast as possible")
+    p.add_argument("--vehicle", metavar="NAME",
+                   help="reference vehicle: saloon, compact or suv (default: the saloon, the "
+                        "estimator reading the config's vehicle file)")
     p.add_argument("--config", default=str(DEFAULT_SERVICE), metavar="FILE",
                    help="service config (default config/service.yaml; its bus: is not used)")
     p.add_argument("--skip", type=float, default=1.0, metavar="S",
@@ -37,18 +44,28 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import can
 
+    from estimator.bench.accuracy import service_for
     from estimator.config import load_service_config
     from estimator.service.demo import run_demo
     from estimator.service.estimates import format_error_table, write_columns
     from sim.maneuver import list_maneuvers
     from sim.run import simulate
+    from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle
 
     if args.list:
         for name in list_maneuvers():
             print(name)
         return 0
+    try:
+        ref = reference_vehicle(args.vehicle or DEFAULT_REFERENCE)
+    except ValueError as exc:
+        print(f"estimator demo: --vehicle: {exc}", file=sys.stderr)
+        return 2
     config = load_service_config(args.config)
-    result = simulate(args.maneuver, seed=args.seed)
+    if args.vehicle:
+        config = service_for(config, ref.vehicle_file)
+    result = simulate(args.maneuver, seed=args.seed, vehicle=ref.vehicle_file,
+                      plant=ref.plant_file)
     if args.save_input:
         with can.Logger(args.save_input) as writer:
             for f in result.frames:
@@ -59,6 +76,8 @@ def run(args) -> int:
         write_columns(args.save_truth, demo.truth)
     dec = demo.service.dec.stats
     mode = "real time" if args.realtime else "simulated time"
+    print(f"vehicle {ref.name} ({ref.files}); estimator vehicle file "
+          f"{demo.service.est.vehicle.source} ({demo.service.est.vehicle.mass:g} kg)")
     print(f"manoeuvre {args.maneuver} (seed {args.seed}): {demo.sim_seconds:.1f} s simulated, "
           f"{demo.frames_in} frames in, {demo.listener.frames} output frames decoded; "
           f"{mode}, {demo.wall_seconds:.1f} s wall")

@@ -3,6 +3,8 @@
 Frames go live on a python-can bus (``--interface``/``--channel``), paced to real time with
 ``--realtime`` or as fast as possible, and/or to ``--log FILE`` in the format python-can picks by
 suffix (.log candump, .asc, .blf, ...).  ``--truth FILE`` writes the ground truth (.csv or .npz).
+``--vehicle NAME`` picks a reference vehicle of :mod:`sim.vehicles` (its vehicle and plant
+files; default the saloon); ``--vehicle FILE`` a vehicle parameter file (with ``--plant``).
 """
 
 from __future__ import annotations
@@ -27,21 +29,23 @@ def add_parser(sub) -> None:
     p.add_argument("--truth", metavar="FILE", help="write the ground truth (.csv or .npz)")
     p.add_argument("--list", action="store_true", help="list the shipped manoeuvres and exit")
     p.add_argument("--dbc", metavar="FILE", help="vehicle DBC (default dbc/vehicle.dbc)")
-    p.add_argument("--vehicle", metavar="FILE",
-                   help="vehicle parameters (default config/vehicle.yaml)")
-    p.add_argument("--plant", metavar="FILE", help="plant parameters (default sim/plant.yaml)")
+    p.add_argument("--vehicle", metavar="NAME|FILE",
+                   help="reference vehicle (saloon, compact, suv: its vehicle and plant files) "
+                        "or a vehicle parameter file (default saloon: config/vehicle.yaml)")
+    p.add_argument("--plant", metavar="FILE", help="plant parameters (default: the reference "
+                   "vehicle's, sim/plant.yaml for a vehicle file)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     import can
 
-    from estimator.params import DEFAULT_VEHICLE
     from sim.frames import DEFAULT_DBC, load_dbc
     from sim.maneuver import list_maneuvers, load_maneuver
     from sim.plant_params import DEFAULT_PLANT
     from sim.run import play, simulate
     from sim.truth import write_truth
+    from sim.vehicles import DEFAULT_REFERENCE, REFERENCE_VEHICLES
 
     if args.list:
         print("\n".join(list_maneuvers()))
@@ -52,14 +56,19 @@ def run(args) -> int:
     if args.truth and not args.truth.endswith((".csv", ".npz")):
         log.error("--truth must end in .csv or .npz: %s", args.truth)
         return 2
+    name = args.vehicle or DEFAULT_REFERENCE
+    if name in REFERENCE_VEHICLES:
+        ref = REFERENCE_VEHICLES[name]
+        vehicle, plant = ref.vehicle_file, args.plant or ref.plant_file
+    else:
+        vehicle, plant = name, args.plant or DEFAULT_PLANT
     man = load_maneuver(args.maneuver)
     dbc = args.dbc or DEFAULT_DBC
     load_dbc(dbc)                        # fail early (exit 2) on an unusable DBC
     t0 = time.perf_counter()
-    result = simulate(man, seed=args.seed, dbc=dbc, vehicle=args.vehicle or DEFAULT_VEHICLE,
-                      plant=args.plant or DEFAULT_PLANT)
+    result = simulate(man, seed=args.seed, dbc=dbc, vehicle=vehicle, plant=plant)
     wall = time.perf_counter() - t0
-    print(f"{man.name}: {man.duration:g} s simulated, plant {result.wall_time:.2f} s "
+    print(f"{man.name} on {name}: {man.duration:g} s simulated, plant {result.wall_time:.2f} s "
           f"({man.duration / result.wall_time:.1f}x real time), with frames {wall:.2f} s; "
           f"{len(result.frames)} frames")
     if args.truth:
