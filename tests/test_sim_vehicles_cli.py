@@ -73,7 +73,8 @@ def test_demo_vehicle_runs_the_estimator_with_that_car(capsys):
     assert "config/vehicles/compact.yaml (1250 kg)" in out
 
 
-@pytest.mark.parametrize("command", [["demo"], ["bench", "accuracy"], ["bench", "robustness"]])
+@pytest.mark.parametrize("command", [["sim", "--maneuver", "coast_down"], ["demo"],
+                                     ["bench", "accuracy"], ["bench", "robustness"]])
 def test_unknown_vehicle_is_refused_with_the_known_names(command, capsys):
     assert main([*command, "--vehicle", "lorry"]) == 2
     assert "unknown vehicle 'lorry'; known: saloon, compact, suv" in capsys.readouterr().err

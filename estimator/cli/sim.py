@@ -10,7 +10,9 @@ files; default the saloon); ``--vehicle FILE`` a vehicle parameter file (with ``
 from __future__ import annotations
 
 import logging
+import sys
 import time
+from pathlib import Path
 
 log = logging.getLogger("estimator.sim")
 
@@ -60,8 +62,12 @@ def run(args) -> int:
     if name in REFERENCE_VEHICLES:
         ref = REFERENCE_VEHICLES[name]
         vehicle, plant = ref.vehicle_file, args.plant or ref.plant_file
-    else:
+    elif Path(name).is_file():
         vehicle, plant = name, args.plant or DEFAULT_PLANT
+    else:
+        print(f"estimator sim: --vehicle: unknown vehicle {name!r}; known: "
+              f"{', '.join(REFERENCE_VEHICLES)}; nor is it a vehicle file", file=sys.stderr)
+        return 2
     man = load_maneuver(args.maneuver)
     dbc = args.dbc or DEFAULT_DBC
     load_dbc(dbc)                        # fail early (exit 2) on an unusable DBC
