@@ -32,16 +32,23 @@ log = logging.getLogger("estimator.jit")
 _OPTIONS = dict(nogil=True, error_model="numpy", fastmath=False)
 
 
+_cache_warned = False
+
+
 def _cached(make):
     """``make(cache)`` with the cache on; without it where no cache directory is writable
-    (numba raises then), so a read-only install still runs, compiling at every start."""
+    (numba raises then), so a read-only install still runs, compiling at every start.  The
+    first function without a cache logs one warning; the others (about 40) say nothing."""
+    global _cache_warned
     try:
         return make(True)
     except RuntimeError as exc:
         if "cannot cache" not in str(exc):
             raise
-        log.warning("compiled-code cache unavailable (%s); set NUMBA_CACHE_DIR to a writable "
-                    "directory to start faster", exc)
+        if not _cache_warned:
+            _cache_warned = True
+            log.warning("compiled-code cache unavailable (%s); every function compiles at each "
+                        "start: set NUMBA_CACHE_DIR to a writable directory to start faster", exc)
         return make(False)
 
 
