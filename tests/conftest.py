@@ -7,15 +7,49 @@ import the classes from here through them; no test imports helpers from another 
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import shutil
+import sys
+from functools import lru_cache
 from pathlib import Path
 
 import pytest
 import yaml
 
+from estimator.config import load_service_config
+from sim.maneuver import Sine, load_maneuver
+from sim.run import simulate
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
+import bounds  # noqa: E402  (tests/hil/bounds.py: the seed and bounds shared with the HIL lane)
+
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "config"
 SERVICE_YAML = CONFIG / "service.yaml"
+VEHICLE_DBC = ROOT / "dbc" / "vehicle.dbc"
+WEAVE_SECONDS = 6.0
+
+
+@lru_cache(maxsize=1)
+def _weave():
+    man = dataclasses.replace(load_maneuver("coast_down"), name="weave", duration=WEAVE_SECONDS,
+                              initial_speed=20.0,
+                              steering_wheel=Sine(math.radians(40.0), 1.0, 1.0, 5.0))
+    return simulate(man, seed=bounds.SEED)
+
+
+@pytest.fixture(scope="session")
+def weave():
+    """The real simulator: 6 s at 20 m/s with a 1 Hz, 40 deg steering-wheel weave from 1 s to
+    5 s (flat road); ``.frames`` (dbc/vehicle.dbc, every message each 10 ms), ``.truth``."""
+    return _weave()
+
+
+@pytest.fixture(scope="session")
+def service_config():
+    """The shipped config/service.yaml, loaded."""
+    return load_service_config()
 
 
 @pytest.fixture

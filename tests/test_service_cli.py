@@ -37,7 +37,8 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     rc = main(["replay", str(log), "--out", str(out), "--truth", str(truth), "--no-progress"])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "6010 frames, 600 cycles" in text
+    assert "frames: 6010 read, 6010 decoded, 0 rejected, 0 unmapped; 0 bad lines skipped" in text
+    assert "cycles: 600 stepped (600 estimator steps, 0 restarts) in 1 segment," in text
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
     assert set(table) == set(ESTIMATES)

@@ -2,6 +2,7 @@
 after start-up the loop keeps no new numpy arrays and the collector is frozen and off."""
 
 import gc
+import itertools
 import math
 import sys
 import threading
@@ -91,7 +92,8 @@ def test_no_exception_escapes_and_the_counters_add_up(frames):
     finite = [f.timestamp for f in frames if math.isfinite(f.timestamp)]
     if finite:
         span = max(finite) - finite[0]
-        assert abs(svc.cycles - span * config().rate_hz) <= 2 + svc.gaps * 5.0 * 100
+        assert svc.segments == 1            # the stream's clock never jumps
+        assert abs(svc.cycles - span * config().rate_hz) <= 2
     for name in ("vx", "vy", "roll", "yaw_rate"):
         value = float(getattr(svc.est.outputs, name)[0])
         assert math.isfinite(value) or not bool(getattr(svc.est.valid, name)[0])
@@ -159,11 +161,16 @@ def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
     try:
         while not svc.link.up:
             time.sleep(0.005)
+        # The loop collects once a second of cycles when it has slack, and after
+        # GC_FORCE_AFTER seconds of cycles anyway: play until it has collected twice (what
+        # it did, not what it should have done in wall time; 30 s only bounds a broken loop).
         t0 = time.monotonic()
-        for f in frames:
-            if f.timestamp > 3.0:
+        span = frames[-1].timestamp
+        for k, f in enumerate(itertools.cycle(frames)):
+            t = f.timestamp + span * (k // len(frames))
+            if t > 3.0 and svc.gc_runs >= 2 or t > 30.0:
                 break
-            delay = t0 + f.timestamp - time.monotonic()
+            delay = t0 + t - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             player.send(f)

@@ -127,7 +127,7 @@ def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(
     player.shutdown()
     live.close()
     # replay: the same log file through can.LogReader
-    result = replay(path, config())
+    result = replay(path, config(), keep_rows=True)
     assert result.frames == len(frames)
     assert len(rec_live.rows) == len(result.recorder.rows) > 500
     assert rec_live.rows == result.recorder.rows          # every float, bit for bit
@@ -138,7 +138,7 @@ def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(
 def test_replay_csv_round_trips_bit_for_bit(tmp_path):
     from estimator.service.estimates import read_csv
 
-    result = replay(_log_frames(tmp_path, ".log"), config())
+    result = replay(_log_frames(tmp_path, ".log"), config(), keep_rows=True)
     out = tmp_path / "est.csv"
     result.recorder.write_csv(out)
     back = read_csv(out)
@@ -300,13 +300,13 @@ def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():
     assert yaw[4] > 150 and yaw[2] < 0.06
 
 
-def test_a_long_gap_in_a_log_is_skipped_and_restarts_the_estimator():
+def test_a_long_gap_in_a_log_starts_a_new_segment_and_restarts_the_estimator():
     frames = weave().frames
     late = [can.Message(timestamp=f.timestamp + 60.0, arbitration_id=f.arbitration_id,
                         data=f.data, is_extended_id=False) for f in frames if f.timestamp > 3.0]
     svc = Service(config(), None)
     svc.play_all([f for f in frames if f.timestamp <= 3.0] + late)
-    assert svc.gaps == 1 and svc.restarts == 1
+    assert svc.segments == 2 and svc.restarts == 1
     assert svc.cycles < (SECONDS + 2 * 5.0) * 100        # the minute was not stepped through
     assert bool(svc.est.valid.vx[0])
 

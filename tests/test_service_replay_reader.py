@@ -1,13 +1,14 @@
 """Replay's candump reader (estimator.service.replay.frames_of) against python-can's own
-CanutilsLogReader: the same frames, attribute by attribute, for every kind of line, and the
-same error on a line python-can cannot read."""
+CanutilsLogReader: the same frames, attribute by attribute, for every kind of line; a line
+python-can cannot read is counted and skipped, or with ``strict`` an error naming it."""
 
 from __future__ import annotations
 
 import can
 import pytest
 
-from estimator.service.replay import frames_of, open_log
+from estimator.errors import ConfigError
+from estimator.service.replay import LogReadStats, frames_of, open_log
 
 LINES = [
     "(0.000200) vcan0 0B0#D400AC17AE170000 R",
@@ -63,11 +64,15 @@ def test_a_log_written_by_python_can_reads_back_the_same(tmp_path):
 
 @pytest.mark.parametrize("bad", ["(1.0) vcan0 12G#00", "(x) vcan0 123#00", "(1.0) vcan0 R",
                                  "(1.0) vcan0 123#-1"])
-def test_a_bad_line_raises_what_python_can_raises(tmp_path, bad):
+def test_a_bad_line_python_can_cannot_read_is_counted_and_skipped(tmp_path, bad):
     path = tmp_path / "bad.log"
-    path.write_text(LINES[0] + "\n" + bad + "\n")
-    with pytest.raises(Exception) as theirs:
+    path.write_text(LINES[0] + "\n" + bad + "\n" + LINES[1] + "\n")
+    with pytest.raises(Exception):                  # noqa: B017 - python-can's kinds vary
         list(can.LogReader(str(path)))
-    with pytest.raises(Exception) as ours:
-        list(frames_of(open_log(path)))
-    assert type(ours.value) is type(theirs.value)
+    stats = LogReadStats()
+    ours = list(frames_of(open_log(path), stats))
+    assert [m.arbitration_id for m in ours] == [0x0B0, 0x0B1]
+    assert (stats.frames, stats.bad_lines) == (2, 1) and stats.first_bad.startswith("line 2: ")
+    with pytest.raises(ConfigError) as err:
+        list(frames_of(open_log(path), strict=True, path=str(path)))
+    assert (err.value.file, err.value.key) == (str(path), "line 2")

@@ -14,6 +14,8 @@ reason, on the first failure:
 ``range``     a mapped signal is outside the DBC signal's ``[min|max]``.
 
 A rejected frame changes no input: the previous good values stay and age out by their timeout.
+An accepted frame stamped earlier than the input's newest one sets the value but not its age
+(out-of-order frames do not make an input stale).
 
 **Late frames** (the live loop only): after :meth:`InputDecoder.reading` ``(now)``, a frame
 stamped more than its message's timeout (the longest of its inputs') before ``now`` is counted
@@ -257,8 +259,16 @@ class InputDecoder:
         value, time = self._value, self._time
         for k, slot in enumerate(h.slots):
             value[slot[0]] = si[k]
-            time[slot[0]] = t
+            if t > time[slot[0]]:           # a frame stamped earlier does not age it back
+                time[slot[0]] = t
         return None
+
+    def clock_restarted(self) -> None:
+        """The frames' clock restarted (a new segment in frame time): every input's age and
+        every alive counter reference is forgotten; the inputs are stale until fed again."""
+        self._time[:] = [-math.inf] * len(self.names)
+        for h in self._handlers.values():
+            h.last_counter, h.last_time = None, -math.inf
 
     def publish(self, now: float) -> None:
         """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""

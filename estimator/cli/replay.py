@@ -1,7 +1,14 @@
 """``estimator replay LOG``: the service on a recorded CAN log, in the log's time.
 
-Writes one CSV row of estimates per cycle (docs/service.md has the columns); with ``--truth``
-prints the RMS and maximum errors; with ``--plot`` draws them (needs the ``plots`` extra).
+Writes one CSV row of estimates per cycle (docs/service.md has the columns), streamed as the
+log is read; with ``--truth`` prints the RMS and maximum errors; with ``--plot`` draws them
+(needs the ``plots`` extra).  The summary says what was read, decoded, rejected (by reason),
+stepped and in how many segments.
+
+Exit codes: 0 when every line of the log was read; 3 (:data:`EXIT_DATA_LOST`) when part of it
+was not (bad lines skipped, a reader that stopped early, a truncated ``.blf``) unless
+``--lenient``; 2 for a bad config, a log python-can cannot open or one without frames, and
+with ``--strict`` for the first bad line.
 """
 
 from __future__ import annotations
@@ -14,6 +21,9 @@ from estimator.config import DEFAULT_SERVICE
 from estimator.errors import ConfigError
 
 log = logging.getLogger("estimator.replay")
+
+EXIT_DATA_LOST = 3
+"""Exit code of a replay that could not read part of its log (without ``--lenient``)."""
 
 
 def add_parser(sub) -> None:
@@ -30,12 +40,17 @@ def add_parser(sub) -> None:
                    help="seconds at the start left out of the errors (default 1)")
     p.add_argument("--plot", metavar="PNG", help="plot estimates (and truth) to a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    lost = p.add_mutually_exclusive_group()
+    lost.add_argument("--strict", action="store_true",
+                      help="stop at the first line that does not parse (exit 2)")
+    lost.add_argument("--lenient", action="store_true",
+                      help="exit 0 even when part of the log could not be read")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from estimator.config import load_service_config
-    from estimator.service.estimates import error_table, format_error_table
+    from estimator.service.estimates import error_table, format_error_table, read_csv
     from estimator.service.replay import Progress, open_log, replay
 
     if args.plot:
@@ -44,20 +59,51 @@ def run(args) -> int:
     truth = _read_truth(args.truth) if args.truth else None
     open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read
     progress = None if args.no_progress else Progress(Path(args.log).stat().st_size)
-    result = replay(args.log, config, progress=progress)
-    result.recorder.write_csv(args.out)
-    dec = result.service.dec.stats
-    print(f"{result.frames} frames, {result.cycles} cycles over {result.log_seconds:.2f} s of "
-          f"log in {result.wall_seconds:.2f} s ({result.speed:.0f}x real time); "
-          f"accepted {dec.accepted}, rejected {dec.rejected}, unmapped {dec.unmapped}")
-    print(f"estimates written to {args.out}")
-    est = result.recorder.arrays()
-    if truth is not None:
-        print(format_error_table(error_table(est, truth, skip=args.skip)))
-    if args.plot:
-        plot_estimates(est, truth, args.plot)
-        print(f"plot written to {args.plot}")
+    result = replay(args.log, config, out=args.out, strict=args.strict, progress=progress)
+    print(summary(result))
+    print(f"estimates written to {args.out} ({result.rows} rows)")
+    if truth is not None or args.plot:
+        est = read_csv(args.out)
+        if truth is not None:
+            print(format_error_table(error_table(est, truth, skip=args.skip)))
+        if args.plot:
+            plot_estimates(est, truth, args.plot)
+            print(f"plot written to {args.plot}")
+    if result.data_lost:
+        read = result.read
+        what = "; ".join(x for x in (f"{read.bad_lines} bad lines skipped (first: "
+                                     f"{read.first_bad})" if read.bad_lines else "",
+                                     read.stopped) if x)
+        print(f"{args.log}: part of the log was not read: {what}", file=sys.stderr)
+        if not args.lenient:
+            return EXIT_DATA_LOST
     return 0
+
+
+def summary(result) -> str:
+    """What the replay read, decoded, rejected, stepped: the lines the command prints."""
+    from estimator.canbus.decoder import REASONS
+
+    svc, read = result.service, result.read
+    dec = svc.dec.stats
+    reasons = ", ".join(f"{r} {getattr(dec, r)}" for r in REASONS if getattr(dec, r))
+    lines = [
+        f"frames: {read.frames} read, {dec.accepted} decoded, {dec.rejected} rejected"
+        f"{f' ({reasons})' if reasons else ''}, {dec.unmapped} unmapped; "
+        f"{read.bad_lines} bad lines skipped"
+        + (f"; reading stopped: {read.stopped}" if read.stopped else ""),
+    ]
+    lines += _rejection_detail(svc)
+    lines.append(f"cycles: {result.cycles} stepped ({svc.steps} estimator steps, "
+                 f"{svc.restarts} restarts) in {svc.segments} segment"
+                 f"{'s' if svc.segments != 1 else ''}, {result.log_seconds:.2f} s of log in "
+                 f"{result.wall_seconds:.2f} s ({result.speed:.0f}x real time)")
+    return "\n".join(lines)
+
+
+def _rejection_detail(service) -> list[str]:
+    """Rejections by message and signal, one line each (the decoder's counts); none yet."""
+    return []
 
 
 def _read_truth(path: str) -> dict:

@@ -53,11 +53,14 @@ class EstimateRecorder:
             self._out_col = None
 
     def __call__(self, now: float) -> None:
+        self.rows.append(self.row(now))
+
+    def row(self, now: float) -> tuple:
+        """The row of the estimates as they are now, ``now`` (s) first."""
         if self._out_col is not None:
-            self.rows.append((now, *self._out_col.tolist(), *map(int, self._valid_col.tolist())))
-            return
-        self.rows.append((now, *(float(a[j]) for a, j in self._reads),
-                          *(int(bool(a[j])) for a, j in self._flags)))
+            return (now, *self._out_col.tolist(), *map(int, self._valid_col.tolist()))
+        return (now, *(float(a[j]) for a, j in self._reads),
+                *(int(bool(a[j])) for a, j in self._flags))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Column name -> array (``valid_*`` as bool)."""
@@ -65,6 +68,25 @@ class EstimateRecorder:
 
     def write_csv(self, path: str | Path) -> None:
         write_csv(path, self.rows)
+
+
+class EstimateWriter(EstimateRecorder):
+    """``service.on_cycle`` callback: writes one CSV row (as :func:`write_csv`) per cycle to
+    ``path`` as it comes, so that memory does not grow with the run; :meth:`close` at the end."""
+
+    def __init__(self, est, path: str | Path, index: int = 0) -> None:
+        super().__init__(est, index)
+        self.rows = 0                   # rows written
+        self._fh = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close
+        csv.writer(self._fh).writerow(COLUMNS)
+        self._write = self._fh.write
+
+    def __call__(self, now: float) -> None:
+        self._write(",".join(map(repr, self.row(now))) + "\r\n")    # csv.writer's lines
+        self.rows += 1
+
+    def close(self) -> None:
+        self._fh.close()
 
 
 def _address(a: np.ndarray, j) -> int:
@@ -155,5 +177,5 @@ def format_error_table(rows) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["COLUMNS", "ESTIMATES", "FLAGS", "EstimateRecorder", "error_table",
+__all__ = ["COLUMNS", "ESTIMATES", "FLAGS", "EstimateRecorder", "EstimateWriter", "error_table",
            "format_error_table", "read_csv", "write_columns", "write_csv"]

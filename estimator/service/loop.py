@@ -16,7 +16,11 @@ One :class:`Service` owns one estimator (facade), its input decoder and output e
   ``t_first`` the first frame's timestamp); a frame stamped ``t`` is fed after every cycle whose
   deadline is earlier than ``t``, so a frame stamped exactly on a deadline counts for it.  The
   same frames in the same order give the same cycles, bit for bit, whether they come from a
-  log or over a bus.
+  log or over a bus.  A frame stamped more than :data:`MAX_GAP` after the next deadline (a
+  timestamp jump, a long silence) or more than :data:`MAX_BACKSTEP` before the last one (a
+  clock restart: two logs concatenated) starts a new **segment**: the schedule restarts at that
+  frame, the decoder forgets every input's age and the estimator restarts by the start-up
+  rule below (``segments`` counts them; nothing is skipped and nothing is stepped through).
 
 :meth:`Service.cycle` is the one place a step happens: ``dec.publish(now)``, ``est.step()``,
 the status, ``enc.encode(now, status)``, send.  Nothing raises out of it: a failing step is
@@ -90,7 +94,11 @@ GC_FORCE_AFTER = 10
 """The explicit collection waits for slack at most this many seconds, then runs anyway."""
 
 MAX_GAP = 5.0
-"""Frame time: a gap between frames longer than this (s) is skipped, not stepped through."""
+"""Frame time: a frame this much (s) after the next deadline starts a new segment."""
+
+MAX_BACKSTEP = 1.0
+"""Frame time: a frame this much (s) before the last deadline starts a new segment (a clock
+restart); one stamped less early is fed as it comes (its input's age does not go back)."""
 
 
 class Service:
@@ -136,6 +144,11 @@ class Service:
         self._k = 1
         self._due = -math.inf
         """Frame time: the next deadline, t_first + k / rate_hz (-inf before the first frame)."""
+        self._floor = -math.inf
+        """Frame time: a frame stamped before this starts a new segment (last deadline less
+        MAX_BACKSTEP)."""
+        self.segments = 0
+        """Frame time: runs of frames on one clock (1 for a log without jumps)."""
         # state-change logging and health
         self._stale_logged = 0
         self._rejected_logged = 0
@@ -145,7 +158,6 @@ class Service:
         self._waiting = True
         self._waiting_since: float | None = None
         self._silent_since: float | None = None
-        self.gaps = 0
         self._step_failing = False
         self._health_step_errors = 0
         self._health_missed = 0
@@ -236,36 +248,46 @@ class Service:
 
     def play(self, msg: can.Message) -> None:
         """Run every cycle due before ``msg.timestamp``, then feed ``msg`` (frame time)."""
-        if msg.timestamp <= self._due:  # the common case: no deadline passed (NaN: below)
+        if self._floor <= msg.timestamp <= self._due:  # the common case (NaN: below)
             self.dec.feed(msg)
             return
         t = msg.timestamp
         if not math.isfinite(t):
             self.feed(msg)              # the decoder rejects it; it is no clock tick
             return
-        if self._t_first is None:
-            self._t_first = t
+        if self._t_first is None or t - self._due > MAX_GAP or t < self._floor:
+            self._new_segment(t)
         period, t_first = self.period, self._t_first
-        if t - (t_first + self._k * period) > MAX_GAP:
-            skip = int((t - (t_first + self._k * period)) / period) - 1
-            self._k += skip
-            self.gaps += 1
-            self._waiting, self._waiting_since = True, None    # a silence: restart (above)
-            log.info("gap of %.3g s in the frames: %d cycles skipped", skip * period, skip)
         while t_first + self._k * period < t:
             self.cycle(t_first + self._k * period)
             self._k += 1
         self._due = t_first + self._k * period
+        self._floor = self._due - period - MAX_BACKSTEP
         self.feed(msg)
+
+    def _new_segment(self, t: float) -> None:
+        """Restart the frame-time schedule at a frame stamped ``t`` (module docstring)."""
+        if self._t_first is not None:
+            last = self._due - self.period
+            log.warning("frame clock jumps by %+.6g s (from %.6f to %.6f): segment %d starts "
+                        "there, the estimator restarts", t - last, last, t, self.segments + 1)
+            self.dec.clock_restarted()
+            self._waiting, self._waiting_since = True, None    # the start-up rule again
+            self._silent_since = None
+        self.segments += 1
+        self._t_first, self._k = t, 1
 
     def finish(self, t_end: float | None = None) -> None:
         """Run the cycles due up to ``t_end`` (s, frame time; inclusive)."""
         if self._t_first is None or t_end is None or not math.isfinite(t_end):
             return                      # a non-finite time is no clock tick (and +inf no end)
+        if t_end - self._due > MAX_GAP or t_end < self._floor:
+            return                      # not this segment's time (play starts a new one)
         while self._t_first + self._k * self.period <= t_end:
             self.cycle(self._t_first + self._k * self.period)
             self._k += 1
         self._due = self._t_first + self._k * self.period
+        self._floor = self._due - self.period - MAX_BACKSTEP
 
     def play_all(self, frames: Iterable[can.Message]) -> float | None:
         """:meth:`play` every frame, then run the cycles due up to the last one; its time."""

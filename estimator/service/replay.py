@@ -5,6 +5,20 @@ Any log python-can reads (:class:`can.LogReader`: candump ``.log``, ``.asc``, ``
 :meth:`Service.play <estimator.service.loop.Service.play>`, the schedule the live service uses
 in frame time, so the estimates are those of the service on the same frames.  There is no bus
 to send to, so the output encoder is off (it reads the estimates and changes nothing in them).
+
+Nothing is dropped silently (:class:`ReplayResult` counts it all):
+
+* a candump line that does not parse (truncated, not UTF-8, not a frame) is counted in
+  ``bad_lines`` and skipped (``strict=True``: a ConfigError naming the line instead);
+* a reader of another format that raises part way (a corrupt ``.asc`` line, a ``.blf`` object
+  that does not parse) ends the log there: ``stopped`` says after how many frames and why;
+* a ``.blf`` shorter than its header says is ``stopped`` too, with the bytes and frames read;
+* a log without a single frame is a ConfigError (nothing to replay);
+* a timestamp jump or a clock restart starts a new segment (``segments``; Service.play).
+
+The estimates are streamed to ``out`` (CSV, one row per cycle) as they are made, so memory
+does not grow with the log; ``keep_rows=True`` also keeps them (``recorder``) for a caller
+that wants them as arrays.
 """
 
 from __future__ import annotations
@@ -15,30 +29,51 @@ import os
 import sys
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
 
 from estimator.config import ServiceConfig
 from estimator.errors import ConfigError
-from estimator.service.estimates import EstimateRecorder
+from estimator.service.estimates import EstimateRecorder, EstimateWriter
 from estimator.service.loop import Service
+
+
+@dataclass
+class LogReadStats:
+    """What reading a log met besides frames."""
+
+    frames: int = 0                 # frames read (python-can's messages, error frames too)
+    bad_lines: int = 0              # candump lines that did not parse, skipped
+    first_bad: str = ""             # "line N: problem" of the first of them
+    stopped: str = ""               # why the reader ended before the end of the file, or ""
+
+    @property
+    def data_lost(self) -> bool:
+        return bool(self.bad_lines or self.stopped)
 
 
 @dataclass
 class ReplayResult:
     frames: int             # frames read from the log
     cycles: int             # estimator cycles run
-    log_seconds: float      # span of the log's timestamps, s
+    log_seconds: float      # sum of the segments' spans of timestamps, s
     wall_seconds: float     # time the replay took, s
-    recorder: EstimateRecorder
     service: Service
+    read: LogReadStats = field(default_factory=LogReadStats)
+    rows: int = 0           # estimate rows written (one per cycle)
+    recorder: EstimateRecorder | None = None    # the rows, with keep_rows=True
 
     @property
     def speed(self) -> float:
         """Log seconds per wall second (how many times faster than real time)."""
         return self.log_seconds / self.wall_seconds if self.wall_seconds > 0 else float("inf")
+
+    @property
+    def data_lost(self) -> bool:
+        """True when part of the log was not read (bad lines, a reader that stopped)."""
+        return self.read.data_lost
 
 
 def open_log(path: str | Path) -> can.io.MessageReader:
@@ -48,28 +83,41 @@ def open_log(path: str | Path) -> can.io.MessageReader:
         raise ConfigError(str(path), "", "log file not found")
     try:
         return can.LogReader(str(path))
-    except (ValueError, ImportError, OSError) as exc:
-        raise ConfigError(str(path), "", f"not a log python-can reads ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 - python-can's readers raise many kinds
+        raise ConfigError(str(path), "", f"not a log python-can reads "
+                          f"({type(exc).__name__}: {exc})") from None
 
 
 _CAN_ERR_FLAG = 0x20000000      # an error frame's ID flag in candump logs (python-can's rule)
 _RX = {"R": True, "r": True, "T": False, "t": False}
 
 
-def frames_of(reader) -> Iterator[can.Message]:
+def frames_of(reader, stats: LogReadStats | None = None, *, strict: bool = False,
+              path: str = "") -> Iterator[can.Message]:
     """The frames of ``reader`` (from :func:`open_log`), as python-can reads them.
 
     For candump ``.log`` files, the common line (``(t) channel ID#hexdata`` with an optional
     ``R``/``T``: a classic data frame, no error flag) is parsed here, about 2 us a frame less
     than python-can's reader (``bytearray.fromhex`` instead of one ``int`` per byte), into the
     same :class:`can.Message`; every other line (FD, remote, error frames, anything odd) goes
-    to python-can's own parser, so that the frames and the errors are python-can's
-    (tests/test_service_replay_reader.py compares the two line by line)."""
+    to python-can's own parser, so that the frames are python-can's
+    (tests/test_service_replay_reader.py compares the two line by line).  A line neither
+    parses (or one not UTF-8) is counted in ``stats`` and skipped; with ``strict`` it is a
+    ConfigError ``path: line N: problem``.  Another format's reader that raises ends the
+    frames there (``stats.stopped``); a ``.blf`` shorter than its header says, too."""
+    stats = stats if stats is not None else LogReadStats()
     if not isinstance(reader, can.CanutilsLogReader):
-        yield from reader
+        yield from _other_frames(reader, stats, path)
         return
     message, fromhex = can.Message, bytearray.fromhex
-    for line in reader.file:
+    number = 0
+    for raw in reader.file.buffer:
+        number += 1
+        try:
+            line = raw.decode("ascii")
+        except UnicodeDecodeError as exc:
+            _bad_line(stats, strict, path, number, f"not ASCII text (byte 0x{raw[exc.start]:02x})")
+            continue
         parts = line.split()
         n = len(parts)
         if n == 3 or (n == 4 and parts[3] in _RX):
@@ -78,11 +126,13 @@ def frames_of(reader) -> Iterator[can.Message]:
                 try:
                     can_id = int(cid, 16)
                     payload = fromhex(data) if not len(data) % 2 else None
+                    ts = float(parts[0][1:-1]) if parts[0][:1] == "(" else None
                 except ValueError:
                     payload = None
-                if payload is not None and not can_id & _CAN_ERR_FLAG:
-                    ts, ch = parts[0], parts[1]
-                    yield message(timestamp=float(ts[1:-1]), arbitration_id=can_id & 0x1FFFFFFF,
+                if payload is not None and ts is not None and not can_id & _CAN_ERR_FLAG:
+                    ch = parts[1]
+                    stats.frames += 1
+                    yield message(timestamp=ts, arbitration_id=can_id & 0x1FFFFFFF,
                                   is_extended_id=len(cid) > 3, is_remote_frame=False,
                                   is_fd=False, is_rx=_RX[parts[3]] if n == 4 else True,
                                   bitrate_switch=False, error_state_indicator=False,
@@ -90,58 +140,108 @@ def frames_of(reader) -> Iterator[can.Message]:
                                   channel=int(ch) if ch.isdigit() else ch)
                     continue
         if n:
-            yield from can.CanutilsLogReader(io.StringIO(line))
+            try:
+                msgs = list(can.CanutilsLogReader(io.StringIO(line)))
+            except Exception as exc:  # noqa: BLE001 - python-can's parser raises many kinds
+                _bad_line(stats, strict, path, number, f"not a candump frame "
+                          f"({type(exc).__name__}: {exc})")
+                continue
+            stats.frames += len(msgs)
+            yield from msgs
 
 
-def replay(log_path: str | Path, config: ServiceConfig, *,
+def _bad_line(stats: LogReadStats, strict: bool, path: str, number: int, problem: str) -> None:
+    if strict:
+        raise ConfigError(path, f"line {number}", f"{problem} (strict: the replay stops at the "
+                          "first bad line)")
+    stats.bad_lines += 1
+    if not stats.first_bad:
+        stats.first_bad = f"line {number}: {problem}"
+
+
+def _other_frames(reader, stats: LogReadStats, path: str) -> Iterator[can.Message]:
+    """Frames of a reader that cannot resume after an error: it ends the log there."""
+    frames = iter(reader)
+    while True:
+        try:
+            msg = next(frames)
+        except StopIteration:
+            break
+        except Exception as exc:  # noqa: BLE001 - python-can's readers raise many kinds
+            stats.stopped = (f"unreadable after frame {stats.frames} "
+                             f"({type(exc).__name__}: {exc or 'no detail'})")
+            return
+        stats.frames += 1
+        yield msg
+    if isinstance(reader, can.BLFReader) and path:
+        size = os.path.getsize(path)
+        if reader.file_size and size < reader.file_size:
+            stats.stopped = (f"truncated: {size} of {reader.file_size} bytes in the file, "
+                             f"{stats.frames} frames read of the {reader.object_count} objects "
+                             "its header counts")
+
+
+def replay(log_path: str | Path, config: ServiceConfig, *, out: str | Path | None = None,
+           keep_rows: bool = False, strict: bool = False,
            progress: Progress | None = None) -> ReplayResult:
-    """Run the service over every frame of ``log_path``; the estimates are in ``recorder``."""
+    """Run the service over every frame of ``log_path``; estimates to ``out`` (CSV) and, with
+    ``keep_rows``, in ``result.recorder``.  A log without frames is a ConfigError."""
     service = Service(config, None, encode=False)   # no bus: nothing to encode for
-    recorder = EstimateRecorder(service.est)
-    service.on_cycle.append(recorder)
+    recorder = EstimateRecorder(service.est) if keep_rows else None
+    if recorder is not None:
+        service.on_cycle.append(recorder)
     reader = open_log(log_path)
+    writer = EstimateWriter(service.est, out) if out is not None else None
+    if writer is not None:
+        service.on_cycle.append(writer)
     size = os.path.getsize(log_path)
+    read = LogReadStats()
     first = last = None
-    frames = 0
+    span = 0.0
+    segments = 0
     started = time.perf_counter()
-    frames_in = frames_of(reader)
-    # As in the live loop (estimator.service.loop): the replay makes no reference cycles (frames
-    # and rows are freed or kept by reference counting), so the collector is held off while it
-    # runs; automatic collections rescan every recorded row (and in a process that holds a
-    # simulation, every frame of it): 70x -> 117x real time in `estimator bench loop`.
+    frames_in = frames_of(reader, read, strict=strict, path=str(log_path))
+    # As in the live loop (estimator.service.loop): the replay makes no reference cycles, so
+    # the collector is held off while it runs (automatic collections rescan every live object).
     gc_was_enabled = gc.isenabled()
     gc.disable()
     try:
-        while True:
-            try:
-                msg = next(frames_in)
-            except StopIteration:
-                break
-            except Exception as exc:  # noqa: BLE001 - python-can's readers raise many kinds
-                raise ConfigError(str(log_path), f"after frame {frames}",
-                                  f"log unreadable ({type(exc).__name__}: {exc})") from None
+        for msg in frames_in:
             if msg.is_error_frame:
                 service.feed(msg)       # counted as unmapped; never a clock tick
                 continue
             service.play(msg)
-            if first is None:
-                first = msg.timestamp
-            last = msg.timestamp
-            frames += 1
-            if progress is not None and frames % 2048 == 0:
-                progress.update(_position(reader), frames)
+            t = msg.timestamp
+            if service.segments != segments:    # a new segment (or the first): its own span
+                if first is not None:
+                    span += last - first
+                segments, first, last = service.segments, t, t
+            elif first is not None and t > last:
+                last = t
+            if progress is not None and read.frames % 2048 == 0:
+                progress.update(_position(reader), read.frames)
+        service.finish(last)
     finally:
         reader.stop()
+        if writer is not None:
+            writer.close()
         if gc_was_enabled:
             gc.enable()
-    service.finish(last)
+    if first is not None:
+        span += last - first
     wall = time.perf_counter() - started
     if progress is not None:
-        progress.update(size, frames)
+        progress.update(size, read.frames)
         progress.close()
-    return ReplayResult(frames=frames, cycles=service.cycles,
-                        log_seconds=(last - first) if first is not None else 0.0,
-                        wall_seconds=wall, recorder=recorder, service=service)
+    if read.frames == 0:
+        problem = "no frames in the log"
+        if read.stopped or read.bad_lines:
+            problem += f" ({read.stopped or read.first_bad})"
+        raise ConfigError(str(log_path), "", problem)
+    return ReplayResult(frames=read.frames, cycles=service.cycles, log_seconds=span,
+                        wall_seconds=wall, service=service, read=read,
+                        rows=writer.rows if writer is not None else service.cycles,
+                        recorder=recorder)
 
 
 def _position(reader) -> int | None:
@@ -206,4 +306,4 @@ class Progress:
             self.stream.flush()
 
 
-__all__ = ["Progress", "ReplayResult", "open_log", "replay"]
+__all__ = ["LogReadStats", "Progress", "ReplayResult", "frames_of", "open_log", "replay"]
