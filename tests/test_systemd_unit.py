@@ -46,11 +46,12 @@ def test_unit_verifies_without_a_warning(tmp_path):
     shutil.copytree(units, root / "usr/lib/systemd/system", symlinks=True)
     (root / "etc/systemd/system").mkdir(parents=True)
     shutil.copy(UNIT, root / "etc/systemd/system" / UNIT.name)
-    exe = _unit()["Service"]["ExecStart"].split()[0]
-    assert exe.startswith("/")
-    (root / exe.lstrip("/")).parent.mkdir(parents=True, exist_ok=True)
-    (root / exe.lstrip("/")).write_text("#!/bin/sh\n")
-    (root / exe.lstrip("/")).chmod(0o755)
+    for key in ("ExecStart", "ExecReload"):     # the commands, as executables in the root
+        exe = _unit()["Service"][key].split()[0]
+        assert exe.startswith("/")
+        (root / exe.lstrip("/")).parent.mkdir(parents=True, exist_ok=True)
+        (root / exe.lstrip("/")).write_text("#!/bin/sh\n")
+        (root / exe.lstrip("/")).chmod(0o755)
     out = subprocess.run([ANALYZE, "verify", f"--root={root}", "estimator@can0.service"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
@@ -92,6 +93,9 @@ def test_unit_has_what_the_service_relies_on():
     families = svc["RestrictAddressFamilies"].split()
     assert "AF_CAN" in families and "AF_UNIX" in families
     assert "2" in svc["RestartPreventExitStatus"].split()  # a bad config is not retried
+    assert svc["ExecReload"] == "/bin/kill -HUP $MAINPID"   # SIGHUP: check, then restart
+    assert "75" not in svc.get("RestartPreventExitStatus", "").split()
+    assert "75" not in svc.get("SuccessExitStatus", "").split()
 
 
 def _networkd_keys() -> set[str]:

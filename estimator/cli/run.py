@@ -1,9 +1,18 @@
 """``estimator run``: the daemon.  Reads CAN, estimates every cycle, publishes the estimates.
 
-Exit codes: 0 after SIGTERM/SIGINT (a clean stop within a second), 2 for a bad config, DBC or
-bus setting (the message names file, key and problem).  Under systemd (``Type=notify``) it
-sends READY=1 once the bus is open, WATCHDOG=1 while healthy and a short STATUS= line; see
+Exit codes: 0 after SIGTERM/SIGINT (a clean stop within a second, at every stage: reading the
+config, compiling the kernels, opening the bus, running); 2 for a bad config, DBC or bus
+setting (the message names file, key and problem); :data:`EXIT_RELOAD` after a SIGHUP whose
+config is valid.  Under systemd (``Type=notify``) it sends READY=1 once the bus is open,
+WATCHDOG=1 while healthy, a short STATUS= line and STOPPING=1 on the way out; see
 docs/service.md.
+
+**SIGHUP** re-reads the config file in a thread beside the running loop, with the checks of a
+start.  A config with a problem is logged (``FILE: KEY: PROBLEM``) and the service runs on with
+the one it has; a valid one stops the service (STOPPING=1) with exit code :data:`EXIT_RELOAD`,
+and ``Restart=on-failure`` starts it again on the new config (the estimator restarts from its
+inputs, as after any restart).  The reload is a restart because the estimator, the decoder and
+the bus all depend on the config and nothing of them carries over safely.
 """
 
 from __future__ import annotations
@@ -13,6 +22,15 @@ import signal
 import threading
 
 log = logging.getLogger("estimator.run")
+
+EXIT_RELOAD = 75
+"""Exit code after a SIGHUP with a valid config (EX_TEMPFAIL): systemd restarts the service."""
+
+
+class _Stopped(BaseException):
+    """Raised by the SIGTERM/SIGINT handler while the service is being built (config, kernel
+    compilation): that work is abandoned at once.  BaseException, as KeyboardInterrupt, so
+    that no ``except Exception`` on the way swallows it."""
 
 
 def add_parser(sub) -> None:
@@ -26,33 +44,87 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
-    import can
-
+def load(args):
+    """The service config and the bus settings of ``args``, checked as a start checks them;
+    ConfigError when anything is wrong."""
     from estimator.config import load_service_config
+    from estimator.errors import ConfigError
     from estimator.service.bus import bus_settings
-    from estimator.service.loop import Service
-    from estimator.service.sdnotify import Notifier
 
     config = load_service_config(args.config)
     settings = bus_settings(config.bus, config.source, interface=args.interface,
                             channel=args.channel)
     if config.outputs.fd and not settings.get("fd"):
-        from estimator.errors import ConfigError
-
         raise ConfigError(config.source, "bus.fd", "outputs.fd is true (CAN FD output frames): "
                           "the bus must be opened with fd: true")
-    stop = threading.Event()
+    return config, settings
 
-    def on_signal(signum, _frame) -> None:
+
+def run(args) -> int:
+    from estimator.service.sdnotify import Notifier
+
+    stop = threading.Event()
+    building = [True]           # SIGTERM raises _Stopped while True (the service is built)
+    reload_ok = threading.Event()
+    notifier = Notifier()
+
+    def on_stop(signum, _frame) -> None:
         log.info("%s: stopping", signal.Signals(signum).name)
         stop.set()
+        if building[0]:
+            building[0] = False         # raise once; the handler may run again on the way out
+            raise _Stopped
 
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    def on_hup(_signum, _frame) -> None:
+        threading.Thread(target=_reload, args=(args, stop, reload_ok), name="sighup-reload",
+                         daemon=True).start()
+
+    signal.signal(signal.SIGTERM, on_stop)
+    signal.signal(signal.SIGINT, on_stop)
+    signal.signal(signal.SIGHUP, on_hup)
+    try:
+        return _serve(args, stop, building, reload_ok, notifier)
+    except _Stopped:
+        notifier.stopping("stopped while starting")
+        log.info("stopped while starting")
+        return 0
+
+
+def _serve(args, stop, building, reload_ok, notifier) -> int:
+    import can
+
+    from estimator.service.loop import Service
+
+    config, settings = load(args)
     log.info("config %s; bus %s %s", config.source, settings.get("interface"),
              settings.get("channel"))
-    service = Service(config, lambda: can.Bus(**settings), stop=stop, notifier=Notifier(),
+    service = Service(config, lambda: can.Bus(**settings), stop=stop, notifier=notifier,
                       name=str(settings.get("channel") or settings.get("interface")))
+    building[0] = False             # from here a stop request is the stop event alone
+    if stop.is_set():
+        notifier.stopping("stopped while starting")
+        return 0
     service.run()
+    if reload_ok.is_set():
+        log.info("exiting with code %d to restart on the new config", EXIT_RELOAD)
+        return EXIT_RELOAD
     return 0
+
+
+def _reload(args, stop: threading.Event, reload_ok: threading.Event) -> None:
+    """SIGHUP: check the config file again; stop the service if it is valid (module doc)."""
+    from estimator.errors import ConfigError
+
+    log.info("SIGHUP: checking %s", args.config)
+    try:
+        load(args)
+    except ConfigError as exc:
+        log.error("SIGHUP: the new config is not used, the service runs on with the old one: "
+                  "%s", exc)
+        return
+    except Exception:  # noqa: BLE001 - whatever goes wrong, the running service stays
+        log.exception("SIGHUP: checking the new config failed; the service runs on")
+        return
+    log.info("SIGHUP: %s is valid: stopping to restart on it", args.config)
+    reload_ok.set()
+    stop.set()
