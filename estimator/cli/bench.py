@@ -15,6 +15,7 @@ TARGETS: tuple[str, ...] = (
     "canbus",
     "sim",
     "step",
+    "faults",
 )
 
 
