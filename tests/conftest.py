@@ -1,19 +1,24 @@
 """Shared test fixtures: the shipped config copied or edited, one fault-injecting bus, one
 frame player for the live loop.
 
-Tests take these as fixtures (``config_dir``, ``service_yaml``, ``flaky_bus``, ``player``) or
-import the classes from here through them; no test imports helpers from another test module.
+Tests take these as fixtures: ``config_dir``, ``service_yaml``, ``service_config``, ``weave``
+(the simulator's frames and truth), ``flaky_bus`` (a bus that fails on command) and ``live``
+(the live loop in a thread with a frame player); no test imports from another test module.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import shutil
 import sys
+import threading
+import time
 from functools import lru_cache
 from pathlib import Path
 
+import can
 import pytest
 import yaml
 
@@ -90,3 +95,103 @@ def service_yaml(tmp_path):
         return path
 
     return write
+
+
+class FlakyBus(can.BusABC):
+    """A real python-can bus (``virtual`` on ``channel``) whose open, send and recv fail while
+    the shared dict ``faults`` says so, the way SocketCAN fails.
+
+    ``faults`` keys: ``open`` (errno raised on construction: the device is absent), ``send``
+    (errno raised on send: ENOBUFS a full queue, ENETDOWN the interface down), ``send_times``
+    (how many sends fail before ``send`` clears itself; None: until cleared), ``recv`` (errno
+    raised on recv).  ``faults["opens"]`` counts the buses made.
+    """
+
+    def __init__(self, channel, faults, **kwargs):
+        if faults.get("open"):
+            raise can.CanOperationError(f"cannot open: {os.strerror(faults['open'])}",
+                                        faults["open"])
+        self.inner = can.Bus(interface="virtual", channel=channel, **kwargs)
+        self.faults = faults
+        self.channel_info = f"flaky {channel}"
+        faults["opens"] = faults.get("opens", 0) + 1
+        super().__init__(channel=channel)
+
+    def _recv_internal(self, timeout):
+        code = self.faults.get("recv")
+        if code:
+            raise can.CanOperationError(f"Failed to receive: {os.strerror(code)}", code)
+        return self.inner._recv_internal(timeout)
+
+    def send(self, msg, timeout=None):
+        code = self.faults.get("send")
+        if code:
+            left = self.faults.get("send_times")
+            if left is not None:
+                self.faults["send_times"] = left - 1
+                if left - 1 <= 0:
+                    self.faults["send"] = None
+            raise can.CanOperationError(f"Failed to transmit: {os.strerror(code)}", code)
+        self.inner.send(msg, timeout)
+
+    def shutdown(self):
+        super().shutdown()
+        self.inner.shutdown()
+
+
+@pytest.fixture
+def flaky_bus():
+    """The :class:`FlakyBus` class (``flaky_bus(channel, faults)`` makes one)."""
+    return FlakyBus
+
+
+class LiveRun:
+    """``svc.run()`` (the live loop) in a thread, and a player bus on ``channel`` that sends
+    frames in their own time (``play``).  ``svc`` must open a ``virtual`` bus on ``channel``."""
+
+    def __init__(self, svc, channel: str, **bus_kwargs) -> None:
+        self.svc = svc
+        self.player = can.Bus(interface="virtual", channel=channel, **bus_kwargs)
+        self.sent = 0
+        self.runner = threading.Thread(target=svc.run, name=f"live-{channel}", daemon=True)
+        self.runner.start()
+        until = time.monotonic() + 60.0
+        while not (svc.link.up or not self.runner.is_alive()) and time.monotonic() < until:
+            time.sleep(0.005)
+        assert svc.link.up, "the live loop did not open its bus"
+
+    def play(self, frames, until: float = math.inf, each=None, stop_when=None) -> int:
+        """Send ``frames`` (stamps s from the first) at their times from now, up to stamp
+        ``until`` or until ``stop_when()``; ``each(elapsed_s, frame)`` runs before each send.
+        Returns the frames sent."""
+        t0 = time.monotonic()
+        for f in frames:
+            if f.timestamp > until or (stop_when is not None and stop_when()):
+                break
+            delay = t0 + f.timestamp - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            if each is not None:
+                each(time.monotonic() - t0, f)
+            self.player.send(f)
+            self.sent += 1
+        return self.sent
+
+    def stop(self) -> None:
+        self.svc.stop.set()
+        self.runner.join(5.0)
+        self.player.shutdown()
+
+
+@pytest.fixture
+def live():
+    """``live(svc, channel) -> LiveRun``; every run started is stopped after the test."""
+    runs: list[LiveRun] = []
+
+    def start(svc, channel: str, **bus_kwargs) -> LiveRun:
+        runs.append(LiveRun(svc, channel, **bus_kwargs))
+        return runs[-1]
+
+    yield start
+    for run in runs:
+        run.stop()

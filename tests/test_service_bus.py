@@ -1,8 +1,8 @@
 """The bus link: settings precedence, receive filters, reconnect with backoff, send retries.
 
-:class:`FlakyBus` is a real python-can bus (a ``BusABC`` subclass over the ``virtual``
-interface) that fails on command, the way SocketCAN does: ENOBUFS on a full queue, ENETDOWN
-when the interface goes down, a refused open while the device is absent.
+The ``flaky_bus`` fixture (tests/conftest.py) is a real python-can bus (a ``BusABC`` subclass
+over the ``virtual`` interface) that fails on command, the way SocketCAN does: ENOBUFS on a full
+queue, ENETDOWN when the interface goes down, a refused open while the device is absent.
 """
 
 import errno
@@ -13,44 +13,6 @@ import pytest
 
 from estimator.errors import ConfigError
 from estimator.service.bus import BusLink, bus_settings
-
-
-class FlakyBus(can.BusABC):
-    """``virtual`` bus on ``channel`` whose send/recv raise while the shared ``faults`` say so.
-
-    ``faults`` keys: ``send`` (errno to raise on send, or None), ``send_times`` (how many sends
-    fail before it clears; None = until cleared), ``recv`` (errno to raise on recv), ``open``
-    (errno to raise on construction).
-    """
-
-    def __init__(self, channel, faults, **kwargs):
-        if faults.get("open"):
-            raise can.CanOperationError("cannot open", faults["open"])
-        self.inner = can.Bus(interface="virtual", channel=channel, **kwargs)
-        self.faults = faults
-        self.channel_info = f"flaky {channel}"
-        super().__init__(channel=channel)
-
-    def _recv_internal(self, timeout):
-        code = self.faults.get("recv")
-        if code:
-            raise can.CanOperationError("Failed to receive", code)
-        return self.inner._recv_internal(timeout)
-
-    def send(self, msg, timeout=None):
-        code = self.faults.get("send")
-        if code:
-            left = self.faults.get("send_times")
-            if left is not None:
-                self.faults["send_times"] = left - 1
-                if left - 1 <= 0:
-                    self.faults["send"] = None
-            raise can.CanOperationError("Failed to transmit", code)
-        self.inner.send(msg, timeout)
-
-    def shutdown(self):
-        super().shutdown()
-        self.inner.shutdown()
 
 
 def _msg(i=0x100):
@@ -112,9 +74,9 @@ def test_filters_are_applied_on_open_and_unmapped_ids_do_not_arrive():
         peer.shutdown()
 
 
-def test_enobufs_is_retried_then_sent():
+def test_enobufs_is_retried_then_sent(flaky_bus):
     faults = {"send": errno.ENOBUFS, "send_times": 2}
-    link = BusLink(lambda: FlakyBus("bus-enobufs", faults))
+    link = BusLink(lambda: flaky_bus("bus-enobufs", faults))
     peer = can.Bus(interface="virtual", channel="bus-enobufs")
     try:
         assert link.open()
@@ -129,12 +91,12 @@ def test_enobufs_is_retried_then_sent():
         peer.shutdown()
 
 
-def test_enetdown_on_recv_closes_reopens_with_backoff_and_resumes():
+def test_enetdown_on_recv_closes_reopens_with_backoff_and_resumes(flaky_bus):
     faults = {}
     opened = []
 
     def opener():
-        bus = FlakyBus("bus-down", faults)
+        bus = flaky_bus("bus-down", faults)
         opened.append(bus)
         return bus
 
@@ -169,10 +131,10 @@ def test_enetdown_on_recv_closes_reopens_with_backoff_and_resumes():
         peer.shutdown()
 
 
-def test_enetdown_on_send_takes_the_link_down_and_stop_ends_the_backoff_wait():
+def test_enetdown_on_send_takes_the_link_down_and_stop_ends_the_backoff_wait(flaky_bus):
     faults = {}
     stop = threading.Event()
-    link = BusLink(lambda: FlakyBus("bus-send-down", faults), stop=stop,
+    link = BusLink(lambda: flaky_bus("bus-send-down", faults), stop=stop,
                    backoff_initial=30.0, backoff_max=30.0)
     try:
         assert link.open()
@@ -239,9 +201,9 @@ def test_drain_stops_on_its_budget_and_the_rest_stays_queued():
         peer.shutdown()
 
 
-def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does():
+def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does(flaky_bus):
     faults = {}
-    link = BusLink(lambda: FlakyBus("bus-drain-down", faults), backoff_initial=0.02)
+    link = BusLink(lambda: flaky_bus("bus-drain-down", faults), backoff_initial=0.02)
     peer = can.Bus(interface="virtual", channel="bus-drain-down")
     sink = _Sink()
     try:

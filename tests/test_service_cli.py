@@ -14,19 +14,19 @@ from estimator.service.demo import truth_table
 from estimator.service.estimates import ESTIMATES, read_csv, write_columns
 from estimator.service.replay import Progress
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_service_loop import bounds, weave  # noqa: E402  (bounds: tests/hil/bounds.py)
+sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
+import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
+def recorded(tmp_path_factory, weave):
     d = tmp_path_factory.mktemp("replay")
     log = d / "weave.log"
     with can.Logger(str(log)) as writer:
-        for f in weave().frames:
+        for f in weave.frames:
             writer(f)
     truth = d / "truth.csv"
-    write_columns(truth, truth_table(weave().truth))
+    write_columns(truth, truth_table(weave.truth))
     return log, truth
 
 

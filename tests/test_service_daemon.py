@@ -22,29 +22,12 @@ import can
 import cantools
 import numpy as np
 import pytest
-import yaml
 
 from estimator.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SERVICE_YAML = ROOT / "config" / "service.yaml"
 ESTIMATOR_DBC = ROOT / "dbc" / "estimator.dbc"
-
-
-def write_config(tmp_path: Path, edit=None, name="service.yaml") -> Path:
-    """The shipped service config with absolute paths, changed by ``edit(dict)``."""
-    data = yaml.safe_load(SERVICE_YAML.read_text())
-    base = SERVICE_YAML.parent
-    data["vehicle"] = str(base / data["vehicle"])
-    data["observer"] = str(base / data["observer"])
-    for entry in data["inputs"]["dbc"]:
-        entry["path"] = str((base / entry["path"]).resolve())
-    data["outputs"]["dbc"] = str((base / data["outputs"]["dbc"]).resolve())
-    if edit is not None:
-        edit(data)
-    path = tmp_path / name
-    path.write_text(yaml.safe_dump(data, sort_keys=False))
-    return path
 
 
 def _drop_observer(d):
@@ -72,25 +55,25 @@ def _broken_dbc(d, tmp_path):
     ("dbc", "broken.dbc", "", "does not load"),
 ])
 def test_bad_config_exits_2_naming_file_key_and_problem(tmp_path, caplog, edit, file_part,
-                                                        key_part, problem_part):
+                                                        key_part, problem_part, service_yaml):
     if edit == "dbc":
-        path = write_config(tmp_path, lambda d: _broken_dbc(d, tmp_path))
+        path = service_yaml(lambda d: _broken_dbc(d, tmp_path))
     else:
-        path = write_config(tmp_path, edit)
+        path = service_yaml(edit)
     rc = main(["run", "--config", str(path), "--interface", "virtual", "--channel", "x"])
     assert rc == 2
     line = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"][-1]
     assert file_part in line and key_part in line and problem_part in line, line
 
 
-def test_unknown_interface_exits_2(tmp_path, caplog):
-    rc = main(["run", "--config", str(write_config(tmp_path)), "--interface", "nosuchbus"])
+def test_unknown_interface_exits_2(tmp_path, caplog, service_yaml):
+    rc = main(["run", "--config", str(service_yaml()), "--interface", "nosuchbus"])
     assert rc == 2
     assert "bus.interface" in caplog.text and "nosuchbus" in caplog.text
 
 
-def test_bad_config_exit_code_of_the_real_process(tmp_path):
-    path = write_config(tmp_path, _unknown_signal)
+def test_bad_config_exit_code_of_the_real_process(tmp_path, service_yaml):
+    path = service_yaml(_unknown_signal)
     out = subprocess.run([sys.executable, "-m", "estimator", "run", "--config", str(path)],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
@@ -142,11 +125,9 @@ def _messages(sock, until, wanted):
     return got
 
 
-def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket):
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_service_loop import weave
-
-    sim = weave()
+def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket,
+                                                    weave):
+    sim = weave
     log = tmp_path / "vehicle.log"
     with can.Logger(str(log)) as writer:
         for f in sim.frames:
@@ -219,23 +200,23 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     assert math.isclose(np.max(np.abs(yaw)), peak, rel_tol=0.3)
 
 
-def test_a_bus_python_can_cannot_provide_exits_2(tmp_path, caplog, monkeypatch):
+def test_a_bus_python_can_cannot_provide_exits_2(tmp_path, caplog, monkeypatch, service_yaml):
     # python-can's udp_multicast without its optional msgpack: no retry can fix that
     import can.interfaces.udp_multicast.utils as udp_utils
 
     monkeypatch.setattr(udp_utils, "msgpack", None)
-    rc = main(["run", "--config", str(write_config(tmp_path)), "--interface", "udp_multicast",
+    rc = main(["run", "--config", str(service_yaml()), "--interface", "udp_multicast",
                "--channel", "239.74.163.3"])
     assert rc == 2
     assert "bus" in caplog.text and "msgpack not installed" in caplog.text
 
 
-def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket):
+def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket, service_yaml):
     path, sock = notify_socket
     env = dict(os.environ, NOTIFY_SOCKET=path)
     env.pop("WATCHDOG_USEC", None)
     daemon = subprocess.Popen([sys.executable, "-m", "estimator", "run", "--config",
-                               str(write_config(tmp_path)), "--interface", "virtual",
+                               str(service_yaml()), "--interface", "virtual",
                                "--channel", "sigint-test"],
                               env=env, stderr=subprocess.PIPE, text=True)
     try:
@@ -255,11 +236,11 @@ def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket):
     assert "SIGINT: stopping" in err and "Traceback" not in err
 
 
-def test_fd_outputs_on_a_classic_bus_is_a_config_error(tmp_path, caplog):
+def test_fd_outputs_on_a_classic_bus_is_a_config_error(tmp_path, caplog, service_yaml):
     def fd_out(d):
         d["outputs"]["fd"] = True
         d["bus"]["fd"] = False
 
-    rc = main(["run", "--config", str(write_config(tmp_path, fd_out)), "--interface", "virtual",
+    rc = main(["run", "--config", str(service_yaml(fd_out)), "--interface", "virtual",
                "--channel", "fd-check"])
     assert rc == 2 and "bus.fd" in caplog.text

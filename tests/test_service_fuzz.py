@@ -4,11 +4,9 @@ after start-up the loop keeps no new numpy arrays and the collector is frozen an
 import gc
 import itertools
 import math
-import sys
 import threading
 import time
 import tracemalloc
-from functools import lru_cache
 from pathlib import Path
 
 import can
@@ -17,21 +15,12 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from estimator.config import load_service_config
 from estimator.service.loop import Service
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_service_loop import weave  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 MAPPED = sorted(m.frame_id for m in cantools.database.load_file(
     str(ROOT / "dbc" / "vehicle.dbc")).messages)
 FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
-
-
-@lru_cache(maxsize=1)
-def config():
-    return load_service_config()
 
 
 def _frame(draw_id, extended, fd, data, t):
@@ -40,9 +29,8 @@ def _frame(draw_id, extended, fd, data, t):
 
 
 @st.composite
-def hostile(draw):
-    """A stream mixing the simulator's real frames, mutated copies and random frames."""
-    real = weave().frames[:600]
+def hostile(draw, real):
+    """A stream mixing the simulator's ``real`` frames, mutated copies and random frames."""
     out = []
     t = 0.0
     for _ in range(draw(st.integers(20, 120))):
@@ -81,9 +69,10 @@ def hostile(draw):
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(hostile())
-def test_no_exception_escapes_and_the_counters_add_up(frames):
-    svc = Service(config(), None)
+@given(data=st.data())
+def test_no_exception_escapes_and_the_counters_add_up(data, weave, service_config):
+    frames = data.draw(hostile(weave.frames[:600]))
+    svc = Service(service_config, None)
     svc.play_all(frames)
     s = svc.dec.stats
     assert s.frames == len(frames)
@@ -93,16 +82,16 @@ def test_no_exception_escapes_and_the_counters_add_up(frames):
     if finite:
         span = max(finite) - finite[0]
         assert svc.segments == 1            # the stream's clock never jumps
-        assert abs(svc.cycles - span * config().rate_hz) <= 2
+        assert abs(svc.cycles - span * service_config.rate_hz) <= 2
     for name in ("vx", "vy", "roll", "yaw_rate"):
         value = float(getattr(svc.est.outputs, name)[0])
         assert math.isfinite(value) or not bool(getattr(svc.est.valid, name)[0])
 
 
-def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog):
+def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog, service_config):
     channel = "fuzz-flood"
     stop = threading.Event()
-    svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
+    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
     sender = can.Bus(interface="virtual", channel=channel)
     runner = threading.Thread(target=svc.run)
     runner.start()
@@ -136,11 +125,11 @@ def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog):
     assert len([r for r in caplog.records if r.levelname == "WARNING"]) < 5
 
 
-def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
-    frames = weave().frames
+def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off(weave, service_config):
+    frames = weave.frames
     channel = "fuzz-alloc"
     stop = threading.Event()
-    svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
+    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
     player = can.Bus(interface="virtual", channel=channel)
     seen = {}
 
@@ -189,14 +178,14 @@ def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off():
     assert grown == [], grown[:3]
 
 
-def test_a_stream_ending_on_a_non_finite_timestamp_ends():
+def test_a_stream_ending_on_a_non_finite_timestamp_ends(weave, service_config):
     """The last frame's time bounds the cycles still due: +inf must not run them forever."""
-    real = weave().frames[:50]
+    real = weave.frames[:50]
     for bad in (math.inf, math.nan, -math.inf):
         frames = [_frame(f.arbitration_id, False, False, bytes(f.data), f.timestamp)
                   for f in real]
         frames.append(_frame(real[0].arbitration_id, False, False, bytes(real[0].data), bad))
-        svc = Service(config(), None)
+        svc = Service(service_config, None)
         assert svc.play_all(frames) == real[-1].timestamp
         assert svc.dec.stats.frames == len(frames)
-        assert svc.cycles <= 1 + real[-1].timestamp * config().rate_hz
+        assert svc.cycles <= 1 + real[-1].timestamp * service_config.rate_hz

@@ -4,63 +4,64 @@
   the frames waiting in the socket (else every input goes stale and the estimates invalid).
 * SocketCAN opens a socket on an interface that is down, then fails its first recv with
   ENETDOWN: the reopen must back off, not retry every cycle.
+
+What is checked is what the loop did, counted on its own cycles, not what it should have done
+in wall time: a loaded machine runs fewer cycles, and each of them must still behave.
 """
 
 import errno
-import threading
+import itertools
 import time
 
 import can
 
 from estimator.service.bus import BusLink
 from estimator.service.loop import Service
-from tests.test_service_bus import FlakyBus, _msg
-from tests.test_service_loop import config, weave
 
 
-def test_a_loop_slower_than_its_period_still_reads_the_bus():
+def test_a_loop_slower_than_its_period_still_reads_the_bus(weave, service_config, live):
     channel = "late-loop"
-    stop = threading.Event()
-    svc = Service(config(), lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
+    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel))
     real_step = svc.est.step
+    slow_steps = [0]
 
     def slow_step():                                 # 15 ms of work in a 10 ms period
         time.sleep(0.015)
+        slow_steps[0] += 1
         real_step()
 
     svc.est.step = slow_step
-    player = can.Bus(interface="virtual", channel=channel)
-    runner = threading.Thread(target=svc.run)
-    runner.start()
-    sent, stale_late = 0, []
-    try:
-        while not svc.link.up:
-            time.sleep(0.005)
-        t0 = time.monotonic()
-        for f in weave().frames:
-            if f.timestamp > 2.0:
-                break
-            delay = t0 + f.timestamp - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            player.send(f)
-            sent += 1
-            if f.timestamp > 1.0:
-                stale_late.append(svc.dec.stale_mask)
-        time.sleep(0.1)
-    finally:
-        stop.set()
-        runner.join(2.0)
-        player.shutdown()
-    assert not runner.is_alive()
-    assert svc.keeper.overruns > 50                  # it really was late all along
-    assert svc.dec.stats.frames >= 0.98 * sent       # and read what came meanwhile
-    assert stale_late and sum(1 for m in stale_late if m) < 0.05 * len(stale_late)
+    run = live(svc, channel)
+    per_cycle = []                                   # (frames sent, frames read) at each cycle
+    svc.on_cycle.append(lambda now: per_cycle.append((run.sent, svc.dec.stats.frames)))
+    span = weave.frames[-1].timestamp + 0.01
+    frames = (can.Message(timestamp=f.timestamp + span * (k // len(weave.frames)),
+                          arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
+              for k, f in enumerate(itertools.cycle(weave.frames)))
+    # play until the loop has made 100 slow steps (30 s only bounds a loop that never steps)
+    run.play(frames, until=30.0, stop_when=lambda: slow_steps[0] >= 100)
+    sent = run.sent
+    until = time.monotonic() + 10.0
+    while svc.dec.stats.frames < sent and time.monotonic() < until:
+        time.sleep(0.01)                             # what is still queued is read next cycle
+    run.stop()
+    assert not run.runner.is_alive()
+    assert slow_steps[0] >= 100
+    # every cycle that made a slow step ended after the next deadline: all of them overran
+    assert svc.keeper.overruns >= slow_steps[0] - 1
+    # every frame sent was read, and no late cycle went without reading the frames that were
+    # already waiting when the cycle before it ended
+    assert svc.dec.stats.frames == sent
+    starved = [k for k in range(1, len(per_cycle))
+               if per_cycle[k - 1][0] > per_cycle[k - 1][1]
+               and per_cycle[k][1] == per_cycle[k - 1][1]]
+    assert not starved, f"{len(starved)} of {len(per_cycle)} cycles read nothing queued"
 
 
-def test_reopen_onto_an_interface_still_down_backs_off():
+def test_reopen_onto_an_interface_still_down_backs_off(flaky_bus):
     faults = {}
-    link = BusLink(lambda: FlakyBus("still-down", faults), backoff_initial=0.02, backoff_max=0.32)
+    link = BusLink(lambda: flaky_bus("still-down", faults), backoff_initial=0.02,
+                   backoff_max=0.32)
     peer = can.Bus(interface="virtual", channel="still-down")
     try:
         assert link.open()
@@ -76,7 +77,7 @@ def test_reopen_onto_an_interface_still_down_backs_off():
             if link.up:
                 break
         assert link.up
-        peer.send(_msg(0x42))
+        peer.send(can.Message(arbitration_id=0x42, data=b"\x01\x02", is_extended_id=False))
         got = None
         for _ in range(20):
             got = got or link.recv(0.05)

@@ -5,13 +5,10 @@ cantools -> compared with the truth; replay of a log == the live run on the same
 stale inputs flag and recover; a bus failing on send and receive does not stop the service.
 """
 
-import dataclasses
 import errno
-import math
 import sys
 import threading
 import time
-from functools import lru_cache
 from pathlib import Path
 
 import can
@@ -25,8 +22,6 @@ from estimator.service.demo import run_demo
 from estimator.service.estimates import EstimateRecorder
 from estimator.service.loop import Service
 from estimator.service.replay import replay
-from sim.maneuver import Sine, load_maneuver
-from sim.run import simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
 import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)
@@ -35,28 +30,14 @@ SECONDS = 6.0
 VEHICLE_DBC = str(Path(__file__).resolve().parents[1] / "dbc" / "vehicle.dbc")
 
 
-@lru_cache(maxsize=1)
-def weave():
-    """6 s at 20 m/s with a 1 Hz, 40 deg steering-wheel weave from 1 s to 5 s (flat road)."""
-    man = dataclasses.replace(load_maneuver("coast_down"), name="weave", duration=SECONDS,
-                              initial_speed=20.0,
-                              steering_wheel=Sine(math.radians(40.0), 1.0, 1.0, 5.0))
-    return simulate(man, seed=bounds.SEED)
-
-
-@lru_cache(maxsize=1)
-def config():
-    return load_service_config()
-
-
-def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
-    sim = weave()
-    demo = run_demo(config(), sim.frames, sim.truth, skip=bounds.SETTLE_S)
+def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator(weave, service_config):
+    sim = weave
+    demo = run_demo(service_config, sim.frames, sim.truth, skip=bounds.SETTLE_S)
     svc = demo.service
     # every input frame reached the decoder and was accepted; one output set per cycle
     assert svc.dec.stats.frames == len(sim.frames)
     assert svc.dec.stats.accepted == len(sim.frames)
-    n_msgs = len(config().outputs.messages)
+    n_msgs = len(service_config.outputs.messages)
     assert svc.cycles == pytest.approx(SECONDS * 100, abs=2)
     assert demo.listener.frames == svc.cycles * n_msgs
     assert demo.listener.decode_errors == 0 and svc.link.send_errors == 0
@@ -72,9 +53,9 @@ def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator():
         assert errors[name][0] < bound, (name, errors[name][0], bound)
 
 
-def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution():
-    sim = weave()
-    cfg = config()
+def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution(weave, service_config):
+    sim = weave
+    cfg = service_config
     svc_rec = {}
 
     def attach(service):
@@ -97,23 +78,23 @@ def test_decoded_outputs_equal_the_estimator_within_the_dbc_resolution():
         assert np.max(np.abs(out[name][ok] - est[name][ok])) <= scale / 2 + 1e-12, name
 
 
-def _log_frames(tmp_path, suffix):
+def _log_frames(tmp_path, suffix, weave):
     path = tmp_path / f"run{suffix}"
     with can.Logger(str(path)) as writer:
-        for f in weave().frames:
+        for f in weave.frames:
             writer(f)
     return path
 
 
 @pytest.mark.parametrize("suffix", [".log", ".blf", ".asc"])
-def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(tmp_path,
-                                                                                  suffix):
-    path = _log_frames(tmp_path, suffix)
+def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(
+        tmp_path, suffix, weave, service_config):
+    path = _log_frames(tmp_path, suffix, weave)
     frames = list(can.LogReader(str(path)))
-    assert len(frames) == len(weave().frames)
+    assert len(frames) == len(weave.frames)
     # live: the frames over a virtual bus, the service clocked by their timestamps
     channel = f"replay-live-{suffix}"
-    live = Service(config(), lambda: can.Bus(interface="virtual", channel=channel,
+    live = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel,
                                              preserve_timestamps=True))
     rec_live = EstimateRecorder(live.est)
     live.on_cycle.append(rec_live)
@@ -127,7 +108,7 @@ def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(
     player.shutdown()
     live.close()
     # replay: the same log file through can.LogReader
-    result = replay(path, config(), keep_rows=True)
+    result = replay(path, service_config, keep_rows=True)
     assert result.frames == len(frames)
     assert len(rec_live.rows) == len(result.recorder.rows) > 500
     assert rec_live.rows == result.recorder.rows          # every float, bit for bit
@@ -135,10 +116,10 @@ def test_replay_of_a_log_equals_the_live_service_on_the_same_frames_bit_for_bit(
     assert np.isfinite(a["vx"]).all() and a["valid_vx"][-100:].all()
 
 
-def test_replay_csv_round_trips_bit_for_bit(tmp_path):
+def test_replay_csv_round_trips_bit_for_bit(tmp_path, weave, service_config):
     from estimator.service.estimates import read_csv
 
-    result = replay(_log_frames(tmp_path, ".log"), config(), keep_rows=True)
+    result = replay(_log_frames(tmp_path, ".log", weave), service_config, keep_rows=True)
     out = tmp_path / "est.csv"
     result.recorder.write_csv(out)
     back = read_csv(out)
@@ -151,10 +132,10 @@ def _without(frames, message_id, t0, t1):
     return [f for f in frames if not (f.arbitration_id == message_id and t0 <= f.timestamp < t1)]
 
 
-def test_stale_input_flags_dependent_estimates_and_they_recover():
-    cfg = config()
+def test_stale_input_flags_dependent_estimates_and_they_recover(weave, service_config):
+    cfg = service_config
     imu_rates = cantools.database.load_file(VEHICLE_DBC).get_message_by_name("IMU_RATES").frame_id
-    frames = _without(weave().frames, imu_rates, 2.0, 3.0)     # the gyro drops out for 1 s
+    frames = _without(weave.frames, imu_rates, 2.0, 3.0)     # the gyro drops out for 1 s
     svc = Service(cfg, None)
     rows = []
 
@@ -181,65 +162,27 @@ def test_stale_input_flags_dependent_estimates_and_they_recover():
     assert svc.dec.stats.rejected == 0
 
 
-class FlakyBus(can.BusABC):
-    """The virtual bus, failing on command: ENOBUFS on send, ENETDOWN on receive."""
-
-    def __init__(self, channel, faults):
-        self.inner = can.Bus(interface="virtual", channel=channel)
-        self.faults = faults
-        self.channel_info = f"flaky {channel}"
-        faults["opens"] = faults.get("opens", 0) + 1
-        super().__init__(channel=channel)
-
-    def _recv_internal(self, timeout):
-        if self.faults.get("recv"):
-            raise can.CanOperationError("Failed to receive: Network is down", errno.ENETDOWN)
-        return self.inner._recv_internal(timeout)
-
-    def send(self, msg, timeout=None):
-        if self.faults.get("send"):
-            raise can.CanOperationError("Failed to transmit: No buffer space available",
-                                        errno.ENOBUFS)
-        self.inner.send(msg, timeout)
-
-    def shutdown(self):
-        super().shutdown()
-        self.inner.shutdown()
-
-
-def test_live_loop_survives_send_and_receive_failures_and_recovers():
-    frames = weave().frames
+def test_live_loop_survives_send_and_receive_failures_and_recovers(weave, service_config,
+                                                                   flaky_bus, live):
     channel = "flaky-live"
     faults = {}
-    stop = threading.Event()
-    svc = Service(config(), lambda: FlakyBus(channel, faults), stop=stop)
+    svc = Service(service_config, lambda: flaky_bus(channel, faults))
     svc.link.backoff_initial = svc.link._backoff = 0.05
-    player = can.Bus(interface="virtual", channel=channel)
     listen = can.Bus(interface="virtual", channel=channel)
-    runner = threading.Thread(target=svc.run)
-    runner.start()
-    try:
-        while not svc.link.up:
-            time.sleep(0.005)
-        t0 = time.monotonic()
-        timeline = []
-        for f in frames:
-            if f.timestamp > 4.0:
-                break
-            delay = t0 + f.timestamp - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            el = time.monotonic() - t0
-            faults["send"] = 1.0 <= el < 1.5       # the transmit queue is full for 0.5 s
-            faults["recv"] = 2.0 <= el < 2.3       # the interface is down for 0.3 s
-            player.send(f)
-            timeline.append((el, svc.dec.stale_mask, bool(svc.est.valid.vx[0]),
-                             bool(svc.est.valid.roll[0])))
-        time.sleep(0.2)
-        assert runner.is_alive()                    # nothing ended the loop
-    finally:
-        stop.set()
-        runner.join(2.0)
+    run = live(svc, channel)
+    timeline = []
+
+    def each(el, _f):
+        faults["send"] = errno.ENOBUFS if 1.0 <= el < 1.5 else None   # transmit queue full
+        faults["recv"] = errno.ENETDOWN if 2.0 <= el < 2.3 else None  # interface down 0.3 s
+        timeline.append((el, svc.dec.stale_mask, bool(svc.est.valid.vx[0]),
+                         bool(svc.est.valid.roll[0])))
+
+    run.play(weave.frames, until=4.0, each=each)
+    time.sleep(0.2)
+    assert run.runner.is_alive()                    # nothing ended the loop
+    run.stop()
+    runner = run.runner
     assert not runner.is_alive()
     st = svc.status
     assert svc.link.send_errors > 0 and st.send_errors == svc.link.send_errors
@@ -257,16 +200,15 @@ def test_live_loop_survives_send_and_receive_failures_and_recovers():
         if m.arbitration_id >= 0x300:
             got.append(m.timestamp)
     assert got and max(got) - min(got) > 3.0
-    player.shutdown()
     listen.shutdown()
 
 
-def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
-    frames = weave().frames
+def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weave, service_config):
+    frames = weave.frames
     steering = cantools.database.load_file(VEHICLE_DBC).get_message_by_name("STEERING").frame_id
     frames = _without(frames, steering, 0.0, 0.5)           # steering angle comes 0.5 s late
     frames = [f for f in frames if not 2.0 <= f.timestamp < 3.5]   # 1.5 s: nothing at all
-    svc = Service(config(), None)
+    svc = Service(service_config, None)
     rows = []
     svc.on_cycle.append(lambda now: rows.append((now, svc.steps, float(svc.est.outputs.vx[0]),
                                                  bool(svc.est.valid.vx[0]))))
@@ -276,7 +218,7 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
     assert 0.5 <= first_step < 0.52            # no step until the steering angle arrived
     assert not valid[t < 0.5].any()
     assert svc.restarts == 1                   # 1.5 s without any input > RESTART_AFTER
-    truth_vx = np.interp(t, weave().truth["t"], weave().truth["vx"])
+    truth_vx = np.interp(t, weave.truth["t"], weave.truth["vx"])
     # restarted from the wheel speeds: right at once, not after a slow convergence, but
     # flagged valid only after the warm-up (config/observer.yaml warmup: 0.5 s)
     after = (t > 3.52) & (t < 3.7)
@@ -285,14 +227,14 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence():
     assert valid[(t > 4.05) & (t < 5.0)].all()
 
 
-def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():
-    sim = weave()
+def test_realtime_demo_runs_the_live_loop_on_the_wall_clock(weave, service_config):
+    sim = weave
     frames = [f for f in sim.frames if f.timestamp < 3.0]
-    demo = run_demo(config(), frames, sim.truth, realtime=True, skip=1.0)
+    demo = run_demo(service_config, frames, sim.truth, realtime=True, skip=1.0)
     svc = demo.service
     assert svc.keeper is not None                       # the live loop ran
     assert 250 <= svc.keeper.cycles + svc.keeper.missed <= 330
-    assert demo.listener.frames == svc.cycles * len(config().outputs.messages)
+    assert demo.listener.frames == svc.cycles * len(service_config.outputs.messages)
     out = demo.outputs
     span = (out["t"] > 1.0) & (out["t"] < 2.9)
     assert span.sum() > 150 and out["valid_vx"][span].mean() > 0.95
@@ -300,27 +242,25 @@ def test_realtime_demo_runs_the_live_loop_on_the_wall_clock():
     assert yaw[4] > 150 and yaw[2] < 0.06
 
 
-def test_a_long_gap_in_a_log_starts_a_new_segment_and_restarts_the_estimator():
-    frames = weave().frames
+def test_a_long_gap_in_a_log_starts_a_new_segment_and_restarts_the_estimator(weave, service_config):
+    frames = weave.frames
     late = [can.Message(timestamp=f.timestamp + 60.0, arbitration_id=f.arbitration_id,
                         data=f.data, is_extended_id=False) for f in frames if f.timestamp > 3.0]
-    svc = Service(config(), None)
+    svc = Service(service_config, None)
     svc.play_all([f for f in frames if f.timestamp <= 3.0] + late)
     assert svc.segments == 2 and svc.restarts == 1
     assert svc.cycles < (SECONDS + 2 * 5.0) * 100        # the minute was not stepped through
     assert bool(svc.est.valid.vx[0])
 
 
-def test_can_fd_outputs_end_to_end(tmp_path):
-    from test_service_daemon import write_config
-
+def test_can_fd_outputs_end_to_end(weave, service_yaml):
     def fd(d):
         d["outputs"]["fd"] = True
         d["bus"]["fd"] = True
 
-    cfg = load_service_config(write_config(tmp_path, fd))
+    cfg = load_service_config(service_yaml(fd))
     assert len(cfg.outputs.messages) == 1           # EST_ALL_FD carries everything
-    sim = weave()
+    sim = weave
     demo = run_demo(cfg, sim.frames, sim.truth, skip=1.0)
     assert demo.listener.frames == demo.service.cycles and demo.listener.decode_errors == 0
     assert demo.service.link.send_errors == 0

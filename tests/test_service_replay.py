@@ -6,6 +6,7 @@ through ``estimator replay`` (the command a user runs) or :func:`replay`.
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 
@@ -86,6 +87,7 @@ def test_a_truncated_last_line_is_a_bad_line(tmp_path, candump, service_config):
 def test_a_timestamp_jump_starts_a_new_segment_instead_of_skipping(weave, service_config,
                                                                    caplog):
     """One frame stamped +1e6 s: 99999998 cycles 'skipped', then none at all, before."""
+    caplog.set_level(logging.WARNING, logger="estimator.service")   # whatever ran before
     frames = list(weave.frames)
     k = len(frames) // 3
     frames[k] = _shifted([frames[k]], 1e6)[0]

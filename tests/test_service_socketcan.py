@@ -22,9 +22,12 @@ from estimator.canbus.decoder import InputDecoder
 from estimator.facade import Estimator
 from estimator.service.bus import BusLink
 from estimator.service.socketcan import CANFD_MTU, RawReader, raw_reader
-from tests.test_service_loop import config, weave
 
 SO_TIMESTAMPNS = 35
+
+
+def _decoder(config) -> InputDecoder:
+    return InputDecoder(config.inputs, Estimator(config.vehicle, config.observer).inputs)
 
 
 def _pair():
@@ -86,8 +89,8 @@ def _raw_read(results):
     return got
 
 
-def test_the_raw_reader_reads_what_python_can_reads_from_the_same_datagrams():
-    frames = _odd_frames() + weave().frames[:40]
+def test_the_raw_reader_reads_what_python_can_reads_from_the_same_datagrams(weave):
+    frames = _odd_frames() + weave.frames[:40]
     results = _record(frames)
     theirs = [capture_message(Recorded([r])) for r in results]
     mine = _raw_read(results)
@@ -102,10 +105,10 @@ def test_the_raw_reader_reads_what_python_can_reads_from_the_same_datagrams():
         assert can_id & (0x1FFFFFFF if msg.is_extended_id else 0x7FF) == msg.arbitration_id
 
 
-def test_feed_raw_decodes_exactly_as_feed_of_python_cans_message():
+def test_feed_raw_decodes_exactly_as_feed_of_python_cans_message(weave, service_config):
     # the weave's frames, a corrupted copy of each tenth (checksum), junk IDs and error frames
     frames = []
-    for k, f in enumerate(weave().frames[:3000]):
+    for k, f in enumerate(weave.frames[:3000]):
         frames.append(f)
         if k % 10 == 0:
             bad = bytearray(f.data)
@@ -115,10 +118,10 @@ def test_feed_raw_decodes_exactly_as_feed_of_python_cans_message():
         if k % 97 == 0:
             frames += _odd_frames()
     results = _record(frames)
-    est_a = Estimator(config().vehicle, config().observer)
-    est_b = Estimator(config().vehicle, config().observer)
-    a = InputDecoder(config().inputs, est_a.inputs)
-    b = InputDecoder(config().inputs, est_b.inputs)
+    est_a = Estimator(service_config.vehicle, service_config.observer)
+    est_b = Estimator(service_config.vehicle, service_config.observer)
+    a = InputDecoder(service_config.inputs, est_a.inputs)
+    b = InputDecoder(service_config.inputs, est_b.inputs)
     for r in results:
         a.feed(capture_message(Recorded([r])))
     for can_id, data, t in _raw_read(results):
@@ -132,9 +135,10 @@ def test_feed_raw_decodes_exactly_as_feed_of_python_cans_message():
     assert a.stale_mask == b.stale_mask == 0
 
 
-def test_feed_raw_masks_identifier_bits_above_the_frame_format_as_python_can_does():
-    f = weave().frames[0]
-    dec = InputDecoder(config().inputs, Estimator(config().vehicle, config().observer).inputs)
+def test_feed_raw_masks_identifier_bits_above_the_frame_format_as_python_can_does(
+        weave, service_config):
+    f = weave.frames[0]
+    dec = _decoder(service_config)
     dec.feed_raw(f.arbitration_id | 0x1000, bytes(f.data), 1.0)   # bit 12 of a standard ID
     dec.feed_raw(f.arbitration_id | 0x80000000, bytes(f.data), 1.0)  # extended: another ID
     dec.feed_raw(f.arbitration_id | 0x40000000, bytes(f.data), 1.0)  # remote
@@ -157,7 +161,8 @@ class UnixSocketcanBus(SocketcanBus):
         self._is_filtered = True            # the kernel's job on CAN_RAW; unmapped IDs pass
 
 
-def test_bus_link_drains_a_socketcan_bus_through_the_raw_reader_and_survives_its_end():
+def test_bus_link_drains_a_socketcan_bus_through_the_raw_reader_and_survives_its_end(
+        weave, service_config):
     tx, rx = _pair()
     opened = []
 
@@ -168,10 +173,10 @@ def test_bus_link_drains_a_socketcan_bus_through_the_raw_reader_and_survives_its
         return opened[-1]
 
     link = BusLink(opener, [{"can_id": 0x100, "can_mask": 0x7FF}], backoff_initial=0.02)
-    dec = InputDecoder(config().inputs, Estimator(config().vehicle, config().observer).inputs)
+    dec = _decoder(service_config)
     try:
         assert link.open() and link._raw is not None
-        frames = weave().frames[:500]
+        frames = weave.frames[:500]
         for f in frames:
             tx.send(build_can_frame(f))
         assert link.drain(dec, 0.0) is True                  # budget spent after one frame
@@ -215,9 +220,9 @@ def test_the_timestamp_is_python_cans_float(nanoseconds):
     assert _raw_read([result])[0][2] == capture_message(Recorded([result])).timestamp
 
 
-def test_frame_bytes_are_python_cans_build_can_frame():
+def test_frame_bytes_are_python_cans_build_can_frame(weave):
     from estimator.service.socketcan import frame_bytes
-    frames = _odd_frames() + weave().frames[:20] + [
+    frames = _odd_frames() + weave.frames[:20] + [
         can.Message(arbitration_id=0x10, data=bytes(range(n)), is_fd=True, is_extended_id=False)
         for n in (9, 13, 33, 50)] + [
         can.Message(arbitration_id=0x10, data=bytes(range(n)), is_extended_id=False)
@@ -228,13 +233,13 @@ def test_frame_bytes_are_python_cans_build_can_frame():
         frame_bytes(can.Message(arbitration_id=1, data=bytes(65), is_fd=True, check=False))
 
 
-def test_bus_link_sends_through_the_raw_socket_and_maps_its_errors():
+def test_bus_link_sends_through_the_raw_socket_and_maps_its_errors(weave):
     tx, rx = _pair()
     bus = UnixSocketcanBus(tx)              # the service's end: it sends on tx
     link = BusLink(lambda: bus, send_pause=1e-5)
     try:
         assert link.open() and link._raw is not None
-        out = weave().frames[:7]
+        out = weave.frames[:7]
         assert all(link.send(f) for f in out)
         got = [rx.recv(CANFD_MTU) for _ in out]
         assert got == [build_can_frame(f) for f in out]
