@@ -4,7 +4,6 @@ after start-up the loop keeps no new numpy arrays and the collector is frozen an
 import gc
 import itertools
 import math
-import threading
 import time
 import tracemalloc
 from pathlib import Path
@@ -88,32 +87,25 @@ def test_no_exception_escapes_and_the_counters_add_up(data, weave, service_confi
         assert math.isfinite(value) or not bool(getattr(svc.est.valid, name)[0])
 
 
-def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog, service_config):
+def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog, service_config, live):
     channel = "fuzz-flood"
-    stop = threading.Event()
-    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
-    sender = can.Bus(interface="virtual", channel=channel)
-    runner = threading.Thread(target=svc.run)
-    runner.start()
+    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel))
     rng = np.random.default_rng(1)
     mapped_sent = 0
+    run = live(svc, channel)                       # frames before the bus opens are not seen
     try:
-        while not svc.link.up:                     # frames before the bus opens are not seen
-            time.sleep(0.005)
         for _ in range(3000):
             size = int(rng.integers(0, 9))
             fid = int(rng.choice(MAPPED)) if rng.random() < 0.5 else int(rng.integers(0, 0x800))
-            sender.send(can.Message(arbitration_id=fid, is_extended_id=False,
-                                    data=rng.bytes(size)))
+            run.player.send(can.Message(arbitration_id=fid, is_extended_id=False,
+                                        data=rng.bytes(size)))
             mapped_sent += fid in MAPPED
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + 10.0
         while svc.dec.stats.frames < mapped_sent and time.monotonic() < deadline:
             time.sleep(0.01)
-        assert runner.is_alive()
+        assert run.runner.is_alive()
     finally:
-        stop.set()
-        runner.join(2.0)
-        sender.shutdown()
+        run.stop()
     s = svc.dec.stats
     # the software filter of the virtual bus dropped the unmapped IDs before the decoder
     assert s.frames == mapped_sent and s.unmapped == 0
@@ -125,12 +117,10 @@ def test_the_live_loop_survives_a_flood_of_junk_on_a_virtual_bus(caplog, service
     assert len([r for r in caplog.records if r.levelname == "WARNING"]) < 5
 
 
-def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off(weave, service_config):
-    frames = weave.frames
+def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off(weave, service_config,
+                                                                       live):
     channel = "fuzz-alloc"
-    stop = threading.Event()
-    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel), stop=stop)
-    player = can.Bus(interface="virtual", channel=channel)
+    svc = Service(service_config, lambda: can.Bus(interface="virtual", channel=channel))
     seen = {}
 
     def probe(now):
@@ -145,28 +135,19 @@ def test_after_start_up_no_numpy_array_is_kept_and_gc_is_frozen_and_off(weave, s
 
     svc.on_cycle.append(probe)
     was_enabled = gc.isenabled()
-    runner = threading.Thread(target=svc.run)
-    runner.start()
+    run = live(svc, channel)
     try:
-        while not svc.link.up:
-            time.sleep(0.005)
         # The loop collects once a second of cycles when it has slack, and after
         # GC_FORCE_AFTER seconds of cycles anyway: play until it has collected twice (what
         # it did, not what it should have done in wall time; 30 s only bounds a broken loop).
-        t0 = time.monotonic()
-        span = frames[-1].timestamp
-        for k, f in enumerate(itertools.cycle(frames)):
-            t = f.timestamp + span * (k // len(frames))
-            if t > 3.0 and svc.gc_runs >= 2 or t > 30.0:
-                break
-            delay = t0 + t - time.monotonic()
-            if delay > 0:
-                time.sleep(delay)
-            player.send(f)
+        span = weave.frames[-1].timestamp + 0.01
+        frames = (can.Message(timestamp=f.timestamp + span * (k // len(weave.frames)),
+                              arbitration_id=f.arbitration_id, data=f.data,
+                              is_extended_id=False)
+                  for k, f in enumerate(itertools.cycle(weave.frames)))
+        run.play(frames, until=30.0, stop_when=lambda: svc.cycles > 150 and svc.gc_runs >= 2)
     finally:
-        stop.set()
-        runner.join(2.0)
-        player.shutdown()
+        run.stop()
         if tracemalloc.is_tracing():
             tracemalloc.stop()
     assert seen["enabled"] is False and seen["frozen"] > 1000
