@@ -101,9 +101,9 @@ def _serve(args, stop, building, reload_ok, notifier) -> int:
     service = Service(config, lambda: can.Bus(**settings), stop=stop, notifier=notifier,
                       name=str(settings.get("channel") or settings.get("interface")))
     building[0] = False             # from here a stop request is the stop event alone
-    if stop.is_set():
+    if stop.is_set():               # a SIGHUP's valid config while building: restart on it
         notifier.stopping("stopped while starting")
-        return 0
+        return EXIT_RELOAD if reload_ok.is_set() else 0
     service.run()
     if reload_ok.is_set():
         log.info("exiting with code %d to restart on the new config", EXIT_RELOAD)
