@@ -14,19 +14,19 @@ from estimator.service.demo import truth_table
 from estimator.service.estimates import ESTIMATES, read_csv, write_columns
 from estimator.service.replay import Progress
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_service_loop import bounds, weave  # noqa: E402  (bounds: tests/hil/bounds.py)
+sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
+import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
+def recorded(tmp_path_factory, weave):
     d = tmp_path_factory.mktemp("replay")
     log = d / "weave.log"
     with can.Logger(str(log)) as writer:
-        for f in weave().frames:
+        for f in weave.frames:
             writer(f)
     truth = d / "truth.csv"
-    write_columns(truth, truth_table(weave().truth))
+    write_columns(truth, truth_table(weave.truth))
     return log, truth
 
 
@@ -37,7 +37,8 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     rc = main(["replay", str(log), "--out", str(out), "--truth", str(truth), "--no-progress"])
     assert rc == 0
     text = capsys.readouterr().out
-    assert "6010 frames, 600 cycles" in text
+    assert "frames: 6010 read, 6010 decoded, 0 rejected, 0 unmapped; 0 bad lines skipped" in text
+    assert "cycles: 600 stepped (600 estimator steps, 0 restarts) in 1 segment," in text
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
     assert set(table) == set(ESTIMATES)

@@ -26,6 +26,8 @@ the first such reason, not as accepted.  Every rejection is also counted by wher
 (:attr:`DecoderStats.rejections_by_signal`: ``(reason, "MESSAGE.SIGNAL")``, or the message
 alone for the reasons of the whole frame); :func:`format_rejections` writes them for logs and
 summaries.
+An accepted frame stamped earlier than the input's newest one sets the value but not its age
+(out-of-order frames do not make an input stale).
 
 **Late frames** (the live loop only): after :meth:`InputDecoder.reading` ``(now)``, a frame
 stamped more than its message's timeout (the longest of its inputs') before ``now`` is counted
@@ -326,7 +328,8 @@ class InputDecoder:
         value, time = self._value, self._time
         for k, slot in enumerate(h.slots):
             value[slot[0]] = si[k]
-            time[slot[0]] = t
+            if t > time[slot[0]]:           # a frame stamped earlier does not age it back
+                time[slot[0]] = t
         return None
 
     def _take_per_input(self, h: _Handler, raw, i: int, t: float) -> str | None:
@@ -367,6 +370,13 @@ class InputDecoder:
             return None
         self._where = first[1]
         return first[0]
+
+    def clock_restarted(self) -> None:
+        """The frames' clock restarted (a new segment in frame time): every input's age and
+        every alive counter reference is forgotten; the inputs are stale until fed again."""
+        self._time[:] = [-math.inf] * len(self.names)
+        for h in self._handlers.values():
+            h.last_counter, h.last_time = None, -math.inf
 
     def publish(self, now: float) -> None:
         """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""

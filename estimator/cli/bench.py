@@ -16,6 +16,7 @@ TARGETS: tuple[str, ...] = (
     "sim",
     "step",
     "report",
+    "faults",
 )
 
 
