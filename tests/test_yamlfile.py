@@ -125,7 +125,9 @@ def test_a_device_is_not_read(config_dir):
         load_service_config(path)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert (err.value.file, err.value.problem) == ("/dev/zero", "not a regular file")
+    # named at the service.yaml key that gave the path (estimator.config), before any read
+    assert (err.value.file, err.value.key) == (str(path), "vehicle")
+    assert err.value.problem == "not a regular file: /dev/zero"
     assert peak < 20e6
 
 
