@@ -200,7 +200,7 @@ def measure_replay(config, frames: list[can.Message]) -> dict:
         with can.Logger(str(path)) as writer:
             for f in frames:
                 writer(f)
-        result = replay(path, config)
+        result = replay(path, config, out=Path(tmp) / "estimates.csv")   # as the command does
     return {"replay_speed": result.speed, "replay_log_seconds": result.log_seconds,
             "replay_wall_seconds": result.wall_seconds}
 
@@ -260,11 +260,21 @@ def measure_stages(config, frames: list[can.Message]) -> dict:
 def run(args) -> int:
     import logging
 
+    # the figures, not the service's log: staleness is counted in stale_events instead (the
+    # level is restored on the way out, so that a caller's logging is as it was)
+    service_log = logging.getLogger("estimator.service")
+    level = service_log.level
+    service_log.setLevel(logging.ERROR)
+    try:
+        return _run(args)
+    finally:
+        service_log.setLevel(level)
+
+
+def _run(args) -> int:
     from estimator.config import load_service_config
     from sim.run import simulate
 
-    # the figures, not the service's log: staleness is counted in stale_events instead
-    logging.getLogger("estimator.service").setLevel(logging.ERROR)
     base = load_service_config()
     frames = simulate(args.maneuver, seed=0).frames
     rates = [int(r) for r in args.rates.split(",") if r.strip()]

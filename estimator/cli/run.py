@@ -47,10 +47,13 @@ def add_parser(sub) -> None:
 def load(args):
     """The service config and the bus settings of ``args``, checked as a start checks them
     (:func:`estimator.config.run_bus_settings`, which ``check-config`` runs too); ConfigError
-    when anything is wrong."""
+    when anything is wrong.  The DBC lint's warnings are logged first, before the bus is
+    checked, so that they show even when the bus settings stop the start."""
+    from estimator.canbus.lint import log_findings
     from estimator.config import load_service_config, run_bus_settings
 
     config = load_service_config(args.config)
+    log_findings(config.findings, log)
     settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     return config, settings
 
@@ -88,11 +91,9 @@ def run(args) -> int:
 def _serve(args, stop, building, reload_ok, notifier) -> int:
     import can
 
-    from estimator.canbus.lint import log_findings
     from estimator.service.loop import Service
 
     config, settings = load(args)
-    log_findings(config.findings, log)
     log.info("config %s; bus %s %s", config.source, settings.get("interface"),
              settings.get("channel"))
     service = Service(config, lambda: can.Bus(**settings), stop=stop, notifier=notifier,
