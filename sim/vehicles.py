@@ -12,9 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from estimator.params import DEFAULT_VEHICLE
+from estimator.resources import CONFIG_DIR
 from sim.plant_params import DEFAULT_PLANT
 
 _ROOT = Path(__file__).resolve().parent.parent
+_PLANTS = Path(__file__).resolve().parent / "plants"
 
 
 @dataclass(frozen=True)
@@ -38,11 +40,11 @@ REFERENCE_VEHICLES: dict[str, ReferenceVehicle] = {
     ref.name: ref for ref in (
         ReferenceVehicle("saloon", DEFAULT_VEHICLE, DEFAULT_PLANT,
                          "mid-size saloon, 1830 kg, wheelbase 2.66 m, CoG 0.52 m, 53 % front"),
-        ReferenceVehicle("compact", _ROOT / "config" / "vehicles" / "compact.yaml",
-                         _ROOT / "sim" / "plants" / "compact.yaml",
+        ReferenceVehicle("compact", CONFIG_DIR / "vehicles" / "compact.yaml",
+                         _PLANTS / "compact.yaml",
                          "light compact, 1250 kg, wheelbase 2.50 m, CoG 0.60 m, soft (5.6 deg/g)"),
-        ReferenceVehicle("suv", _ROOT / "config" / "vehicles" / "suv.yaml",
-                         _ROOT / "sim" / "plants" / "suv.yaml",
+        ReferenceVehicle("suv", CONFIG_DIR / "vehicles" / "suv.yaml",
+                         _PLANTS / "suv.yaml",
                          "heavy SUV, 2600 kg, wheelbase 3.05 m, CoG 0.68 m, 47 % front"),
     )
 }

@@ -54,7 +54,7 @@ def test_replay_prints_the_rejections_by_reason_and_signal(weave_log, tmp_path, 
                "--no-progress"])
     assert rc == 0
     out = capsys.readouterr().out
-    assert f"rejected {negative}," in out
+    assert f"{negative} rejected (range {negative})," in out
     assert (f"rejected by reason and signal: range: STEERING.SteeringWheelAngle {negative}\n"
             in out)
     # and the lint said so at start: the mapping's range excludes every left turn

@@ -28,7 +28,8 @@ def test_pyproject_lists_every_package_of_the_tree():
     listed = set(tool["packages"])
     assert found <= listed, f"add to pyproject.toml packages: {sorted(found - listed)}"
     data = listed - found           # directories of data files only
-    assert data == {"sim.maneuvers", "estimator._data.config", "estimator._data.dbc"}
+    assert data == {"sim.maneuvers", "sim.plants", "estimator._data.config",
+                    "estimator._data.dbc"}
     dirs = {name: ROOT / tool["package-dir"].get(name, name.replace(".", "/")) for name in data}
     assert dirs["estimator._data.config"] == ROOT / "config"
     assert dirs["estimator._data.dbc"] == ROOT / "dbc"
@@ -98,9 +99,11 @@ def test_a_wheel_in_a_fresh_venv_runs_from_another_directory(tmp_path):
     wheel = next(dist.glob("vse4wid-*.whl"))
     shipped = set(zipfile.ZipFile(wheel).namelist())
     for rel in ("config/service.yaml", "config/vehicle.yaml", "config/observer.yaml",
+                "config/vehicles/compact.yaml", "config/vehicles/suv.yaml",
                 "dbc/vehicle.dbc", "dbc/estimator.dbc"):
         assert f"estimator/_data/{rel}" in shipped
     assert "sim/maneuvers/paper_slalom.yaml" in shipped and "sim/plant.yaml" in shipped
+    assert {"sim/plants/compact.yaml", "sim/plants/suv.yaml"} <= shipped
     assert not any(n.startswith(("config/", "dbc/", "tests/")) for n in shipped)
 
     venv = tmp_path / "venv"

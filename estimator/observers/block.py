@@ -16,6 +16,7 @@ step`` counts every microsecond at N = 1).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
@@ -79,7 +80,10 @@ def record(dtype: np.dtype, **values) -> np.ndarray:
     out = np.zeros(1, dtype=dtype)
     for name, value in values.items():
         out[name][0] = value
-    return out
+    # With NUMBA_DISABLE_JIT=1 the kernels run as plain Python, where ``params[0].field`` needs
+    # numpy's record type; compiled, a plain structured array dispatches about 7x faster than
+    # a recarray (0.9 against 6.6 us per call on a one-line kernel), so it stays plain then.
+    return out.view(np.recarray) if numba.config.DISABLE_JIT else out
 
 
 def wheels(values) -> np.ndarray:
