@@ -44,8 +44,10 @@ class ServiceConfig:
     findings: tuple[Finding, ...] = ()   # DBC lint warnings (estimator.canbus.lint)
 
 
-def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
-    """Read and check a service config and every file it names (paths relative to it)."""
+def load_service_config(path: str | Path = DEFAULT_SERVICE, *,
+                        mode: str | None = None) -> ServiceConfig:
+    """Read and check a service config and every file it names (paths relative to it);
+    ``mode`` runs that observer mode instead of the observer file's (``--mode``)."""
     sec = read_yaml(path)
     base = Path(sec.file).resolve().parent
     vehicle = load_vehicle(_file(sec, base, "vehicle"))
@@ -55,7 +57,7 @@ def load_service_config(path: str | Path = DEFAULT_SERVICE) -> ServiceConfig:
     if outputs.fd and bus.get("fd") is False:
         raise sec.error("bus.fd", "must be true: outputs.fd is true")
     _raise_first(sec.file, errors(inputs, outputs, bus.get("fd") if "fd" in bus else None))
-    observer = load_observer_config(_file(sec, base, "observer"), vehicle)
+    observer = load_observer_config(_file(sec, base, "observer"), vehicle, mode=mode)
     rate_hz = _rate(sec, float(observer.dt))
     sec.done()
     return ServiceConfig(vehicle=vehicle, observer=observer, rate_hz=rate_hz, bus=bus,

@@ -10,6 +10,7 @@ import sys
 
 from estimator.canbus.mapping import INPUTS
 from estimator.config import DEFAULT_SERVICE, ServiceConfig, load_service_config, run_bus_settings
+from estimator.variants import VARIANTS
 
 SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",
       "acceleration": "m/s^2", "torque": "N*m", "pressure": "Pa"}
@@ -21,11 +22,15 @@ def add_parser(sub) -> None:
                    help="service config (default: %(default)s)")
     p.add_argument("--interface", metavar="I", help="as estimator run's --interface")
     p.add_argument("--channel", metavar="C", help="as estimator run's --channel")
+    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+                   help="observer mode to run instead of the observer file's mode: "
+                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    cfg = load_service_config(args.file)   # ConfigError -> exit 2 in estimator.cli.main
+    # ConfigError -> exit 2 in estimator.cli.main
+    cfg = load_service_config(args.file, mode=args.mode)
     run_bus_settings(cfg, interface=args.interface, channel=args.channel)
     sys.stdout.write(describe(cfg))
     return 0

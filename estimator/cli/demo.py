@@ -13,6 +13,7 @@ from __future__ import annotations
 import sys
 
 from estimator.config import DEFAULT_SERVICE
+from estimator.variants import VARIANTS
 
 DEFAULT_MANEUVER = "paper_slalom"
 
@@ -38,6 +39,9 @@ def add_parser(sub) -> None:
                    help="also write the simulator's frames as a CAN log (for estimator replay)")
     p.add_argument("--save-truth", metavar="CSV", help="also write the truth as CSV")
     p.add_argument("--save-output", metavar="LOG", help="also write the service's output frames")
+    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+                   help="observer mode to run instead of the observer file's mode: "
+                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
     p.set_defaults(func=run)
 
 
@@ -62,7 +66,7 @@ def run(args) -> int:
     except ValueError as exc:
         print(f"estimator demo: --vehicle: {exc}", file=sys.stderr)
         return 2
-    config = load_service_config(args.config)
+    config = load_service_config(args.config, mode=args.mode)
     if args.vehicle:
         config = service_for(config, ref.vehicle_file)
     result = simulate(args.maneuver, seed=args.seed, vehicle=ref.vehicle_file,
@@ -76,12 +80,13 @@ def run(args) -> int:
     if args.save_truth:
         write_columns(args.save_truth, demo.truth)
     dec = demo.service.dec.stats
-    mode = "real time" if args.realtime else "simulated time"
+    clock = "real time" if args.realtime else "simulated time"
     print(f"vehicle {ref.name} ({ref.files}); estimator vehicle file "
-          f"{demo.service.est.vehicle.source} ({demo.service.est.vehicle.mass:g} kg)")
+          f"{demo.service.est.vehicle.source} ({demo.service.est.vehicle.mass:g} kg); observer "
+          f"mode {demo.service.est.config.mode}")
     print(f"manoeuvre {args.maneuver} (seed {args.seed}): {demo.sim_seconds:.1f} s simulated, "
           f"{demo.frames_in} frames in, {demo.listener.frames} output frames decoded; "
-          f"{mode}, {demo.wall_seconds:.1f} s wall")
+          f"{clock}, {demo.wall_seconds:.1f} s wall")
     print(f"inputs: accepted {dec.accepted}, rejected {dec.rejected}; service cycles "
           f"{demo.service.cycles}")
     if dec.rejected:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from estimator.config import DEFAULT_SERVICE
 from estimator.errors import ConfigError
+from estimator.variants import VARIANTS
 
 log = logging.getLogger("estimator.replay")
 
@@ -40,6 +41,9 @@ def add_parser(sub) -> None:
                    help="seconds at the start left out of the errors (default 1)")
     p.add_argument("--plot", metavar="PNG", help="plot estimates (and truth) to a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+                   help="observer mode to run instead of the observer file's mode: "
+                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
     lost = p.add_mutually_exclusive_group()
     lost.add_argument("--strict", action="store_true",
                       help="stop at the first line that does not parse (exit 2)")
@@ -56,7 +60,7 @@ def run(args) -> int:
 
     if args.plot:
         _require_matplotlib()
-    config = load_service_config(args.config)
+    config = load_service_config(args.config, mode=args.mode)
     log_findings(config.findings, log)
     truth = _read_truth(args.truth) if args.truth else None
     open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read

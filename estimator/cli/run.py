@@ -21,6 +21,8 @@ import logging
 import signal
 import threading
 
+from estimator.variants import VARIANTS
+
 log = logging.getLogger("estimator.run")
 
 EXIT_RELOAD = 75
@@ -41,6 +43,9 @@ def add_parser(sub) -> None:
                    help="python-can interface (socketcan, udp_multicast, ...); overrides the "
                         "config's bus.interface")
     p.add_argument("--channel", metavar="C", help="channel (can0, ...); overrides bus.channel")
+    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+                   help="observer mode to run instead of the observer file's mode: "
+                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
     p.set_defaults(func=run)
 
 
@@ -52,7 +57,7 @@ def load(args):
     from estimator.canbus.lint import log_findings
     from estimator.config import load_service_config, run_bus_settings
 
-    config = load_service_config(args.config)
+    config = load_service_config(args.config, mode=args.mode)
     log_findings(config.findings, log)
     settings = run_bus_settings(config, interface=args.interface, channel=args.channel)
     return config, settings
