@@ -49,7 +49,7 @@ def _run_plant(man: Maneuver, vehicle: VehicleParams, plant: PlantParams, n: int
     nsamp = nsteps // spp + 1
     t_step = np.arange(nsteps + 1) * dt
     swa = man.steering_wheel(t_step)
-    delta = vm.steering_angles(swa, vehicle, plant.ackermann)
+    delta = vm.road_wheel_angles(swa, vehicle, plant.ackermann)
     kin, force = vm.wheel_matrices(delta, vehicle)
     drive = np.stack([p(t_step) for p in man.drive_torque], axis=-1)
     brake = np.maximum(np.stack([p(t_step) for p in man.brake_pressure], axis=-1), 0.0)

@@ -77,7 +77,7 @@ PER_VEHICLE = ("mass", "yaw_inertia", "roll_inertia", "roll_stiffness", "roll_da
 """Names of the vehicle quantities :class:`Plant` accepts as per-vehicle overrides (shape (n,))."""
 
 
-def steering_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float) -> np.ndarray:
+def road_wheel_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float) -> np.ndarray:
     """Road-wheel angles (..., 4) rad from the steering-wheel angle (...,) rad.
 
     Mean front angle swa / steering_ratio; the inner wheel turns more by ``ackermann`` times the
