@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from estimator.conventions import G
+from estimator.model.geometry import A_STOP, V_STOP
 from estimator.observers import grade_loop, road_bank
 from estimator.observers.block import Block
-from estimator.observers.standstill import A_STOP, T_STOP, V_STOP, Standstill, zero_velocity_update
+from estimator.observers.standstill import T_STOP, Standstill, zero_velocity_update
 
 DT = 0.01
 

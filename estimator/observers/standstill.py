@@ -3,9 +3,11 @@
 At rest eq. (12)'s slips are 0/0 and the velocity loop has nothing to observe, so v_x and v_y
 would drift with the accelerometer bias.  The car is taken to be at rest when
     max_i |omega_i| < OMEGA_STOP,  |LP(a_x)| < A_STOP  and  (|v_x| < V_STOP  or  both held T_STOP)
-(LP: first-order low-pass over AX_TIME; four wheels stopped at speed with a decelerating body are
-a locked slide, not rest).  Then v_x = v_y = 0, the grade rate is 0, and the road angles relax
-with ``rest_time`` to the specific force at rest (the body's roll phi_hat taken out):
+(the three thresholds and tests are :mod:`estimator.model.geometry`'s; the low-pass and the
+time rule are this observer's.  LP: first-order low-pass over AX_TIME; four wheels stopped at
+speed with a decelerating body are a locked slide, not rest).  Then v_x = v_y = 0, the grade
+rate is 0, and the road angles relax with ``rest_time`` to the specific force at rest (the
+body's roll phi_hat taken out):
     sin(theta_r) -> a_x/g,      sin(phi_r) -> a_y/g - sin(phi_hat).
 With four stopped wheels (at rest or locked) v_x is not allowed below 0: locked wheels do not
 reverse.  State: ``ax_lp`` m/s^2, ``stopped`` s that the wheel and a_x tests have held, ``rest``
@@ -21,20 +23,14 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, maximum
+from estimator.model.geometry import accel_quiet, max_abs_wheel_speed, speed_low, wheels_stopped
 from estimator.observers import grade_loop as grade
 from estimator.observers import road_bank as bank
 from estimator.observers.block import Block, record, row_starts
-from estimator.observers.wheel_speed import OMEGA_ROLLING
 
-OMEGA_STOP = OMEGA_ROLLING
-"""rad/s: a wheel below this is stopped (0.3 m/s at the rim; above the sensor noise at rest)."""
-V_STOP = 1.0
-"""m/s: four stopped wheels with |v_x| estimated above this are a slide, not rest ..."""
-A_STOP = 2.0
-"""m/s^2: ... as is a low-passed |a_x| above this (a locked slide decelerates at mu g; the
-slopes a car parks on, up to 11 deg, stay below) ..."""
 T_STOP = 1.0
-"""s: ... unless both wheel and a_x tests have held this long: the car is at rest."""
+"""s: the |v_x| < V_STOP part of the test is excused once the wheel and a_x tests have held
+this long (the slopes a car parks on, up to 11 deg, keep the low-passed |a_x| below A_STOP)."""
 AX_TIME = 0.3
 """s, low-pass of a_x for the test (the body pitches back after stopping)."""
 
@@ -56,17 +52,14 @@ def zero_velocity_update(state, params, omega, ax, ay, phi, velocity, grade_stat
     ``ax``, ``ay`` (n,) m/s^2, ``phi`` (n,) the roll angle, rad."""
     p = params[0]
     for k in range(ax.shape[0]):
-        w_max = 0.0
-        for i in range(4):
-            w_max = maximum(w_max, abs(omega[i, k]))
-        still = w_max < OMEGA_STOP
+        still = wheels_stopped(max_abs_wheel_speed(omega, k))
         state[WHEELS_STOPPED, k] = 1.0 if still else 0.0
         if still:
             velocity[0, k] = maximum(velocity[0, k], 0.0)      # locked wheels do not reverse
         state[AX_LP, k] = state[AX_LP, k] + (ax[k] - state[AX_LP, k]) * p.ax_k
-        still = still and abs(state[AX_LP, k]) < A_STOP
+        still = still and accel_quiet(state[AX_LP, k])
         state[STOPPED, k] = state[STOPPED, k] + p.dt if still else 0.0
-        still = still and (abs(velocity[0, k]) < V_STOP or state[STOPPED, k] > T_STOP)
+        still = still and (speed_low(velocity[0, k]) or state[STOPPED, k] > T_STOP)
         state[REST, k] = 1.0 if still else 0.0
         if still:
             velocity[0, k] = 0.0

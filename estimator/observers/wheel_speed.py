@@ -2,7 +2,7 @@
 
 Per wheel, the slip that the estimated force implies in the linear range of Dugoff's eq. (4)
 (f(lambda) = 1: F_x = C_sigma sigma/(1 + sigma), so R omega/(1 + sigma) = R omega (1 - F_x/C_sigma))
-gives the wheel-centre speed, projected to the CoG as in notes item 6:
+gives the wheel-centre speed, projected to the CoG (geometry's ``cog_vx``, notes item 6):
     v_x,i = (R omega_i (1 - F_x,i/C_sigma,i) - (v_y + r x_i) sin d_i) / cos d_i + r y_i,
 and the residual eps_i = v_x,i - v_x_hat (m/s).  A wheel is used while
   * slip model: the slip the linear correction misses is small.  Dugoff's f is a function of the
@@ -30,6 +30,7 @@ import numpy as np
 
 from estimator.jit import kernel, maximum, minimum
 from estimator.model.dugoff import dugoff_f_of_use
+from estimator.model.geometry import OMEGA_STOP, cog_vx, geometry
 from estimator.observers.block import Block, record, row_starts, wheels
 from estimator.params import VehicleParams
 
@@ -37,9 +38,9 @@ ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""
 GATE_GROWTH = 2.0
 """m/s per s: growth of the residual gate's widening (the shrinking is twice this)."""
-OMEGA_ROLLING = 1.0
-"""rad/s: a candidate for the widening turns at least this fast; below it a wheel is stopped
-(:mod:`.standstill`; 0.3 m/s at the rim, above the sensor noise at rest)."""
+OMEGA_ROLLING = OMEGA_STOP
+"""rad/s: a candidate for the widening turns at least this fast (geometry's OMEGA_STOP: below
+it a wheel is stopped)."""
 
 LAYOUT = (("eps", 1), ("used", 1), ("widening", 1), ("residual", 4), ("omega_before", 4),
           ("wheel_accel", 4))
@@ -64,8 +65,9 @@ PARAMS = np.dtype([
 def wheel_speed_params(vehicle: VehicleParams, c_sigma: np.ndarray, dt: float, mu_ref: float,
                        slip_tol: float, gate_speed: float, gate_ratio: float,
                        gate_accel: float) -> np.ndarray:
-    return record(PARAMS, inv_c_sigma=1.0 / wheels(c_sigma), wheel_x=wheels(vehicle.wheel_x),
-                  wheel_y=wheels(vehicle.wheel_y), radius=vehicle.effective_radius, dt=dt,
+    geo = geometry(vehicle)
+    return record(PARAMS, inv_c_sigma=1.0 / wheels(c_sigma), wheel_x=geo.x, wheel_y=geo.y,
+                  radius=vehicle.effective_radius, dt=dt,
                   accel_k=dt / ACCEL_TIME, inv_mu_ref=1.0 / mu_ref, slip_tol=slip_tol,
                   gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel,
                   growth=GATE_GROWTH)
@@ -88,8 +90,7 @@ def wheel_residual(state, params, fx, fy, load, omega, velocity, r, ax, cos_d, s
             rim = omega[i, k] * p.radius
             slip_speed = fx[i, k] * p.inv_c_sigma[i] * rim   # R omega sigma/(1 + sigma), linear
             v = rim - slip_speed
-            v = (v - (r[k] * p.wheel_x[i] + vy) * sin_d[i, k]) / cos_d[i, k] + r[k] * p.wheel_y[i]
-            v = v - vx
+            v = cog_vx(v, vy, r[k], p.wheel_x[i], p.wheel_y[i], cos_d[i, k], sin_d[i, k]) - vx
             state[RESIDUAL + i, k] = v
             # slip model (not hypot: slower)
             f = dugoff_f_of_use(math.sqrt(fx[i, k] * fx[i, k] + fy[i, k] * fy[i, k])

@@ -23,6 +23,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from estimator.model.forces import body_forces, force_matrix, total_forces
+from estimator.model.geometry import Geometry, geometry
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
 from estimator.observers.lateral_force import (
     LateralForceGains,
@@ -94,20 +95,18 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
 class ChainConstants:
     """What the paper chain (and ``fused``, built on it) takes from the vehicle, once."""
 
-    wheel_x: np.ndarray        # (4,) m, wheel positions from the CoG (conventions)
-    wheel_y: np.ndarray        # (4,) m
+    geometry: Geometry         # wheel positions from the CoG and steering (model.geometry)
     accel_matrix: np.ndarray   # (3, 8): body forces -> [F_x/m, F_y/m, M_z/J_z] (eqs. (2)-(3))
     drag: float                # C_x / m, 1/m
     mean_speed: np.ndarray     # (4,) R_eff/4: v_x = mean_speed @ omega, the first step's v_x
 
 
 def chain_constants(vehicle: VehicleParams) -> ChainConstants:
-    x = np.asarray(vehicle.wheel_x, dtype=float).reshape(4)
-    y = np.asarray(vehicle.wheel_y, dtype=float).reshape(4)
+    geo = geometry(vehicle)
     return ChainConstants(
-        wheel_x=x, wheel_y=y,
-        accel_matrix=force_matrix(x, y, (1.0 / vehicle.mass, 1.0 / vehicle.mass,
-                                         1.0 / vehicle.yaw_inertia)),
+        geometry=geo,
+        accel_matrix=force_matrix(geo.x, geo.y, (1.0 / vehicle.mass, 1.0 / vehicle.mass,
+                                                 1.0 / vehicle.yaw_inertia)),
         drag=vehicle.drag_coefficient / vehicle.mass,
         mean_speed=np.full(4, vehicle.effective_radius / 4.0))
 
@@ -129,7 +128,7 @@ class Chain:
         self.roll = RollObserver(vehicle, gains.roll, n, dt)
         self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
         k = chain_constants(vehicle)
-        self._wheel_x, self._wheel_y, self._w = k.wheel_x, k.wheel_y, k.accel_matrix
+        self.geometry, self._w = k.geometry, k.accel_matrix
         self._drag, self._mean_speed = k.drag, k.mean_speed
         z4 = lambda: np.zeros((4, n))  # noqa: E731
         self._cos_d, self._sin_d = np.ones((4, n)), z4()
@@ -172,7 +171,7 @@ class Chain:
             (steering_cos_sin, (i.steering_wheel_angle, p.steering_ratio, self._cos_d,
                                 self._sin_d)),
             (wheel.step, (self._omega, self._motor, self._brake)),
-            (wheel_velocities, (v.vx, v.vy, i.yaw_rate, self._wheel_x, self._wheel_y,
+            (wheel_velocities, (v.vx, v.vy, i.yaw_rate, self.geometry.x, self.geometry.y,
                                 self._cos_d, self._sin_d, self._vwx, self._vwy)),
             (slips, (self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
                      self._sigma, self._tan_alpha, self._den)),
