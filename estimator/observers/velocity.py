@@ -47,12 +47,13 @@ Gain conditions (eqs. (25)-(26) and notes item 8), checked at load where paramet
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, maximum, scalar
+from estimator.observers.block import record
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
@@ -117,16 +118,27 @@ def _switch(e: float, l_signed: float, rho_signed: float, eta: float) -> float:
     return (rho_signed / (abs(e) + eta) + l_signed) * e
 
 
+PARAMS = np.dtype([(name, "f8") for name in (
+    "l_x", "rho_x", "eta_x", "l_y", "rho_y", "eta_y", "l_r", "rho_r", "eta_r", "dt")])
+"""The gains of :class:`VelocityGains` and the step dt, s, as one record for :func:`_step`."""
+
+
+def velocity_params(gains: VelocityGains, dt: float) -> np.ndarray:
+    return record(PARAMS, dt=dt, **{f.name: getattr(gains, f.name) for f in fields(gains)})
+
+
 @kernel
-def _step(rows, sliding, ax, ay, r, phi, accel3, l_x, rho_x, eta_x, l_y, rho_y, eta_y, l_r,
-          rho_r, eta_r, dt):
-    """Eqs. (16)-(19), explicit Euler, in place on ``rows`` (3, n) and ``sliding`` (3, n)."""
+def _step(rows, sliding, params, ax, ay, r, phi, accel3):
+    """Eqs. (16)-(19), explicit Euler, in place on ``rows`` (3, n) [v_x; v_y; r_hat] and
+    ``sliding`` (3, n) [u_x; u_y; u_r]; ``params`` a record of :data:`PARAMS`."""
+    p = params[0]
+    dt = p.dt
     for k in range(rows.shape[1]):
         vx, vy, r_hat, rk = rows[0, k], rows[1, k], rows[2, k], r[k]
         ay_level = math.sin(phi[k]) * -G + ay[k]             # a_y - g sin(phi_hat)
-        u_x = _switch(ax[k] - accel3[0, k], -l_x, -rho_x, eta_x)
-        u_y = _switch(ay_level - accel3[1, k], -l_y, -rho_y, eta_y)
-        u_r = _switch(rk - r_hat, l_r, rho_r, eta_r)
+        u_x = _switch(ax[k] - accel3[0, k], -p.l_x, -p.rho_x, p.eta_x)
+        u_y = _switch(ay_level - accel3[1, k], -p.l_y, -p.rho_y, p.eta_y)
+        u_r = _switch(rk - r_hat, p.l_r, p.rho_r, p.eta_r)
         sliding[0, k], sliding[1, k], sliding[2, k] = u_x, u_y, u_r
         rows[0, k] = vx + (ax[k] + vy * rk + u_x) * dt      # v_x' = a_x + r v_y + u_x
         rows[1, k] = vy + (ay_level - vx * rk + u_y) * dt   # v_y' = a_y - g sin(phi) - r v_x + u_y
@@ -142,6 +154,7 @@ class VelocityObserver:
     def __init__(self, vehicle: VehicleParams, gains: VelocityGains, n: int, dt: float):
         self.gains = gains
         self.dt = dt
+        self.params = velocity_params(gains, dt)
         self.rows = np.zeros((3, n))
         self.sliding_rows = np.zeros((3, n))
         self.state, self.sliding = self.rows.T, self.sliding_rows.T
@@ -164,6 +177,4 @@ class VelocityObserver:
         """``ax``, ``ay`` (n,) m/s^2 specific force, ``r`` (n,) measured yaw rate, ``phi`` (n,)
         estimated roll, ``accel3`` (3, n) = [F_x/m; F_y/m; M_z/J_z] from the current estimate
         (model.forces with scale (1/m, 1/m, 1/J_z))."""
-        g = self.gains
-        _step(self.rows, self.sliding_rows, ax, ay, r, phi, accel3, g.l_x, g.rho_x, g.eta_x,
-              g.l_y, g.rho_y, g.eta_y, g.l_r, g.rho_r, g.eta_r, self.dt)
+        _step(self.rows, self.sliding_rows, self.params, ax, ay, r, phi, accel3)

@@ -33,6 +33,7 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, scalar
+from estimator.observers.block import Block, record, row_starts, wheels
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
@@ -86,19 +87,45 @@ def wheel_torque(motor: np.ndarray, brake_pressure: np.ndarray, omega: np.ndarra
     return out
 
 
+LAYOUT = (("omega_hat", 4), ("force", 4), ("torque", 4))
+OMEGA_HAT, FORCE, TORQUE = row_starts(LAYOUT)
+"""State: omega_hat rad/s, the filtered F_x N, the net torque T N m, each (4, n)."""
+
+PARAMS = np.dtype([
+    ("brake_gain", "f8", (4,)),    # N m/Pa, k_b per wheel
+    ("sign_speed", "f8"),          # rad/s, omega_b
+    ("l", "f8"),                   # 1/s
+    ("rho", "f8"),                 # rad/s^2
+    ("eta", "f8"),                 # rad/s
+    ("keep", "f8"),                # -, 1 - a of the low-pass
+    ("a_force", "f8"),             # N s^2, a J_R / R_eff
+    ("dt", "f8"),                  # s
+    ("dt_over_j", "f8"),           # s/(kg m^2), dt / J_R
+])
+
+
+def wheel_force_params(vehicle: VehicleParams, gains: WheelForceGains, dt: float) -> np.ndarray:
+    j, radius = vehicle.wheel_inertia, vehicle.effective_radius
+    a = dt / (gains.filter_time + dt)
+    return record(PARAMS, brake_gain=wheels(vehicle.brake_gain),
+                  sign_speed=gains.brake_sign_speed, l=gains.l, rho=gains.rho, eta=gains.eta,
+                  keep=1.0 - a, a_force=a * j / radius, dt=dt, dt_over_j=dt / j)
+
+
 @kernel
-def _step(omega_hat, force, torque_out, omega, motor, pressure, brake_gain, sign_speed, l,
-          rho, eta, keep, a_force, dt, dt_over_j):
-    """Eqs. (9) and (11) (with the l e term and the low-pass of the module docstring) for
-    (4, n) arrays, in place: omega_hat, force, torque_out."""
+def _step(state, params, omega, motor, pressure):
+    """Eqs. (9) and (11) (with the l e term and the low-pass of the module docstring), in
+    place on ``state`` (Block of :data:`LAYOUT`); ``omega`` rad/s, ``motor`` N m,
+    ``pressure`` Pa, each (4, n); ``params`` a record of :data:`PARAMS`."""
+    p = params[0]
     for i in range(omega.shape[0]):
         for k in range(omega.shape[1]):
-            t = torque(motor[i, k], pressure[i, k], omega[i, k], brake_gain[i], sign_speed)
-            torque_out[i, k] = t
-            e = omega_hat[i, k] - omega[i, k]               # e = omega_hat - omega
-            u = (rho / (abs(e) + eta) + l) * e               # u = l e + rho e/(|e| + eta)
-            force[i, k] = force[i, k] * keep + u * a_force   # F += a (J/R u - F)
-            omega_hat[i, k] += u * -dt + t * dt_over_j       # omega_hat += dt (T/J - u)
+            t = torque(motor[i, k], pressure[i, k], omega[i, k], p.brake_gain[i], p.sign_speed)
+            state[TORQUE + i, k] = t
+            e = state[OMEGA_HAT + i, k] - omega[i, k]             # e = omega_hat - omega
+            u = (p.rho / (abs(e) + p.eta) + p.l) * e               # u = l e + rho e/(|e| + eta)
+            state[FORCE + i, k] = state[FORCE + i, k] * p.keep + u * p.a_force  # F += a (J/R u - F)
+            state[OMEGA_HAT + i, k] += u * -p.dt + t * p.dt_over_j  # omega_hat += dt (T/J - u)
 
 
 class WheelForceObserver:
@@ -109,16 +136,11 @@ class WheelForceObserver:
     def __init__(self, vehicle: VehicleParams, gains: WheelForceGains, n: int, dt: float):
         self.gains = gains
         self.dt = dt
-        j, radius = vehicle.wheel_inertia, vehicle.effective_radius
-        self._dt_over_j = dt / j
-        a = dt / (gains.filter_time + dt)
-        self._a_force = a * j / radius            # a * J_R / R_eff
-        self._keep = 1.0 - a
-        self._brake_gain = np.asarray(vehicle.brake_gain, dtype=float).reshape(4)
-        self.omega_hat = np.zeros((4, n))
-        self.force = np.zeros((4, n))
+        self.params = wheel_force_params(vehicle, gains, dt)
+        self.state = Block(LAYOUT, n)
+        self.omega_hat, self.force, self.torque = (self.state.omega_hat, self.state.force,
+                                                   self.state.torque)
         self.fx = self.force.T
-        self.torque = np.zeros((4, n))
         self._primed = False
 
     def reset(self) -> None:
@@ -134,10 +156,7 @@ class WheelForceObserver:
     def step(self, omega: np.ndarray, motor: np.ndarray, brake_pressure: np.ndarray) -> None:
         """One step of dt: wheel speeds omega rad/s, motor torque N m, brake pressure Pa, each
         (4, n).  The first step after construction or reset starts at omega_hat = omega."""
-        g = self.gains
         if not self._primed:
             np.copyto(self.omega_hat, omega)
             self._primed = True
-        _step(self.omega_hat, self.force, self.torque, omega, motor, brake_pressure,
-              self._brake_gain, g.brake_sign_speed, g.l, g.rho, g.eta, self._keep,
-              self._a_force, self.dt, self._dt_over_j)
+        _step(self.state.rows, self.params, omega, motor, brake_pressure)
