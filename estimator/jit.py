@@ -23,7 +23,9 @@ cache portable across CPUs (the HIL lane's emulated CPU reads the host's cache).
 
 from __future__ import annotations
 
+import functools
 import logging
+from collections.abc import Callable
 
 import numba
 
@@ -71,3 +73,19 @@ def _minimum(a: float, b: float) -> float:
 
 maximum = scalar(_maximum)
 minimum = scalar(_minimum)
+
+
+def bind(function, *args) -> Callable[[], None]:
+    """``function(*args)`` as a call without arguments: a :func:`kernel` compiled for the
+    types of ``args`` and bound to its compiled entry point, any other function (np.copyto)
+    with functools.partial.
+
+    Why: a kernel called through numba's dispatcher types every argument at each call, about
+    0.75 us per call with arrays and records, 3.3 us and a few hundred bytes allocated (some
+    kept) with NamedTuples (module doc); the entry point unboxes the same arguments without
+    typing them.  The arguments must stay the same objects: arrays and records allocated once.
+    """
+    if isinstance(function, numba.core.registry.CPUDispatcher):
+        entry = function.compile(tuple(numba.typeof(a) for a in args))
+        return functools.partial(entry, *args)
+    return functools.partial(function, *args)

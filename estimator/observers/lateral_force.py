@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator.jit import kernel, maximum, minimum
+from estimator.jit import bind, kernel, maximum, minimum
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
@@ -111,3 +111,10 @@ class LateralForceObserver:
         g = self.gains
         _step(self.force, self.factor, fx, sigma, tan_alpha, speed, self.c_sigma,
               self.c_alpha, g.sigma_min, g.v_trust, self._relax)
+
+    def bound_step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray,
+                   speed: np.ndarray):
+        """:meth:`step` on these arrays as a call without arguments (estimator.jit.bind)."""
+        g = self.gains
+        return bind(_step, self.force, self.factor, fx, sigma, tan_alpha, speed, self.c_sigma,
+                    self.c_alpha, g.sigma_min, g.v_trust, self._relax)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator.jit import kernel
+from estimator.jit import bind, kernel
 from estimator.params import VehicleParams
 from estimator.yamlfile import Section
 
@@ -109,3 +109,7 @@ class RollObserver:
     def step(self, roll_rate: np.ndarray, ay: np.ndarray) -> None:
         """Measured roll rate (n,) rad/s and lateral specific force (n,) m/s^2."""
         _step(self._w, roll_rate, ay, self.phi, self.roll_rate_hat)
+
+    def bound_step(self, roll_rate: np.ndarray, ay: np.ndarray):
+        """:meth:`step` on these arrays as a call without arguments (estimator.jit.bind)."""
+        return bind(_step, self._w, roll_rate, ay, self.phi, self.roll_rate_hat)

@@ -52,7 +52,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from estimator.conventions import G
-from estimator.jit import kernel, maximum, scalar
+from estimator.jit import bind, kernel, maximum, scalar
 from estimator.observers.block import record
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
@@ -178,3 +178,8 @@ class VelocityObserver:
         estimated roll, ``accel3`` (3, n) = [F_x/m; F_y/m; M_z/J_z] from the current estimate
         (model.forces with scale (1/m, 1/m, 1/J_z))."""
         _step(self.rows, self.sliding_rows, self.params, ax, ay, r, phi, accel3)
+
+    def bound_step(self, ax: np.ndarray, ay: np.ndarray, r: np.ndarray, phi: np.ndarray,
+                   accel3: np.ndarray):
+        """:meth:`step` on these arrays as a call without arguments (estimator.jit.bind)."""
+        return bind(_step, self.rows, self.sliding_rows, self.params, ax, ay, r, phi, accel3)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import G
-from estimator.jit import kernel, scalar
+from estimator.jit import bind, kernel, scalar
 from estimator.observers.block import Block, record, row_starts, wheels
 from estimator.observers.discrete import check_euler_gain, check_switch
 from estimator.params import VehicleParams
@@ -157,6 +157,15 @@ class WheelForceObserver:
         """One step of dt: wheel speeds omega rad/s, motor torque N m, brake pressure Pa, each
         (4, n).  The first step after construction or reset starts at omega_hat = omega."""
         if not self._primed:
-            np.copyto(self.omega_hat, omega)
-            self._primed = True
+            self.start(omega)
         _step(self.state.rows, self.params, omega, motor, brake_pressure)
+
+    def start(self, omega: np.ndarray) -> None:
+        """The first step from omega_hat = ``omega`` (4, n) rad/s."""
+        np.copyto(self.omega_hat, omega)
+        self._primed = True
+
+    def bound_step(self, omega: np.ndarray, motor: np.ndarray, brake_pressure: np.ndarray):
+        """:meth:`step` on these arrays as a call without arguments (:func:`estimator.jit.bind`)
+        that does not start the observer: the caller calls :meth:`start` first."""
+        return bind(_step, self.state.rows, self.params, omega, motor, brake_pressure)

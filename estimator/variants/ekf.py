@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.filters import ekf as kf
-from estimator.jit import kernel, maximum, scalar
+from estimator.jit import bind, kernel, maximum, scalar
 from estimator.model import ekf_vehicle as model
 from estimator.model.ekf_vehicle import (
     BANK,
@@ -50,7 +50,7 @@ from estimator.model.ekf_vehicle import (
 from estimator.model.geometry import at_rest, max_abs_wheel_speed
 from estimator.observers.velocity import beta
 from estimator.params import VehicleParams
-from estimator.variants.records import Estimates, SensorInputs, bind, estimates, sensor_inputs
+from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
 from estimator.yamlfile import Section
 
 P0_VARIANCE = {VX: 4.0, VY: 1.0, R: 0.01, W: 0.01, FX: 1000.0 ** 2, FYF: 3000.0 ** 2,

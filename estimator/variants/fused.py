@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from estimator.jit import bind
 from estimator.observers import (
     axle_forces,
     estimate_outputs,
@@ -171,50 +172,48 @@ class Variant(paper.Chain):
             self._sequence = self._build_sequence()
 
     def _build_sequence(self) -> tuple:
-        """(function, arguments) in the order of the module doc; every argument is an array
-        or record allocated once, so a step is these calls and nothing else."""
+        """Bound calls (estimator.jit.bind) in the order of the module doc; every argument is
+        an array or record allocated once, so a step is these calls and nothing else."""
         i, o, v, p, fresh = self.inputs, self.outputs, self.velocity, self.vehicle, self.input_fresh
         wheel, lat, roll, base = self.wheel, self.lateral, self.roll, self.gains
         fb, ws, gr, fa = self.friction.state, self.wheel_speed.state, self.grade.state, self.fade
         bk, st, rr, ax = self.bank.state, self.standstill.state, self.rolling_resistance, self.axle
         vel, f_x, u_y, u_r = v.rows, self.f_x, v.sliding_rows[1], v.sliding_rows[2]
         return self._tire_calls() + (
-            (pitch_compensated, (i.ax, p.pitch_gradient, f_x)),
-            (friction_bound.bound_lateral_forces, (fb.rows, self.friction.params, wheel.force,
-                                                   lat.force, self._sigma, self._tan_alpha,
-                                                   f_x, i.ay)),
+            bind(pitch_compensated, i.ax, p.pitch_gradient, f_x),
+            bind(friction_bound.bound_lateral_forces, fb.rows, self.friction.params,
+                 wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay),
         ) + self._body_calls() + (
-            (road_bank.gyro_bank_rate, (bk.rows, self.bank.params, i.roll_rate, i.ay,
-                                        i.yaw_rate, gr.sin_grade)),
-            (v.step, (f_x, i.ay, i.yaw_rate, roll.phi, self._accel3)),
-            (wheel_speed.wheel_residual, (ws.rows, self.wheel_speed.params, wheel.force,
-                                          lat.force, fb.load, self._omega, vel, i.yaw_rate,
-                                          f_x, self._cos_d, self._sin_d)),
-            (grade_loop.correct_and_learn, (gr.rows, self.grade.params, ws.rows, vel)),
-            (friction_fade.fade_lateral_feedback, (fa.state.rows, fa.params, fb.use, u_y, vel)),
-            (road_bank.integrate_bank, (bk.rows, self.bank.params, u_y, fa.state.hold, st.rest,
-                                        vel)),
-            (kinematic_vy.anchor_vy, (self.kinematic_vy_params, vel, roll.phi, i.ay, i.yaw_rate)),
-            (standstill.zero_velocity_update, (st.rows, self.standstill.params, self._omega,
-                                               f_x, i.ay, roll.phi, vel, gr.rows, bk.rows)),
-            (rolling_resistance.learn_offset, (rr.state.rows, rr.params, wheel.force, vel, f_x,
-                                               st.wheels_stopped, fresh.wheel_speed,
-                                               fresh.motor_torque, fresh.brake_pressure,
-                                               fresh.ax)),
-            (grade_loop.remember, (gr.rows,)),
-            (axle_forces.axle_scales, (ax.state.rows, ax.params, wheel.force, lat.force,
-                                       self._cos_d, self._sin_d, roll.phi, i.ay, u_r,
-                                       fa.state.hold)),
-            (estimate_outputs.motion_outputs, (vel, roll.phi, gr.sin_grade, bk.sin_bank,
-                                               base.v_min, o.vx, o.vy, o.beta, o.yaw_rate,
-                                               o.roll, o.grade, o.bank)),
-            (estimate_outputs.force_outputs, (wheel.force, lat.force, rr.state.offset,
-                                              ax.state.rows, st.wheels_stopped, fb.load, f_x,
-                                              i.ay, roll.phi, self._out_fx, self._out_fy)),
+            bind(road_bank.gyro_bank_rate, bk.rows, self.bank.params, i.roll_rate, i.ay,
+                 i.yaw_rate, gr.sin_grade),
+            v.bound_step(f_x, i.ay, i.yaw_rate, roll.phi, self._accel3),
+            bind(wheel_speed.wheel_residual, ws.rows, self.wheel_speed.params, wheel.force,
+                 lat.force, fb.load, self._omega, vel, i.yaw_rate, f_x, self._cos_d,
+                 self._sin_d),
+            bind(grade_loop.correct_and_learn, gr.rows, self.grade.params, ws.rows, vel),
+            bind(friction_fade.fade_lateral_feedback, fa.state.rows, fa.params, fb.use, u_y,
+                 vel),
+            bind(road_bank.integrate_bank, bk.rows, self.bank.params, u_y, fa.state.hold,
+                 st.rest, vel),
+            bind(kinematic_vy.anchor_vy, self.kinematic_vy_params, vel, roll.phi, i.ay,
+                 i.yaw_rate),
+            bind(standstill.zero_velocity_update, st.rows, self.standstill.params, self._omega,
+                 f_x, i.ay, roll.phi, vel, gr.rows, bk.rows),
+            bind(rolling_resistance.learn_offset, rr.state.rows, rr.params, wheel.force, vel,
+                 f_x, st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque,
+                 fresh.brake_pressure, fresh.ax),
+            bind(grade_loop.remember, gr.rows),
+            bind(axle_forces.axle_scales, ax.state.rows, ax.params, wheel.force, lat.force,
+                 self._cos_d, self._sin_d, roll.phi, i.ay, u_r, fa.state.hold),
+            bind(estimate_outputs.motion_outputs, vel, roll.phi, gr.sin_grade, bk.sin_bank,
+                 base.v_min, o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank),
+            bind(estimate_outputs.force_outputs, wheel.force, lat.force, rr.state.offset,
+                 ax.state.rows, st.wheels_stopped, fb.load, f_x, i.ay, roll.phi,
+                 self._out_fx, self._out_fy),
         )
 
     def step(self) -> None:
         if not self._primed:
             self._prime()
-        for function, args in self._sequence:
-            function(*args)
+        for call in self._sequence:
+            call()

@@ -10,10 +10,11 @@ Per step (fixed dt):
   6. roll angle, eq. (14) corrected (observers.roll);
   7. velocities and yaw rate, eqs. (16)-(19) corrected (observers.velocity);
   8. grade and bank from the sliding terms (observers.road_angles), beta from the velocities.
-A step is these calls in order, built once as (function, arguments) on arrays allocated at
-construction.  First step after construction or reset: v_x starts at R_eff * mean(omega)
-(free-rolling estimate), v_y at 0, r_hat at the measured yaw rate; the wheel observer at
-omega_hat = omega.
+A step is these calls in order, built once as calls without arguments
+(:func:`estimator.jit.bind`: a kernel's compiled entry point bound to arrays and records
+allocated at construction).  First step after construction or reset: v_x starts at
+R_eff * mean(omega) (free-rolling estimate), v_y at 0, r_hat at the measured yaw rate; the
+wheel observer at omega_hat = omega.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from estimator.jit import bind
 from estimator.model.forces import body_forces, force_matrix, total_forces
 from estimator.model.geometry import Geometry, geometry
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
@@ -162,29 +164,31 @@ class Chain:
         np.matmul(self._mean_speed, self._omega, out=v.vx)
         v.vy.fill(0.0)
         np.copyto(v.r_hat, self.inputs.yaw_rate)
+        self.wheel.start(self._omega)
         self._primed = True
 
     def _tire_calls(self) -> tuple:
-        """Steps 1-4 of the module doc as (function, arguments): steering, F_x, slips, F_y."""
-        i, v, p, wheel = self.inputs, self.velocity, self.vehicle, self.wheel
+        """Steps 1-4 of the module doc as bound calls: steering, F_x, slips, F_y (the wheel
+        observer is started by :meth:`_prime`)."""
+        i, v, p, wheel, geo = self.inputs, self.velocity, self.vehicle, self.wheel, self.geometry
         return (
-            (steering_cos_sin, (i.steering_wheel_angle, p.steering_ratio, self._cos_d,
-                                self._sin_d)),
-            (wheel.step, (self._omega, self._motor, self._brake)),
-            (wheel_velocities, (v.vx, v.vy, i.yaw_rate, self.geometry.x, self.geometry.y,
-                                self._cos_d, self._sin_d, self._vwx, self._vwy)),
-            (slips, (self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
-                     self._sigma, self._tan_alpha, self._den)),
-            (self.lateral.step, (wheel.force, self._sigma, self._tan_alpha, self._den)),
+            bind(steering_cos_sin, i.steering_wheel_angle, p.steering_ratio, self._cos_d,
+                 self._sin_d),
+            wheel.bound_step(self._omega, self._motor, self._brake),
+            bind(wheel_velocities, v.vx, v.vy, i.yaw_rate, geo.x, geo.y, self._cos_d,
+                 self._sin_d, self._vwx, self._vwy),
+            bind(slips, self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
+                 self._sigma, self._tan_alpha, self._den),
+            self.lateral.bound_step(wheel.force, self._sigma, self._tan_alpha, self._den),
         )
 
     def _body_calls(self) -> tuple:
-        """Steps 5-6 of the module doc: total forces and yaw moment, roll."""
+        """Steps 5-6 of the module doc as bound calls: total forces and yaw moment, roll."""
         i, lat = self.inputs, self.lateral
         return (
-            (body_forces, (self.wheel.force, lat.force, self._cos_d, self._sin_d, self._body)),
-            (total_forces, (self._body, self._w, self.velocity.vx, self._drag, self._accel3)),
-            (self.roll.step, (i.roll_rate, i.ay)),
+            bind(body_forces, self.wheel.force, lat.force, self._cos_d, self._sin_d, self._body),
+            bind(total_forces, self._body, self._w, self.velocity.vx, self._drag, self._accel3),
+            self.roll.bound_step(i.roll_rate, i.ay),
         )
 
 
@@ -209,21 +213,21 @@ class Variant(Chain):
     def step(self) -> None:
         if not self._primed:
             self._prime()
-        for function, args in self._sequence:
-            function(*args)
+        for call in self._sequence:
+            call()
 
     def _build_sequence(self) -> tuple:
         i, o, v = self.inputs, self.outputs, self.velocity
         return self._tire_calls() + self._body_calls() + (
-            (v.step, (i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3)),
-            (self.road.step, (self.velocity.sliding_rows[:2],)),
-            (np.copyto, (o.vx, v.vx)),
-            (np.copyto, (o.vy, v.vy)),
-            (np.copyto, (o.yaw_rate, v.r_hat)),
-            (np.copyto, (o.roll, self.roll.phi)),
-            (np.copyto, (o.grade, self.road.grade)),
-            (np.copyto, (o.bank, self.road.bank)),
-            (np.copyto, (self._out_fx, self.wheel.force)),
-            (np.copyto, (self._out_fy, self.lateral.force)),
-            (sideslip, (v.vx, v.vy, self.gains.v_min, o.beta)),
+            v.bound_step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3),
+            bind(self.road.step, self.velocity.sliding_rows[:2]),
+            bind(np.copyto, o.vx, v.vx),
+            bind(np.copyto, o.vy, v.vy),
+            bind(np.copyto, o.yaw_rate, v.r_hat),
+            bind(np.copyto, o.roll, self.roll.phi),
+            bind(np.copyto, o.grade, self.road.grade),
+            bind(np.copyto, o.bank, self.road.bank),
+            bind(np.copyto, self._out_fx, self.wheel.force),
+            bind(np.copyto, self._out_fy, self.lateral.force),
+            bind(sideslip, v.vx, v.vy, self.gains.v_min, o.beta),
         )

@@ -8,11 +8,8 @@ facade's buffers by name.
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 
@@ -54,17 +51,3 @@ def estimates(outputs) -> Estimates:
     """:class:`Estimates` viewing the facade's output buffer ``outputs``."""
     return Estimates(outputs.vx, outputs.vy, outputs.beta, outputs.yaw_rate, outputs.roll,
                      outputs.grade, outputs.bank, outputs.fx.T, outputs.fy.T)
-
-
-def bind(kernel, *args) -> Callable[[], None]:
-    """``kernel`` (a :func:`estimator.jit.kernel`) compiled for the types of ``args`` and bound
-    to them: calling the result runs ``kernel(*args)``.
-
-    Why: numba types every argument at each call, and a record (a NamedTuple) goes through its
-    slow path, which allocates Python objects at every step and keeps some (measured with
-    tracemalloc: 72 kB retained over 100 calls of the wheel kernel); the compiled entry point
-    unboxes the same arguments without allocating.  The arguments must stay the same objects
-    (records of preallocated arrays).
-    """
-    entry = kernel.compile(tuple(numba.typeof(a) for a in args))
-    return functools.partial(entry, *args)
