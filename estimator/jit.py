@@ -15,6 +15,38 @@ inf or nan, never an exception; no fast-math, so NaN and inf propagate as in num
   per-vehicle (n,); per-wheel constants (4,).  Every equation is written once, as a
   :func:`scalar` or inside one kernel, and the variants call the same kernels.
 
+How a kernel takes its state and parameters (by name, never a long positional list):
+
+* ``paper``, ``fused`` and the observers of estimator.observers: state as one (rows, n) float
+  array with named rows (observers.block.Block: ``state[EPS, k]`` in the kernel,
+  ``state.eps`` in Python), constants and gains as one numpy structured record
+  (observers.block.record: ``p = params[0]; p.slip_tol``).  A step is a dozen to twenty such
+  kernels, each an observer's, composed by the variant.
+* ``ekf`` and ``wheel``: one kernel per step over NamedTuple records of arrays and floats
+  (estimator.variants.records, model.geometry.Geometry, model.ekf_vehicle), which hold
+  several arrays per record (per-wheel (4, n) and (n,) state together, the facade's buffers).
+
+Either way every variant calls its kernels through :func:`bind` (the compiled entry point,
+bound once to its arguments), not through numba's dispatcher.  Measured per call of a
+kernel that updates two (n,) rows from one input and three parameters (perf_counter over
+200,000 calls at N = 1 and 2,000 at N = 10,000, tracemalloc over 100 calls; the script is in
+the commit message that added this table; 2 shared cores, load 2.6):
+
+    ======================  =========  ===========  =====================
+    arguments               N = 1      N = 10,000   allocated per 100
+    ======================  =========  ===========  =====================
+    record + rows, dispatch 1.17 us    6.37 us      192 B peak, 0 kept
+    record + rows, bind     0.42 us    5.68 us      192 B peak, 0 kept
+    NamedTuples, dispatch   3.81 us    8.95 us      413 B peak, 173 kept
+    NamedTuples, bind       0.54 us    6.03 us      240 B peak, 0 kept
+    ======================  =========  ===========  =====================
+
+With :func:`bind` the two schemes cost the same to call (0.1 us apart at N = 1), so neither
+was moved to the other: the structured record suits an observer with scalars and (4,)
+constants (a record cannot hold an (n,) array, so the state is the Block beside it), the
+NamedTuple a whole-step kernel that takes many arrays.  ``estimator bench step`` at N = 1
+(median; 2 shared cores, load 1.1): fused 27.6 us, paper 28.6 us, ekf 19.4 us, wheel 7.0 us.
+
 Compiled code is cached next to the sources (``__pycache__``), or in ``NUMBA_CACHE_DIR`` where
 that is set (the systemd unit points it at its CacheDirectory=).  The first start after an
 install compiles (seconds); later starts load the cache.  ``NUMBA_CPU_NAME=generic`` makes the

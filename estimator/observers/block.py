@@ -9,9 +9,8 @@ can no more be swapped at a call site than two attribute names.
 
 Parameters: an observer's constants and gains are one numpy record (a structured array of one
 element, :func:`record`) that kernels read by field name (``p = params[0]; p.slip_tol``).
-numba types the fields (float, int, (4,) float arrays) and dispatches such an argument as fast
-as a plain array; a namedtuple of floats costs about 2 us more per call (``estimator bench
-step`` counts every microsecond at N = 1).
+numba types the fields (float, int, (4,) float arrays); the variants call the kernels through
+:func:`estimator.jit.bind` (its docstring has the cost of each way of calling).
 """
 
 from __future__ import annotations
