@@ -195,9 +195,10 @@ class Variant:
         self.F = np.zeros((n, K, K))
         self.Q = process_noise(gains, dt)
         self.work = model.new_work(n)
-        self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
-        self._step = bind(_step, self.filter, self.F, self.Q, self._inputs, self.constants,
-                          self.work, self._outputs)
+        self.inputs, self.outputs = inputs, outputs
+        self.sensor_inputs, self.estimates = sensor_inputs(inputs), estimates(outputs)
+        self._step = bind(_step, self.filter, self.F, self.Q, self.sensor_inputs, self.constants,
+                          self.work, self.estimates)
         self.reset()
 
     @property

@@ -122,7 +122,9 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
 class Variant(paper.Chain):
     """The paper chain and the observers of the module doc, for n vehicles.  Wheel-major like
     estimator.variants.paper: per-wheel arrays are (4, n).  Each observer is an attribute with
-    its ``state`` (observers.block.Block) and ``params`` (a record)."""
+    its ``state`` (observers.block.Block) and ``params`` (a record).  ``gains`` are the
+    chain's (:class:`paper.ChainGains`, section ``fused.base``) as in every variant's
+    ``self.gains``; ``fused_gains`` the whole :class:`Gains` of section ``fused``."""
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:

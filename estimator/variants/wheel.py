@@ -280,8 +280,9 @@ class Variant:
         self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
         self.constants = constants(vehicle, gains, dt)
         self.state = new_state(n)
-        self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
-        self._step = bind(_step, self.state, self._inputs, self.constants, self._outputs)
+        self.inputs, self.outputs = inputs, outputs
+        self.sensor_inputs, self.estimates = sensor_inputs(inputs), estimates(outputs)
+        self._step = bind(_step, self.state, self.sensor_inputs, self.constants, self.estimates)
 
     def reset(self) -> None:
         for arr in self.state:
