@@ -41,12 +41,12 @@ from typing import NamedTuple
 import numpy as np
 
 from estimator.conventions import G
-from estimator.jit import kernel, maximum, minimum, scalar
+from estimator.jit import bind, kernel, maximum, minimum, scalar
 from estimator.model.geometry import at_rest, cog_vx, geometry, max_abs_wheel_speed, steer_cos_sin
 from estimator.observers.velocity import beta
 from estimator.observers.wheel_force import torque
 from estimator.params import VehicleParams
-from estimator.variants.records import Estimates, SensorInputs, bind, estimates, sensor_inputs
+from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
 from estimator.yamlfile import Section
 
 V_MIN = 0.5
@@ -280,8 +280,9 @@ class Variant:
         self.vehicle, self.gains, self.n, self.dt = vehicle, gains, n, dt
         self.constants = constants(vehicle, gains, dt)
         self.state = new_state(n)
-        self._inputs, self._outputs = sensor_inputs(inputs), estimates(outputs)
-        self._step = bind(_step, self.state, self._inputs, self.constants, self._outputs)
+        self.inputs, self.outputs = inputs, outputs
+        self.sensor_inputs, self.estimates = sensor_inputs(inputs), estimates(outputs)
+        self._step = bind(_step, self.state, self.sensor_inputs, self.constants, self.estimates)
 
     def reset(self) -> None:
         for arr in self.state:
