@@ -71,9 +71,7 @@ class Block:
 
 def record(dtype: np.dtype, **values) -> np.ndarray:
     """A one-element structured array of ``dtype`` with every field set from ``values``
-    (a field missing or not in the dtype is an error: a kernel would read a zero).  It is a
-    np.recarray view, so that ``params[0].field`` also works where the kernels run as Python
-    (NUMBA_DISABLE_JIT=1); numba types it as the plain structured array."""
+    (a field missing or not in the dtype is an error: a kernel would read a zero)."""
     fields = set(dtype.names)
     if set(values) != fields:
         raise KeyError(f"fields missing: {sorted(fields - set(values))}, "
