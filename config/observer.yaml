@@ -1,5 +1,5 @@
 # Observer configuration: the mode to run, the fixed step, and every variant's gains.
-# Read by estimator/gains.py (load_observer_config); every gain set here is checked at dt
+# Read by estimator/observer_config.py (load_observer_config); every gain set here is checked at dt
 # (discrete-time bounds of notes item 8, eqs. (10), (25) where parameters suffice).
 # Units SI.  See docs/estimator.md for what each gain does and how it was chosen.
 

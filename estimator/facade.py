@@ -28,11 +28,11 @@ import math
 import numpy as np
 
 from estimator import signals
-from estimator.gains import ObserverConfig
 from estimator.jit import kernel
-from estimator.params import VehicleParams
+from estimator.observer_config import ObserverConfig
 from estimator.signals import layout
 from estimator.variants import variant_module
+from estimator.vehicle_config import VehicleParams
 
 INPUTS: tuple[tuple[str, int], ...] = layout(signals.INPUTS)
 """Input name and width (1: shape (n,), 4: shape (n, 4) in wheel order), in block order
@@ -243,9 +243,9 @@ class Estimator:
 def compile_all() -> None:
     """Compile (or load from the cache) the kernels of every variant, with the shipped vehicle
     and observer files: a cache prepared ahead of a start (tests/hil/run does it for the VM)."""
-    from estimator.gains import load_observer_config
-    from estimator.params import load_vehicle
+    from estimator.observer_config import load_observer_config
     from estimator.variants import VARIANTS
+    from estimator.vehicle_config import load_vehicle
 
     vehicle = load_vehicle()
     for mode in VARIANTS:

@@ -1,6 +1,6 @@
 # Plant-only parameters of the simulator (sim/).  The shared physical quantities (mass, inertias,
 # geometry, roll stiffness and damping, wheel inertia and radius, drag, steering ratio, brake gain)
-# come from config/vehicle.yaml through estimator.params.load_vehicle; nothing here repeats them.
+# come from config/vehicle.yaml through estimator.vehicle_config.load_vehicle; nothing here repeats them.
 # SI units throughout; each value has its unit and the reason it was chosen.  Every key is required.
 
 integration:

@@ -1,8 +1,9 @@
 """Plant-only parameters (``sim/plant.yaml``): tire, suspension, actuators and sensors.
 
-The shared physical quantities of the car come from :func:`estimator.params.load_vehicle`; this file
-holds what only the plant needs.  Front/rear values are expanded to arrays of shape (4,) in wheel
-order (0 FL, 1 FR, 2 RL, 3 RR).  Units are those of the YAML comments (SI).
+The shared physical quantities of the car come from
+:func:`estimator.vehicle_config.load_vehicle`; this file holds what only the plant needs.
+Front/rear values are expanded to arrays of shape (4,) in wheel order (0 FL, 1 FR, 2 RL,
+3 RR).  Units are those of the YAML comments (SI).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ from pathlib import Path
 import can
 import numpy as np
 
-from estimator.params import DEFAULT_VEHICLE, VehicleParams, load_vehicle
+from estimator.vehicle_config import DEFAULT_VEHICLE, VehicleParams, load_vehicle
 from sim import vehicle as vm
 from sim.driver import bind_speed_control
 from sim.frames import DEFAULT_DBC, encode_frames

@@ -46,7 +46,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimator.conventions import G
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from sim.plant_params import PlantParams
 from sim.tire import Coefficients, MagicFormula
 

@@ -1,9 +1,10 @@
 """The reference vehicles of the simulator: a name -> its estimator vehicle file and plant file.
 
 Each car is a pair of files with the same keys: the shared physical quantities that the
-estimator also reads (``config/vehicle.yaml`` format, :func:`estimator.params.load_vehicle`) and
-the plant-only ones (``sim/plant.yaml`` format, :func:`sim.plant_params.load_plant`).  All three
-send the same ``dbc/vehicle.dbc`` frames.  See docs/simulator.md (Reference vehicles).
+estimator also reads (``config/vehicle.yaml`` format,
+:func:`estimator.vehicle_config.load_vehicle`) and the plant-only ones (``sim/plant.yaml``
+format, :func:`sim.plant_params.load_plant`).  All three send the same ``dbc/vehicle.dbc``
+frames.  See docs/simulator.md (Reference vehicles).
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from estimator.params import DEFAULT_VEHICLE
 from estimator.resources import CONFIG_DIR
+from estimator.vehicle_config import DEFAULT_VEHICLE
 from sim.plant_params import DEFAULT_PLANT
 
 _ROOT = Path(__file__).resolve().parent.parent

@@ -136,8 +136,8 @@ def load_dbc(path) -> cantools.database.can.Database:
 def estimator(n: int = 1):
     """The real facade (estimator.facade.Estimator) of the reference car, n vehicles."""
     from estimator.facade import Estimator
-    from estimator.gains import load_observer_config
-    from estimator.params import load_vehicle
+    from estimator.observer_config import load_observer_config
+    from estimator.vehicle_config import load_vehicle
 
     vehicle = load_vehicle()
     return Estimator(vehicle, load_observer_config(vehicle=vehicle), n=n)

@@ -22,7 +22,7 @@ import can
 import pytest
 import yaml
 
-from estimator.config import load_service_config
+from estimator.service_config import load_service_config
 from sim.maneuver import Sine, load_maneuver
 from sim.run import simulate
 

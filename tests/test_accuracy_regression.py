@@ -15,7 +15,7 @@ estimate better passes; re-measure and lower the limits when it does.
 import pytest
 
 from estimator.bench.accuracy import QUICK, SIGNALS, evaluate
-from estimator.config import load_service_config
+from estimator.service_config import load_service_config
 from estimator.variants import VARIANTS
 
 SIGNAL_ORDER = ("vx", "vy", "beta", "yaw_rate", "roll", "fx", "fy", "grade", "bank")

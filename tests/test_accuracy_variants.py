@@ -7,8 +7,8 @@ import pytest
 
 from estimator.conventions import G
 from estimator.facade import Estimator
-from estimator.gains import load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import load_observer_config
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 MODES = ("ekf", "wheel", "fused")

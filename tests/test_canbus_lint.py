@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from canbus_frames import ROOT, service_dict, write_config
 
-from estimator.config import load_service_config, run_bus_settings
 from estimator.errors import ConfigError
+from estimator.service_config import load_service_config, run_bus_settings
 
 LINT = Path(__file__).resolve().parent / "dbc" / "lint"
 KEY = "inputs.signals.yaw_rate"

@@ -24,9 +24,9 @@ import pytest
 from canbus_frames import estimator, service_dict, write_config
 
 from estimator.canbus.decoder import InputDecoder, format_rejections
-from estimator.config import load_service_config
 from estimator.conventions import G
 from estimator.errors import ConfigError
+from estimator.service_config import load_service_config
 
 OPENDBC = Path(opendbc.__file__).resolve().parent / "dbc"
 DEG = math.pi / 180

@@ -17,8 +17,8 @@ from canbus_frames import VEHICLE_DBC, estimator, frame, load_dbc, service_dict,
 
 from estimator.canbus.decoder import InputDecoder, format_rejections
 from estimator.canbus.mapping import load_input_mapping
-from estimator.config import load_service_config
 from estimator.errors import ConfigError
+from estimator.service_config import load_service_config
 from estimator.yamlfile import read_yaml
 
 HERE = Path(__file__).resolve().parent

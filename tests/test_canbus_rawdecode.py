@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 from estimator.canbus.decoder import InputDecoder
 from estimator.canbus.rawdecode import extract, plan, plan_signal
-from estimator.config import load_service_config
+from estimator.service_config import load_service_config
 
 ODD_DBC = """VERSION ""
 

@@ -19,8 +19,8 @@ from canbus_frames import VEHICLE_DBC, service_dict, write_config
 
 from estimator.canbus.e2e import crc8_j1850_id
 from estimator.cli import main
-from estimator.config import load_service_config
 from estimator.service.loop import Service
+from estimator.service_config import load_service_config
 from sim.maneuver import Sine, load_maneuver
 from sim.run import simulate
 

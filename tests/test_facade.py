@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from estimator.facade import INPUTS, OUTPUTS, Estimator
-from estimator.gains import load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import load_observer_config
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 # the facade over the paper chain, without the warm-up so that flags are judged from the first step

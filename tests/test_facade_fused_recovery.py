@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from estimator.facade import INPUTS, Estimator
-from estimator.gains import load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import load_observer_config
+from estimator.vehicle_config import load_vehicle
 from sim.maneuver import load_maneuver
 from sim.run import simulate
 

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from estimator.model.dugoff import dugoff_f_of_use, dugoff_forces
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 CS, CA = P.long_stiffness, P.cornering_stiffness

@@ -9,8 +9,8 @@ import pytest
 
 from estimator.filters.ekf import new_filter
 from estimator.model import ekf_vehicle as m
-from estimator.params import load_vehicle
 from estimator.variants.records import SensorInputs
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 GAINS = SimpleNamespace(r_omega=0.1, r_accel=0.2, r_yaw=0.01, r_roll_rate=0.01, slip_std=0.1,

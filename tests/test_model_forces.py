@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from estimator.model.forces import body_forces, force_matrix, total_forces
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from estimator.model import geometry as geo
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 G = geo.geometry(P)

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from estimator.conventions import FL, FR, RL, RR, G
 from estimator.model.loads import normal_load_coefficients, normal_loads
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 COEF = normal_load_coefficients(P)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from estimator.model.slips import slip_angles, slips, steering_angles, wheel_velocities
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 R = P.effective_radius

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from estimator.observers.axle_forces import FY_ALAT, SCALE_MAX, AxleForces, axle_scales
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 DT = 0.01

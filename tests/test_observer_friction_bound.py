@@ -6,11 +6,11 @@ import pytest
 
 from estimator.conventions import G
 from estimator.facade import Estimator
-from estimator.gains import load_observer_config
 from estimator.model.dugoff import dugoff_g
 from estimator.model.loads import normal_load_coefficients
+from estimator.observer_config import load_observer_config
 from estimator.observers.friction_bound import LOAD_MIN, FrictionBound, bound_lateral_forces
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 C_SIGMA = np.asarray(VEHICLE.long_stiffness, dtype=float)

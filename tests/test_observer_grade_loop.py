@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from estimator.conventions import G
-from estimator.gains import load_observer_config
+from estimator.observer_config import load_observer_config
 from estimator.observers import wheel_speed
 from estimator.observers.block import Block
 from estimator.observers.grade_loop import (
@@ -18,7 +18,7 @@ from estimator.observers.grade_loop import (
     loop_coefficients,
     remember,
 )
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 GAINS = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains

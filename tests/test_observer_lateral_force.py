@@ -6,10 +6,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from estimator.gains import load_observer_config
 from estimator.model.dugoff import dugoff_forces
+from estimator.observer_config import load_observer_config
 from estimator.observers.lateral_force import LateralForceObserver
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 GAINS = load_observer_config(vehicle=P, mode="paper").mode_gains.lateral_force

@@ -5,7 +5,7 @@ import pytest
 
 from estimator.conventions import G
 from estimator.observers.pitch import pitch_compensated
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 

@@ -5,7 +5,7 @@ import pytest
 
 from estimator.conventions import G
 from estimator.observers.road_bank import RoadBank, gyro_bank_rate, integrate_bank
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 DT = 0.01

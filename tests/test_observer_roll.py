@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 from estimator.errors import ConfigError
-from estimator.gains import load_observer_config
+from estimator.observer_config import load_observer_config
 from estimator.observers.roll import (
     RollObserver,
     parse_roll_gains,
     roll_error_matrix,
     roll_gains_from_poles,
 )
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 from estimator.yamlfile import Section
 
 P = load_vehicle()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from estimator.observers.rolling_resistance import RR_TIME, RollingResistance, learn_offset
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 DT = 0.01

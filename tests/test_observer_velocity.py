@@ -7,13 +7,13 @@ import pytest
 
 from estimator.conventions import G
 from estimator.facade import Estimator
-from estimator.gains import load_observer_config
 from estimator.model.dugoff import dugoff_forces
 from estimator.model.forces import body_forces, force_matrix, total_forces
 from estimator.model.loads import normal_load_coefficients, normal_loads
 from estimator.model.slips import slips, wheel_velocities
+from estimator.observer_config import load_observer_config
 from estimator.observers.velocity import VelocityObserver
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 P = load_vehicle()
 CONFIG = load_observer_config(vehicle=P, mode="paper")

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from estimator.gains import load_observer_config
+from estimator.observer_config import load_observer_config
 from estimator.observers.wheel_force import WheelForceObserver, wheel_torque
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 GAINS = load_observer_config(vehicle=VEHICLE, mode="paper").mode_gains.wheel_force

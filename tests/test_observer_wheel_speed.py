@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from estimator.gains import load_observer_config
+from estimator.observer_config import load_observer_config
 from estimator.observers.wheel_speed import GATE_GROWTH, WheelSpeedResidual, wheel_residual
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 GAINS = load_observer_config(vehicle=VEHICLE, mode="fused").mode_gains

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from estimator.canbus.mapping import INPUT_BIT
-from estimator.config import load_service_config
 from estimator.service.demo import run_demo
 from estimator.service.estimates import EstimateRecorder
 from estimator.service.loop import Service
 from estimator.service.replay import replay
+from estimator.service_config import load_service_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
 import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)

@@ -88,8 +88,8 @@ def test_the_loop_pings_only_while_healthy(path_socket):
 
     import can
 
-    from estimator.config import load_service_config
     from estimator.service.loop import Service
+    from estimator.service_config import load_service_config
 
     path, sock = path_socket
     stop = threading.Event()

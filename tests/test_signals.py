@@ -9,9 +9,9 @@ import pytest
 
 from estimator import signals
 from estimator.facade import INPUTS, OUTPUTS, Estimator
-from estimator.gains import load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import load_observer_config
 from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS, flag_of
+from estimator.vehicle_config import load_vehicle
 
 ESTIMATOR_DBC = Path(__file__).resolve().parent.parent / "dbc" / "estimator.dbc"
 

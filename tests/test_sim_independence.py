@@ -4,7 +4,7 @@ default-file modules."""
 import subprocess
 import sys
 
-ALLOWED = {"estimator", "estimator.params", "estimator.conventions", "estimator.canbus",
+ALLOWED = {"estimator", "estimator.vehicle_config", "estimator.conventions", "estimator.canbus",
            "estimator.canbus.e2e", "estimator.yamlfile", "estimator.errors",
            "estimator.resources"}
 
@@ -14,5 +14,5 @@ def test_sim_imports_only_allowed_estimator_modules():
             "print('\\n'.join(m for m in sys.modules if m.split('.')[0] == 'estimator'))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     loaded = set(out.stdout.split())
-    assert "estimator.params" in loaded          # the check sees estimator modules at all
+    assert "estimator.vehicle_config" in loaded          # the check sees estimator modules at all
     assert loaded <= ALLOWED, f"sim pulled in {sorted(loaded - ALLOWED)}"

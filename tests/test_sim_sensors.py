@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from estimator.conventions import G
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 from sim.maneuver import load_maneuver
 from sim.plant_params import load_plant
 from sim.run import simulate_batch

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 from sim.plant_params import load_plant
 from sim.tire import MagicFormula
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from estimator.conventions import G
-from estimator.params import load_vehicle
+from estimator.vehicle_config import load_vehicle
 from sim import vehicle as vm
 from sim.frames import FRAME_SIGNALS, load_dbc
 from sim.maneuver import list_maneuvers, load_maneuver

@@ -9,9 +9,9 @@ import pytest
 
 from estimator.bench.accuracy import SIGNALS, service_for
 from estimator.cli import main
-from estimator.config import load_service_config
 from estimator.conventions import G
-from estimator.params import load_vehicle
+from estimator.service_config import load_service_config
+from estimator.vehicle_config import load_vehicle
 from sim.truth import read_truth
 from sim.vehicles import REFERENCE_VEHICLES
 

@@ -10,8 +10,8 @@ import pytest
 from estimator.conventions import G
 from estimator.errors import ConfigError
 from estimator.facade import INPUTS, Estimator
-from estimator.gains import DEFAULT_OBSERVER, load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
+from estimator.vehicle_config import load_vehicle
 from sim.maneuver import load_maneuver
 from sim.run import simulate
 
@@ -106,7 +106,7 @@ def test_the_grade_is_followed_through_the_friction_limit():
     0.8-0.9 and pass the slip-model gate, so the grade follows the road's from 3.1 to 0.9 deg
     (RMS error 0.64 deg; 1.49 deg with the friction-use gate of before, which held it)."""
     from estimator.bench.accuracy import evaluate
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
 
     _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 9.0)
     limit = (t > 6.0) & (t < 8.5)
@@ -120,7 +120,7 @@ def test_the_stop_does_not_pull_the_grade():
     0.9 deg (the body's pitch rebound, through the standstill relaxation) and 0.25 deg RMS;
     before, 1.76 deg and 0.50 deg RMS."""
     from estimator.bench.accuracy import evaluate
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
 
     _, t, truth, est = evaluate("braking_downhill", ("fused",), load_service_config(), 0, 10.0)
     after = t > 5.5
@@ -135,7 +135,7 @@ def test_grade_found_before_a_lock_survives_it():
     the rollback (grade_loop) undoes the pull of the slip onset: while the wheels are locked
     the grade is within 0.1 deg and v_x within 0.05 m/s (without the rollback: 0.24 deg)."""
     from estimator.bench.accuracy import evaluate
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
 
     _, t, truth, est = evaluate("braking_downhill", ("fused",), load_service_config(), 0, 3.0)
     locked = (t > 1.5) & (t < 3.0)
@@ -152,7 +152,7 @@ def test_at_the_friction_limit_v_y_follows_the_kinematics():
     out and the bank held, over 5.5-7 s: v_y within 0.35 m/s (measured 0.25), bank within 2 deg
     (measured 1.5: the road's bank changes by 1.4 deg while it is held)."""
     from estimator.bench.accuracy import evaluate
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
 
     _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 7.0)
     limit = (t >= 5.5) & (t <= 7.0)
@@ -208,7 +208,7 @@ def test_axle_forces_at_the_limit_follow_the_specific_force_and_yaw_moment():
     output is within 300 N RMS of the plant's (measured 129 N front, 126 N rear; eq. (12) alone,
     bounded: 1050 and 1074 N)."""
     from estimator.bench.accuracy import evaluate
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
 
     _, t, truth, est = evaluate("paper_sudden_steer", ("fused",), load_service_config(), 0, 8.0)
     limit = (t >= 6.0) & (t <= 8.0)

@@ -8,8 +8,8 @@ import pytest
 
 from estimator.errors import ConfigError
 from estimator.facade import Estimator
-from estimator.gains import DEFAULT_OBSERVER, load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 

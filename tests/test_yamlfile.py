@@ -13,9 +13,9 @@ import tracemalloc
 
 import pytest
 
-from estimator.config import DEFAULT_SERVICE, load_service_config
 from estimator.errors import ConfigError
-from estimator.params import load_vehicle
+from estimator.service_config import DEFAULT_SERVICE, load_service_config
+from estimator.vehicle_config import load_vehicle
 from estimator.yamlfile import MAX_BYTES, read_yaml
 
 VEHICLE_YAML = DEFAULT_SERVICE.parent / "vehicle.yaml"
@@ -125,7 +125,7 @@ def test_a_device_is_not_read(config_dir):
         load_service_config(path)
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    # named at the service.yaml key that gave the path (estimator.config), before any read
+    # named at the service.yaml key that gave the path (estimator.service_config), before any read
     assert (err.value.file, err.value.key) == (str(path), "vehicle")
     assert err.value.problem == "not a regular file: /dev/zero"
     assert peak < 20e6

@@ -70,8 +70,8 @@ def service_for(service, vehicle_file=None, mode: str | None = None):
     for that vehicle and mode at the same dt, and the input mapping is resolved again when the
     wheel radius differs (linear wheel-speed units).  No file is written or changed."""
     from estimator.canbus.mapping import load_input_mapping
-    from estimator.gains import load_observer_config
-    from estimator.params import load_vehicle
+    from estimator.observer_config import load_observer_config
+    from estimator.vehicle_config import load_vehicle
     from estimator.yamlfile import read_yaml
 
     mode = mode or service.observer.mode
@@ -198,7 +198,7 @@ def evaluate(maneuver: str, variants, service, seed: int = SEED,
 
 
 def run(args) -> int:
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
     from estimator.variants import VARIANTS
     from sim.maneuver import list_maneuvers
     from sim.vehicles import select

@@ -59,7 +59,7 @@ class _Context:
     def __init__(self, tmp: Path) -> None:
         import can  # noqa: F401 - imported once here
 
-        from estimator.config import DEFAULT_SERVICE, load_service_config
+        from estimator.service_config import DEFAULT_SERVICE, load_service_config
         from sim.maneuver import Sine, load_maneuver
         from sim.run import simulate
 

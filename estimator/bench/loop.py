@@ -63,7 +63,7 @@ def add_arguments(parser) -> None:
 
 def at_rate(config, rate_hz: float):
     """``config`` with the loop and the observers at ``rate_hz`` (gains re-checked at 1/rate)."""
-    from estimator.gains import load_observer_config
+    from estimator.observer_config import load_observer_config
 
     observer = load_observer_config(config.observer.source, config.vehicle,
                                     mode=config.observer.mode, dt=1.0 / rate_hz)
@@ -272,7 +272,7 @@ def run(args) -> int:
 
 
 def _run(args) -> int:
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
     from sim.run import simulate
 
     base = load_service_config()

@@ -73,7 +73,7 @@ def run_batch(mode: str, sensors: dict, vehicle, observer) -> dict[str, np.ndarr
     ``observer`` (an ObserverConfig) read again for ``vehicle`` and ``mode`` at its dt when its
     mode differs; returns the estimates (n, samples[, 4]) per signal."""
     from estimator.facade import INPUTS, Estimator
-    from estimator.gains import load_observer_config
+    from estimator.observer_config import load_observer_config
 
     n, samples = sensors["ax"].shape[:2]
     if mode != observer.mode:
@@ -141,9 +141,9 @@ def _run_vehicle(args, ref) -> dict:
     files); prints the table and returns {manoeuvre: {variant: {signal: stats}}}."""
     import dataclasses
 
-    from estimator.gains import load_observer_config
-    from estimator.params import load_vehicle
+    from estimator.observer_config import load_observer_config
     from estimator.variants import VARIANTS
+    from estimator.vehicle_config import load_vehicle
     from sim.maneuver import load_maneuver
     from sim.run import simulate_batch
     from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle

@@ -18,8 +18,8 @@ import numpy as np
 
 from estimator.bench.report import write_json
 from estimator.facade import Estimator
-from estimator.gains import DEFAULT_OBSERVER, load_observer_config
-from estimator.params import DEFAULT_VEHICLE, load_vehicle
+from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
+from estimator.vehicle_config import DEFAULT_VEHICLE, load_vehicle
 
 TARGET_N1_MEDIAN_US = 150.0
 TARGET_BATCH = 3e6

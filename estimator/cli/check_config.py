@@ -9,7 +9,12 @@ from __future__ import annotations
 import sys
 
 from estimator.canbus.mapping import INPUTS
-from estimator.config import DEFAULT_SERVICE, ServiceConfig, load_service_config, run_bus_settings
+from estimator.service_config import (
+    DEFAULT_SERVICE,
+    ServiceConfig,
+    load_service_config,
+    run_bus_settings,
+)
 from estimator.variants import VARIANTS
 
 SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 
-from estimator.config import DEFAULT_SERVICE
+from estimator.service_config import DEFAULT_SERVICE
 from estimator.variants import VARIANTS
 
 DEFAULT_MANEUVER = "paper_slalom"
@@ -50,9 +50,9 @@ def run(args) -> int:
 
     from estimator.bench.accuracy import service_for
     from estimator.canbus.decoder import format_rejections
-    from estimator.config import load_service_config
     from estimator.service.demo import run_demo
     from estimator.service.estimates import format_error_table, write_columns
+    from estimator.service_config import load_service_config
     from sim.maneuver import list_maneuvers
     from sim.run import simulate
     from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle

@@ -17,8 +17,8 @@ import logging
 import sys
 from pathlib import Path
 
-from estimator.config import DEFAULT_SERVICE
 from estimator.errors import ConfigError
+from estimator.service_config import DEFAULT_SERVICE
 from estimator.variants import VARIANTS
 
 log = logging.getLogger("estimator.replay")
@@ -54,9 +54,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from estimator.canbus.lint import log_findings
-    from estimator.config import load_service_config
     from estimator.service.estimates import error_table, format_error_table, read_csv
     from estimator.service.replay import Progress, open_log, replay
+    from estimator.service_config import load_service_config
 
     if args.plot:
         _require_matplotlib()

@@ -51,11 +51,11 @@ def add_parser(sub) -> None:
 
 def load(args):
     """The service config and the bus settings of ``args``, checked as a start checks them
-    (:func:`estimator.config.run_bus_settings`, which ``check-config`` runs too); ConfigError
-    when anything is wrong.  The DBC lint's warnings are logged first, before the bus is
+    (:func:`estimator.service_config.run_bus_settings`, which ``check-config`` runs too);
+    ConfigError when anything is wrong.  The DBC lint's warnings are logged first, before the bus is
     checked, so that they show even when the bus settings stop the start."""
     from estimator.canbus.lint import log_findings
-    from estimator.config import load_service_config, run_bus_settings
+    from estimator.service_config import load_service_config, run_bus_settings
 
     config = load_service_config(args.config, mode=args.mode)
     log_findings(config.findings, log)

@@ -54,8 +54,8 @@ from estimator.model.forces import body_x, body_y
 from estimator.model.geometry import centre_vx, geometry, steer_cos_sin
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.observers.wheel_force import torque
-from estimator.params import VehicleParams
 from estimator.variants.records import SensorInputs
+from estimator.vehicle_config import VehicleParams
 
 VX, VY, R = 0, 1, 2
 W = 3          # omega_1..4 at 3..6

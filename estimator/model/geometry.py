@@ -29,7 +29,7 @@ import numpy as np
 
 from estimator.conventions import IS_FRONT
 from estimator.jit import kernel, maximum, scalar
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 OMEGA_STOP = 1.0
 """All four |omega| below this (rad/s, 0.3 m/s at the rim; above the sensor noise at rest) ..."""

@@ -6,7 +6,7 @@ import numpy as np
 
 from estimator.conventions import G
 from estimator.jit import kernel, scalar
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 
 def normal_load_coefficients(p: VehicleParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

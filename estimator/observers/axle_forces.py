@@ -25,7 +25,7 @@ import numpy as np
 from estimator.conventions import G
 from estimator.jit import kernel, maximum, minimum
 from estimator.observers.block import Block, record, row_starts
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 FY_ALAT = 4.0
 """m/s^2: full rescaling from this lateral specific force up (and at the friction limit)."""

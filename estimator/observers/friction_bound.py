@@ -25,7 +25,7 @@ from estimator.jit import kernel, maximum, minimum
 from estimator.model.dugoff import dugoff_g
 from estimator.model.loads import normal_load, normal_load_coefficients
 from estimator.observers.block import Block, record, row_starts, wheels
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 LOAD_MIN = 100.0
 """N: floor of a friction use's denominator, and of the loads handed on (a lifted wheel

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.jit import bind, kernel, maximum, minimum
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 _MIN_ONE_PLUS_SIGMA = 1e-6

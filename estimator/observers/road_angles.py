@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.conventions import G
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from estimator.jit import bind, kernel
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from estimator.jit import kernel
 from estimator.observers.block import Block, record, row_starts
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 RR_TIME = 5.0
 """s, low-pass of the offset (rolling resistance changes with speed and temperature, slowly)."""

@@ -55,7 +55,7 @@ from estimator.conventions import G
 from estimator.jit import bind, kernel, maximum, scalar
 from estimator.observers.block import record
 from estimator.observers.discrete import check_euler_gain, check_switch
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

@@ -35,7 +35,7 @@ from estimator.conventions import G
 from estimator.jit import bind, kernel, scalar
 from estimator.observers.block import Block, record, row_starts, wheels
 from estimator.observers.discrete import check_euler_gain, check_switch
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

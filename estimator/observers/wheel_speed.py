@@ -32,7 +32,7 @@ from estimator.jit import kernel, maximum, minimum
 from estimator.model.dugoff import dugoff_f_of_use
 from estimator.model.geometry import OMEGA_STOP, cog_vx, geometry
 from estimator.observers.block import Block, record, row_starts, wheels
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 
 ACCEL_TIME = 0.05
 """s, low-pass of the wheel accelerations for the acceleration gate."""

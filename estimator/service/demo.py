@@ -29,9 +29,9 @@ import cantools
 import numpy as np
 
 from estimator.canbus.mapping import ESTIMATE_FLAGS, OUTPUT_ESTIMATES
-from estimator.config import ServiceConfig
 from estimator.service.estimates import ESTIMATES, FLAGS, error_table
 from estimator.service.loop import Service
+from estimator.service_config import ServiceConfig
 
 _channels = itertools.count()
 

@@ -62,12 +62,12 @@ import can
 from estimator.canbus.decoder import InputDecoder, format_rejections
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.canbus.mapping import INPUT_BIT
-from estimator.config import ServiceConfig
 from estimator.errors import ConfigError
 from estimator.facade import Estimator
 from estimator.service.bus import BusLink
 from estimator.service.ratekeeper import RateKeeper
 from estimator.service.sdnotify import Notifier
+from estimator.service_config import ServiceConfig
 
 log = logging.getLogger("estimator.service")
 

@@ -34,10 +34,10 @@ from pathlib import Path
 
 import can
 
-from estimator.config import ServiceConfig
 from estimator.errors import ConfigError
 from estimator.service.estimates import EstimateRecorder, EstimateWriter
 from estimator.service.loop import Service
+from estimator.service_config import ServiceConfig
 
 
 @dataclass

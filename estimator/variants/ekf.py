@@ -49,8 +49,8 @@ from estimator.model.ekf_vehicle import (
 )
 from estimator.model.geometry import at_rest, max_abs_wheel_speed
 from estimator.observers.velocity import beta
-from estimator.params import VehicleParams
 from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 P0_VARIANCE = {VX: 4.0, VY: 1.0, R: 0.01, W: 0.01, FX: 1000.0 ** 2, FYF: 3000.0 ** 2,

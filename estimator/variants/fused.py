@@ -43,8 +43,8 @@ from estimator.observers import (
     wheel_speed,
 )
 from estimator.observers.pitch import pitch_compensated
-from estimator.params import VehicleParams
 from estimator.variants import paper
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

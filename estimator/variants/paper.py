@@ -49,7 +49,7 @@ from estimator.observers.wheel_force import (
     WheelForceObserver,
     parse_wheel_force_gains,
 )
-from estimator.params import VehicleParams
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 

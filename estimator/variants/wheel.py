@@ -45,8 +45,8 @@ from estimator.jit import bind, kernel, maximum, minimum, scalar
 from estimator.model.geometry import at_rest, cog_vx, geometry, max_abs_wheel_speed, steer_cos_sin
 from estimator.observers.velocity import beta
 from estimator.observers.wheel_force import torque
-from estimator.params import VehicleParams
 from estimator.variants.records import Estimates, SensorInputs, estimates, sensor_inputs
+from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
 V_MIN = 0.5

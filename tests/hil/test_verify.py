@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from estimator.config import load_service_config
 from estimator.service.demo import run_demo
+from estimator.service_config import load_service_config
 from sim.run import simulate
 
 HERE = Path(__file__).resolve().parent

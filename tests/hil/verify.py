@@ -265,7 +265,7 @@ def mapped_ids(config) -> set[int]:
 def run_check(outdir: Path) -> int:
     import os
 
-    from estimator.config import load_service_config
+    from estimator.service_config import load_service_config
     from sim.truth import read_truth
 
     config = load_service_config(REPO / (outdir / "config.txt").read_text().strip())

@@ -5,9 +5,9 @@ from pathlib import Path
 import pytest
 
 from estimator.errors import ConfigError
-from estimator.gains import DEFAULT_OBSERVER, load_observer_config
-from estimator.params import load_vehicle
+from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
 from estimator.variants import VARIANTS
+from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 

@@ -20,9 +20,9 @@ from typing import Any
 from estimator.canbus.lint import Finding, errors, lint
 from estimator.canbus.mapping import InputMapping, OutputSpec, load_input_mapping, load_output_spec
 from estimator.errors import ConfigError
-from estimator.gains import ObserverConfig, load_observer_config
-from estimator.params import VehicleParams, load_vehicle
+from estimator.observer_config import ObserverConfig, load_observer_config
 from estimator.resources import CONFIG_DIR
+from estimator.vehicle_config import VehicleParams, load_vehicle
 from estimator.yamlfile import Section, read_yaml
 
 DEFAULT_SERVICE = CONFIG_DIR / "service.yaml"

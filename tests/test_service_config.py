@@ -11,8 +11,8 @@ import pytest
 from canbus_frames import ROOT, SERVICE_YAML, VEHICLE_DBC, service_dict, write_config
 
 from estimator.canbus.mapping import INPUTS
-from estimator.config import load_service_config
 from estimator.errors import ConfigError
+from estimator.service_config import load_service_config
 
 OVERLAPPING_DBC = """VERSION ""
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from estimator.errors import ConfigError
-from estimator.params import DEFAULT_VEHICLE, load_vehicle
+from estimator.vehicle_config import DEFAULT_VEHICLE, load_vehicle
 
 
 def test_shipped_vehicle_loads_with_consistent_geometry():

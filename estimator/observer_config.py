@@ -16,9 +16,9 @@ from types import MappingProxyType
 from typing import Any
 
 from estimator.errors import ConfigError
-from estimator.params import VehicleParams, load_vehicle
 from estimator.resources import CONFIG_DIR
 from estimator.variants import VARIANTS, variant_module
+from estimator.vehicle_config import VehicleParams, load_vehicle
 from estimator.yamlfile import read_yaml
 
 DEFAULT_OBSERVER = CONFIG_DIR / "observer.yaml"
