@@ -28,6 +28,7 @@ from sim.run import simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
 import bounds  # noqa: E402  (tests/hil/bounds.py: the seed and bounds shared with the HIL lane)
+from canbus_frames import service_dict  # noqa: E402  (the shipped config, absolute paths)
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / "config"
@@ -69,25 +70,13 @@ def config_dir(tmp_path) -> Path:
     return out
 
 
-def shipped_service_dict() -> dict:
-    """config/service.yaml as a dict with every path absolute."""
-    data = yaml.safe_load(SERVICE_YAML.read_text())
-    base = SERVICE_YAML.parent
-    data["vehicle"] = str(base / data["vehicle"])
-    data["observer"] = str(base / data["observer"])
-    for entry in data["inputs"]["dbc"]:
-        entry["path"] = str((base / entry["path"]).resolve())
-    data["outputs"]["dbc"] = str((base / data["outputs"]["dbc"]).resolve())
-    return data
-
-
 @pytest.fixture
 def service_yaml(tmp_path):
     """``service_yaml(edit=None, name="service.yaml") -> Path``: the shipped service config
     with absolute paths, changed in place by ``edit(dict)``, written under ``tmp_path``."""
 
     def write(edit=None, name: str = "service.yaml") -> Path:
-        data = shipped_service_dict()
+        data = service_dict()
         if edit is not None:
             edit(data)
         path = tmp_path / name

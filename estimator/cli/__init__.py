@@ -24,6 +24,17 @@ SUBCOMMANDS: tuple[str, ...] = (
 """Module names under ``estimator.cli``, in the order ``--help`` lists them."""
 
 
+def add_mode_argument(parser: argparse.ArgumentParser) -> None:
+    """``--mode MODE``: the observer mode to run instead of the observer file's (run, replay,
+    demo, check-config pass it to ``load_service_config(mode=...)``)."""
+    from estimator.variants import VARIANTS
+
+    parser.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+                        help="observer mode to run instead of the observer file's mode: "
+                             f"{', '.join(VARIANTS)} (only that mode's gains are read and "
+                             "checked)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="estimator",

@@ -9,13 +9,13 @@ from __future__ import annotations
 import sys
 
 from estimator.canbus.mapping import INPUTS
+from estimator.cli import add_mode_argument
 from estimator.service_config import (
     DEFAULT_SERVICE,
     ServiceConfig,
     load_service_config,
     run_bus_settings,
 )
-from estimator.variants import VARIANTS
 
 SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",
       "acceleration": "m/s^2", "torque": "N*m", "pressure": "Pa"}
@@ -27,9 +27,7 @@ def add_parser(sub) -> None:
                    help="service config (default: %(default)s)")
     p.add_argument("--interface", metavar="I", help="as estimator run's --interface")
     p.add_argument("--channel", metavar="C", help="as estimator run's --channel")
-    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
-                   help="observer mode to run instead of the observer file's mode: "
-                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
+    add_mode_argument(p)
     p.set_defaults(func=run)
 
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import sys
 
+from estimator.cli import add_mode_argument
 from estimator.service_config import DEFAULT_SERVICE
-from estimator.variants import VARIANTS
 
 DEFAULT_MANEUVER = "paper_slalom"
 
@@ -39,9 +39,7 @@ def add_parser(sub) -> None:
                    help="also write the simulator's frames as a CAN log (for estimator replay)")
     p.add_argument("--save-truth", metavar="CSV", help="also write the truth as CSV")
     p.add_argument("--save-output", metavar="LOG", help="also write the service's output frames")
-    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
-                   help="observer mode to run instead of the observer file's mode: "
-                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
+    add_mode_argument(p)
     p.set_defaults(func=run)
 
 

@@ -17,9 +17,9 @@ import logging
 import sys
 from pathlib import Path
 
+from estimator.cli import add_mode_argument
 from estimator.errors import ConfigError
 from estimator.service_config import DEFAULT_SERVICE
-from estimator.variants import VARIANTS
 
 log = logging.getLogger("estimator.replay")
 
@@ -41,9 +41,7 @@ def add_parser(sub) -> None:
                    help="seconds at the start left out of the errors (default 1)")
     p.add_argument("--plot", metavar="PNG", help="plot estimates (and truth) to a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
-                   help="observer mode to run instead of the observer file's mode: "
-                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
+    add_mode_argument(p)
     lost = p.add_mutually_exclusive_group()
     lost.add_argument("--strict", action="store_true",
                       help="stop at the first line that does not parse (exit 2)")

@@ -21,7 +21,7 @@ import logging
 import signal
 import threading
 
-from estimator.variants import VARIANTS
+from estimator.cli import add_mode_argument
 
 log = logging.getLogger("estimator.run")
 
@@ -43,9 +43,7 @@ def add_parser(sub) -> None:
                    help="python-can interface (socketcan, udp_multicast, ...); overrides the "
                         "config's bus.interface")
     p.add_argument("--channel", metavar="C", help="channel (can0, ...); overrides bus.channel")
-    p.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
-                   help="observer mode to run instead of the observer file's mode: "
-                        f"{', '.join(VARIANTS)} (only that mode's gains are read and checked)")
+    add_mode_argument(p)
     p.set_defaults(func=run)
 
 
