@@ -130,6 +130,19 @@ def test_valid_when_makes_the_input_stale_and_keeps_the_frames_other_inputs(tmp_
     assert not dec.stale["yaw_rate"] and inputs.yaw_rate[0] == pytest.approx(-5.0 * DEG)
 
 
+def test_a_frame_stamped_earlier_does_not_age_a_qualified_input_back(tmp_path):
+    """The per-input path (a message with valid_when) ages its inputs as the plain one does:
+    by the newest frame, so an out-of-order frame does not make them stale sooner."""
+    dec, inputs = decoder(tmp_path)
+    timeout = 0.05                             # the mapping's, car_config above
+    dec.feed(car_frame("IMU", {"YawRateCW": 20.0, "YawStatus": 0}, t=1.0))
+    dec.feed(car_frame("IMU", {"YawRateCW": 21.0, "YawStatus": 0}, t=1.0 - 0.9 * timeout))
+    assert dec.stats.accepted == 2, format_rejections(dec.stats)
+    dec.publish(1.0 + 0.5 * timeout)           # fresh by the newer frame, not the older one
+    assert not dec.stale["yaw_rate"] and not dec.stale["ay"]
+    assert inputs.yaw_rate[0] == pytest.approx(-21.0 * DEG)   # the value is the last taken
+
+
 def test_scale_and_offset_replace_the_dbcs(tmp_path):
     dec, inputs = decoder(tmp_path)
     dec.feed(car_frame("TORQUE_FL", {"TorqueFL": 1000}))        # raw 1000: really 500 N*m

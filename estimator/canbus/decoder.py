@@ -316,21 +316,38 @@ class InputDecoder:
         if h.per_input:
             return self._take_per_input(h, raw, i, t)
         for k, (_, where, a, b, gain, lo, hi, _) in enumerate(h.slots):
-            v = raw[i + k]
-            p = a * v + b
-            si[k] = x = gain * p              # inf when a huge float signal overflows
-            if not (math.isfinite(v) and math.isfinite(x)):
-                self._where = where
-                return "nonfinite"
-            if p < lo or p > hi:
-                self._where = where
-                return "range"
-        value, time = self._value, self._time
+            bad = self._to_si(si, k, raw[i + k], a, b, gain, lo, hi, where)
+            if bad is not None:
+                return bad
+        self._store(h, t, None)
+        return None
+
+    def _to_si(self, si, k: int, v: float, a: float, b: float, gain: float, lo: float,
+               hi: float, where: str) -> str | None:
+        """Slot ``k``'s SI value from the DBC value ``v`` into ``si[k]`` (the config's physical
+        value p = a v + b, SI = gain p); the reason when it is not finite or p is out of
+        [lo, hi] (already widened by half a resolution), else None."""
+        p = a * v + b
+        si[k] = x = gain * p                # inf when a huge float signal overflows
+        if not (math.isfinite(v) and math.isfinite(x)):
+            self._where = where
+            return "nonfinite"
+        if p < lo or p > hi:
+            self._where = where
+            return "range"
+        return None
+
+    def _store(self, h: _Handler, t: float, failed: list[str | None] | None) -> None:
+        """Take the frame's SI values (stamped ``t``) into the inputs; an input whose
+        qualifier or direction ``failed`` is stale from the next publish on instead."""
+        value, time, si = self._value, self._time, h.si
         for k, slot in enumerate(h.slots):
+            if failed is not None and failed[k] is not None:
+                time[slot[0]] = -math.inf
+                continue
             value[slot[0]] = si[k]
             if t > time[slot[0]]:           # a frame stamped earlier does not age it back
                 time[slot[0]] = t
-        return None
 
     def _take_per_input(self, h: _Handler, raw, i: int, t: float) -> str | None:
         """The slot loop of :meth:`_check` for a message with ``valid_when`` or ``direction``
@@ -350,22 +367,10 @@ class InputDecoder:
                 if failed[k] is not None:
                     first = first or (failed[k], where)
                     continue
-            v = raw[i + k]
-            p = a * v + b
-            si[k] = x = gain * p
-            if not (math.isfinite(v) and math.isfinite(x)):
-                self._where = where
-                return "nonfinite"
-            if p < lo or p > hi:
-                self._where = where
-                return "range"
-        value, time = self._value, self._time
-        for k, slot in enumerate(h.slots):
-            if failed[k] is None:
-                value[slot[0]] = si[k]
-                time[slot[0]] = t
-            else:
-                time[slot[0]] = -math.inf   # stale from the next publish on
+            bad = self._to_si(si, k, raw[i + k], a, b, gain, lo, hi, where)
+            if bad is not None:
+                return bad
+        self._store(h, t, failed)
         if first is None:
             return None
         self._where = first[1]
