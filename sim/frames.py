@@ -1,5 +1,6 @@
 """CAN edge of the plant: sensor values -> frames of ``dbc/vehicle.dbc`` (cantools), with alive
-counters and checksums (:mod:`estimator.canbus.e2e`).  Unit conversions happen here only.
+counters and checksums (:mod:`estimator.canbus.e2e`,
+:mod:`estimator.canbus.protection`).  Unit conversions happen here only.
 
 Every message is sent once per sensor sample (10 ms), at the sample time plus a fixed per-sender
 offset (the ECUs are not in phase); values outside a signal's DBC range saturate at the range.
@@ -14,6 +15,7 @@ import cantools
 import numpy as np
 
 from estimator.canbus import e2e
+from estimator.canbus.protection import Field, Layout
 from estimator.errors import ConfigError
 from estimator.resources import DBC_DIR
 from estimator.yamlfile import Section
@@ -92,8 +94,8 @@ def encode_frames(t: np.ndarray, sensors: dict[str, np.ndarray], extra: dict[str
         counter = next(s for s in sigs if s.endswith("_Counter"))
         checksum = next(s for s in sigs if s.endswith("_Checksum"))
         state = next((s for s in sigs if s.startswith("InvState")), None)
-        layout = e2e.Layout.of(msg.length, e2e.Field.of(sigs[checksum]),
-                               e2e.Field.of(sigs[counter]))
+        layout = Layout.of(msg.length, Field.of(sigs[checksum]),
+                               Field.of(sigs[counter]))
         protect = e2e.protection(CHECKSUM, Section({}, str(dbc), f"{name}.{checksum}"), layout)
         per_message.append((offset, msg, values, counter, checksum, state, protect))
     frames: list[can.Message] = []

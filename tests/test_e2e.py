@@ -20,7 +20,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from estimator.canbus import e2e as E
-from estimator.canbus.e2e import CHECKSUMS, counter_ok, crc8_j1850_id, crc8_sae_j1850, xor8
+from estimator.canbus.crc import Crc, crc_params
+from estimator.canbus.e2e import CHECKSUMS, crc8_j1850_id, crc8_sae_j1850, xor8
+from estimator.canbus.protection import Field, Layout, counter_ok
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
 
@@ -43,20 +45,20 @@ def test_every_catalogue_crc_up_to_64_bits_gives_its_check_value():
     for cls in crccheck.crc.ALLCRCCLASSES:
         if cls._width > 64:
             continue
-        p = E.crc_params(cls._names[0])
-        assert E.Crc(p)(CHECK) == cls._check_result, p
+        p = crc_params(cls._names[0])
+        assert Crc(p)(CHECK) == cls._check_result, p
         # and the catalogue library's own computation over other data
         data = random.Random(cls._width).randbytes(37)
-        assert E.Crc(p)(data) == cls().calc(data), p
+        assert Crc(p)(data) == cls().calc(data), p
         checked += 1
     assert checked > 100
 
 
 def test_catalogue_names_any_case_aliases_and_unknown():
-    assert E.crc_params("crc-16/autosar") == E.crc_params("CRC-16/CCITT-FALSE")
-    assert E.crc_params("CRC-8/SAE-J1850").check == 0x4B
+    assert crc_params("crc-16/autosar") == crc_params("CRC-16/CCITT-FALSE")
+    assert crc_params("CRC-8/SAE-J1850").check == 0x4B
     with pytest.raises(KeyError, match="did you mean"):
-        E.crc_params("CRC-16/ARK")
+        crc_params("CRC-16/ARK")
 
 
 def test_crc8_sae_j1850_check_value():
@@ -65,7 +67,7 @@ def test_crc8_sae_j1850_check_value():
 
 
 def test_explicit_crc_parameters_equal_the_catalogue_entry():
-    layout = E.Layout.of(8, E.Field(0, 16))
+    layout = Layout.of(8, Field(0, 16))
     explicit = E.protection("crc", opts(crc={"width": 16, "poly": 0x8005, "init": 0,
                                              "reflect_in": True, "reflect_out": True,
                                              "xorout": 0}), layout)
@@ -90,7 +92,7 @@ BO_ 256 M: 8 X
         values = {"A": rng.randrange(4096), "B": rng.randrange(65536), "C": rng.randrange(32)}
         data = bytearray(msg.encode(values))
         for sig in msg.signals:
-            f = E.Field.of(sig)
+            f = Field.of(sig)
             assert f.get(data) == values[sig.name]
             other = rng.randrange(1 << sig.length)
             copy = bytearray(data)
@@ -99,13 +101,13 @@ BO_ 256 M: 8 X
 
 
 def test_layout_skips_the_checksum_bytes_and_zeroes_shared_bits():
-    layout = E.Layout.of(8, E.Field(8, 16), first=0, last=5)
+    layout = Layout.of(8, Field(8, 16), first=0, last=5)
     assert [i for i, _ in layout.covered] == [0, 3, 4, 5]
-    nibble = E.Layout.of(4, E.Field(4, 4))          # a 4-bit checksum in byte 0's high nibble
+    nibble = Layout.of(4, Field(4, 4))          # a 4-bit checksum in byte 0's high nibble
     assert nibble.covered == ((0, 0x0F), (1, 0xFF), (2, 0xFF), (3, 0xFF))
     assert nibble.data(b"\xab\x01\x02\x03") == b"\x0b\x01\x02\x03"
     with pytest.raises(ValueError, match="not inside"):
-        E.Layout.of(8, E.Field(0, 8), first=2, last=8)
+        Layout.of(8, Field(0, 8), first=2, last=8)
 
 
 # ---------------------------------------------------------------------------- reference car
@@ -121,7 +123,7 @@ def test_crc_with_data_id_equals_plain_crc_over_id_then_payload_less_checksum_by
 def test_configured_algorithms_equal_their_one_byte_forms_and_catch_bit_flips(fid, payload,
                                                                              data):
     cs = data.draw(st.integers(0, len(payload) - 1))
-    layout = E.Layout.of(len(payload), E.Field(cs * 8, 8))
+    layout = Layout.of(len(payload), Field(cs * 8, 8))
     for name in ("crc8_j1850_id", "xor8"):
         p = E.protection(name, opts(), layout)
         assert p.checksum(fid, payload, layout) == CHECKSUMS[name](fid, payload, cs)
@@ -136,7 +138,7 @@ def test_configured_algorithms_equal_their_one_byte_forms_and_catch_bit_flips(fi
 
 
 def test_generic_crc_with_frame_id_is_the_reference_algorithm():
-    layout = E.Layout.of(8, E.Field(0, 8))
+    layout = Layout.of(8, Field(0, 8))
     generic = E.protection("crc", opts(crc="CRC-8/SAE-J1850", data_id="frame_id"), layout)
     for d in frames(100, 8, 2):
         assert generic.checksum(0x123, d, layout) == crc8_j1850_id(0x123, d, 0)
@@ -144,7 +146,7 @@ def test_generic_crc_with_frame_id_is_the_reference_algorithm():
 
 def test_sixteen_bit_checksum_motorola_with_data_id_at_the_end():
     # a big-endian CRC-16/XMODEM in bytes 6-7 over bytes 0..5 and a one-byte data ID after them
-    layout = E.Layout.of(8, E.Field(55, 16, "big_endian"), first=0, last=5)
+    layout = Layout.of(8, Field(55, 16, "big_endian"), first=0, last=5)
     p = E.protection("crc", opts(crc="CRC-16/XMODEM", data_id=0x5A, data_id_bytes=1,
                                  data_id_position="end"), layout)
     xmodem = crccheck.crc.Crc16Xmodem()
@@ -157,11 +159,11 @@ def test_sixteen_bit_checksum_motorola_with_data_id_at_the_end():
 
 
 def test_none_accepts_any_checksum_width():
-    assert E.protection("none", opts(), E.Layout.of(8, E.Field(0, 16))) is None
+    assert E.protection("none", opts(), Layout.of(8, Field(0, 16))) is None
 
 
 def test_wrong_width_and_bad_options_name_the_key():
-    layout = E.Layout.of(8, E.Field(0, 16))
+    layout = Layout.of(8, Field(0, 16))
     with pytest.raises(ConfigError) as e:
         E.protection("crc", opts(crc="CRC-8/SAE-J1850"), layout)
     assert e.value.key == "inputs.messages.M.algorithm.crc"
@@ -186,7 +188,7 @@ P01_MODES = {"both": ref.p01.E2E_P01_DATAID_BOTH, "low": ref.p01.E2E_P01_DATAID_
 @pytest.mark.parametrize("mode", list(P01_MODES))
 def test_profile1_frames_of_the_reference_implementation_pass_and_ours_equal_them(mode):
     data_id = 0x0ABC if mode == "nibble" else 0x1234
-    layout = E.Layout.of(8, E.Field(0, 8), E.Field(8, 4))
+    layout = Layout.of(8, Field(0, 8), Field(8, 4))
     ours = E.protection("e2e_p01", opts(data_id=data_id, data_id_mode=mode), layout)
     for d in frames(100, 8, 5):
         d[1] = (d[1] & 0xF0) | (d[1] % 15)
@@ -206,7 +208,7 @@ def test_profile1_frames_of_the_reference_implementation_pass_and_ours_equal_the
 @pytest.mark.parametrize("mode", ["both", "nibble"])
 def test_profile11_against_the_reference_implementation(mode):
     ref_mode = {"both": ref.p11.E2E_P11_DATAID_BOTH, "nibble": ref.p11.E2E_P11_DATAID_NIBBLE}
-    layout = E.Layout.of(16, E.Field(0, 8), E.Field(8, 4))
+    layout = Layout.of(16, Field(0, 8), Field(8, 4))
     ours = E.protection("e2e_p11", opts(data_id=0x0321, data_id_mode=mode), layout)
     for d in frames(100, 16, 7):
         ref.p11.e2e_p11_protect(d, 0x0321, data_id_mode=ref_mode[mode])
@@ -218,7 +220,7 @@ def test_profile11_against_the_reference_implementation(mode):
 
 def test_profile2_against_the_reference_implementation_and_cantools():
     ids = list(range(0x30, 0x40))
-    layout = E.Layout.of(8, E.Field(0, 8), E.Field(8, 4))
+    layout = Layout.of(8, Field(0, 8), Field(8, 4))
     ours = E.protection("e2e_p02", opts(data_id_list=ids), layout)
     for d in frames(100, 8, 8):
         ref.p02.e2e_p02_protect(d, bytes(ids))
@@ -229,7 +231,7 @@ def test_profile2_against_the_reference_implementation_and_cantools():
 
 
 def test_profile5_against_the_reference_implementation_and_cantools():
-    layout = E.Layout.of(16, E.Field(0, 16), E.Field(16, 8))
+    layout = Layout.of(16, Field(0, 16), Field(16, 8))
     ours = E.protection("e2e_p05", opts(data_id=0x4321), layout)
     for d in frames(100, 16, 9):
         ref.p05.e2e_p05_protect(d, 0x4321)
@@ -239,7 +241,7 @@ def test_profile5_against_the_reference_implementation_and_cantools():
         mine[0:2] = b"\0\0"
         ours.apply(0, mine)
         assert mine == d
-    big = E.Layout.of(16, E.Field(7, 16, "big_endian"))
+    big = Layout.of(16, Field(7, 16, "big_endian"))
     with pytest.raises(ConfigError, match="little endian"):
         E.protection("e2e_p05", opts(data_id=1), big)
 
@@ -270,7 +272,7 @@ def test_a_third_party_algorithm_from_an_entry_point(tmp_path, monkeypatch):
     assert "acme-sum" in [d.metadata["Name"] for d in importlib.metadata.distributions()]
     known = E.algorithms()
     assert "acme_sum8" in known and known["crc"] is E.BUILTIN["crc"]   # no built-in replaced
-    layout = E.Layout.of(8, E.Field(56, 8))
+    layout = Layout.of(8, Field(56, 8))
     p = E.protection("acme_sum8", opts(seed=3), layout)
     d = bytearray(b"\x01\x02\x03\x04\x05\x06\x07\x00")
     p.apply(0, d)

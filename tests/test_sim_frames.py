@@ -7,7 +7,8 @@ import can
 import numpy as np
 import pytest
 
-from estimator.canbus.e2e import CHECKSUMS, counter_ok
+from estimator.canbus.e2e import CHECKSUMS
+from estimator.canbus.protection import counter_ok
 from sim.frames import DEFAULT_DBC, FRAME_SIGNALS, load_dbc
 from sim.run import play, simulate
 

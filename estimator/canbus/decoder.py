@@ -6,7 +6,7 @@ reason, on the first failure:
 
 ``length``    payload length differs from the DBC message length (classic and FD alike);
 ``checksum``  the checksum field differs from the configured algorithm's value
-              (:class:`estimator.canbus.e2e.Protection`);
+              (:class:`estimator.canbus.protection.Protection`);
 ``decode``    cantools could not decode it, its timestamp is not finite, or anything else
               went wrong with the frame object (messages of plain integer signals are
               decoded without cantools, to the same values: estimator/canbus/rawdecode.py);
@@ -54,8 +54,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields
 
-from estimator.canbus.e2e import counter_ok
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
+from estimator.canbus.protection import counter_ok
 from estimator.canbus.rawdecode import extract, plan
 from estimator.signals import REJECT_REASONS
 

@@ -1,13 +1,13 @@
-"""End-to-end protection of CAN payloads as data: checksum algorithms, where their fields lie,
-and alive counters.
+"""End-to-end protection of CAN payloads as data: the checksum algorithms by name.
 
 A message's protection is three things (docs/integration.md, "Counters and checksums"):
 
-* a :class:`Field` for the checksum: any start bit, length (1..64 bits) and byte order, taken
-  from its DBC signal;
-* a :class:`Layout`: the payload bytes the checksum covers (all of them by default, or a range),
-  less the checksum's own bits (a byte wholly inside the checksum is left out, a byte it shares
-  with other signals is covered with the checksum's bits read as 0), and the counter's field;
+* a :class:`~estimator.canbus.protection.Field` for the checksum: any start bit, length
+  (1..64 bits) and byte order, taken from its DBC signal;
+* a :class:`~estimator.canbus.protection.Layout`: the payload bytes the checksum covers (all of
+  them by default, or a range), less the checksum's own bits (a byte wholly inside the checksum
+  is left out, a byte it shares with other signals is covered with the checksum's bits read as
+  0), and the counter's field;
 * an algorithm, chosen by name from :func:`algorithms` with its options: a *factory*
   ``make(options, layout) -> checksum or None`` where ``options`` is the algorithm's
   :class:`~estimator.yamlfile.Section` (its keys other than ``name`` and ``bytes``) and
@@ -50,292 +50,23 @@ Third parties add an algorithm without editing this package: a distribution decl
 point in the group :data:`ENTRY_POINT_GROUP` whose name is the algorithm's name and whose object
 is such a factory; :func:`algorithms` finds it (a built-in name cannot be replaced).
 
-Alive counters wrap modulo ``counter_modulo`` (default ``2**bits``); a receiver accepts a step
-of 1..``max_delta`` (a window that lets ``max_delta - 1`` lost frames in a row pass) and rejects
-a repeat or any other step (backwards, or a longer jump): :func:`counter_ok`.
+Fields, layouts, the :class:`~estimator.canbus.protection.Protection` that applies a checksum,
+and alive counters are :mod:`estimator.canbus.protection`; the CRC engine and catalogue are
+:mod:`estimator.canbus.crc`.
 """
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Callable
-from dataclasses import dataclass
-from functools import cache
 from importlib.metadata import EntryPoint, entry_points
 
-from crccheck import crc as _catalogue
-
+from estimator.canbus.crc import Crc, CrcParams, crc_params
+from estimator.canbus.protection import Checksum, Factory, Layout, Protection
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
 
 ENTRY_POINT_GROUP = "vse4wid.checksums"
 """Entry point group of third-party checksum algorithms (module docstring)."""
-
-
-# ---------------------------------------------------------------------------- CRC
-
-@dataclass(frozen=True)
-class CrcParams:
-    """A CRC in the Rocksoft/Williams model (width in bits, polynomial without its top bit)."""
-
-    name: str
-    width: int
-    poly: int
-    init: int
-    reflect_in: bool
-    reflect_out: bool
-    xorout: int
-    check: int | None = None    # the CRC of ASCII "123456789", where the catalogue gives it
-
-
-@cache
-def _catalogue_names() -> dict[str, type]:
-    out: dict[str, type] = {}
-    for cls in _catalogue.ALLCRCCLASSES:
-        for name in cls._names:
-            out.setdefault(name.upper(), cls)
-    return out
-
-
-def crc_params(name: str) -> CrcParams:
-    """The parameters of the CRC called ``name`` (any case) in crccheck's catalogue, which
-    follows the CRC RevEng catalogue's names and aliases; KeyError naming close ones."""
-    cls = _catalogue_names().get(str(name).upper())
-    if cls is None:
-        close = difflib.get_close_matches(str(name).upper(), list(_catalogue_names()), n=3)
-        raise KeyError(f"no CRC {name!r} in the catalogue"
-                       + (f"; did you mean {', '.join(close)}?" if close else ""))
-    return CrcParams(cls._names[0], cls._width, cls._poly, cls._initvalue, cls._reflect_input,
-                     cls._reflect_output, cls._xor_output, cls._check_result)
-
-
-def _reflect(value: int, width: int) -> int:
-    return int(f"{value:0{width}b}"[::-1], 2)
-
-
-class Crc:
-    """A table-driven CRC of any width 1..64 from its :class:`CrcParams` (one table lookup per
-    byte; the catalogue library computes bit by bit, 8x slower, and is the tests' reference)."""
-
-    __slots__ = ("params", "_table", "_reflected", "_init", "_shift", "_mask", "_flip",
-                 "_xorout", "_top", "register", "final")
-
-    def __init__(self, p: CrcParams) -> None:
-        if not 1 <= p.width <= 64:
-            raise ValueError(f"CRC width must be 1..64 bits, got {p.width}")
-        self.params = p
-        w = p.width
-        self._reflected = p.reflect_in
-        if p.reflect_in:
-            rpoly = _reflect(p.poly, w)
-            table = []
-            for i in range(256):
-                r = i
-                for _ in range(8):
-                    r = (r >> 1) ^ rpoly if r & 1 else r >> 1
-                table.append(r)
-            self._init = _reflect(p.init, w)
-            self._shift = 0
-            self._mask = (1 << w) - 1
-        else:
-            # widths below 8 run left-aligned in an 8-bit register
-            aw = max(w, 8)
-            self._shift = aw - w
-            poly = p.poly << self._shift
-            top = 1 << (aw - 1)
-            mask = (1 << aw) - 1
-            table = []
-            for i in range(256):
-                r = i << (aw - 8)
-                for _ in range(8):
-                    r = ((r << 1) ^ poly) & mask if r & top else (r << 1) & mask
-                table.append(r)
-            self._init = p.init << self._shift
-            self._mask = mask
-        self._top = max(w, 8) - 8
-        self._table = tuple(table)
-        # the register holds the CRC reflected when the input is; the output wants reflect_out
-        self._flip = p.reflect_in != p.reflect_out
-        self._xorout = p.xorout
-        self.register = (self._register_reflected if p.reflect_in else
-                         self._register8 if max(w, 8) == 8 else self._register_wide)
-        """``register(data, reg=None)``: the raw register after ``data``, from ``reg`` or the
-        CRC's init."""
-        xorout = p.xorout
-        self.final = (self._final if self._flip or self._shift else
-                      lambda reg: reg ^ xorout)
-        """``final(reg)``: the CRC value of a register."""
-
-    def _register8(self, data, reg: int | None = None) -> int:
-        t = self._table
-        reg = self._init if reg is None else reg
-        for b in data:
-            reg = t[reg ^ b]
-        return reg
-
-    def _register_wide(self, data, reg: int | None = None) -> int:
-        t, top, mask = self._table, self._top, self._mask
-        reg = self._init if reg is None else reg
-        for b in data:
-            reg = ((reg << 8) & mask) ^ t[((reg >> top) ^ b) & 0xFF]
-        return reg
-
-    def _register_reflected(self, data, reg: int | None = None) -> int:
-        t = self._table
-        reg = self._init if reg is None else reg
-        for b in data:
-            reg = (reg >> 8) ^ t[(reg ^ b) & 0xFF]
-        return reg
-
-    def _final(self, reg: int) -> int:
-        value = reg >> self._shift
-        if self._flip:
-            value = _reflect(value, self.params.width)
-        return value ^ self._xorout
-
-    def __call__(self, data) -> int:
-        return self.final(self.register(data))
-
-
-# ---------------------------------------------------------------------------- fields, layout
-
-@dataclass(frozen=True)
-class Field:
-    """An unsigned bit field of a payload, in cantools' terms: ``start`` is the DBC start bit
-    (the least significant bit for ``little_endian``, the most significant for ``big_endian``)."""
-
-    start: int
-    length: int
-    byte_order: str = "little_endian"
-
-    @classmethod
-    def of(cls, signal) -> Field:
-        """The field of a cantools signal."""
-        return cls(signal.start, signal.length, signal.byte_order)
-
-    def bits(self) -> list[tuple[int, int]]:
-        """(byte index, bit index in that byte) of each bit, least significant first."""
-        if self.byte_order == "little_endian":
-            return [((self.start + k) // 8, (self.start + k) % 8) for k in range(self.length)]
-        msb = (self.start // 8) * 8 + 7 - self.start % 8     # bit 0 = MSB of byte 0
-        out = []
-        for k in range(self.length):
-            j = msb + self.length - 1 - k
-            out.append((j // 8, 7 - j % 8))
-        return out
-
-    def byte_masks(self) -> dict[int, int]:
-        """Byte index -> the bits of that byte the field takes."""
-        masks: dict[int, int] = {}
-        for byte, bit in self.bits():
-            masks[byte] = masks.get(byte, 0) | (1 << bit)
-        return masks
-
-    def last_byte(self) -> int:
-        return max(self.byte_masks())
-
-    def _shift(self, size: int) -> int:
-        if self.byte_order == "little_endian":
-            return self.start
-        msb = (self.start // 8) * 8 + 7 - self.start % 8
-        return size * 8 - (msb + self.length)
-
-    def get(self, data) -> int:
-        """The field's value in ``data``."""
-        order = "little" if self.byte_order == "little_endian" else "big"
-        return (int.from_bytes(data, order) >> self._shift(len(data))) & ((1 << self.length) - 1)
-
-    def put(self, data: bytearray, value: int) -> None:
-        """Write ``value`` (taken modulo 2**length) into ``data`` in place."""
-        order = "little" if self.byte_order == "little_endian" else "big"
-        shift = self._shift(len(data))
-        mask = ((1 << self.length) - 1) << shift
-        word = (int.from_bytes(data, order) & ~mask) | ((value << shift) & mask)
-        data[:] = word.to_bytes(len(data), order)
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Where a message's end-to-end fields lie and which bytes its checksum covers."""
-
-    length: int                          # payload bytes
-    checksum: Field
-    counter: Field | None
-    covered: tuple[tuple[int, int], ...]  # (byte index, bits of it covered) in order
-
-    @classmethod
-    def of(cls, length: int, checksum: Field, counter: Field | None = None,
-           first: int = 0, last: int | None = None) -> Layout:
-        """Cover bytes ``first..last`` (inclusive; default the whole payload) less the
-        checksum's bits; ValueError when the range or a field lies outside the payload."""
-        last = length - 1 if last is None else last
-        if not 0 <= first <= last < length:
-            raise ValueError(f"byte range [{first}, {last}] is not inside the {length}-byte "
-                             "payload")
-        own = checksum.byte_masks()
-        for f in (checksum, counter):
-            if f is not None and f.last_byte() >= length:
-                raise ValueError(f"a field ends in byte {f.last_byte()}, beyond the "
-                                 f"{length}-byte payload")
-        covered = tuple((i, 0xFF & ~own.get(i, 0)) for i in range(first, last + 1)
-                        if own.get(i, 0) != 0xFF)
-        return cls(length, checksum, counter, covered)
-
-    def __post_init__(self) -> None:
-        # whole bytes only: the covered bytes as runs of slices (the usual case, and fast)
-        runs: list[list[int]] = []
-        for i, m in self.covered:
-            if m != 0xFF:
-                runs = []
-                break
-            if runs and runs[-1][1] == i:
-                runs[-1][1] = i + 1
-            else:
-                runs.append([i, i + 1])
-        object.__setattr__(self, "_runs", tuple(slice(a, b) for a, b in runs))
-
-    def data(self, payload) -> bytes:
-        """The covered bytes of ``payload``, the checksum's own bits read as 0."""
-        runs = self._runs
-        if len(runs) == 1:
-            return payload[runs[0]]
-        if runs:
-            return b"".join(payload[r] for r in runs)
-        return bytes(payload[i] & m for i, m in self.covered)
-
-
-Checksum = Callable[[int, "bytes | bytearray | memoryview", Layout], int]
-"""``checksum(frame_id, payload, layout) -> value`` of the checksum field."""
-Factory = Callable[[Section, Layout], "Checksum | None"]
-"""``make(options, layout) -> checksum`` (None: no check); raises the Section's ConfigError."""
-
-
-class Protection:
-    """One message's configured checksum: check a received payload, or protect one to send."""
-
-    __slots__ = ("layout", "checksum", "_get", "_byte")
-
-    def __init__(self, layout: Layout, checksum: Checksum) -> None:
-        self.layout = layout
-        self.checksum = checksum
-        f = layout.checksum
-        aligned = f.length == 8 and f.byte_masks() == {f.bits()[0][0]: 0xFF}
-        self._byte = f.bits()[0][0] if aligned else None   # fast path: a plain checksum byte
-        self._get = f.get
-
-    def ok(self, frame_id: int, data) -> bool:
-        """True when the checksum field holds the algorithm's value."""
-        got = data[self._byte] if self._byte is not None else self._get(data)
-        return self.checksum(frame_id, data, self.layout) == got
-
-    def apply(self, frame_id: int, data: bytearray) -> None:
-        """Write the checksum into ``data`` (its own bits are not covered, so any value there
-        before is fine)."""
-        value = self.checksum(frame_id, data, self.layout)
-        if self._byte is not None:
-            data[self._byte] = value
-        else:
-            self.layout.checksum.put(data, value)
 
 
 # ---------------------------------------------------------------------------- algorithms
@@ -575,22 +306,3 @@ CHECKSUMS: dict[str, Callable[[int, bytes, int], int] | None] = {
 """The one-byte algorithms as ``fn(frame_id, payload, checksum_byte)``, for tools and tests
 that write or read a plain checksum byte; they equal the configured algorithms of those names
 over a whole payload."""
-
-
-# ---------------------------------------------------------------------------- counters
-
-def counter_ok(previous: int | None, current: int, bits: int = 4, max_delta: int = 1,
-               modulo: int | None = None) -> bool:
-    """True when ``current`` follows ``previous`` by 1..max_delta modulo ``modulo`` (default
-    ``2**bits``); a repeat, a step backwards or a longer jump is False, and so is a value of
-    ``modulo`` or more (profile 1's 15).
-
-    ``previous is None`` (first frame, or after a timeout) accepts any value below ``modulo``.
-    """
-    m = modulo or (1 << bits)
-    if current >= m:
-        return False
-    if previous is None:
-        return True
-    delta = (current - previous) % m
-    return 1 <= delta <= max_delta

@@ -4,7 +4,7 @@ Each cycle :meth:`OutputEncoder.encode` reads the facade's output and validity a
 vehicle and the loop's :class:`ServiceStatus`, and returns one frame per message of the chosen
 variant (classic CAN: EST_VELOCITY .. EST_DIAG; CAN FD: EST_ALL_FD), each with its alive counter
 (+1 per frame modulo 16) and ``crc8_j1850_id`` checksum in byte 0, written by the same
-:class:`estimator.canbus.e2e.Protection` that checks input frames.
+:class:`estimator.canbus.protection.Protection` that checks input frames.
 
 Value rules (docs/integration.md, "Output DBC"):
 

@@ -17,6 +17,7 @@ import cantools
 
 from estimator import signals
 from estimator.canbus import e2e, units
+from estimator.canbus.protection import Field, Layout, Protection
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
 
@@ -106,7 +107,7 @@ class MessageSpec:
     checksum: str | None = None      # checksum signal name
     checksum_byte: int = 0           # first payload byte of the checksum signal
     algorithm: str = "none"
-    protection: e2e.Protection | None = None   # the checksum check; None: none
+    protection: Protection | None = None   # the checksum check; None: none
     timeout: float = 0.0    # s, longest timeout of its inputs: a longer gap resyncs the counter
 
 
@@ -129,7 +130,7 @@ class OutputMessage:
     checksum: str
     checksum_byte: int
     algorithm: str = "crc8_j1850_id"
-    protection: e2e.Protection | None = None
+    protection: Protection | None = None
 
 
 @dataclass(frozen=True)
@@ -425,7 +426,7 @@ def _checks(entry: Section, msg, src: str) -> dict:
         modulo = entry.integer("counter_modulo", 1 << sig.length, lo=2, hi=1 << sig.length)
         out.update(counter=sig.name, counter_bits=sig.length, counter_modulo=modulo,
                    max_delta=entry.integer("max_delta", 1, lo=1, hi=modulo - 1))
-        counter = e2e.Field.of(sig)
+        counter = Field.of(sig)
     elif "max_delta" in entry or "counter_modulo" in entry:
         raise entry.error("max_delta" if "max_delta" in entry else "counter_modulo",
                           "applies to a counter: name its signal under counter")
@@ -433,7 +434,7 @@ def _checks(entry: Section, msg, src: str) -> dict:
         sig = _signal(entry, "checksum", msg, src)
         name, options = _algorithm(entry)
         out.update(checksum=sig.name, algorithm=name,
-                   checksum_byte=min(e2e.Field.of(sig).byte_masks()),
+                   checksum_byte=min(Field.of(sig).byte_masks()),
                    protection=protection(name, options, sig, msg.length, counter,
                                          entry.key("checksum")))
     entry.done()
@@ -458,8 +459,8 @@ def _algorithm(entry: Section) -> tuple[str, Section]:
     return name, options
 
 
-def protection(name: str, options: Section, sig, length: int, counter: e2e.Field | None,
-               sig_key: str) -> e2e.Protection | None:
+def protection(name: str, options: Section, sig, length: int, counter: Field | None,
+               sig_key: str) -> Protection | None:
     """The checksum check of signal ``sig`` (config key ``sig_key``) by algorithm ``name``
     (None for ``none``) over the bytes ``options.bytes`` (``[first, last]``, default all) of a
     ``length``-byte payload; the algorithm reads its options from ``options``."""
@@ -474,7 +475,7 @@ def protection(name: str, options: Section, sig, length: int, counter: e2e.Field
             raise options.error("bytes", "must be [first, last], two byte indices")
         first, last = span
     try:
-        layout = e2e.Layout.of(length, e2e.Field.of(sig), counter, first, last)
+        layout = Layout.of(length, Field.of(sig), counter, first, last)
     except ValueError as exc:
         raise options.error("bytes", str(exc)) from None
     try:
@@ -484,7 +485,7 @@ def protection(name: str, options: Section, sig, length: int, counter: e2e.Field
                             f"({type(exc).__name__}: {exc})") from None
     fn = make(options, layout)
     options.done()
-    return None if fn is None else e2e.Protection(layout, fn)
+    return None if fn is None else Protection(layout, fn)
 
 
 def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
@@ -524,7 +525,7 @@ def load_output_spec(sec: Section) -> OutputSpec:
         options = Section({}, str(path), f"{msg.name}.{checksums[0].name}")
         messages.append(OutputMessage(
             dbc=msg, counter=counters[0].name, counter_bits=counters[0].length,
-            checksum=checksums[0].name, checksum_byte=min(e2e.Field.of(checksums[0]).byte_masks()),
+            checksum=checksums[0].name, checksum_byte=min(Field.of(checksums[0]).byte_masks()),
             protection=protection("crc8_j1850_id", options, checksums[0], msg.length,
-                                  e2e.Field.of(counters[0]), msg.name)))
+                                  Field.of(counters[0]), msg.name)))
     return OutputSpec(path=str(path), database=db, fd=fd, messages=tuple(messages))
