@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from estimator.canbus.lint import Finding, errors, lint
-from estimator.canbus.mapping import InputMapping, OutputSpec, load_input_mapping, load_output_spec
+from estimator.canbus.mapping import InputMapping, load_input_mapping
+from estimator.canbus.output_spec import OutputSpec, load_output_spec
 from estimator.errors import ConfigError
 from estimator.observer_config import ObserverConfig, load_observer_config
 from estimator.resources import CONFIG_DIR

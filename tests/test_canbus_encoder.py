@@ -18,13 +18,8 @@ from hypothesis import strategies as st
 
 from estimator.canbus.e2e import CHECKSUMS
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
-from estimator.canbus.mapping import (
-    ESTIMATE_FLAGS,
-    INPUT_BIT,
-    INPUTS,
-    load_output_spec,
-    output_signal_known,
-)
+from estimator.canbus.mapping import INPUT_BIT, INPUTS
+from estimator.canbus.output_spec import ESTIMATE_FLAGS, load_output_spec, output_signal_known
 from estimator.errors import ConfigError
 from estimator.facade import OUTPUTS
 from estimator.yamlfile import Section, read_yaml

@@ -75,7 +75,7 @@ def test_input_named_lists_the_known_inputs_when_unknown():
 
 
 def test_the_can_mapping_and_the_decoder_derive_from_the_catalogue():
-    from estimator.canbus import mapping
+    from estimator.canbus import mapping, output_spec
     from estimator.canbus.decoder import REASONS
 
     names = [f"{i.name}_{w}" if i.width == 4 else i.name
@@ -84,6 +84,6 @@ def test_the_can_mapping_and_the_decoder_derive_from_the_catalogue():
     assert {k.attribute for k in mapping.INPUTS.values()} == {i.name for i in signals.INPUTS}
     assert [k for k, v in mapping.INPUTS.items() if not v.required] == list(
         signals.per_wheel("brake_pressure"))
-    assert set(mapping.ESTIMATE_FLAGS.values()) == {o.name for o in signals.OUTPUTS}
-    assert len(mapping.OUTPUT_ESTIMATES) == len(signals.columns(signals.OUTPUTS))
+    assert set(output_spec.ESTIMATE_FLAGS.values()) == {o.name for o in signals.OUTPUTS}
+    assert len(output_spec.OUTPUT_ESTIMATES) == len(signals.columns(signals.OUTPUTS))
     assert REASONS == signals.REJECT_REASONS

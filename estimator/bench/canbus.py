@@ -14,7 +14,7 @@ import time
 from estimator.bench.report import write_json
 from estimator.canbus.decoder import InputDecoder
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
-from estimator.canbus.mapping import load_output_spec
+from estimator.canbus.output_spec import load_output_spec
 from estimator.facade import Estimator
 from estimator.service_config import DEFAULT_SERVICE, load_service_config
 from estimator.yamlfile import Section, read_yaml

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import can
 
-from estimator.canbus.mapping import (
+from estimator.canbus.mapping import INPUT_BIT
+from estimator.canbus.output_spec import (
     ESTIMATE_FLAGS,
-    INPUT_BIT,
     OUTPUT_ESTIMATES,
     STALE_BITS,
     STATUS_FIELDS,

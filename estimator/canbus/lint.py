@@ -28,7 +28,8 @@ import math
 from dataclasses import dataclass
 
 from estimator.canbus import units
-from estimator.canbus.mapping import InputMapping, InputSignal, OutputSpec
+from estimator.canbus.mapping import InputMapping, InputSignal
+from estimator.canbus.output_spec import OutputSpec
 
 NORMAL: dict[str, tuple[float, float]] = {
     units.ANGULAR_SPEED: (-0.7, 0.7),                        # rad/s, about +-40 deg/s

@@ -1,8 +1,8 @@
-"""The signal mapping: which DBC signal feeds which estimator input, and what goes out.
+"""The input signal mapping: which DBC signal feeds which estimator input.
 
-Read from the ``inputs:`` and ``outputs:`` sections of the service config (see
+Read from the ``inputs:`` section of the service config (see
 ``docs/integration.md`` for every key).  Everything is checked against the loaded DBC files at
-start-up, so that the decoder and encoder never meet an unknown name at run time.  Every problem
+start-up, so that the decoder never meets an unknown name at run time.  Every problem
 is a :class:`~estimator.errors.ConfigError` naming the file, the key and the problem.
 """
 
@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import cantools
 
 from estimator import signals
-from estimator.canbus import e2e, units
-from estimator.canbus.protection import Field, Layout, Protection
+from estimator.canbus import units
+from estimator.canbus.checksum_config import algorithm, protection
+from estimator.canbus.protection import Field, Protection
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
 
@@ -120,57 +121,6 @@ class InputMapping:
     messages: dict[str, MessageSpec]     # by message name
 
 
-@dataclass(frozen=True)
-class OutputMessage:
-    """One output message of the chosen variant (classic or FD) and its end-to-end fields."""
-
-    dbc: cantools.database.can.Message
-    counter: str
-    counter_bits: int
-    checksum: str
-    checksum_byte: int
-    algorithm: str = "crc8_j1850_id"
-    protection: Protection | None = None
-
-
-@dataclass(frozen=True)
-class OutputSpec:
-    """The ``outputs:`` section: the output DBC and the messages to send each cycle."""
-
-    path: str
-    database: cantools.database.can.Database
-    fd: bool
-    messages: tuple[OutputMessage, ...] = field(default=())
-
-
-OUTPUT_ESTIMATES: dict[str, tuple[str, int | None]] = {
-    sig: (o.name, None if o.width == 1 else i)
-    for o in signals.OUTPUTS
-    for i, sig in enumerate((o.dbc,) if o.width == 1 else signals.per_wheel(o.dbc, upper=True))
-}
-"""Output DBC signal -> (facade output name, wheel index or None), from the catalogue."""
-
-ESTIMATE_FLAGS: dict[str, str] = {o.dbc: o.name for o in signals.OUTPUTS}
-"""Suffix of the Valid_* and Saturated_* status bits -> facade output name."""
-
-STATUS_FIELDS: dict[str, str] = {
-    "CycleTime": "cycle_time_s", "Overruns": "overruns", "LateCycles": "late_cycles",
-    "RejectedFrames": "rejected_frames", "SendErrors": "send_errors",
-}
-"""Output DBC status signal -> ServiceStatus attribute (counters are sent modulo their range)."""
-
-STALE_BITS: dict[str, str] = {kind.dbc_stale_signal: name for name, kind in INPUTS.items()}
-"""Output DBC stale bit -> estimator input name."""
-
-
-def output_signal_known(name: str) -> bool:
-    """True when the encoder knows where the value of output signal ``name`` comes from."""
-    if name in OUTPUT_ESTIMATES or name in STATUS_FIELDS or name in STALE_BITS:
-        return True
-    head, _, tail = name.partition("_")
-    return head in ("Valid", "Saturated") and tail in ESTIMATE_FLAGS
-
-
 # ---------------------------------------------------------------------------- DBC files
 
 def load_dbc(path: Path, strict: bool, key: str) -> cantools.database.can.Database:
@@ -197,7 +147,7 @@ def _loads_non_strict(path: Path) -> bool:
     return True
 
 
-def _resolve(sec: Section, raw: str) -> Path:
+def resolve_path(sec: Section, raw: str) -> Path:
     p = Path(raw)
     return p if p.is_absolute() else (Path(sec.file).resolve().parent / p).resolve()
 
@@ -249,7 +199,7 @@ def _load_databases(sec: Section) -> list[tuple[str, cantools.database.can.Datab
         if not isinstance(item, dict):
             raise sec.error(key, "must be a mapping with path (and optional strict)")
         entry = Section(item, sec.file, sec.key(key))
-        path = _resolve(sec, entry.string("path"))
+        path = resolve_path(sec, entry.string("path"))
         strict = entry.boolean("strict", True)
         entry.done()
         out.append((str(path), load_dbc(path, strict, entry.key("path"))))
@@ -432,60 +382,13 @@ def _checks(entry: Section, msg, src: str) -> dict:
                           "applies to a counter: name its signal under counter")
     if "checksum" in entry or "algorithm" in entry:
         sig = _signal(entry, "checksum", msg, src)
-        name, options = _algorithm(entry)
+        name, options = algorithm(entry)
         out.update(checksum=sig.name, algorithm=name,
                    checksum_byte=min(Field.of(sig).byte_masks()),
                    protection=protection(name, options, sig, msg.length, counter,
                                          entry.key("checksum")))
     entry.done()
     return out
-
-
-def _algorithm(entry: Section) -> tuple[str, Section]:
-    """The ``algorithm`` key: a name, or a mapping with ``name`` and the algorithm's options."""
-    known = e2e.algorithms()
-    if isinstance(entry.raw("algorithm"), dict):
-        options = entry.section("algorithm")
-        name, key = options.string("name"), options.key("name")
-    else:
-        name, key = entry.string("algorithm"), entry.key("algorithm")
-        options = Section({}, entry.file, entry.key("algorithm"))
-    if name not in known:
-        close = difflib.get_close_matches(name, list(known), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ConfigError(entry.file, key, f"unknown checksum algorithm {name!r}{hint}; known: "
-                          f"{', '.join(known)}; more can come from entry points of the group "
-                          f"{e2e.ENTRY_POINT_GROUP!r}")
-    return name, options
-
-
-def protection(name: str, options: Section, sig, length: int, counter: Field | None,
-               sig_key: str) -> Protection | None:
-    """The checksum check of signal ``sig`` (config key ``sig_key``) by algorithm ``name``
-    (None for ``none``) over the bytes ``options.bytes`` (``[first, last]``, default all) of a
-    ``length``-byte payload; the algorithm reads its options from ``options``."""
-    if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 64:
-        raise ConfigError(options.file, sig_key, f"{sig.name} must be an unsigned integer "
-                          "signal of at most 64 bits with scale 1 and offset 0")
-    first, last = 0, length - 1
-    if "bytes" in options:
-        span = options.items("bytes")
-        if len(span) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
-                                     for v in span):
-            raise options.error("bytes", "must be [first, last], two byte indices")
-        first, last = span
-    try:
-        layout = Layout.of(length, Field.of(sig), counter, first, last)
-    except ValueError as exc:
-        raise options.error("bytes", str(exc)) from None
-    try:
-        make = e2e.factory(name)
-    except (ImportError, AttributeError, TypeError) as exc:
-        raise options.error("name", f"checksum algorithm {name!r} does not load "
-                            f"({type(exc).__name__}: {exc})") from None
-    fn = make(options, layout)
-    options.done()
-    return None if fn is None else Protection(layout, fn)
 
 
 def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
@@ -496,36 +399,3 @@ def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
             raise sec.error("signals", f"messages {seen[key]} and {spec.name} have the same "
                             f"frame ID 0x{spec.frame_id:X}")
         seen[key] = spec.name
-
-
-# ---------------------------------------------------------------------------- outputs
-
-def load_output_spec(sec: Section) -> OutputSpec:
-    """Resolve the ``outputs:`` section: the output DBC and the classic or FD messages."""
-    path = _resolve(sec, sec.string("dbc"))
-    fd = sec.boolean("fd", False)
-    sec.done()
-    key = sec.key("dbc")
-    db = load_dbc(path, True, key)
-    chosen = [m for m in db.messages if bool(m.is_fd) == fd]
-    if not chosen:
-        raise ConfigError(str(path), key, f"has no {'CAN FD' if fd else 'classic CAN'} messages")
-    messages = []
-    for msg in chosen:
-        def err(problem, msg=msg):
-            return ConfigError(str(path), f"{msg.name}", problem)
-        counters = [s for s in msg.signals if s.name.endswith("_Counter")]
-        checksums = [s for s in msg.signals if s.name.endswith("_Checksum")]
-        if len(counters) != 1 or len(checksums) != 1:
-            raise err("each output message needs one *_Counter and one *_Checksum signal")
-        for s in msg.signals:
-            if s not in counters and s not in checksums and not output_signal_known(s.name):
-                raise err(f"signal {s.name} has no source in the estimator "
-                          "(see docs/integration.md, output DBC)")
-        options = Section({}, str(path), f"{msg.name}.{checksums[0].name}")
-        messages.append(OutputMessage(
-            dbc=msg, counter=counters[0].name, counter_bits=counters[0].length,
-            checksum=checksums[0].name, checksum_byte=min(Field.of(checksums[0]).byte_masks()),
-            protection=protection("crc8_j1850_id", options, checksums[0], msg.length,
-                                  Field.of(counters[0]), msg.name)))
-    return OutputSpec(path=str(path), database=db, fd=fd, messages=tuple(messages))

@@ -28,7 +28,7 @@ import can
 import cantools
 import numpy as np
 
-from estimator.canbus.mapping import ESTIMATE_FLAGS, OUTPUT_ESTIMATES
+from estimator.canbus.output_spec import ESTIMATE_FLAGS, OUTPUT_ESTIMATES
 from estimator.service.estimates import ESTIMATES, FLAGS, error_table
 from estimator.service.loop import Service
 from estimator.service_config import ServiceConfig
