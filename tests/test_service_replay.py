@@ -18,7 +18,8 @@ from estimator.cli import main
 from estimator.cli.replay import EXIT_DATA_LOST
 from estimator.errors import EXIT_CONFIG, ConfigError
 from estimator.service.estimates import COLUMNS, EstimateRecorder, read_csv, write_csv
-from estimator.service.loop import MAX_BACKSTEP, Service
+from estimator.service.frame_clock import MAX_BACKSTEP
+from estimator.service.loop import Service
 from estimator.service.replay import replay
 
 

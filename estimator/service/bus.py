@@ -335,4 +335,33 @@ def _closed(exc: BaseException) -> bool:
     return "closed bus" in str(exc).lower()
 
 
-__all__ = ["BusLink", "bus_settings"]
+
+
+BusLike = can.BusABC | Callable[[], can.BusABC] | BusLink | None
+"""What a service takes as its bus (:func:`link_for`)."""
+
+
+def link_for(bus: BusLike, filters, stop, name) -> BusLink | None:
+    """The :class:`BusLink` of a service's ``bus`` argument: an open bus (used once, not
+    reopened), a function that opens one, a ready link (given ``filters`` and ``stop``), or
+    None."""
+    if bus is None or isinstance(bus, BusLink):
+        if isinstance(bus, BusLink):
+            bus.filters = filters
+            bus.stop = stop
+        return bus
+    if isinstance(bus, can.BusABC):
+        opened = bus
+
+        def reuse() -> can.BusABC:
+            nonlocal opened
+            if opened is None:
+                raise can.CanOperationError("this bus was given open and cannot be reopened")
+            b, opened = opened, None
+            return b
+
+        return BusLink(reuse, filters, stop=stop, name=name or str(bus.channel_info))
+    return BusLink(bus, filters, stop=stop, name=name or "can")
+
+
+__all__ = ["BusLike", "BusLink", "bus_settings", "link_for"]

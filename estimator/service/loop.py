@@ -12,15 +12,11 @@ One :class:`Service` owns one estimator (facade), its input decoder and output e
   so that input ages are frame-time differences).  It wakes once per period, not once per
   frame;
 * **frame time** (:meth:`Service.play`, :meth:`Service.run_frame_time`, and replay): the
-  frames' own timestamps are the clock.  Deadlines are ``t_first + k / rate_hz`` (k >= 1, with
-  ``t_first`` the first frame's timestamp); a frame stamped ``t`` is fed after every cycle whose
-  deadline is earlier than ``t``, so a frame stamped exactly on a deadline counts for it.  The
-  same frames in the same order give the same cycles, bit for bit, whether they come from a
-  log or over a bus.  A frame stamped more than :data:`MAX_GAP` after the next deadline (a
-  timestamp jump, a long silence) or more than :data:`MAX_BACKSTEP` before the last one (a
-  clock restart: two logs concatenated) starts a new **segment**: the schedule restarts at that
-  frame, the decoder forgets every input's age and the estimator restarts by the start-up
-  rule below (``segments`` counts them; nothing is skipped and nothing is stepped through).
+  frames' own timestamps are the clock, in segments (:mod:`estimator.service.frame_clock`).
+  The same frames in the same order give the same cycles, bit for bit, whether they come from
+  a log or over a bus.  At a new segment the decoder forgets every input's age and the
+  estimator restarts by the start-up rule below (nothing is skipped and nothing is stepped
+  through).
 
 :meth:`Service.cycle` is the one place a step happens: ``dec.publish(now)``, ``est.step()``,
 the status, ``enc.encode(now, status)``, send.  Nothing raises out of it: a failing step is
@@ -59,28 +55,25 @@ from collections.abc import Callable, Iterable
 
 import can
 
-from estimator.canbus.decoder import InputDecoder, format_rejections
+from estimator.canbus.decoder import InputDecoder
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
-from estimator.canbus.mapping import INPUT_BIT
 from estimator.errors import ConfigError
 from estimator.facade import Estimator
-from estimator.service.bus import BusLink
+from estimator.service.bus import BusLike, BusLink, link_for
+from estimator.service.frame_clock import FrameClock
 from estimator.service.ratekeeper import RateKeeper
 from estimator.service.sdnotify import Notifier
+from estimator.service.status_log import StatusLog, log_totals, status_line
 from estimator.service_config import ServiceConfig
 
 log = logging.getLogger("estimator.service")
 
-BusLike = can.BusABC | Callable[[], can.BusABC] | BusLink | None
 
 STATUS_EVERY = 1.0
 """Seconds between STATUS= updates and health checks of the loop."""
 
 DRAIN_SHARE = 0.25
 """Share of a period a late loop may spend reading frames already queued before its cycle."""
-
-REPORT_EVERY = 10.0
-"""Seconds between log lines about rejected frames (a summary, never one per frame)."""
 
 START_GRACE = 1.0
 """s: the estimator starts once every mapped input is fresh, or this long after the first one
@@ -93,12 +86,6 @@ and starts again by the start-up rule when inputs return."""
 GC_FORCE_AFTER = 10
 """The explicit collection waits for slack at most this many seconds, then runs anyway."""
 
-MAX_GAP = 5.0
-"""Frame time: a frame this much (s) after the next deadline starts a new segment."""
-
-MAX_BACKSTEP = 1.0
-"""Frame time: a frame this much (s) before the last deadline starts a new segment (a clock
-restart); one stamped less early is fed as it comes (its input's age does not go back)."""
 
 
 class Service:
@@ -122,7 +109,7 @@ class Service:
         self.status = ServiceStatus()
         self.encode = encode
         self.notifier = notifier if notifier is not None else Notifier({})
-        self.link = _link(bus, self.dec.can_filters, self.stop, name)
+        self.link = link_for(bus, self.dec.can_filters, self.stop, name)
         self.keeper: RateKeeper | None = None
         self.on_cycle: list[Callable[[float], None]] = []
         """Called after every cycle with its ``now`` (replay and demo record estimates here)."""
@@ -133,28 +120,15 @@ class Service:
         self.step_errors = 0
         self.encode_errors = 0
         self.sent = 0
-        self.stale_events = 0
-        """Times one or more inputs went stale after start-up (each logged once)."""
         self.gc_runs = 0
         self.gc_collected = 0
         """Objects the loop's explicit collections freed (0 when it makes no cycles)."""
         self.last_work = 0.0
-        # frame-time schedule
-        self._t_first: float | None = None
-        self._k = 1
-        self._due = -math.inf
-        """Frame time: the next deadline, t_first + k / rate_hz (-inf before the first frame)."""
-        self._floor = -math.inf
-        """Frame time: a frame stamped before this starts a new segment (last deadline less
-        MAX_BACKSTEP)."""
-        self.segments = 0
-        """Frame time: runs of frames on one clock (1 for a log without jumps)."""
+        self.frames = FrameClock(self.period)
+        """The frame-time schedule (play, finish)."""
         # state-change logging and health
-        self._stale_logged = 0
-        self._rejected_logged = 0
-        self._rejected_at = -float("inf")
-        self._bits = [(n, 1 << INPUT_BIT[n]) for n in self.dec.names]
-        self._all_stale = sum(b for _, b in self._bits)
+        self.report = StatusLog(self.dec)
+        self._all_stale = sum(b for _, b in self.report.bits)
         self._waiting = True
         self._waiting_since: float | None = None
         self._silent_since: float | None = None
@@ -214,8 +188,8 @@ class Service:
         for callback in self.on_cycle:
             callback(now)
         self.last_work = time.perf_counter() - started
-        if dec.stale_mask != self._stale_logged:
-            self._log_stale()
+        if self.report.stale_changed():
+            self.report.log_stale(self.cycles)
 
     def _ready_to_step(self, now: float, mask: int) -> bool:
         """The start-up rule (module docstring): False while waiting for inputs."""
@@ -239,7 +213,7 @@ class Service:
             if self.steps:
                 self.est.reset()
                 self.restarts += 1
-            missing = [n for n, b in self._bits if mask & b]
+            missing = [n for n, b in self.report.bits if mask & b]
             log.info("estimator started%s", f" without {', '.join(missing)}" if missing else "")
             return True
         return False
@@ -248,46 +222,46 @@ class Service:
 
     def play(self, msg: can.Message) -> None:
         """Run every cycle due before ``msg.timestamp``, then feed ``msg`` (frame time)."""
-        if self._floor <= msg.timestamp <= self._due:  # the common case (NaN: below)
+        fc = self.frames
+        if fc.floor <= msg.timestamp <= fc.due:  # the common case (NaN: below)
             self.dec.feed(msg)
             return
         t = msg.timestamp
         if not math.isfinite(t):
             self.feed(msg)              # the decoder rejects it; it is no clock tick
             return
-        if self._t_first is None or t - self._due > MAX_GAP or t < self._floor:
+        if fc.jumps(t):
             self._new_segment(t)
-        period, t_first = self.period, self._t_first
-        while t_first + self._k * period < t:
-            self.cycle(t_first + self._k * period)
-            self._k += 1
-        self._due = t_first + self._k * period
-        self._floor = self._due - period - MAX_BACKSTEP
+        for deadline in fc.due_before(t):
+            self.cycle(deadline)
         self.feed(msg)
+
+    @property
+    def segments(self) -> int:
+        """Frame time: runs of frames on one clock (1 for a log without jumps)."""
+        return self.frames.segments
 
     def _new_segment(self, t: float) -> None:
         """Restart the frame-time schedule at a frame stamped ``t`` (module docstring)."""
-        if self._t_first is not None:
-            last = self._due - self.period
+        fc = self.frames
+        if fc.t_first is not None:
+            last = fc.due - self.period
             log.warning("frame clock jumps by %+.6g s (from %.6f to %.6f): segment %d starts "
-                        "there, the estimator restarts", t - last, last, t, self.segments + 1)
+                        "there, the estimator restarts", t - last, last, t, fc.segments + 1)
             self.dec.clock_restarted()
             self._waiting, self._waiting_since = True, None    # the start-up rule again
             self._silent_since = None
-        self.segments += 1
-        self._t_first, self._k = t, 1
+        fc.start_segment(t)
 
     def finish(self, t_end: float | None = None) -> None:
         """Run the cycles due up to ``t_end`` (s, frame time; inclusive)."""
-        if self._t_first is None or t_end is None or not math.isfinite(t_end):
+        fc = self.frames
+        if fc.t_first is None or t_end is None or not math.isfinite(t_end):
             return                      # a non-finite time is no clock tick (and +inf no end)
-        if t_end - self._due > MAX_GAP or t_end < self._floor:
+        if fc.jumps(t_end):
             return                      # not this segment's time (play starts a new one)
-        while self._t_first + self._k * self.period <= t_end:
-            self.cycle(self._t_first + self._k * self.period)
-            self._k += 1
-        self._due = self._t_first + self._k * self.period
-        self._floor = self._due - self.period - MAX_BACKSTEP
+        for deadline in fc.due_until(t_end):
+            self.cycle(deadline)
 
     def play_all(self, frames: Iterable[can.Message]) -> float | None:
         """:meth:`play` every frame, then run the cycles due up to the last one; its time."""
@@ -320,18 +294,10 @@ class Service:
     def run(self) -> None:
         """The live loop on absolute monotonic deadlines until ``stop`` is set."""
         link = self._require_link()
-        stop, notifier = self.stop, self.notifier
-        try:
-            opened = link.open(raise_setup_errors=True)
-        except (can.CanInterfaceNotImplementedError, TypeError) as exc:
-            raise ConfigError(self.config.source, "bus",
-                              f"python-can cannot open this bus: {exc}") from None
-        while not opened:
-            if stop.wait(link.retry_in()):
-                notifier.stopping()
-                return
-            opened = link.open()
-        notifier.ready(self._status_line())
+        if not self._open_live(link):
+            self.notifier.stopping()
+            return
+        self.notifier.ready(self._status_line())
         log.info("running at %g Hz, %d mapped messages", self.config.rate_hz,
                  len(self.dec.can_filters))
         gc_was_enabled = gc.isenabled()
@@ -339,73 +305,97 @@ class Service:
         gc.freeze()
         gc.disable()
         keeper = self.keeper = RateKeeper(self.config.rate_hz)
-        clock = keeper.clock
+        try:
+            self._live_cycles(link, keeper)
+        finally:
+            self.notifier.stopping(self._status_line())
+            link.shutdown()
+            gc.unfreeze()
+            if gc_was_enabled:
+                gc.enable()
+            log_totals(keeper, self.dec)
+
+    def _open_live(self, link: BusLink) -> bool:
+        """Open the bus, retrying with the link's backoff; False when ``stop`` came first.
+        A bus python-can cannot open at all is a ConfigError on ``bus``."""
+        try:
+            opened = link.open(raise_setup_errors=True)
+        except (can.CanInterfaceNotImplementedError, TypeError) as exc:
+            raise ConfigError(self.config.source, "bus",
+                              f"python-can cannot open this bus: {exc}") from None
+        while not opened:
+            if self.stop.wait(link.retry_in()):
+                return False
+            opened = link.open()
+        return True
+
+    def _live_cycles(self, link: BusLink, keeper: RateKeeper) -> None:
+        """Sleep to each deadline, read the queued frames, run the cycle, then the once-a-
+        while duties (:meth:`_after_cycle`), until ``stop`` is set."""
+        stop = self.stop
         drain_budget = DRAIN_SHARE * self.period
         wall = time.time
         sleep = time.sleep
         dec = self.dec
         drain = link.drain
+        duties = self._after_cycle(keeper)
+        backlog = False
+        while not stop.is_set():
+            remaining = keeper.remaining()
+            if remaining > 0 and backlog:
+                # The last read stopped on its budget with frames still queued (a
+                # backlog after a stall): read on in the slack before the deadline.
+                dec.reading(wall())
+                backlog = drain(dec, remaining)
+                remaining = keeper.remaining()
+            if remaining > 0:
+                # Sleep to the deadline: the frames queue in the socket meanwhile and are
+                # read in one go below, instead of waking once per frame.
+                sleep(remaining)
+            # Every frame queued by now, without waiting, for at most DRAIN_SHARE of a
+            # period, so that a backlog cannot starve the cycles (the rest is read in the
+            # slack above or at the next deadline).  A late loop (a cycle that overran)
+            # comes straight here and still reads the bus: without this a step longer
+            # than the period would never read it and every input would go stale.  The
+            # lateness counts this read (the cycle starts when its inputs are in).  Frames
+            # already older than their timeout are counted late and skipped, not decoded
+            # (InputDecoder.reading): a backlog costs the receive alone.
+            dec.reading(wall())
+            backlog = drain(dec, drain_budget)
+            keeper.start_cycle()
+            self.cycle(wall())
+            keeper.end_cycle()
+            duties()
+
+    def _after_cycle(self, keeper: RateKeeper) -> Callable[[], None]:
+        """The duties after each live cycle, as one function: the watchdog ping (only while
+        :meth:`_healthy`), STATUS= and the rejection summary every STATUS_EVERY s, and the
+        explicit garbage collection (module docstring)."""
+        notifier, clock = self.notifier, keeper.clock
         ping_every = notifier.watchdog_interval
         next_ping = clock() if ping_every is not None else float("inf")
         next_status = clock() + STATUS_EVERY
         gc_every = max(1, int(round(self.config.rate_hz)))
         last_gc = 0
-        backlog = False
-        try:
-            while not stop.is_set():
-                remaining = keeper.remaining()
-                if remaining > 0 and backlog:
-                    # The last read stopped on its budget with frames still queued (a
-                    # backlog after a stall): read on in the slack before the deadline.
-                    dec.reading(wall())
-                    backlog = drain(dec, remaining)
-                    remaining = keeper.remaining()
-                if remaining > 0:
-                    # Sleep to the deadline: the frames queue in the socket meanwhile and are
-                    # read in one go below, instead of waking once per frame.
-                    sleep(remaining)
-                # Every frame queued by now, without waiting, for at most DRAIN_SHARE of a
-                # period, so that a backlog cannot starve the cycles (the rest is read in the
-                # slack above or at the next deadline).  A late loop (a cycle that overran)
-                # comes straight here and still reads the bus: without this a step longer
-                # than the period would never read it and every input would go stale.  The
-                # lateness counts this read (the cycle starts when its inputs are in).  Frames
-                # already older than their timeout are counted late and skipped, not decoded
-                # (InputDecoder.reading): a backlog costs the receive alone.
-                dec.reading(wall())
-                backlog = drain(dec, drain_budget)
-                keeper.start_cycle()
-                self.cycle(wall())
-                keeper.end_cycle()
-                now = clock()
-                if now >= next_ping:
-                    if self._healthy():
-                        notifier.watchdog()
-                    next_ping = now + ping_every
-                if now >= next_status:
-                    notifier.status(self._status_line())
-                    self._log_rejected(now)
-                    next_status = now + STATUS_EVERY
-                since_gc = keeper.cycles - last_gc
-                if since_gc >= gc_every and (keeper.remaining() > 0.5 * self.period
-                                             or since_gc >= GC_FORCE_AFTER * gc_every):
-                    self.gc_collected += gc.collect()
-                    self.gc_runs += 1
-                    last_gc = keeper.cycles
-        finally:
-            notifier.stopping(self._status_line())
-            link.shutdown()
-            gc.unfreeze()
-            if gc_was_enabled:
-                gc.enable()
-            log.info("stopped after %d cycles (%d missed deadlines, %d late, %d overruns)",
-                     keeper.cycles, keeper.missed, keeper.late, keeper.overruns)
-            st = self.dec.stats
-            log.info("frames: %d read, %d accepted, %d rejected, %d unmapped, %d late (read "
-                     "after their timeout, not decoded)", st.frames, st.accepted, st.rejected,
-                     st.unmapped, st.late)
-            if st.rejected:
-                log.info("rejected by reason and signal: %s", format_rejections(st, limit=20))
+
+        def duties() -> None:
+            nonlocal next_ping, next_status, last_gc
+            now = clock()
+            if now >= next_ping:
+                if self._healthy():
+                    notifier.watchdog()
+                next_ping = now + ping_every
+            if now >= next_status:
+                notifier.status(self._status_line())
+                self.report.log_rejected(now)
+                next_status = now + STATUS_EVERY
+            since_gc = keeper.cycles - last_gc
+            if since_gc >= gc_every and (keeper.remaining() > 0.5 * self.period
+                                         or since_gc >= GC_FORCE_AFTER * gc_every):
+                self.gc_collected += gc.collect()
+                self.gc_runs += 1
+                last_gc = keeper.cycles
+        return duties
 
     # -- health, status and logging -------------------------------------------------------
 
@@ -422,37 +412,13 @@ class Service:
         return ok
 
     def _status_line(self) -> str:
-        link, st, k = self.link, self.status, self.keeper
-        bus = "bus up" if link is not None and link.up else "bus down, reconnecting"
-        stale = bin(self.dec.stale_mask).count("1")
-        missed = f", missed {k.missed}, late {k.late}" if k is not None else ""
-        why = f" ({format_rejections(self.dec.stats, limit=2)})" if st.rejected_frames else ""
-        return (f"{bus}; {self.config.rate_hz:g} Hz, {self.cycles} cycles{missed}; "
-                f"stale inputs {stale}/{len(self.dec.names)}; rejected {st.rejected_frames}"
-                f"{why}; send errors {st.send_errors}")
+        return status_line(self.config.rate_hz, self.cycles, self.dec, self.status, self.link,
+                           self.keeper)
 
-    def _log_stale(self) -> None:
-        mask = self.dec.stale_mask
-        went = [n for n, b in self._bits if mask & b and not self._stale_logged & b]
-        back = [n for n, b in self._bits if not mask & b and self._stale_logged & b]
-        if went and self.cycles <= 1:
-            log.info("waiting for inputs: %s", ", ".join(went))
-        elif went:
-            self.stale_events += 1
-            log.warning("inputs stale: %s", ", ".join(went))
-        if back:
-            log.info("inputs fresh again: %s", ", ".join(back))
-        self._stale_logged = mask
-
-    def _log_rejected(self, now: float) -> None:
-        stats = self.dec.stats
-        if stats.rejected == self._rejected_logged:
-            return
-        if now - self._rejected_at >= REPORT_EVERY:
-            log.warning("rejected %d frames so far (%s)", stats.rejected,
-                        format_rejections(stats))
-            self._rejected_logged = stats.rejected
-            self._rejected_at = now
+    @property
+    def stale_events(self) -> int:
+        """Times one or more inputs went stale after start-up (each logged once)."""
+        return self.report.stale_events
 
     def _require_link(self) -> BusLink:
         if self.link is None:
@@ -462,26 +428,6 @@ class Service:
     def close(self) -> None:
         if self.link is not None:
             self.link.shutdown()
-
-
-def _link(bus: BusLike, filters, stop, name) -> BusLink | None:
-    if bus is None or isinstance(bus, BusLink):
-        if isinstance(bus, BusLink):
-            bus.filters = filters
-            bus.stop = stop
-        return bus
-    if isinstance(bus, can.BusABC):
-        opened = bus
-
-        def reuse() -> can.BusABC:
-            nonlocal opened
-            if opened is None:
-                raise can.CanOperationError("this bus was given open and cannot be reopened")
-            b, opened = opened, None
-            return b
-
-        return BusLink(reuse, filters, stop=stop, name=name or str(bus.channel_info))
-    return BusLink(bus, filters, stop=stop, name=name or "can")
 
 
 __all__ = ["Service"]
