@@ -106,14 +106,6 @@ REJECT_REASONS: tuple[str, ...] = ("length", "checksum", "counter", "range", "no
 (each is explained in :mod:`estimator.canbus.decoder`)."""
 
 
-def input_named(name: str) -> Input:
-    """The input ``name`` (KeyError naming the known ones)."""
-    for entry in INPUTS:
-        if entry.name == name:
-            return entry
-    raise KeyError(f"unknown input {name!r}; known: {', '.join(_ALL)}")
-
-
 def layout(entries) -> tuple[tuple[str, int], ...]:
     """(name, width) of ``entries`` in order: the layout of a facade Buffer."""
     return tuple((e.name, e.width) for e in entries)

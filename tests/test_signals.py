@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import cantools
-import pytest
 
 from estimator import signals
 from estimator.facade import INPUTS, OUTPUTS, Estimator
@@ -66,12 +65,6 @@ def test_dependencies_name_known_inputs_only():
     known = {i.name for i in signals.INPUTS}
     for o in signals.OUTPUTS:
         assert o.depends and set(o.depends) <= known, o.name
-
-
-def test_input_named_lists_the_known_inputs_when_unknown():
-    assert signals.input_named("ax").unit == "m/s^2"
-    with pytest.raises(KeyError, match="steering_wheel_angle"):
-        signals.input_named("accel_x")
 
 
 def test_the_can_mapping_and_the_decoder_derive_from_the_catalogue():
