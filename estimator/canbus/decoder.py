@@ -52,12 +52,16 @@ estimates invalid (docs/architecture.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
 
+from estimator.canbus.decoder_stats import (  # noqa: F401 - imported from here by the service
+    REASONS,
+    DecoderStats,
+    format_rejections,
+)
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
+from estimator.canbus.message_handler import MessageHandler
 from estimator.canbus.protection import counter_ok
-from estimator.canbus.rawdecode import extract, plan
-from estimator.signals import REJECT_REASONS
+from estimator.canbus.rawdecode import extract
 
 EXTENDED = 1 << 29
 """Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
@@ -65,110 +69,6 @@ _EFF = 0x80000000
 """SocketCAN's CAN_EFF_FLAG in a raw can_id (extended frame format)."""
 _RTR_OR_ERR = 0x40000000 | 0x20000000
 """SocketCAN's CAN_RTR_FLAG | CAN_ERR_FLAG (remote and error frames: never mapped)."""
-
-
-@dataclass
-class DecoderStats:
-    """Frame counters since start: ``frames == unmapped + accepted + rejected + late``."""
-
-    frames: int = 0
-    unmapped: int = 0
-    accepted: int = 0
-    late: int = 0
-    """Mapped frames read too late to matter (module docstring); not a rejection."""
-    length: int = 0
-    checksum: int = 0
-    counter: int = 0
-    range: int = 0
-    nonfinite: int = 0
-    decode: int = 0
-    qualifier: int = 0
-    direction: int = 0
-    rejections_by_signal: dict[tuple[str, str], int] = field(default_factory=dict)
-    """(reason, "MESSAGE.SIGNAL" or "MESSAGE") -> frames; per reason they sum to its count."""
-
-    @property
-    def rejected(self) -> int:
-        return (self.length + self.checksum + self.counter + self.range + self.nonfinite
-                + self.decode + self.qualifier + self.direction)
-
-    def as_dict(self) -> dict[str, int]:
-        """The counters (not :attr:`rejections_by_signal`) and ``rejected``."""
-        d = {f.name: getattr(self, f.name) for f in fields(self)
-             if f.name != "rejections_by_signal"}
-        d["rejected"] = self.rejected
-        return d
-
-
-REASONS = REJECT_REASONS
-"""The reasons above, in the order status lines list them (:mod:`estimator.signals`)."""
-
-
-def format_rejections(stats: DecoderStats, limit: int = 8) -> str:
-    """Rejected frames by reason and by message/signal, most first, e.g.
-    ``range: STEERING.SteerAngle 495, checksum: IMU_RATES 3``; ``limit`` entries at most
-    (``... N more`` after them); "" when nothing was rejected."""
-    items = sorted(stats.rejections_by_signal.items(), key=lambda kv: (-kv[1], kv[0]))
-    parts = [f"{reason}: {where} {n}" for (reason, where), n in items[:limit]]
-    if len(items) > limit:
-        parts.append(f"... {len(items) - limit} more")
-    return ", ".join(parts)
-
-
-class _Handler:
-    """Precomputed per-ID work: the DBC message, its checks and the input slots it fills."""
-
-    __slots__ = ("message", "length", "frame_id", "protection", "counter", "counter_bits",
-                 "counter_modulo", "max_delta", "timeout", "last_counter", "last_time", "slots",
-                 "si", "names", "raw", "fast", "where", "per_input")
-
-    def __init__(self, spec, slots) -> None:
-        self.message = spec.dbc
-        self.length = spec.length
-        self.frame_id = spec.frame_id
-        self.protection = spec.protection
-        self.counter = spec.counter
-        self.counter_bits = spec.counter_bits
-        self.counter_modulo = spec.counter_modulo or (1 << spec.counter_bits)
-        self.max_delta = spec.max_delta
-        self.timeout = spec.timeout
-        self.last_counter: int | None = None
-        self.last_time = -math.inf
-        self.where = spec.name              # where a rejection of the whole frame is counted
-        # the DBC values it needs: the counter (if checked) first, then one per slot, then
-        # the direction and qualifier signals of the slots
-        names = ((spec.counter,) if spec.counter is not None else ()) + tuple(
-            s.signal for _, s in slots)
-        extra = [n for _, s in slots for n in (s.direction[0] if s.direction else None,
-                                               s.valid_when[0] if s.valid_when else None)
-                 if n is not None]
-        names += tuple(dict.fromkeys(n for n in extra if n not in names))
-        index = {n: i for i, n in enumerate(names)}
-        # (input slot index, "MESSAGE.SIGNAL", a, b, gain, lo, hi, per-input checks or None);
-        # per-input checks: (qualifier value index or -1, accepted values, direction value
-        # index or -1, forward values, backward values)
-        self.slots = tuple(
-            (k, f"{spec.name}.{s.signal}", s.a, s.b, s.gain, *_limits(s),
-             None if s.direction is None and s.valid_when is None else (
-                 index[s.valid_when[0]] if s.valid_when else -1,
-                 s.valid_when[1] if s.valid_when else frozenset(),
-                 index[s.direction[0]] if s.direction else -1,
-                 s.direction[1] if s.direction else frozenset(),
-                 s.direction[2] if s.direction else frozenset()))
-            for k, s in slots)
-        self.per_input = any(sl[7] is not None for sl in self.slots)
-        self.si = [0.0] * len(slots)        # SI values of the frame being checked
-        self.names = names
-        self.raw = [0] * len(self.names)     # their DBC values in the frame being checked
-        self.fast = plan(spec.dbc, self.names)  # None: decode with cantools
-
-
-def _limits(s) -> tuple[float, float]:
-    """The range of p checked per frame: the input's range widened by half a resolution."""
-    tol = 0.5 * s.resolution
-    lo = -math.inf if s.minimum is None else s.minimum - tol
-    hi = math.inf if s.maximum is None else s.maximum + tol
-    return lo, hi
 
 
 class InputDecoder:
@@ -195,12 +95,12 @@ class InputDecoder:
             if k not in mapping.signals:
                 arr = getattr(inputs, kind.attribute)
                 self._zero.append((arr, vi if kind.wheel is None else (vi, kind.wheel)))
-        self._handlers: dict[int, _Handler] = {}
+        self._handlers: dict[int, MessageHandler] = {}
         slot = {k: i for i, k in enumerate(self.names)}
         for spec in mapping.messages.values():
             slots = [(slot[k], mapping.signals[k]) for k in spec.inputs]
             key = spec.frame_id + (EXTENDED if spec.extended else 0)
-            self._handlers[key] = _Handler(spec, tuple(slots))
+            self._handlers[key] = MessageHandler(spec, tuple(slots))
         # the same handlers keyed by the SocketCAN can_id word of their frames (feed_raw)
         self._raw_handlers = {(k - EXTENDED) | _EFF if k >= EXTENDED else k: h
                               for k, h in self._handlers.items()}
@@ -276,7 +176,7 @@ class InputDecoder:
             key = (reason, self._where)
             by[key] = by.get(key, 0) + 1
 
-    def _check(self, h: _Handler, data, timestamp) -> str | None:
+    def _check(self, h: MessageHandler, data, timestamp) -> str | None:
         self._where = h.where
         if self._read_at - timestamp > h.timeout:
             h.last_counter = None           # frames skipped: the counter resyncs on the next
@@ -337,7 +237,7 @@ class InputDecoder:
             return "range"
         return None
 
-    def _store(self, h: _Handler, t: float, failed: list[str | None] | None) -> None:
+    def _store(self, h: MessageHandler, t: float, failed: list[str | None] | None) -> None:
         """Take the frame's SI values (stamped ``t``) into the inputs; an input whose
         qualifier or direction ``failed`` is stale from the next publish on instead."""
         value, time, si = self._value, self._time, h.si
@@ -349,7 +249,7 @@ class InputDecoder:
             if t > time[slot[0]]:           # a frame stamped earlier does not age it back
                 time[slot[0]] = t
 
-    def _take_per_input(self, h: _Handler, raw, i: int, t: float) -> str | None:
+    def _take_per_input(self, h: MessageHandler, raw, i: int, t: float) -> str | None:
         """The slot loop of :meth:`_check` for a message with ``valid_when`` or ``direction``
         inputs: a failing qualifier or direction drops that input alone (see the module doc)."""
         si = h.si

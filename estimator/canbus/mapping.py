@@ -4,6 +4,8 @@ Read from the ``inputs:`` section of the service config (see
 ``docs/integration.md`` for every key).  Everything is checked against the loaded DBC files at
 start-up, so that the decoder never meets an unknown name at run time.  Every problem
 is a :class:`~estimator.errors.ConfigError` naming the file, the key and the problem.
+Loading the DBC files and finding what an entry names is :mod:`estimator.canbus.dbc_files`; the
+``messages:`` checks (counter, checksum) are :mod:`estimator.canbus.message_checks`.
 """
 
 from __future__ import annotations
@@ -11,15 +13,13 @@ from __future__ import annotations
 import difflib
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import cantools
 
 from estimator import signals
 from estimator.canbus import units
-from estimator.canbus.checksum_config import algorithm, protection
-from estimator.canbus.protection import Field, Protection
-from estimator.errors import ConfigError
+from estimator.canbus.dbc_files import find_message, find_signal, load_databases
+from estimator.canbus.message_checks import MessageSpec, check_ids_unique, message_specs
 from estimator.yamlfile import Section
 
 
@@ -90,29 +90,6 @@ class InputSignal:
 
 
 @dataclass(frozen=True)
-class MessageSpec:
-    """One mapped input message, its end-to-end checks and the inputs it carries."""
-
-    name: str
-    frame_id: int
-    extended: bool
-    length: int             # bytes, from the DBC; any other length is rejected
-    is_fd: bool             # the DBC's FD frame format, or longer than 8 bytes
-    dbc: cantools.database.can.Message
-    source: str             # DBC file it comes from
-    inputs: tuple[str, ...]
-    counter: str | None = None       # alive-counter signal name
-    counter_bits: int = 0
-    max_delta: int = 1               # accepted counter steps 1..max_delta
-    counter_modulo: int = 0          # the counter wraps to 0 here (2**counter_bits by default)
-    checksum: str | None = None      # checksum signal name
-    checksum_byte: int = 0           # first payload byte of the checksum signal
-    algorithm: str = "none"
-    protection: Protection | None = None   # the checksum check; None: none
-    timeout: float = 0.0    # s, longest timeout of its inputs: a longer gap resyncs the counter
-
-
-@dataclass(frozen=True)
 class InputMapping:
     """The ``inputs:`` section, resolved against the loaded DBC files."""
 
@@ -121,42 +98,11 @@ class InputMapping:
     messages: dict[str, MessageSpec]     # by message name
 
 
-# ---------------------------------------------------------------------------- DBC files
-
-def load_dbc(path: Path, strict: bool, key: str) -> cantools.database.can.Database:
-    """Load one CAN database; ConfigError(file=the DBC path, key, problem) when it does not."""
-    if not path.is_file():
-        raise ConfigError(str(path), key, "DBC file not found")
-    try:
-        db = cantools.database.load_file(str(path), strict=strict)
-    except Exception as exc:  # noqa: BLE001 - cantools raises many kinds; all mean "unusable"
-        problem = f"does not load in cantools ({type(exc).__name__}: {exc})"
-        if strict and _loads_non_strict(path):
-            problem += "; it loads with strict: false (overlapping or out-of-frame signals)"
-        raise ConfigError(str(path), key, problem) from None
-    if not isinstance(db, cantools.database.can.Database):
-        raise ConfigError(str(path), key, "is not a CAN database")
-    return db
-
-
-def _loads_non_strict(path: Path) -> bool:
-    try:
-        cantools.database.load_file(str(path), strict=False)
-    except Exception:  # noqa: BLE001
-        return False
-    return True
-
-
-def resolve_path(sec: Section, raw: str) -> Path:
-    p = Path(raw)
-    return p if p.is_absolute() else (Path(sec.file).resolve().parent / p).resolve()
-
-
 # ---------------------------------------------------------------------------- inputs
 
 def load_input_mapping(sec: Section, radius: float) -> InputMapping:
     """Resolve the ``inputs:`` section ``sec``; ``radius`` (m) converts linear wheel speeds."""
-    databases = _load_databases(sec)
+    databases = load_databases(sec)
     by_name: dict[str, list[tuple[str, cantools.database.can.Message]]] = {}
     for src, db in databases:
         for msg in db.messages:
@@ -177,68 +123,21 @@ def load_input_mapping(sec: Section, radius: float) -> InputMapping:
                                     "except brake_pressure_* must be mapped)")
             continue
         entry = sig_sec.section(name)
-        src, msg = _find_message(entry, by_name, databases)
+        src, msg = find_message(entry, by_name, databases)
         used[msg.name] = (src, msg)
         signals[name] = _input_signal(entry, name, kind, src, msg, radius)
         entry.done()
     sig_sec.done()
 
-    messages = _message_specs(sec.section("messages", None), used, signals)
+    messages = message_specs(sec.section("messages", None), used, signals)
     sec.done()
-    _check_ids_unique(sec, messages)
+    check_ids_unique(sec, messages)
     return InputMapping(tuple(databases), signals, messages)
-
-
-def _load_databases(sec: Section) -> list[tuple[str, cantools.database.can.Database]]:
-    items = sec.items("dbc")
-    if not items:
-        raise sec.error("dbc", "must list at least one DBC file")
-    out = []
-    for i, item in enumerate(items):
-        key = f"dbc[{i}]"
-        if not isinstance(item, dict):
-            raise sec.error(key, "must be a mapping with path (and optional strict)")
-        entry = Section(item, sec.file, sec.key(key))
-        path = resolve_path(sec, entry.string("path"))
-        strict = entry.boolean("strict", True)
-        entry.done()
-        out.append((str(path), load_dbc(path, strict, entry.key("path"))))
-    return out
-
-
-def _find_message(entry: Section, by_name, databases) -> tuple[str, cantools.database.can.Message]:
-    name = entry.string("message")
-    found = by_name.get(name, [])
-    if not found:
-        close = difflib.get_close_matches(name, list(by_name), n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else ""
-        files = ", ".join(src for src, _ in databases)
-        raise entry.error("message", f"no message {name!r} in {files}{hint}")
-    if len(found) > 1:
-        raise entry.error("message", f"message {name!r} is in more than one DBC: "
-                          f"{', '.join(src for src, _ in found)}")
-    return found[0]
-
-
-def _signal(entry: Section, key: str, msg, src: str):
-    name = entry.string(key)
-    try:
-        return msg.get_signal_by_name(name)
-    except KeyError:
-        names = [s.name for s in msg.signals]
-        close = difflib.get_close_matches(name, names, n=1)
-        hint = f"; did you mean {close[0]!r}?" if close else f"; it has {', '.join(names)}"
-        raise entry.error(key, f"no signal {name!r} in message {msg.name} ({src}){hint}") from None
-
-
-def is_fd(msg) -> bool:
-    """A CAN FD message: the DBC says so (VFrameFormat), or it is longer than 8 bytes."""
-    return bool(msg.is_fd) or msg.length > 8
 
 
 def _input_signal(entry: Section, name: str, kind: InputKind, src: str, msg,
                   radius: float) -> InputSignal:
-    sig = _signal(entry, "signal", msg, src)
+    sig = find_signal(entry, "signal", msg, src)
     if sig.multiplexer_ids:
         raise entry.error("signal", f"{sig.name} is multiplexed; multiplexed inputs are "
                           "not supported")
@@ -324,7 +223,7 @@ def _direction(entry: Section, msg, src: str, mapped) -> tuple[str, frozenset, f
     if "direction" not in entry:
         return None
     sec = entry.section("direction")
-    sig = _signal(sec, "signal", msg, src)
+    sig = find_signal(sec, "signal", msg, src)
     if sig.name == mapped.name:
         raise sec.error("signal", "must be another signal than the input's own")
     fwd = _choice_values(sec, "forward", sig, sec.raw("forward"))
@@ -339,63 +238,9 @@ def _valid_when(entry: Section, msg, src: str) -> tuple[str, frozenset] | None:
     if "valid_when" not in entry:
         return None
     sec = entry.section("valid_when")
-    sig = _signal(sec, "signal", msg, src)
+    sig = find_signal(sec, "signal", msg, src)
     values = _choice_values(sec, "values", sig, sec.raw("values"))
     sec.done()
     return sig.name, values
 
 
-def _message_specs(sec: Section, used, signals: dict[str, InputSignal]) -> dict[str, MessageSpec]:
-    specs: dict[str, MessageSpec] = {}
-    checks = {}
-    for mname in sec.keys():
-        if mname not in used:
-            raise sec.error(mname, "no mapped input uses this message (checks apply only to "
-                            "messages that feed an input)")
-        checks[mname] = sec.section(mname)
-    for mname, (src, msg) in used.items():
-        inputs = tuple(n for n, s in signals.items() if s.message == mname)
-        spec = dict(name=mname, frame_id=msg.frame_id, extended=msg.is_extended_frame,
-                    length=msg.length, is_fd=is_fd(msg), dbc=msg, source=src,
-                    inputs=inputs, timeout=max(signals[n].timeout for n in inputs))
-        if mname in checks:
-            spec.update(_checks(checks[mname], msg, src))
-        specs[mname] = MessageSpec(**spec)
-    sec.done()
-    return specs
-
-
-def _checks(entry: Section, msg, src: str) -> dict:
-    out: dict = {}
-    counter = None
-    if "counter" in entry:
-        sig = _signal(entry, "counter", msg, src)
-        if sig.is_float or sig.is_signed or sig.scale != 1 or sig.offset != 0 or sig.length > 32:
-            raise entry.error("counter", f"{sig.name} must be an unsigned integer signal of at "
-                              "most 32 bits with scale 1 and offset 0")
-        modulo = entry.integer("counter_modulo", 1 << sig.length, lo=2, hi=1 << sig.length)
-        out.update(counter=sig.name, counter_bits=sig.length, counter_modulo=modulo,
-                   max_delta=entry.integer("max_delta", 1, lo=1, hi=modulo - 1))
-        counter = Field.of(sig)
-    elif "max_delta" in entry or "counter_modulo" in entry:
-        raise entry.error("max_delta" if "max_delta" in entry else "counter_modulo",
-                          "applies to a counter: name its signal under counter")
-    if "checksum" in entry or "algorithm" in entry:
-        sig = _signal(entry, "checksum", msg, src)
-        name, options = algorithm(entry)
-        out.update(checksum=sig.name, algorithm=name,
-                   checksum_byte=min(Field.of(sig).byte_masks()),
-                   protection=protection(name, options, sig, msg.length, counter,
-                                         entry.key("checksum")))
-    entry.done()
-    return out
-
-
-def _check_ids_unique(sec: Section, messages: dict[str, MessageSpec]) -> None:
-    seen: dict[tuple[int, bool], str] = {}
-    for spec in messages.values():
-        key = (spec.frame_id, spec.extended)
-        if key in seen:
-            raise sec.error("signals", f"messages {seen[key]} and {spec.name} have the same "
-                            f"frame ID 0x{spec.frame_id:X}")
-        seen[key] = spec.name

@@ -12,7 +12,8 @@ import cantools
 
 from estimator import signals
 from estimator.canbus.checksum_config import protection
-from estimator.canbus.mapping import INPUTS, load_dbc, resolve_path
+from estimator.canbus.dbc_files import load_dbc, resolve_path
+from estimator.canbus.mapping import INPUTS
 from estimator.canbus.protection import Field, Protection
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
