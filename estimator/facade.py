@@ -14,8 +14,11 @@ calls whatever the number of signals, and no call needs an iterator buffer:
     False for that vehicle (for per-wheel inputs: False if any wheel's value is bad) and
     ``stale_count`` counts the steps;
   * ``valid.<output>`` is True iff every input in :data:`DEPENDS` of that output was fresh at this
-    step and the output is finite.  The state keeps running on held inputs and recovers when
-    fresh inputs return (docs/estimator.md has the table and the recovery figures);
+    step, the output is finite, ``config.warmup`` s have passed since a start or a reset, and
+    the output's own observer has settled since the last of these events
+    (:mod:`estimator.validity`: settling clocks at the rates of the mode's rule, restarted where
+    its observability condition fails).  The state keeps running on held inputs and recovers
+    when fresh inputs return (docs/estimator.md has the table and the recovery figures);
   * if an output ever becomes non-finite (an absurd but finite input overflowing a state), the
     variant restarts those vehicles (its optional ``reset_vehicles(mask)``, else ``reset()``)
     and ``resets`` is incremented, so the loop never stays poisoned.
@@ -31,6 +34,7 @@ from estimator import signals
 from estimator.jit import kernel
 from estimator.observer_config import ObserverConfig
 from estimator.signals import layout
+from estimator.validity import Settling, rule_for
 from estimator.variants import variant_module
 from estimator.vehicle_config import VehicleParams
 
@@ -155,8 +159,9 @@ class Estimator:
         self._set_stale = np.zeros((len(sets), n), dtype=bool)
         self._out_fin = np.zeros((len(out_names), n), dtype=bool)
         self._valid_of = []
-        for j, (c, (name, k)) in enumerate(zip(self.outputs.starts, OUTPUTS, strict=True)):
-            set_row = self._set_stale[sets[tuple(sorted(depends[name]))]]
+        out_set = [sets[tuple(sorted(depends[name]))] for name in out_names]
+        for j, (c, (_, k)) in enumerate(zip(self.outputs.starts, OUTPUTS, strict=True)):
+            set_row = self._set_stale[out_set[j]]
             self._valid_of.append((self._finite_out[c:c + k], self._out_fin[j], k, set_row,
                                    self.valid.rows[j]))
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
@@ -164,6 +169,9 @@ class Estimator:
         # The variant may read which inputs were fresh at this step (slow adaptive states
         # should not learn from held values); the protocol does not require it to.
         self._variant.input_fresh = self.input_fresh
+        self.settling = Settling(len(out_names), n, config.dt, np.array(out_set),
+                                 rule_for(config.mode, self._variant, config.warmup))
+        """The settling clocks of the validity flags (:mod:`estimator.validity`)."""
         # Warm-up: outputs are invalid for config.warmup s after a start or a reset, while the
         # observers converge from their initial state (a restart mid-drive starts roll at 0).
         self.warmup_steps = int(round(config.warmup / config.dt))
@@ -193,6 +201,7 @@ class Estimator:
         self.input_fresh.rows.fill(False)
         self._stale_count.fill(0)
         self._age.fill(0)
+        self.settling.reset()
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags.
@@ -213,8 +222,14 @@ class Estimator:
         self._variant.step()
         outputs_ok = _age_and_check(self._age, self.warmup_steps, self._warm, self.outputs.rows,
                                     self._finite_out, self.valid.rows, inputs_ok)
-        if inputs_ok and outputs_ok:
-            return
+        if not (inputs_ok and outputs_ok):
+            self._flag_bad(inputs_ok)
+        self.settling.step(self._set_stale, not inputs_ok, self.valid.rows)
+        if not outputs_ok:
+            self._restart_poisoned()
+
+    def _flag_bad(self, inputs_ok: bool) -> None:
+        """valid where an input was stale or an output not finite (the per-output reductions)."""
         if inputs_ok:
             self._set_stale.fill(False)
         else:
@@ -228,16 +243,20 @@ class Estimator:
                 np.logical_and.reduce(rows, axis=0, out=out_fin)
                 np.greater(out_fin, set_row, out=valid)
         np.logical_and(self.valid.rows, self._warm, out=self.valid.rows)
-        if not outputs_ok:                                 # rare path: may allocate
-            bad = ~self._finite_out.all(axis=0)
-            per_vehicle = getattr(self._variant, "reset_vehicles", None)
-            if per_vehicle is not None:
-                per_vehicle(bad)
-                self._age[bad] = 0
-            else:
-                self._variant.reset()
-                self._age.fill(0)
-            self.resets += 1
+
+    def _restart_poisoned(self) -> None:
+        """Restart the vehicles with a non-finite output (rare path: may allocate)."""
+        bad = ~self._finite_out.all(axis=0)
+        per_vehicle = getattr(self._variant, "reset_vehicles", None)
+        if per_vehicle is not None:
+            per_vehicle(bad)
+            self._age[bad] = 0
+            self.settling.reset(bad)
+        else:
+            self._variant.reset()
+            self._age.fill(0)
+            self.settling.reset()
+        self.resets += 1
 
 
 def compile_all() -> None:

@@ -144,7 +144,7 @@ def test_one_kilohertz_gives_the_same_cruise():
     est = Estimator(VEHICLE, fast, 1)
     assert est.dt == 0.001
     _cruise(est)
-    for _ in range(3000):
+    for _ in range(10000):                  # 10 s: the bank's clock settles in 6.5 s
         est.step()
     assert est.outputs.vx[0] == pytest.approx(20.0, abs=0.05)
     assert all(getattr(est.valid, name)[0] for name, _ in OUTPUTS)
@@ -225,17 +225,31 @@ def test_each_stale_input_invalidates_exactly_its_dependents(bad):
     assert np.all(np.isfinite(est.outputs.block))
 
 
-def test_outputs_are_invalid_for_the_warmup_after_a_start_and_after_a_reset():
+def test_outputs_are_invalid_for_the_warmup_and_until_they_settle_after_a_start_and_a_reset():
+    """fused: nothing is valid during config.warmup; then each output once its own settling
+    clock (estimator.validity) has run N_TAU time constants: yaw rate and F_x at once (their
+    loops settle within the warm-up), roll at its poles' rate, all of them within 10 s of
+    cruising; a reset starts it all again."""
+    from estimator.validity import N_TAU
+
     config = load_observer_config(vehicle=VEHICLE)
     assert config.warmup == 0.5
     est = Estimator(VEHICLE, config, n=2)
     steps = est.warmup_steps
     assert steps == 50
     _cruise(est)
-    for _ in range(steps):
+    first = {}
+    for k in range(1, 1001):
         est.step()
-        assert not est.valid.rows.any()
-    est.step()
+        for name, _ in OUTPUTS:
+            if getattr(est.valid, name).all() and name not in first:
+                first[name] = k
+    assert set(first) == {name for name, _ in OUTPUTS}
+    assert min(first.values()) == steps + 1
+    assert first["yaw_rate"] == first["fx"] == steps + 1
+    roll_rate = est.settling.rate[[name for name, _ in OUTPUTS].index("roll"), 0]
+    assert first["roll"] == pytest.approx(N_TAU / roll_rate / config.dt, abs=1.5)
+    assert first["roll"] > steps + 1
     assert est.valid.rows.all()
     est.reset()
     _cruise(est)

@@ -10,6 +10,7 @@ import pytest
 
 from estimator.facade import INPUTS, Estimator
 from estimator.observer_config import load_observer_config
+from estimator.validity import N_TAU
 from estimator.vehicle_config import load_vehicle
 from sim.maneuver import load_maneuver
 from sim.run import simulate
@@ -54,7 +55,12 @@ def test_wheel_speed_and_ax_outage_is_flagged_and_the_state_returns(slalom):
     vx1, fx1, valid = _run(slalom, (5.0, 5.5))
     during = (t >= 5.0) & (t < 5.5)
     assert not valid[during].any()
-    assert valid[t >= 5.6].all()
+    # valid again once v_x's clock has run (estimator.validity; F_x's is faster): N_TAU / k_v
+    settle = N_TAU / CONFIG.mode_gains.k_v
+    assert not valid[(t >= 5.5) & (t < 5.5 + settle - 0.02)].any()
+    assert valid[t >= 5.5 + settle + 0.02].all()
+    first = np.nonzero(valid & (t >= 5.5))[0][0]
+    assert abs(vx1[first] - slalom.truth["vx"][first]) < 0.15          # the v_x target
     later = t >= 6.5                               # 1 s after the inputs returned
     assert np.max(np.abs(vx1[later] - vx0[later])) < 0.02       # measured 0.004 m/s
     assert np.max(np.abs(fx1[later] - fx0[later])) < 10.0       # measured 1.8 N
