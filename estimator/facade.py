@@ -118,11 +118,19 @@ class Buffer:
 
 
 class Estimator:
-    """One estimator for a batch of n vehicles running ``config.mode`` at ``config.dt``."""
+    """One estimator for a batch of n vehicles running ``config.mode`` at ``config.dt``.
 
-    def __init__(self, vehicle: VehicleParams, config: ObserverConfig, n: int = 1) -> None:
+    ``absent``: inputs the car does not have (not in its CAN mapping; the CAN edge writes 0).
+    The outputs that need one (:func:`estimator.signals.available`) are flagged invalid at
+    every step; ``available`` says which outputs are left."""
+
+    def __init__(self, vehicle: VehicleParams, config: ObserverConfig, n: int = 1,
+                 absent: tuple[str, ...] = ()) -> None:
         if n < 1:
             raise ValueError(f"n must be >= 1, got {n}")
+        unknown = set(absent) - {name for name, _ in INPUTS}
+        if unknown:
+            raise ValueError(f"absent: unknown inputs {sorted(unknown)}")
         self.vehicle, self.config, self.n, self.dt = vehicle, config, n, config.dt
         module = variant_module(config.mode)
         depends = getattr(module, "DEPENDS", DEPENDS)
@@ -166,6 +174,10 @@ class Estimator:
                                    self.valid.rows[j]))
         self._variant = module.Variant(vehicle, config.mode_gains, n, config.dt, self._clean,
                                        self.outputs)
+        self.available = signals.available({name for name, _ in INPUTS} - set(absent),
+                                           config.mode, depends)
+        """Output name -> False where an input it depends on is absent (never valid)."""
+        self._available = np.array([[self.available[out]] for out in out_names], dtype=bool)
         # The variant may read which inputs were fresh at this step (slow adaptive states
         # should not learn from held values); the protocol does not require it to.
         self._variant.input_fresh = self.input_fresh
@@ -225,6 +237,7 @@ class Estimator:
         if not (inputs_ok and outputs_ok):
             self._flag_bad(inputs_ok)
         self.settling.step(self._set_stale, not inputs_ok, self.valid.rows)
+        np.logical_and(self.valid.rows, self._available, out=self.valid.rows)
         if not outputs_ok:
             self._restart_poisoned()
 

@@ -23,7 +23,8 @@ from estimator.canbus.output_spec import OutputSpec, load_output_spec
 from estimator.errors import ConfigError
 from estimator.observer_config import ObserverConfig, load_observer_config
 from estimator.resources import CONFIG_DIR
-from estimator.vehicle_config import VehicleParams, load_vehicle
+from estimator.signals import per_wheel
+from estimator.vehicle_config import VehicleParams, load_vehicle, require_brake_gain
 from estimator.yamlfile import Section, read_yaml
 
 DEFAULT_SERVICE = CONFIG_DIR / "service.yaml"
@@ -54,6 +55,8 @@ def load_service_config(path: str | Path = DEFAULT_SERVICE, *,
     vehicle = load_vehicle(_file(sec, base, "vehicle"))
     bus = _bus(sec.section("bus", None))
     inputs = load_input_mapping(sec.section("inputs"), vehicle.effective_radius)
+    require_brake_gain(vehicle, any(k in inputs.signals for k in per_wheel("brake_pressure")),
+                       f"{sec.file}: inputs.signals")
     outputs = load_output_spec(sec.section("outputs"))
     if outputs.fd and bus.get("fd") is False:
         raise sec.error("bus.fd", "must be true: outputs.fd is true")

@@ -50,7 +50,9 @@ class Input:
 
 @dataclass(frozen=True)
 class Output:
-    """One estimate: ``depends`` are the inputs it needs fresh to be valid."""
+    """One estimate: ``depends`` are the inputs it needs fresh to be valid; ``without`` the
+    optional ones among them that ``fused`` estimates it without (where the car does not
+    have them: they read 0), by :data:`WITHOUT_RULE`."""
 
     name: str
     width: int
@@ -58,13 +60,14 @@ class Output:
     dbc: str           # CamelCase stem of its signals in dbc/estimator.dbc
     depends: tuple[str, ...]
     doc: str
+    without: tuple[str, ...] = ()
 
 
 INPUTS: tuple[Input, ...] = (
     Input("wheel_speed", 4, "rad/s", WHEEL_SPEED, True, "WheelSpeed",
           "wheel angular speed, positive rolling forward"),
-    Input("motor_torque", 4, "N*m", TORQUE, True, "MotorTorque",
-          "inverter torque at the wheel, positive driving forward"),
+    Input("motor_torque", 4, "N*m", TORQUE, False, "MotorTorque",
+          "inverter torque at the wheel, positive driving forward (0 where not mapped)"),
     Input("brake_pressure", 4, "Pa", PRESSURE, False, "BrakePressure",
           "friction-brake caliper pressure (0 where not mapped)"),
     Input("ax", 1, "m/s^2", ACCELERATION, True, "Ax",
@@ -73,8 +76,8 @@ INPUTS: tuple[Input, ...] = (
           "lateral specific force (body-fixed accelerometer)"),
     Input("yaw_rate", 1, "rad/s", ANGULAR_SPEED, True, "YawRate",
           "yaw rate gyro, positive turning left"),
-    Input("roll_rate", 1, "rad/s", ANGULAR_SPEED, True, "RollRate",
-          "roll rate gyro, positive rolling left side up"),
+    Input("roll_rate", 1, "rad/s", ANGULAR_SPEED, False, "RollRate",
+          "roll rate gyro, positive rolling left side up (0 where not mapped)"),
     Input("steering_wheel_angle", 1, "rad", ANGLE, True, "SteeringWheelAngle",
           "steering-wheel angle, positive steering left (road wheel = this / steering_ratio)"),
 )
@@ -82,18 +85,32 @@ INPUTS: tuple[Input, ...] = (
 
 _ALL = tuple(i.name for i in INPUTS)
 
+WITHOUT_RULE = ("an output does without an optional input when leaving it out (reading 0) "
+                "makes none of its RMS errors on the accuracy bench's quick manoeuvres, on any "
+                "reference vehicle, worse by more than 25 % of the full set's figure plus a "
+                "floor (0.01 m/s, 0.02 deg, 0.02 deg/s, 20 N): estimator bench sensors "
+                "--vehicle all --quick, docs/accuracy.md")
+"""How ``Output.without`` was chosen (mode ``fused``)."""
+
 OUTPUTS: tuple[Output, ...] = (
-    Output("vx", 1, "m/s", "Vx", _ALL, "longitudinal velocity of the CoG"),
-    Output("vy", 1, "m/s", "Vy", _ALL, "lateral velocity of the CoG"),
-    Output("beta", 1, "rad", "Beta", _ALL, "sideslip angle atan(v_y / v_x)"),
-    Output("yaw_rate", 1, "rad/s", "YawRate", _ALL, "yaw rate, positive turning left"),
+    Output("vx", 1, "m/s", "Vx", _ALL, "longitudinal velocity of the CoG",
+           without=("roll_rate",)),
+    Output("vy", 1, "m/s", "Vy", _ALL, "lateral velocity of the CoG",
+           without=("brake_pressure",)),
+    Output("beta", 1, "rad", "Beta", _ALL, "sideslip angle atan(v_y / v_x)",
+           without=("brake_pressure",)),
+    Output("yaw_rate", 1, "rad/s", "YawRate", _ALL, "yaw rate, positive turning left",
+           without=("brake_pressure",)),
     Output("roll", 1, "rad", "Roll", ("roll_rate", "ay"),
            "body roll angle relative to the road, positive left side up"),
-    Output("grade", 1, "rad", "Grade", _ALL, "road grade, positive nose up"),
-    Output("bank", 1, "rad", "Bank", _ALL, "road bank, positive left side up"),
+    Output("grade", 1, "rad", "Grade", _ALL, "road grade, positive nose up",
+           without=("brake_pressure",)),
+    Output("bank", 1, "rad", "Bank", _ALL, "road bank, positive left side up",
+           without=("brake_pressure", "motor_torque")),
     Output("fx", 4, "N", "Fx", ("wheel_speed", "motor_torque", "brake_pressure"),
            "longitudinal tire force in each wheel's frame"),
-    Output("fy", 4, "N", "Fy", _ALL, "lateral tire force in each wheel's frame"),
+    Output("fy", 4, "N", "Fy", _ALL, "lateral tire force in each wheel's frame",
+           without=("brake_pressure",)),
 )
 """Every estimate, in buffer order.  ``depends`` is the paper's chain (Figure 3): the roll
 observer reads only the roll rate and a_y, the wheel observer only wheel speeds and torques;
@@ -126,3 +143,34 @@ def columns(entries) -> tuple[str, ...]:
 
 DEPENDS: dict[str, tuple[str, ...]] = {o.name: o.depends for o in OUTPUTS}
 """Output name -> the inputs it depends on (the default of every variant)."""
+
+
+def needs(mode: str, depends: dict[str, tuple[str, ...]] | None = None,
+          ) -> dict[str, tuple[str, ...]]:
+    """Output name -> the inputs it cannot be estimated without in ``mode``: its dependencies
+    (``depends``, default :data:`DEPENDS`; a variant's own ``DEPENDS``) less, for ``fused``,
+    its ``without`` (the other modes were not measured: they need every dependency)."""
+    depends = DEPENDS if depends is None else depends
+    return {o.name: tuple(i for i in depends[o.name]
+                          if not (mode == "fused" and i in o.without)) for o in OUTPUTS}
+
+
+def available(mapped, mode: str, depends: dict[str, tuple[str, ...]] | None = None,
+              ) -> dict[str, bool]:
+    """Output name -> whether it can be estimated with the inputs ``mapped`` (names of
+    :data:`INPUTS`) in ``mode``: everything it :func:`needs` is mapped.  An output that cannot
+    is flagged invalid at every step (the facade's ``absent``)."""
+    mapped = set(mapped)
+    return {out: set(need) <= mapped for out, need in needs(mode, depends).items()}
+
+
+def mapping_keys(entry: Input) -> tuple[str, ...]:
+    """The mapping keys of an input: ``name``, or ``name_fl .. name_rr`` per wheel."""
+    return (entry.name,) if entry.width == 1 else per_wheel(entry.name)
+
+
+def absent_inputs(mapped_keys) -> tuple[str, ...]:
+    """Inputs not fully carried by a mapping whose keys are ``mapped_keys`` (a per-wheel input
+    with any wheel unmapped is absent: its other wheels read 0)."""
+    keys = set(mapped_keys)
+    return tuple(i.name for i in INPUTS if not set(mapping_keys(i)) <= keys)

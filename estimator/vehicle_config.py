@@ -1,9 +1,11 @@
 """Vehicle parameters (``config/vehicle.yaml``) as one immutable, typed object.
 
-Every key is required; physical quantities must be positive and within plausible bounds for a
-passenger car, so that a unit slip (mm for m, g for kg) is caught at start-up.  Per-tire values
-are given for front and rear and expanded to arrays of length 4 in wheel order
-(see :mod:`estimator.conventions`).
+Every key is required but ``brake_gain``, which a car whose CAN mapping carries no brake
+pressure may leave out (:func:`require_brake_gain`, checked with the service config; 0 then:
+no friction-brake torque is modelled); ``pitch_gradient`` defaults to 0.  Physical quantities
+must be positive and within plausible bounds for a passenger car, so that a unit slip (mm for
+m, g for kg) is caught at start-up.  Per-tire values are given for front and rear and expanded
+to arrays of length 4 in wheel order (see :mod:`estimator.conventions`).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from estimator.conventions import G
+from estimator.errors import ConfigError
 from estimator.resources import CONFIG_DIR
 from estimator.yamlfile import Section, read_yaml
 
@@ -79,6 +82,19 @@ def _front_rear(sec: Section, name: str, *, lo: float, hi: float, unit: str) -> 
     return arr
 
 
+NO_BRAKE_GAIN = np.zeros(4)
+"""brake_gain of a vehicle file without the key (a car whose CAN carries no brake pressures)."""
+NO_BRAKE_GAIN.setflags(write=False)
+
+
+def require_brake_gain(vehicle: VehicleParams, pressures_mapped: bool, where: str) -> None:
+    """ConfigError(vehicle file, brake_gain) if brake pressures are mapped (``where`` names the
+    mapping) and the vehicle file has no brake_gain."""
+    if pressures_mapped and not np.all(vehicle.brake_gain > 0):
+        raise ConfigError(vehicle.source, "brake_gain", "required key is missing: "
+                          f"{where} maps brake pressures (front and rear N m/Pa > 0)")
+
+
 def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
     """Read and check a vehicle parameter file; raise ConfigError naming file and key."""
     sec = read_yaml(path)
@@ -102,7 +118,8 @@ def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         cornering_stiffness=_front_rear(sec, "cornering_stiffness", lo=1e3, hi=1e6, unit="N/rad"),
         drag_coefficient=sec.number("drag_coefficient", lo=0.0, hi=5.0, unit="N s^2/m^2"),
         steering_ratio=sec.number("steering_ratio", lo=1.0, hi=50.0),
-        brake_gain=_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa"),
+        brake_gain=(_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa")
+                    if "brake_gain" in sec else NO_BRAKE_GAIN),
         pitch_gradient=sec.number("pitch_gradient", 0.0, lo=0.0, hi=0.02, unit="rad/(m/s^2)"),
         source=str(path),
     )

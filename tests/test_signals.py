@@ -75,8 +75,8 @@ def test_the_can_mapping_and_the_decoder_derive_from_the_catalogue():
              for i in signals.INPUTS for w in (("fl", "fr", "rl", "rr") if i.width == 4 else ("",))]
     assert list(mapping.INPUTS) == names
     assert {k.attribute for k in mapping.INPUTS.values()} == {i.name for i in signals.INPUTS}
-    assert [k for k, v in mapping.INPUTS.items() if not v.required] == list(
-        signals.per_wheel("brake_pressure"))
+    assert [k for k, v in mapping.INPUTS.items() if not v.required] == [
+        *signals.per_wheel("motor_torque"), *signals.per_wheel("brake_pressure"), "roll_rate"]
     assert set(output_spec.ESTIMATE_FLAGS.values()) == {o.name for o in signals.OUTPUTS}
     assert len(output_spec.OUTPUT_ESTIMATES) == len(signals.columns(signals.OUTPUTS))
     assert REASONS == signals.REJECT_REASONS

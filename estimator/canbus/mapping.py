@@ -52,7 +52,7 @@ def _inputs() -> dict[str, InputKind]:
 
 INPUTS: dict[str, InputKind] = _inputs()
 """Every estimator input by its mapping name, in *mapping order*: bit ``i`` of the stale-input
-mask is ``list(INPUTS)[i]``.  Optional inputs (brake pressures) read 0 Pa when not mapped."""
+mask is ``list(INPUTS)[i]``.  Optional inputs (``required`` False) read 0 when not mapped."""
 
 INPUT_BIT: dict[str, int] = {name: i for i, name in enumerate(INPUTS)}
 
@@ -173,8 +173,8 @@ def load_input_mapping(sec: Section, radius: float) -> InputMapping:
     for name, kind in INPUTS.items():
         if name not in sig_sec:
             if kind.required:
-                raise sig_sec.error(name, "required key is missing (every estimator input "
-                                    "except brake_pressure_* must be mapped)")
+                raise sig_sec.error(name, "required key is missing (optional inputs: " + ", ".join(
+                    dict.fromkeys(k.attribute for k in INPUTS.values() if not k.required)) + ")")
             continue
         entry = sig_sec.section(name)
         src, msg = _find_message(entry, by_name, databases)

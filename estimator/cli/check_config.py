@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 
+from estimator import signals
 from estimator.canbus.mapping import INPUTS
 from estimator.cli import add_mode_argument
 from estimator.service_config import (
@@ -16,6 +17,7 @@ from estimator.service_config import (
     load_service_config,
     run_bus_settings,
 )
+from estimator.variants import variant_module
 
 SI = {"wheel speed": "rad/s", "angular speed": "rad/s", "angle": "rad",
       "acceleration": "m/s^2", "torque": "N*m", "pressure": "Pa"}
@@ -90,10 +92,28 @@ def describe(cfg: ServiceConfig) -> str:
         sigs = [s.name for s in m.dbc.signals if s.name not in (m.counter, m.checksum)]
         lines.append(f"  0x{m.dbc.frame_id:03X} {m.dbc.name} {m.dbc.length} B: "
                      f"{', '.join(sigs)}")
+    lines += availability(cfg)
     if cfg.findings:
         lines.append(f"warnings ({len(cfg.findings)}, DBC lint):")
         lines += [f"  {f}" for f in cfg.findings]
     return "\n".join(lines) + "\n"
+
+
+def availability(cfg: ServiceConfig) -> list[str]:
+    """The outputs the mapped inputs allow (estimator.signals.available, with the mode's
+    dependencies); an output that needs an unmapped input is flagged invalid at every step."""
+    depends = getattr(variant_module(cfg.observer.mode), "DEPENDS", signals.DEPENDS)
+    absent = signals.absent_inputs(cfg.inputs.signals)
+    mode = cfg.observer.mode
+    need = signals.needs(mode, depends)
+    avail = signals.available({i.name for i in signals.INPUTS} - set(absent), mode, depends)
+    lines = [f"outputs available with the mapped inputs (mode {mode}"
+             + (f"; not mapped: {', '.join(absent)}" if absent else "") + "):"]
+    for out, ok in avail.items():
+        missing = [i for i in need[out] if i in absent]
+        lines.append(f"  {out:10s} " + ("yes" if ok else f"NO (needs {', '.join(missing)}): "
+                                        "flagged invalid at every step"))
+    return lines
 
 
 def _vals(values) -> str:

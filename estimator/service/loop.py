@@ -65,6 +65,7 @@ from estimator.service.ratekeeper import RateKeeper
 from estimator.service.sdnotify import Notifier
 from estimator.service.status_log import StatusLog, log_totals, status_line
 from estimator.service_config import ServiceConfig
+from estimator.signals import absent_inputs
 
 log = logging.getLogger("estimator.service")
 
@@ -103,7 +104,8 @@ class Service:
         self.config = config
         self.period = 1.0 / config.rate_hz
         self.stop = stop if stop is not None else threading.Event()
-        self.est = Estimator(config.vehicle, config.observer, n=1)
+        self.est = Estimator(config.vehicle, config.observer, n=1,
+                             absent=absent_inputs(config.inputs.signals))
         self.dec = InputDecoder(config.inputs, self.est.inputs)
         self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid)
         self.status = ServiceStatus()
