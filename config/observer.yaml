@@ -1,7 +1,10 @@
 # Observer configuration: the mode to run, the fixed step, and every variant's gains.
 # Read by estimator/observer_config.py (load_observer_config); every gain set here is checked at dt
 # (discrete-time bounds of notes item 8, eqs. (10), (25) where parameters suffice).
-# Units SI.  See docs/estimator.md for what each gain does and how it was chosen.
+# `auto` (or a key left out): the gain follows from the vehicle file and dt by the rule of
+# estimator/gain_rules.py (docs/tuning.md; `estimator gains` prints them with their margins).
+# A number instead is an override, checked the same way.  Units SI.  See docs/estimator.md for
+# what each gain does; the comments give the saloon's (config/vehicle.yaml) values at 100 Hz.
 
 mode: fused          # estimator/variants/<mode>.py: paper, ekf, wheel, fused (docs/accuracy.md)
 dt: 0.01             # s, fixed step (100 Hz, the sensor frames' cycle).  1 kHz works too.
@@ -12,25 +15,27 @@ paper:
   slip:
     v_min: 0.3       # m/s, low-speed guard of slips, sideslips and beta (notes item 6)
   wheel_force:       # eqs. (9)-(11) per wheel; omega_hat' = T/J - (l e + rho e/(|e|+eta))
-    l: 10.0          # 1/s, Luenberger gain
-    rho: 3000.0      # rad/s^2, sliding gain (> R_eff m g / (2 J_R) = 2261, eq. (10))
-    eta: 40.0        # rad/s, boundary layer: rho/eta = 75 1/s, (l + rho/eta) dt = 0.85 < 2
-    filter_time: 0.01  # s, first-order low-pass on the equivalent control (F_x read-out)
+    l: auto          # 1/s, Luenberger gain, 10/85 of K_w = 0.446 R^2 C_sigma/(J_R 30 m/s): 10
+    rho: auto        # rad/s^2, sliding gain 1.327 R_eff m g / (2 J_R) (eq. (10)): 3000
+    eta: auto        # rad/s, boundary layer: rho/eta = 75/85 K_w: 40, (l + rho/eta) dt = 0.85
+    filter_time: auto  # s, low-pass on the equivalent control (F_x read-out), 0.85/K_w: 0.01
     brake_sign_speed: 1.0  # rad/s, smoothing of sign(omega) in the brake torque
   lateral_force:     # eq. (12) with the small-slip rule
     sigma_min: 0.02  # -, eq. (12) trusted for |sigma| > this (else the Dugoff factor is held)
     v_trust: 2.0     # m/s, ... and for a wheel-centre speed above this
     relax_time: 2.0  # s, a held Dugoff factor relaxes to 1 (linear tire) with this time constant
   roll:              # eq. (14) corrected (notes item 2)
-    poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
+    poles: auto      # 1/s, error poles -(0.601, 0.751) sqrt(K_roll/J_x): [-8, -10];
+                     # k_phi, k_varphi by pole placement
   velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
     l_x: 1.0
     rho_x: 0.05      # m/s^2
     eta_x: 0.1       # m/s^2
-    l_y: 0.05
-    rho_y: 0.005     # m/s^2
+    l_y: auto        # -, half of K_y = l_y + rho_y/eta_y = 0.1: 0.05
+    rho_y: auto      # m/s^2, the other half times eta_y: 0.005
     eta_y: 0.1       # m/s^2
-    l_r: 70.0        # 1/s, (l_r + rho_r/eta_r) dt = 0.71: M_z_hat bias vs gyro noise (docs)
+    l_r: auto        # 1/s, k_r - rho_r/eta_r, k_r = 10.83 (C_F l_F^2 + C_R l_R^2)/(J_z 30 m/s):
+                     # 70, (l_r + rho_r/eta_r) dt = 0.71: M_z_hat bias vs gyro noise (docs)
     rho_r: 0.02      # rad/s^2
     eta_r: 0.02      # rad/s
   road_angles:
@@ -40,8 +45,8 @@ ekf:                 # estimator/variants/ekf.py: EKF, random-walk forces (ref. 
   q_accel: 0.1       # m/s^(3/2), process noise of v_x, v_y (accelerometer noise + model)
   q_yaw: 0.5         # rad/s^(3/2), process noise of r
   q_omega: 2.0       # rad/s^(3/2), process noise of the wheel speeds (eq. (7) model error)
-  q_fx: 5000.0       # N/sqrt(s), random walk of each F_x
-  q_fy: 10000.0      # N/sqrt(s), random walk of each axle's F_y
+  q_fx: auto         # N/sqrt(s), random walk of each F_x: 1.114 m g/4 (5000)
+  q_fy: auto         # N/sqrt(s), random walk of each axle's F_y: 1.114 m g/2 (10000)
   q_road: 0.002      # rad/sqrt(s), random walk of grade and bank
   q_roll: 0.5        # rad/s^(3/2), process noise of the roll acceleration (eq. (13))
   r_omega: 0.05      # rad/s, wheel-speed noise (incl. DBC quantization)
@@ -65,9 +70,11 @@ wheel:               # estimator/variants/wheel.py: production-ESC baseline; doc
   slip_hold: 0.3     # s, correction off this long after the slip ends
   torque_band: 50.0  # N m, |sum T| below this: mean of the middle two wheels
   tau_vy: 1.0        # s, leak of the lateral integration
-  tau_roll: 0.5      # s, roll complementary filter (gyro vs eq. (13) steady state)
+  tau_roll: auto     # s, roll complementary filter (gyro vs eq. (13) steady state),
+                     #   6.66/sqrt(K_roll/J_x): 0.5
   tau_road: 1.0      # s, low-pass of grade and bank
-  tau_force: 0.05    # s, low-pass of the wheel acceleration in F_x = (T - J domega/dt)/R
+  tau_force: auto    # s, low-pass of the wheel acceleration in F_x = (T - J domega/dt)/R,
+                     #   9.53 J_R 30 m/s/(R^2 C_sigma): 0.05
   tau_deriv: 0.1     # s, low-pass of the reference acceleration
 
 fused:               # estimator/variants/fused.py: the paper chain + additions; docs/accuracy.md
@@ -75,26 +82,27 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
                      #   (grade and bank come from the observers below):
     slip:
       v_min: 1.0
-    wheel_force:
-      l: 10.0
-      rho: 3000.0
-      eta: 40.0
-      filter_time: 0.02
+    wheel_force:     # as paper's, but filter_time 1.7/K_w (0.02 s)
+      l: auto
+      rho: auto
+      eta: auto
+      filter_time: auto
       brake_sign_speed: 1.0
     lateral_force:
       sigma_min: 0.02
       v_trust: 2.0
       relax_time: 2.0
     roll:
-      poles: [-8.0, -10.0]
+      poles: auto
     velocity:
       l_x: 0.0      # the a_x - F_x/m residual carries the rolling resistance the model lacks
       rho_x: 0.001  #   (docs/accuracy.md): v_x is corrected by the wheel speeds instead
       eta_x: 0.1
-      l_y: 1.0      # tighter lateral loop than paper (measured: slalom v_y 0.24 -> 0.08 m/s)
-      rho_y: 0.02
+      l_y: auto     # K_y = l_y + rho_y/eta_y = min(1.2, 1.9 m v_min/(sum(C_alpha) dt)): a
+      rho_y: auto   #   tighter lateral loop than paper (slalom v_y 0.24 -> 0.08 m/s): 1, 0.02
       eta_y: 0.1
-      l_r: 100.0    # r_hat follows the gyro (M_z_hat is poor in saturation)
+      l_r: auto     # k_r = 15.4 (C_F l_F^2 + C_R l_R^2)/(J_z 30 m/s): 100, r_hat follows the
+                    #   gyro (M_z_hat is poor in saturation)
       rho_r: 0.02
       eta_r: 0.02
   wheel_speed:       # observers.wheel_speed, grade_loop: slip-corrected wheel speeds -> v_x, grade

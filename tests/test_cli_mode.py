@@ -21,8 +21,8 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 def test_check_config_checks_the_mode_asked_for(config_dir):
     observer = config_dir / "observer.yaml"
     text = observer.read_text()
-    assert text.count("    rho: 3000.0 ") == 1                 # paper's wheel-force switch gain
-    observer.write_text(text.replace("    rho: 3000.0 ", "    rho: lots ", 1))
+    assert text.count("    rho: auto ") == 1                   # paper's wheel-force switch gain
+    observer.write_text(text.replace("    rho: auto ", "    rho: lots ", 1))
     service = str(config_dir / "service.yaml")
     ok = _cli("check-config", service)                          # fused: paper's section not read
     assert ok.returncode == 0, ok.stderr

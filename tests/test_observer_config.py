@@ -26,7 +26,7 @@ def test_shipped_config_loads_every_mode_at_100_hz_and_1_khz():
 
 def test_only_the_selected_mode_is_checked(tmp_path):
     """A broken section of another mode does not stop the mode that runs (issue 13)."""
-    path = _write(tmp_path, "    rho: 3000.0 ", "    rho: lots ")      # in paper's section
+    path = _write(tmp_path, "    rho: auto ", "    rho: lots ")      # in paper's section
     assert load_observer_config(path, VEHICLE).mode == "fused"
     with pytest.raises(ConfigError) as info:
         load_observer_config(path, VEHICLE, mode="paper")
@@ -46,19 +46,19 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
     [
         ("mode: fused", "mode: kalman", "mode", "must be one of"),
         ("dt: 0.01 ", "dt: 0.5 ", "dt", "must be <= 0.05"),
-        ("    rho: 3000.0 ", "    rho: lots ", "paper.wheel_force.rho", "must be a number"),
+        ("    rho: auto ", "    rho: lots ", "paper.wheel_force.rho", "must be a number"),
         # notes item 8: rho dt / eta < 2 for the smoothed switch
-        ("    eta: 40.0 ", "    eta: 10.0 ", "paper.wheel_force.rho", "unstable"),
+        ("    eta: auto ", "    eta: 10.0 ", "paper.wheel_force.rho", "unstable"),
         # (l + rho/eta) dt < 2
-        ("    l: 10.0 ", "    l: 150.0 ", "paper.wheel_force.l", "unstable"),
+        ("    l: auto ", "    l: 150.0 ", "paper.wheel_force.l", "unstable"),
         # eq. (10): the switch must dominate the largest force
-        ("    rho: 3000.0 ", "    rho: 1000.0 ", "paper.wheel_force.rho", "eq. (10)"),
-        ("poles: [-8.0, -10.0]", "poles: [-8.0, 2.0]", "paper.roll.poles", "must be negative"),
-        ("poles: [-8.0, -10.0]", "poles: [-8.0, -300.0]", "paper.roll.poles",
+        ("    rho: auto ", "    rho: 1000.0 ", "paper.wheel_force.rho", "eq. (10)"),
+        ("poles: auto ", "poles: [-8.0, 2.0] ", "paper.roll.poles", "must be negative"),
+        ("poles: auto ", "poles: [-8.0, -300.0] ", "paper.roll.poles",
          "unstable in discrete time"),
         # the lateral loop through eq. (12) at v_min
-        ("    l_y: 0.05", "    l_y: 2.0", "paper.velocity.l_y", "lateral loop"),
-        ("    l_r: 70.0 ", "    l_r: 250.0 ", "paper.velocity.l_r", "unstable"),
+        ("    l_y: auto ", "    l_y: 2.0 ", "paper.velocity.l_y", "lateral loop"),
+        ("    l_r: auto ", "    l_r: 250.0 ", "paper.velocity.l_r", "unstable"),
         ("    eta_x: 0.1 ", "    eta_x: 0.0001 ", "paper.velocity.rho_x", "unstable"),
         ("    eta_y: 0.1 ", "    eta_y: -0.1 ", "paper.velocity.eta_y", "must be > 0"),
         ("    sigma_min: 0.02", "    sigma_min: 0.0", "paper.lateral_force.sigma_min", "> 0"),
@@ -77,10 +77,18 @@ def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, probl
     assert problem in err.problem, str(err)
 
 
-def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step():
+def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step(tmp_path):
+    """The saloon's 100 Hz gains written out (overrides) fail at 20 Hz; ``auto`` adapts."""
+    path = _write(tmp_path, "    l: auto          ", "    l: 10.0          ")
+    path.write_text(path.read_text().replace("    rho: auto ", "    rho: 3000.0 ", 1)
+                    .replace("    eta: auto ", "    eta: 40.0 ", 1))
+    assert load_observer_config(path, VEHICLE, mode="paper").mode_gains.wheel_force.eta == 40.0
     with pytest.raises(ConfigError) as info:
-        load_observer_config(vehicle=VEHICLE, mode="paper", dt=0.05)
+        load_observer_config(path, VEHICLE, mode="paper", dt=0.05)
     assert info.value.key == "paper.wheel_force.rho" and "dt = 0.05" in info.value.problem
+    derived = load_observer_config(vehicle=VEHICLE, mode="paper", dt=0.05).mode_gains
+    k_w = derived.wheel_force.l + derived.wheel_force.rho / derived.wheel_force.eta
+    assert k_w * 0.05 <= 1.9 * 1.005           # capped at EULER_CAP/dt (3 digits)
 
 
 def test_unknown_section_missing_mode_section_and_bad_override(tmp_path):

@@ -17,6 +17,7 @@ SUBCOMMANDS: tuple[str, ...] = (
     "check_config",
     "config_export",
     "demo",
+    "gains",
     "run",
     "replay",
     "sim",
