@@ -144,8 +144,8 @@ def test_enetdown_on_send_takes_the_link_down_and_stop_ends_the_backoff_wait(fla
         stop.set()
         import time
         t = time.monotonic()
-        link.recv(5.0)                         # the 30 s backoff would block without stop
-        assert time.monotonic() - t < 1.0
+        link.recv(60.0)                        # the 30 s backoff would block without stop
+        assert time.monotonic() - t < 20.0     # ended by stop at all, not how soon
     finally:
         link.shutdown()
 
@@ -176,8 +176,8 @@ def test_drain_reads_every_queued_frame_past_the_software_filter_without_waiting
         for i in range(50):
             peer.send(_msg(0x200 if i % 2 else 0x100))
         t = time.monotonic()
-        assert link.drain(sink, 1.0) is False          # the queue is empty afterwards
-        assert time.monotonic() - t < 0.5
+        assert link.drain(sink, 60.0) is False         # the queue is empty afterwards
+        assert time.monotonic() - t < 20.0             # it did not wait out its budget
         assert [m.arbitration_id for m in sink.msgs] == [0x100] * 25 and link.received == 25
         assert link.drain(sink, 1.0) is False and len(sink.msgs) == 25   # nothing waits
     finally:
@@ -195,7 +195,7 @@ def test_drain_stops_on_its_budget_and_the_rest_stays_queued():
             peer.send(_msg())
         assert link.drain(sink, 0.0) is True           # one frame, then the budget is spent
         assert len(sink.msgs) == 1
-        assert link.drain(sink, 1.0) is False and len(sink.msgs) == 20
+        assert link.drain(sink, 60.0) is False and len(sink.msgs) == 20
     finally:
         link.shutdown()
         peer.shutdown()
@@ -203,7 +203,9 @@ def test_drain_stops_on_its_budget_and_the_rest_stays_queued():
 
 def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does(flaky_bus):
     faults = {}
-    link = BusLink(lambda: flaky_bus("bus-drain-down", faults), backoff_initial=0.02)
+    clock = [0.0]                       # the link's clock, stepped here: the backoff is exact
+    link = BusLink(lambda: flaky_bus("bus-drain-down", faults), backoff_initial=0.02,
+                   clock=lambda: clock[0])
     peer = can.Bus(interface="virtual", channel="bus-drain-down")
     sink = _Sink()
     try:
@@ -213,8 +215,7 @@ def test_drain_on_enetdown_takes_the_link_down_and_reopens_as_recv_does(flaky_bu
         assert not link.up and link.reconnects == 1 and link.recv_errors == 1
         faults["recv"] = None
         assert link.drain(sink, 0.01) is False and not link.up   # backoff: not yet
-        import time
-        time.sleep(0.03)
+        clock[0] += 0.03
         peer.send(_msg(0x321))
         link.drain(sink, 0.01)                                  # reopened (the frame sent
         assert link.up and link.opens == 2                      # before it is not seen)

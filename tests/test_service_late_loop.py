@@ -14,6 +14,7 @@ import itertools
 import time
 
 import can
+import numpy as np
 
 from estimator.service.bus import BusLink
 from estimator.service.loop import Service
@@ -59,20 +60,31 @@ def test_a_loop_slower_than_its_period_still_reads_the_bus(weave, service_config
 
 
 def test_reopen_onto_an_interface_still_down_backs_off(flaky_bus):
+    # the link's own clock, stepped by the test: a second of 5 ms cycles, however slow the
+    # machine (the bus and its failures are real)
+    clock = [0.0]
     faults = {}
     link = BusLink(lambda: flaky_bus("still-down", faults), backoff_initial=0.02,
-                   backoff_max=0.32)
+                   backoff_max=0.32, clock=lambda: clock[0])
     peer = can.Bus(interface="virtual", channel="still-down")
     try:
         assert link.open()
         faults["recv"] = errno.ENETDOWN              # opens fine, every recv fails
-        t_end = time.monotonic() + 1.0
-        while time.monotonic() < t_end:
-            link.recv(0.005)
-        # 0.02 doubling to 0.32 s: about 7 reopens in a second (every cycle would be ~150)
+        opened_at = [0.0]
+        for _ in range(200):
+            clock[0] += 0.005
+            before = link.opens
+            link.recv(0.0)
+            if link.opens > before:
+                opened_at.append(clock[0])
+        # 0.02 doubling to 0.32 s: 7 opens in a second (every cycle would be ~200)
         assert 3 <= link.opens <= 10, link.opens
+        gaps = np.diff(opened_at)
+        want = np.minimum(0.02 * 2.0 ** np.arange(len(gaps)), 0.32)
+        assert np.all(gaps >= want - 1e-9) and np.all(gaps < want + 0.0051), (gaps, want)
         faults["recv"] = None                        # the interface is up again
         for _ in range(100):
+            clock[0] += 0.5
             link.recv(0.01)
             if link.up:
                 break

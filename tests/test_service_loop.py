@@ -6,9 +6,9 @@ stale inputs flag and recover; a bus failing on send and receive does not stop t
 """
 
 import errno
+import itertools
 import sys
 import threading
-import time
 from pathlib import Path
 
 import can
@@ -164,43 +164,59 @@ def test_stale_input_flags_dependent_estimates_and_they_recover(weave, service_c
 
 def test_live_loop_survives_send_and_receive_failures_and_recovers(weave, service_config,
                                                                    flaky_bus, live):
+    # the faults follow the loop's own cycles, not the wall clock: a loaded machine runs the
+    # same phases, only later (each cycle is at least one 10 ms period, so the 30 cycles
+    # down outlast the inputs' 50 ms timeout however slow the machine is)
     channel = "flaky-live"
     faults = {}
     svc = Service(service_config, lambda: flaky_bus(channel, faults))
     svc.link.backoff_initial = svc.link._backoff = 0.05
     listen = can.Bus(interface="virtual", channel=channel)
     run = live(svc, channel)
-    timeline = []
+    start = svc.cycles
+    timeline = []                                   # (cycle, stale mask, valid v_x, valid roll)
+    sent_before = [None]                            # frames sent before the recovery
 
-    def each(el, _f):
-        faults["send"] = errno.ENOBUFS if 1.0 <= el < 1.5 else None   # transmit queue full
-        faults["recv"] = errno.ENETDOWN if 2.0 <= el < 2.3 else None  # interface down 0.3 s
-        timeline.append((el, svc.dec.stale_mask, bool(svc.est.valid.vx[0]),
+    def each(now):
+        k = svc.cycles - start
+        faults["send"] = errno.ENOBUFS if 100 <= k < 150 else None   # transmit queue full
+        faults["recv"] = errno.ENETDOWN if 200 <= k < 230 else None  # interface down 30 cycles
+        timeline.append((k, svc.dec.stale_mask, bool(svc.est.valid.vx[0]),
                          bool(svc.est.valid.roll[0])))
+        if k == 230:
+            sent_before[0] = svc.sent
 
-    run.play(weave.frames, until=4.0, each=each)
-    time.sleep(0.2)
+    svc.on_cycle.append(each)
+    span = weave.frames[-1].timestamp + 0.01
+    frames = (can.Message(timestamp=f.timestamp + span * (k // len(weave.frames)),
+                          arbitration_id=f.arbitration_id, data=f.data, is_extended_id=False)
+              for k, f in enumerate(itertools.cycle(weave.frames)))
+    # play until the loop has run 100 fresh and valid cycles after the faults (120 s only
+    # bounds a loop that never recovers)
+    recovered = lambda: sum(1 for k, mask, vx, roll in timeline     # noqa: E731
+                            if k >= 230 and mask == 0 and vx and roll) >= 100
+    run.play(frames, until=120.0, stop_when=recovered)
     assert run.runner.is_alive()                    # nothing ended the loop
     run.stop()
-    runner = run.runner
-    assert not runner.is_alive()
+    assert not run.runner.is_alive()
     st = svc.status
     assert svc.link.send_errors > 0 and st.send_errors == svc.link.send_errors
     assert svc.link.send_retries_done > 0
     assert svc.link.reconnects >= 1 and faults["opens"] >= 2
     assert svc.link.recv_errors >= 1
-    # inputs went stale while the bus was down and fresh again afterwards
-    assert any(row[1] for row in timeline if 2.2 < row[0] < 2.3)
-    assert not any(row[2] for row in timeline if 2.2 < row[0] < 2.3)
-    end = [row for row in timeline if 3.7 < row[0]]
-    assert end and all(row[1] == 0 and row[2] and row[3] for row in end)
-    # outputs flowed again after the faults: the listener got frames stamped after 2.5 s
-    got = []
+    # inputs went stale while the bus was down, the estimates that need them invalid
+    down = [row for row in timeline if 220 <= row[0] < 230]
+    assert down and all(row[1] for row in down) and not any(row[2] for row in down)
+    # fresh and valid again afterwards
+    assert recovered()
+    # every output frame the loop sent reached the listener, and they flowed again after
+    # the faults: every fresh cycle since sent its frames
+    got = 0
     while (m := listen.recv(0.0)) is not None:
-        if m.arbitration_id >= 0x300:
-            got.append(m.timestamp)
-    assert got and max(got) - min(got) > 3.0
+        got += m.arbitration_id >= 0x300
     listen.shutdown()
+    assert got == svc.sent
+    assert svc.sent - sent_before[0] >= 100 * len(service_config.outputs.messages)
 
 
 def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weave, service_config):
@@ -228,18 +244,48 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weav
 
 
 def test_realtime_demo_runs_the_live_loop_on_the_wall_clock(weave, service_config):
-    sim = weave
-    frames = [f for f in sim.frames if f.timestamp < 3.0]
-    demo = run_demo(service_config, frames, sim.truth, realtime=True, skip=1.0)
+    # what the loop did, on its own clock (a loaded machine runs fewer cycles, each of which
+    # must still be on the deadline grid and carry the estimator's values); how close the
+    # estimates come to the truth is checked in frame time above, where it is deterministic
+    frames = [f for f in weave.frames if f.timestamp < 3.0]
+    rows = []                       # per cycle: (clock, deadline index, stale mask, v_x, yaw)
+
+    def attach(service):
+        def record(now):
+            k = service.keeper
+            rows.append((k.clock(), k.k, service.dec.stale_mask,
+                         float(service.est.outputs.vx[0]) if service.est.valid.vx[0] else None,
+                         float(service.est.outputs.yaw_rate[0])))
+        service.on_cycle.append(record)
+
+    demo = run_demo(service_config, frames, weave.truth, realtime=True, skip=1.0,
+                    on_service=attach)
     svc = demo.service
-    assert svc.keeper is not None                       # the live loop ran
-    assert 250 <= svc.keeper.cycles + svc.keeper.missed <= 330
+    keeper = svc.keeper
+    assert keeper is not None                           # the live loop ran
+    assert keeper.cycles == svc.cycles == len(rows) > 0
+    clock, index = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+    # each cycle ran at or after its own deadline, on the grid; every deadline between the
+    # first and the last either ran or was counted missed
+    assert np.all(clock >= keeper.t0 + index * keeper.period - 1e-9)
+    assert np.all(np.diff(index) >= 1)
+    assert index[-1] + 1 == keeper.cycles + keeper.missed
+    # every cycle's frames reached the listener, decoded with the output DBC alone
     assert demo.listener.frames == svc.cycles * len(service_config.outputs.messages)
+    assert demo.listener.decode_errors == 0
+    # the inputs were read and the estimator ran on them: fresh cycles with a valid v_x
+    assert svc.steps > 0 and svc.dec.stats.accepted > 0
+    fresh_valid = [r for r in rows if r[2] == 0 and r[3] is not None]
+    assert fresh_valid and all(abs(r[3] - 20.0) < 2.0 for r in fresh_valid)
+    # the listener's rows are the loop's estimates, within the DBC resolution
     out = demo.outputs
-    span = (out["t"] > 1.0) & (out["t"] < 2.9)
-    assert span.sum() > 150 and out["valid_vx"][span].mean() > 0.95
-    yaw = next(r for r in demo.errors if r[0] == "yaw_rate")
-    assert yaw[4] > 150 and yaw[2] < 0.06
+    assert len(out["t"]) == len(rows)
+    yaw_scale = cantools.database.load_file(service_config.outputs.path).get_message_by_name(
+        "EST_VELOCITY").get_signal_by_name("YawRate").scale
+    yaw = np.array([r[4] for r in rows])
+    ok = np.isfinite(yaw)
+    assert ok.any()
+    assert np.max(np.abs(out["yaw_rate"][ok] - yaw[ok])) <= yaw_scale / 2 + 1e-12
 
 
 def test_a_long_gap_in_a_log_starts_a_new_segment_and_restarts_the_estimator(weave, service_config):

@@ -2,7 +2,7 @@
 
 import os
 import socket
-import time
+import threading
 import uuid
 
 import pytest
@@ -74,9 +74,11 @@ def test_a_vanished_socket_does_not_raise(tmp_path):
 def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
     path, sock = path_socket        # bound, never read: its queue fills after ~10 datagrams
     n = Notifier({"NOTIFY_SOCKET": path})
-    t = time.monotonic()
-    sent = [n.watchdog() for _ in range(50)]
-    assert time.monotonic() - t < 0.5
+    sent = []
+    pinger = threading.Thread(target=lambda: sent.extend(n.watchdog() for _ in range(50)))
+    pinger.start()
+    pinger.join(30.0)               # a blocking send would hang here for good
+    assert not pinger.is_alive() and len(sent) == 50
     assert sent[0] and not all(sent)        # the first fit, the overflow was dropped
     assert sock.recv(4096) == b"WATCHDOG=1"
 
@@ -84,8 +86,6 @@ def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
 def test_the_loop_pings_only_while_healthy(path_socket):
     """A live service whose estimator step starts raising: the loop goes on, the failures are
     counted, WATCHDOG=1 stops (systemd would restart it) and STATUS= goes on."""
-    import threading
-
     import can
 
     from estimator.service.loop import Service
@@ -98,39 +98,50 @@ def test_the_loop_pings_only_while_healthy(path_socket):
                                                          channel="sdnotify-health"),
                   stop=stop, notifier=notifier)
     real_step = svc.est.step
+    # phases on the loop's own cycles, not the wall clock: healthy, failing, healthy again
+    # (each cycle is at least a period, so 150 cycles span 30 ping intervals or more)
     failing = threading.Event()
+    phases = {"healthy": [], "sick": [], "again": []}
+    sock.setblocking(False)
 
     def step():
         if failing.is_set():
             raise FloatingPointError("injected")
         real_step()
 
-    svc._ready_to_step = lambda now, mask: True      # step from the first cycle, inputs or not
-    svc.est.step = step
-    runner = threading.Thread(target=svc.run)
-    runner.start()
-    sock.settimeout(0.05)
+    def phase_of(k):
+        if 10 <= k < 160:
+            return "healthy"
+        if 162 <= k < 310:              # from two cycles after the first failure: the ping
+            return "sick"               # decided before it may arrive in the first one
+        if 312 <= k:
+            return "again"
+        return None
 
-    def collect(seconds):
-        got, end = [], time.monotonic() + seconds
-        while time.monotonic() < end:
+    def each(now):
+        k = svc.cycles
+        failing.set() if 160 <= k < 310 else failing.clear()
+        got = []
+        while True:
             try:
                 got.append(sock.recv(4096).decode())
-            except TimeoutError:
-                pass
-        return got
+            except BlockingIOError:
+                break
+        if phase_of(k) is not None:
+            phases[phase_of(k)] += got
+        if k >= 460:
+            stop.set()
 
-    try:
-        healthy = collect(0.6)
-        failing.set()
-        collect(0.1)                                  # the ping in flight when it broke
-        sick = collect(1.5)
-        failing.clear()
-        again = collect(0.6)
-    finally:
-        stop.set()
-        runner.join(2.0)
+    svc._ready_to_step = lambda now, mask: True      # step from the first cycle, inputs or not
+    svc.est.step = step
+    svc.on_cycle.append(each)
+    runner = threading.Thread(target=svc.run)
+    runner.start()
+    runner.join(120.0)                                # 120 s only bounds a loop that hangs
+    stop.set()
+    runner.join(5.0)
     assert not runner.is_alive()
+    healthy, sick, again = phases["healthy"], phases["sick"], phases["again"]
     assert sum(m == "WATCHDOG=1" for m in healthy) >= 5
     assert not any(m == "WATCHDOG=1" for m in sick)
     assert any(m.startswith("STATUS=") for m in sick)

@@ -112,9 +112,12 @@ def test_sighup_checks_the_new_config_keeps_running_on_a_bad_one_and_restarts_on
         assert d.proc.poll() is None                        # still running on the old one
         bad_line = next(ln for ln in d.lines if "SIGHUP: the new config" in ln)
         assert f"{config}: inputs.signals.ax.signal" in bad_line and "AccelXX" in bad_line
-        drain()
-        time.sleep(1.5)
-        assert any("STATUS=" in m for m in drain())         # the loop runs on
+        seen = len(drain())                                 # drain() keeps what came
+        until = time.monotonic() + 30.0                     # 30 s only bounds a dead loop
+        status_again = False
+        while not status_again and time.monotonic() < until:
+            status_again = any("STATUS=" in m for m in drain()[seen:])
+        assert status_again                                 # the loop runs on
         config.write_text(good)
         d.proc.send_signal(signal.SIGHUP)
         rc = d.proc.wait(30.0)

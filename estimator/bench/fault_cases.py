@@ -289,6 +289,26 @@ def _sigterm_while_building(ctx: FaultContext, o: Outcome) -> None:
     o.detail = f"exit {rc} {took:.2f} s after SIGTERM (empty compile cache)"
 
 
+def _stop_signal(signum: int):
+    """A running daemon (READY, cycling) gets ``signum``: exit 0, and the seconds from the
+    signal to the exit (the figure tests do not time; systemd waits TimeoutStopSec=)."""
+
+    def case(ctx: FaultContext, o: Outcome) -> None:
+        d = _Daemon(ctx.config_src / "service.yaml")
+        running = d.wait_line("running at ")
+        time.sleep(0.3)
+        t0 = time.monotonic()
+        d.proc.send_signal(signum)
+        rc, text = d.finish(30.0)
+        took = time.monotonic() - t0
+        name = signal.Signals(signum).name
+        o.traceback = "Traceback" in text
+        o.handled = running and rc == 0 and f"{name}: stopping" in text
+        o.detail = f"exit {rc} {took:.3f} s after {name} while running"
+
+    return case
+
+
 def _sighup(ctx: FaultContext, o: Outcome) -> None:
     base = ctx.dir() / "config"
     config = base / "service.yaml"
@@ -308,5 +328,7 @@ def _sighup(ctx: FaultContext, o: Outcome) -> None:
 
 LIFECYCLE_CASES = {
     "SIGTERM while compiling on first start": _sigterm_while_building,
+    "SIGTERM while running": _stop_signal(signal.SIGTERM),
+    "SIGINT while running": _stop_signal(signal.SIGINT),
     "SIGHUP with a bad, then a good config": _sighup,
 }
