@@ -48,9 +48,17 @@ NamedTuple a whole-step kernel that takes many arrays.  ``estimator bench step``
 (median; 2 shared cores, load 1.1): fused 27.6 us, paper 28.6 us, ekf 19.4 us, wheel 7.0 us.
 
 Compiled code is cached next to the sources (``__pycache__``), or in ``NUMBA_CACHE_DIR`` where
-that is set (the systemd unit points it at its CacheDirectory=).  The first start after an
-install compiles (seconds); later starts load the cache.  ``NUMBA_CPU_NAME=generic`` makes the
-cache portable across CPUs (the HIL lane's emulated CPU reads the host's cache).
+that is set.  The first start after an install compiles (seconds); later starts load the cache.
+``NUMBA_CPU_NAME=generic`` makes the cache portable across CPUs (the HIL lane's emulated CPU
+reads the host's cache).
+
+Ahead of time (estimator.aot): a process may instead run the kernels of a native extension
+built at install (``python -m estimator.aot.build``), chosen before this module is imported
+(:func:`estimator.aot.runtime.choose`; ``ESTIMATOR_KERNELS``).  Then numba is not imported:
+:func:`kernel` returns the build's :class:`~estimator.aot.runtime.AotKernel`, :func:`scalar`
+the plain function (only kernels call scalars, and they are compiled), and :func:`bind` the
+extension's entry point.  The build finds the kernels by :func:`trace` (every call from
+Python of every :func:`kernel`, with the types of its arguments): no list to keep.
 """
 
 from __future__ import annotations
@@ -59,9 +67,24 @@ import functools
 import logging
 from collections.abc import Callable
 
-import numba
+from estimator.aot import runtime
+from estimator.aot.signature import args_key
 
 log = logging.getLogger("estimator.jit")
+
+_BUILD = runtime.decision()
+"""The AOT build this process runs (estimator.aot.runtime), or None for numba's JIT."""
+
+if _BUILD is None:
+    import numba
+
+DISABLED = False if _BUILD is not None else bool(numba.config.DISABLE_JIT)
+"""True when the kernels run as plain Python (``NUMBA_DISABLE_JIT=1``)."""
+
+KERNELS: list = []
+"""Every :func:`kernel` made by numba in this process, in definition order."""
+
+_trace: list | None = None      # (dispatcher, signature text, numba types) while tracing
 
 _OPTIONS = dict(nogil=True, error_model="numpy", fastmath=False)
 
@@ -88,12 +111,45 @@ def _cached(make):
 
 def scalar(fn):
     """An equation on floats, inlined into the kernels that call it."""
+    if _BUILD is not None:
+        return fn
     return _cached(lambda cache: numba.njit(inline="always", cache=cache, **_OPTIONS)(fn))
 
 
 def kernel(fn):
-    """A step over arrays with a leading batch axis, in place; compiled at its first call."""
-    return _cached(lambda cache: numba.njit(cache=cache, **_OPTIONS)(fn))
+    """A step over arrays with a leading batch axis, in place; compiled at its first call
+    (or the AOT build's compiled code, module doc)."""
+    if _BUILD is not None:
+        return _BUILD.kernel(fn)
+    dispatcher = _cached(lambda cache: numba.njit(cache=cache, **_OPTIONS)(fn))
+    KERNELS.append(dispatcher)
+    compile_for_args = dispatcher._compile_for_args     # numba calls it for new arg types
+
+    def traced_compile_for_args(*args, **kws):
+        _record(dispatcher, args)
+        return compile_for_args(*args, **kws)
+
+    dispatcher._compile_for_args = traced_compile_for_args
+    return dispatcher
+
+
+def _record(dispatcher, args: tuple) -> None:
+    if _trace is not None:
+        _trace.append((dispatcher, args_key(args), tuple(numba.typeof(a) for a in args)))
+
+
+def trace(run: Callable[[], None]) -> list[tuple]:
+    """``run()``, and the calls it made from Python of every :func:`kernel` with arguments of
+    new types: (dispatcher, signature text, numba types) each (the AOT build's list)."""
+    global _trace
+    if _BUILD is not None:
+        raise RuntimeError("the kernels of this process are the AOT build's: nothing to trace")
+    _trace = []
+    try:
+        run()
+        return _trace
+    finally:
+        _trace = None
 
 
 def _maximum(a: float, b: float) -> float:
@@ -124,7 +180,10 @@ def bind(function, *args) -> Callable[[], None]:
     kept) with NamedTuples (module doc); the entry point unboxes the same arguments without
     typing them.  The arguments must stay the same objects: arrays and records allocated once.
     """
-    if isinstance(function, numba.core.registry.CPUDispatcher):
+    if isinstance(function, runtime.AotKernel):
+        return functools.partial(function.entry(args), *args)
+    if _BUILD is None and isinstance(function, numba.core.registry.CPUDispatcher):
+        _record(function, args)
         entry = function.compile(tuple(numba.typeof(a) for a in args))
         return functools.partial(entry, *args)
     return functools.partial(function, *args)

@@ -1,4 +1,4 @@
-"""systemd/estimator@.service passes `systemd-analyze verify` and scores <= 2.0 on security.
+"""systemd/estimator@.service passes `systemd-analyze verify` and scores <= 0.8 on security.
 
 The unit is checked as shipped.  `verify` also checks that ExecStart's program exists, so it
 runs with ``--root`` on a scratch tree holding the system's own unit files, the unit, and an
@@ -68,14 +68,24 @@ def test_a_misspelt_key_would_be_caught(tmp_path):
     assert "Unknown key 'WatchdogSecs'" in out.stderr
 
 
+def test_no_writable_executable_memory_and_no_compile_cache():
+    # the kernels are the AOT build's (tests/test_aot_kernels.py runs them under the same
+    # restriction); numba's pickled cache directory is gone with the JIT
+    service = _unit()["Service"]
+    assert service["MemoryDenyWriteExecute"] == "yes"
+    env = service.get("Environment", "")
+    assert "ESTIMATOR_KERNELS=aot" in env.split() and "NUMBA_CACHE_DIR" not in env
+    assert "CacheDirectory" not in service
+
+
 @needs_analyze
-def test_security_exposure_is_at_most_2():
+def test_security_exposure_is_at_most_0_8():
     out = subprocess.run([ANALYZE, "security", "--offline=true", str(UNIT)],
                          capture_output=True, text=True, timeout=60)
     text = out.stdout + out.stderr
     m = re.search(r"Overall exposure level for \S+: ([0-9.]+)", text)
     assert m, text
-    assert float(m.group(1)) <= 2.0, text
+    assert float(m.group(1)) <= 0.8, text
 
 
 def test_unit_has_what_the_service_relies_on():

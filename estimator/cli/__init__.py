@@ -48,6 +48,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from estimator.aot import runtime
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    command = next((a for a in argv if not a.startswith("-")), None)
+    try:    # before any kernel is defined: the daemon runs the AOT build where it can
+        runtime.choose(default="auto" if command == "run" else "jit")
+    except ConfigError as exc:
+        logging.basicConfig(format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+        logging.getLogger("estimator").error("%s", exc)
+        return EXIT_CONFIG
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(
@@ -55,6 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         format="%(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
+    runtime.log_choice()
     try:
         return int(args.func(args) or 0)
     except ConfigError as exc:

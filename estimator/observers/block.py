@@ -15,8 +15,9 @@ numba types the fields (float, int, (4,) float arrays); the variants call the ke
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from estimator import jit
 
 
 def row_starts(layout: tuple[tuple[str, int], ...]) -> tuple[int, ...]:
@@ -82,7 +83,7 @@ def record(dtype: np.dtype, **values) -> np.ndarray:
     # With NUMBA_DISABLE_JIT=1 the kernels run as plain Python, where ``params[0].field`` needs
     # numpy's record type; compiled, a plain structured array dispatches about 7x faster than
     # a recarray (0.9 against 6.6 us per call on a one-line kernel), so it stays plain then.
-    return out.view(np.recarray) if numba.config.DISABLE_JIT else out
+    return out.view(np.recarray) if jit.DISABLED else out
 
 
 def wheels(values) -> np.ndarray:

@@ -1,0 +1,156 @@
+"""Build the AOT kernels: ``python -m estimator.aot.build [--out DIR]``.
+
+1. Trace (:func:`estimator.jit.trace`): build the facade of every variant with the shipped
+   vehicles and observer files, step it, step it on non-finite inputs and restart vehicles
+   (what a daemon does), under the JIT: every kernel called from Python, with the numba
+   types of its arguments.
+2. Compile each (kernel, types) with ``numba.pycc`` into one extension module.  An exported
+   function is a wrapper ``w(a0, ...)`` that calls the kernel: pycc compiles its exports with
+   Python's error model, the kernel it calls keeps its own options (``error_model="numpy"``,
+   no fast-math), so the code is that of the JIT.
+3. Write the index (:mod:`estimator.aot.index`) with the SHA-256 of every source file of the
+   modules the kernels read (their modules and, transitively, the estimator modules those
+   import), so an edit makes the build stale.
+
+Needs numba, numpy, setuptools and a C/C++ compiler.  numba's ``pycc`` is pending deprecation
+(numba 0.57 on); when it goes, this module is the one to change.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+
+log = logging.getLogger("estimator.aot.build")
+
+
+def exercise() -> None:
+    """What the daemon runs, for every variant and shipped vehicle: build (which steps once),
+    steps on finite and on non-finite inputs, a restart of every vehicle and of the whole
+    estimator.  Every kernel it calls from Python is what the build compiles."""
+    from estimator.facade import Estimator
+    from estimator.observer_config import load_observer_config
+    from estimator.resources import CONFIG_DIR
+    from estimator.variants import VARIANTS
+    from estimator.vehicle_config import load_vehicle
+
+    for path in [CONFIG_DIR / "vehicle.yaml", *sorted((CONFIG_DIR / "vehicles").glob("*.yaml"))]:
+        vehicle = load_vehicle(path)
+        for mode in VARIANTS:
+            est = Estimator(vehicle, load_observer_config(vehicle=vehicle, mode=mode), n=2)
+            for _ in range(3):
+                est.step()
+            est.inputs.rows[:, 0] = np.nan
+            est.step()
+            reset_vehicles = getattr(est.variant, "reset_vehicles", None)
+            if reset_vehicles is not None:
+                reset_vehicles(np.array([False, True]))
+            est.reset()
+
+
+def _sources(modules) -> set[str]:
+    """Source files (relative to the package root) of ``modules`` and of every estimator
+    module they import, transitively: what a kernel's compiled code may depend on."""
+    from estimator.aot import index
+
+    seen: set[str] = set()
+    todo = list(modules)
+    while todo:
+        name = todo.pop()
+        if name in seen or not name.startswith("estimator"):
+            continue
+        seen.add(name)
+        module = sys.modules[name]
+        for value in vars(module).values():
+            ref = value.__name__ if isinstance(value, ModuleType) else getattr(
+                getattr(value, "py_func", value), "__module__", None)
+            if isinstance(ref, str) and ref in sys.modules and ref.startswith("estimator"):
+                todo.append(ref)
+    files = {Path(sys.modules[name].__file__).resolve() for name in seen}
+    return {str(f.relative_to(index.ROOT)) for f in files}
+
+
+def _wrapper(dispatcher, n_args: int):
+    """``def w(a0, ..., a{n-1}): return kernel(a0, ...)``, the function pycc exports."""
+    names = ", ".join(f"a{i}" for i in range(n_args))
+    scope = {"kernel": dispatcher}
+    exec(f"def w({names}):\n    return kernel({names})\n", scope)  # noqa: S102 - fixed text
+    return scope["w"]
+
+
+def build(out: Path) -> Path:
+    """Trace, compile and index the kernels into ``out``; the index's path."""
+    from numba.core import typing
+
+    from estimator import jit
+    from estimator.aot import EXTENSION, index, runtime
+
+    t0 = time.perf_counter()
+    calls = jit.trace(exercise)
+    t1 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # pycc's pending-deprecation warning
+        from numba.pycc import CC
+    cc = CC(EXTENSION, source_module=__name__)
+    entries, symbols = [], {}
+    for dispatcher, key, types in calls:
+        name = runtime.kernel_name(dispatcher.py_func)
+        sig = dispatcher.overloads[types].signature
+        symbol = symbols.get((name, types))
+        if symbol is None:
+            symbol = symbols[name, types] = f"k{len(symbols):03d}"
+            cc.export(symbol, typing.signature(sig.return_type, *types))(
+                _wrapper(dispatcher, len(types)))
+        entries.append({"kernel": name, "args": key, "symbol": symbol})
+    entries = [dict(t) for t in {tuple(sorted(e.items())) for e in entries}]
+    entries.sort(key=lambda e: (e["symbol"], e["args"]))
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="estimator-aot-") as tmp:
+        cc.output_dir = tmp
+        cc.compile()
+        extension = out / cc.output_file
+        shutil.copyfile(Path(tmp) / cc.output_file, extension.with_suffix(".tmp"))
+        os.replace(extension.with_suffix(".tmp"), extension)
+    modules = {d.py_func.__module__ for d in jit.KERNELS} | {"estimator.jit"}
+    path = index.write(out, extension, _sources(modules), entries)
+    called = {runtime.kernel_name(d.py_func) for d, _, _ in calls}
+    unused = sorted(runtime.kernel_name(d.py_func) for d in jit.KERNELS
+                    if runtime.kernel_name(d.py_func) not in called)
+    log.info("AOT build: %d kernels, %d entry points, into %s (trace %.0f s, compile %.0f s)",
+             len(called), len(symbols), extension, t1 - t0, time.perf_counter() - t1)
+    if unused:
+        log.info("not called from Python by the trace (called only inside kernels, or not "
+                 "by a daemon): %s", ", ".join(unused))
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    from estimator.aot import runtime
+
+    parser = argparse.ArgumentParser(prog="python -m estimator.aot.build",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=runtime.DIRECTORY, metavar="DIR",
+                        help=f"directory of the extension and its index ({runtime.DIRECTORY})")
+    args = parser.parse_args(argv)
+    handler = logging.StreamHandler()     # its own: setuptools resets the root's level
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    os.environ["ESTIMATOR_KERNELS"] = "jit"          # the trace runs the JIT
+    build(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
