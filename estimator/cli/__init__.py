@@ -24,15 +24,17 @@ SUBCOMMANDS: tuple[str, ...] = (
 """Module names under ``estimator.cli``, in the order ``--help`` lists them."""
 
 
-def add_mode_argument(parser: argparse.ArgumentParser) -> None:
+def add_mode_argument(parser: argparse.ArgumentParser, *, also: tuple[str, ...] = (),
+                      also_help: str = "") -> None:
     """``--mode MODE``: the observer mode to run instead of the observer file's (run, replay,
-    demo, check-config pass it to ``load_service_config(mode=...)``)."""
+    demo, check-config pass it to ``load_service_config(mode=...)``); ``also``: more choices
+    (replay's ``all``), described by ``also_help``."""
     from estimator.variants import VARIANTS
 
-    parser.add_argument("--mode", choices=tuple(VARIANTS), metavar="MODE",
+    parser.add_argument("--mode", choices=(*VARIANTS, *also), metavar="MODE",
                         help="observer mode to run instead of the observer file's mode: "
                              f"{', '.join(VARIANTS)} (only that mode's gains are read and "
-                             "checked)")
+                             f"checked){also_help}")
 
 
 def build_parser() -> argparse.ArgumentParser:

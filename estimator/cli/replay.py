@@ -1,14 +1,23 @@
 """``estimator replay LOG``: the service on a recorded CAN log, in the log's time.
 
-Writes one CSV row of estimates per cycle (docs/service.md has the columns), streamed as the
-log is read; with ``--truth`` prints the RMS and maximum errors; with ``--plot`` draws them
-(needs the ``plots`` extra).  The summary says what was read, decoded, rejected (by reason),
-stepped and in how many segments.
+Writes one row of estimates per cycle, streamed as the log is read: ``--out FILE`` (CSV, or
+ASAM MDF 4 when it ends in ``.mf4``/``.mdf``) and ``--mdf FILE`` (MDF 4 as well); the columns
+are in docs/service.md.  ``--mode all`` runs every observer mode over one decode of the log
+and writes one table (a ``mode`` column after ``t``, one row per cycle and mode; in MDF one
+channel group per mode).  With ``--truth`` it prints the RMS and maximum errors (per mode);
+with ``--plot`` draws them (needs the ``plots`` extra).  The summary says what was read,
+decoded, rejected (by reason), stepped and in how many segments.
 
-Exit codes: 0 when every line of the log was read; 3 (:data:`EXIT_DATA_LOST`) when part of it
-was not (bad lines skipped, a reader that stopped early, a truncated ``.blf``) unless
-``--lenient``; 2 for a bad config, a log python-can cannot open or one without frames, and
-with ``--strict`` for the first bad line.
+Several logs, a directory or a glob (``'logs/*.blf'``) with ``--out-dir DIR`` replay a fleet
+in parallel on a Dask cluster (estimator/fleet.py: all cores by default, ``--scheduler
+ADDRESS`` for a running cluster), resumable (a log whose outputs are complete is skipped), and
+print one table of errors and rejections per log.
+
+Exit codes: 0 when every line of every log was read; 3 (:data:`EXIT_DATA_LOST`) when part of
+one was not (bad lines skipped, a reader that stopped early, a truncated ``.blf``; in a fleet
+also a log that could not be replayed) unless ``--lenient``; 2 for a bad config, a log
+python-can cannot open or one without frames (a single log), and with ``--strict`` for the
+first bad line.
 """
 
 from __future__ import annotations
@@ -28,12 +37,16 @@ EXIT_DATA_LOST = 3
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("replay", help="run the service on a CAN log (candump .log, .asc, .blf)",
+    p = sub.add_parser("replay", help="run the service on CAN logs (candump .log, .asc, .blf)",
                        description=__doc__.splitlines()[0])
-    p.add_argument("log", metavar="LOG", help="CAN log in any format python-can reads")
+    p.add_argument("logs", nargs="+", metavar="LOG",
+                   help="CAN log in any format python-can reads; several, a directory or a "
+                        "glob: a fleet (--out-dir)")
     p.add_argument("--config", default=str(DEFAULT_SERVICE), metavar="FILE",
                    help="service config (default: the reference car's, config/service.yaml)")
-    p.add_argument("--out", required=True, metavar="CSV", help="estimates, one row per cycle")
+    p.add_argument("--out", metavar="FILE",
+                   help="estimates, one row per cycle: CSV, or MDF 4 for .mf4/.mdf")
+    p.add_argument("--mdf", metavar="FILE", help="also write the estimates as ASAM MDF 4")
     p.add_argument("--truth", metavar="CSV",
                    help="truth with a 't' column and estimate columns (vx, vy, beta, ...): "
                         "print the errors")
@@ -41,7 +54,19 @@ def add_parser(sub) -> None:
                    help="seconds at the start left out of the errors (default 1)")
     p.add_argument("--plot", metavar="PNG", help="plot estimates (and truth) to a PNG")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    add_mode_argument(p)
+    add_mode_argument(p, also=("all",), also_help="; all: every mode over one decode, one "
+                      "table with a mode column")
+    fleet = p.add_argument_group("fleets (several logs, a directory or a glob)")
+    fleet.add_argument("--out-dir", metavar="DIR", help="outputs of a fleet: DIR/NAME.csv "
+                       "(and .mf4), DIR/NAME.done.json once complete")
+    fleet.add_argument("--format", default="csv", metavar="F[,F]",
+                       help="fleet outputs: csv, mf4 or csv,mf4 (default csv)")
+    fleet.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running Dask scheduler (default: a local cluster)")
+    fleet.add_argument("--workers", type=int, metavar="N",
+                       help="worker processes of the local cluster (default: one per core)")
+    fleet.add_argument("--force", action="store_true",
+                       help="replay every log, also those whose outputs are complete")
     lost = p.add_mutually_exclusive_group()
     lost.add_argument("--strict", action="store_true",
                       help="stop at the first line that does not parse (exit 2)")
@@ -51,37 +76,76 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from estimator.canbus.lint import log_findings
-    from estimator.service.estimates import error_table, format_error_table, read_csv
-    from estimator.service.replay import Progress, open_log, replay
-    from estimator.service_config import load_service_config
+    if args.out_dir or len(args.logs) > 1 or Path(args.logs[0]).is_dir() or any(
+            c in args.logs[0] for c in "*?["):
+        from estimator.cli.replay_fleet import run_fleet_command
 
+        return run_fleet_command(args)
+    return _run_one(args)
+
+
+def _run_one(args) -> int:
+    from estimator.canbus.lint import log_findings
+    from estimator.service.replay import Progress, open_log, replay
+    from estimator.service.replay_modes import replay_configs
+
+    (log_path,) = args.logs
+    if not args.out and not args.mdf:
+        raise ConfigError(log_path, "", "give --out FILE (or --mdf FILE) for the estimates")
     if args.plot:
         _require_matplotlib()
-    config = load_service_config(args.config, mode=args.mode)
+        if args.mode == "all":
+            raise ConfigError(log_path, "", "--plot draws one mode: give --mode MODE")
+    config, also = replay_configs(args.config, args.mode)
     log_findings(config.findings, log)
     truth = _read_truth(args.truth) if args.truth else None
-    open_log(args.log).stop()           # fail early (exit 2) on a log python-can cannot read
-    progress = None if args.no_progress else Progress(Path(args.log).stat().st_size)
-    result = replay(args.log, config, out=args.out, strict=args.strict, progress=progress)
+    open_log(log_path).stop()           # fail early (exit 2) on a log python-can cannot read
+    progress = None if args.no_progress else Progress(Path(log_path).stat().st_size)
+    outs = [x for x in (args.out, args.mdf) if x]
+    result = replay(log_path, config, out=outs, strict=args.strict, progress=progress,
+                    also=also)
     print(summary(result))
-    print(f"estimates written to {args.out} ({result.rows} rows)")
+    print(f"estimates written to {', '.join(outs)} ({result.rows} rows"
+          f"{f' x {1 + len(also)} modes' if also else ''})")
     if truth is not None or args.plot:
-        est = read_csv(args.out)
-        if truth is not None:
-            print(format_error_table(error_table(est, truth, skip=args.skip)))
-        if args.plot:
-            plot_estimates(est, truth, args.plot)
-            print(f"plot written to {args.plot}")
+        _errors_and_plot(args, outs, truth, multi=also is not None)
     if result.data_lost:
         read = result.read
         what = "; ".join(x for x in (f"{read.bad_lines} bad lines skipped (first: "
                                      f"{read.first_bad})" if read.bad_lines else "",
                                      read.stopped) if x)
-        print(f"{args.log}: part of the log was not read: {what}", file=sys.stderr)
+        print(f"{log_path}: part of the log was not read: {what}", file=sys.stderr)
         if not args.lenient:
             return EXIT_DATA_LOST
     return 0
+
+
+def _errors_and_plot(args, outs: list[str], truth: dict | None, multi: bool) -> None:
+    """The error tables (one per mode) against ``truth``, the plot; read back from the CSV
+    (or the MDF file when no CSV was written)."""
+    from estimator.service.estimates import error_table, format_error_table
+
+    tables = _read_estimates(outs, multi)
+    if truth is not None:
+        for mode, est in tables.items():
+            if multi:
+                print(f"mode {mode}:")
+            print(format_error_table(error_table(est, truth, skip=args.skip)))
+    if args.plot:
+        (est,) = tables.values()
+        plot_estimates(est, truth, args.plot)
+        print(f"plot written to {args.plot}")
+
+
+def _read_estimates(outs: list[str], multi: bool) -> dict[str, dict]:
+    from estimator.service.estimates import read_csv
+    from estimator.service.replay_modes import read_mode_csv
+    from estimator.service.replay_output import MDF_SUFFIXES, read_mdf
+
+    csvs = [o for o in outs if Path(o).suffix.lower() not in MDF_SUFFIXES]
+    if csvs:
+        return read_mode_csv(csvs[0]) if multi else {"": read_csv(csvs[0])}
+    return read_mdf(outs[0])
 
 
 def summary(result) -> str:

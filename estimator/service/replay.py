@@ -16,9 +16,10 @@ Nothing is dropped silently (:class:`ReplayResult` counts it all):
 * a log without a single frame is a ConfigError (nothing to replay);
 * a timestamp jump or a clock restart starts a new segment (``segments``; Service.play).
 
-The estimates are streamed to ``out`` (CSV, one row per cycle) as they are made, so memory
-does not grow with the log; ``keep_rows=True`` also keeps them (``recorder``) for a caller
-that wants them as arrays.
+The estimates are streamed to ``out`` (CSV and/or MDF 4, one row per cycle and mode, in
+chunks: :mod:`estimator.service.replay_output`) as they are made, so memory does not grow
+with the log; ``keep_rows=True`` also keeps them (``recorder``) for a caller that wants them
+as arrays.
 """
 
 from __future__ import annotations
@@ -28,15 +29,18 @@ import io
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import can
 
 from estimator.errors import ConfigError
-from estimator.service.estimates import EstimateRecorder, EstimateWriter
+from estimator.observer_config import ObserverConfig
+from estimator.service.estimates import EstimateRecorder
 from estimator.service.loop import Service
+from estimator.service.replay_modes import ModeFollowers
+from estimator.service.replay_output import RowChunks, sinks_for
 from estimator.service_config import ServiceConfig
 
 
@@ -64,6 +68,7 @@ class ReplayResult:
     read: LogReadStats = field(default_factory=LogReadStats)
     rows: int = 0           # estimate rows written (one per cycle)
     recorder: EstimateRecorder | None = None    # the rows, with keep_rows=True
+    followers: ModeFollowers | None = None      # the other modes' estimators, with also=
 
     @property
     def speed(self) -> float:
@@ -181,26 +186,60 @@ def _other_frames(reader, stats: LogReadStats, path: str) -> Iterator[can.Messag
                              "its header counts")
 
 
-def replay(log_path: str | Path, config: ServiceConfig, *, out: str | Path | None = None,
-           keep_rows: bool = False, strict: bool = False,
-           progress: Progress | None = None) -> ReplayResult:
-    """Run the service over every frame of ``log_path``; estimates to ``out`` (CSV) and, with
-    ``keep_rows``, in ``result.recorder``.  A log without frames is a ConfigError."""
+def replay(log_path: str | Path, config: ServiceConfig, *,
+           out: str | Path | Sequence[str | Path] | None = None, keep_rows: bool = False,
+           strict: bool = False, progress: Progress | None = None,
+           also: dict[str, ObserverConfig] | None = None) -> ReplayResult:
+    """Run the service over every frame of ``log_path``; estimates streamed to ``out`` (a
+    path or several: CSV, or MDF 4 for ``.mf4``/``.mdf``, :mod:`estimator.service.replay_output`)
+    and, with ``keep_rows``, kept in ``result.recorder``.  ``also`` (mode -> observer config)
+    runs those modes too over the same decode (:mod:`estimator.service.replay_modes`); the
+    tables then have a ``mode`` column.  A log without frames is a ConfigError."""
     service = Service(config, None, encode=False)   # no bus: nothing to encode for
     recorder = EstimateRecorder(service.est) if keep_rows else None
     if recorder is not None:
         service.on_cycle.append(recorder)
+    followers = ModeFollowers(service, also) if also else None
+    if followers is not None:
+        service.on_cycle.append(followers)
     reader = open_log(log_path)
-    writer = EstimateWriter(service.est, out) if out is not None else None
-    if writer is not None:
+    paths = [] if out is None else [out] if isinstance(out, str | Path) else list(out)
+    writer = None
+    if paths:
+        ests = [(config.observer.mode, service.est)] + (followers.ests if followers else [])
+        writer = RowChunks(ests, sinks_for(paths, multi_mode=followers is not None))
         service.on_cycle.append(writer)
-    size = os.path.getsize(log_path)
+    started = time.perf_counter()
     read = LogReadStats()
+    try:
+        span = _play(service, frames_of(reader, read, strict=strict, path=str(log_path)),
+                     reader, read, progress)
+    finally:
+        reader.stop()
+        if writer is not None:
+            writer.close()
+    wall = time.perf_counter() - started
+    if progress is not None:
+        progress.update(os.path.getsize(log_path), read.frames)
+        progress.close()
+    if read.frames == 0:
+        problem = "no frames in the log"
+        if read.stopped or read.bad_lines:
+            problem += f" ({read.stopped or read.first_bad})"
+        raise ConfigError(str(log_path), "", problem)
+    return ReplayResult(frames=read.frames, cycles=service.cycles, log_seconds=span,
+                        wall_seconds=wall, service=service, read=read,
+                        rows=writer.rows if writer is not None else service.cycles,
+                        recorder=recorder, followers=followers)
+
+
+def _play(service: Service, frames_in: Iterator[can.Message], reader, read: LogReadStats,
+          progress: Progress | None) -> float:
+    """Every frame through ``service.play``, then the cycles due up to the last; the sum of
+    the segments' spans of timestamps (s)."""
     first = last = None
     span = 0.0
     segments = 0
-    started = time.perf_counter()
-    frames_in = frames_of(reader, read, strict=strict, path=str(log_path))
     # As in the live loop (estimator.service.loop): the replay makes no reference cycles, so
     # the collector is held off while it runs (automatic collections rescan every live object).
     gc_was_enabled = gc.isenabled()
@@ -222,26 +261,11 @@ def replay(log_path: str | Path, config: ServiceConfig, *, out: str | Path | Non
                 progress.update(_position(reader), read.frames)
         service.finish(last)
     finally:
-        reader.stop()
-        if writer is not None:
-            writer.close()
         if gc_was_enabled:
             gc.enable()
     if first is not None:
         span += last - first
-    wall = time.perf_counter() - started
-    if progress is not None:
-        progress.update(size, read.frames)
-        progress.close()
-    if read.frames == 0:
-        problem = "no frames in the log"
-        if read.stopped or read.bad_lines:
-            problem += f" ({read.stopped or read.first_bad})"
-        raise ConfigError(str(log_path), "", problem)
-    return ReplayResult(frames=read.frames, cycles=service.cycles, log_seconds=span,
-                        wall_seconds=wall, service=service, read=read,
-                        rows=writer.rows if writer is not None else service.cycles,
-                        recorder=recorder)
+    return span
 
 
 def _position(reader) -> int | None:

@@ -1,0 +1,197 @@
+"""Where a replay's estimates go: rows gathered in fixed-size chunks, written streaming as CSV
+and/or ASAM MDF 4.
+
+:class:`RowChunks` is the ``service.on_cycle`` callback: each cycle copies the estimator's
+output and validity columns into a preallocated chunk (two numpy copies, no Python per value);
+a full chunk is handed to every sink and reused, so memory does not grow with the log.
+
+Sinks (``write(t, values, flags, mode)`` per chunk, ``close()``):
+
+* :class:`CsvSink`: the estimates table of :mod:`estimator.service.estimates` (header
+  :data:`~estimator.service.estimates.COLUMNS`, floats by ``repr``, flags 0/1, ``\\r\\n``),
+  byte for byte what :func:`~estimator.service.estimates.write_csv` writes of the same rows.
+  With several modes (``replay --mode all``) a ``mode`` column (the mode's name) follows
+  ``t`` and each cycle has one row per mode, in :data:`estimator.variants.VARIANTS` order;
+* :class:`MdfSink`: one MDF 4 file (asammdf), one channel group per mode (its name the group's
+  comment and acquisition name), master channel ``t`` (s), a channel per estimate with its SI
+  unit and a ``valid_<flag>`` channel (uint8) per flag; data blocks are appended per chunk
+  (``MDF.extend``) and written to ``path`` at :meth:`MdfSink.close`.
+
+:func:`sinks_for` picks them from paths: ``.mf4``/``.mdf`` is MDF 4, anything else CSV.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS
+
+CHUNK = 4096
+"""Rows per chunk (cycles): 4096 x 37 floats is about 1.2 MB."""
+
+MDF_SUFFIXES = (".mf4", ".mdf")
+
+
+class CsvSink:
+    """The estimates table as CSV (module docstring); ``multi_mode`` adds the ``mode`` column."""
+
+    def __init__(self, path: str | Path, multi_mode: bool = False) -> None:
+        self.path = Path(path)
+        self._fh = open(self.path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - close()
+        header = COLUMNS[:1] + (("mode",) if multi_mode else ()) + COLUMNS[1:]
+        self._fh.write(",".join(header) + "\r\n")     # csv.writer's header line
+        self._multi = multi_mode
+
+    def interleave(self, parts: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        """``(mode, t, values, flags)`` chunks of the same cycles, one per mode: ``t`` (k,),
+        ``values`` (k, len(ESTIMATES)), ``flags`` (k, len(FLAGS)) bool; one row per cycle
+        and mode."""
+        rendered = []
+        for mode, _, values, flags in parts:
+            lead = f"{mode}," if self._multi else ""
+            digits = np.where(flags, "1", "0").tolist()
+            rendered.append([lead + ",".join(map(repr, row)) + "," + ",".join(bits)
+                             for row, bits in zip(values.tolist(), digits, strict=True)])
+        lines = [repr(now) + "," + rows[k] for k, now in enumerate(parts[0][1].tolist())
+                 for rows in rendered]
+        if lines:
+            self._fh.write("\r\n".join(lines) + "\r\n")
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+class MdfSink:
+    """The estimates as ASAM MDF 4 through asammdf (module docstring)."""
+
+    def __init__(self, path: str | Path) -> None:
+        MDF = require_extra("asammdf", path).MDF
+
+        self.path = Path(path)
+        self._mdf = MDF(version="4.10")
+        self._groups: dict[str, int] = {}
+
+    def write(self, t: np.ndarray, values: np.ndarray, flags: np.ndarray, mode: str) -> None:
+        columns = [np.ascontiguousarray(values[:, j]) for j in range(values.shape[1])]
+        columns += [flags[:, j].astype(np.uint8) for j in range(flags.shape[1])]
+        t = np.ascontiguousarray(t)
+        index = self._groups.get(mode)
+        if index is None:
+            self._groups[mode] = self._append_group(t, columns, mode)
+            return
+        self._mdf.extend(index, [(t, None)] + [(c, None) for c in columns])
+
+    def _append_group(self, t: np.ndarray, columns: list[np.ndarray], mode: str) -> int:
+        from asammdf import Signal
+
+        names = list(ESTIMATES) + [f"valid_{f}" for f in FLAGS]
+        signals = [Signal(samples=c, timestamps=t, name=name, unit=UNITS.get(name, ""),
+                          comment=f"{mode}: {name}")
+                   for name, c in zip(names, columns, strict=True)]
+        self._mdf.append(signals, acq_name=mode, comment=f"vse4wid estimates, mode {mode}")
+        return len(self._mdf.groups) - 1
+
+    def interleave(self, parts) -> None:
+        for mode, t, values, flags in parts:
+            self.write(t, values, flags, mode)
+
+    def close(self) -> None:
+        if not self._groups:         # a replay with no cycle: the channels, without samples
+            self.write(np.zeros(0), np.zeros((0, len(ESTIMATES))),
+                       np.zeros((0, len(FLAGS)), bool), "estimates")
+        self._mdf.save(self.path, overwrite=True)
+        self._mdf.close()
+
+
+def require_extra(module: str, what):
+    """Import ``module`` of the ``replay`` extra; a ConfigError on ``what`` naming the extra."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        from estimator.errors import ConfigError
+
+        raise ConfigError(str(what), "", f"needs {module}: pip install 'vse4wid[replay]'"
+                          ) from None
+
+
+def sinks_for(paths, multi_mode: bool = False) -> list:
+    """A sink per path: MDF 4 for ``.mf4``/``.mdf``, CSV otherwise."""
+    return [MdfSink(p) if Path(p).suffix.lower() in MDF_SUFFIXES else CsvSink(p, multi_mode)
+            for p in paths]
+
+
+def read_mdf(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
+    """An MDF 4 file of :class:`MdfSink`: mode -> column (``t`` first) -> float array."""
+    from asammdf import MDF
+
+    names = list(ESTIMATES) + [f"valid_{f}" for f in FLAGS]
+    out = {}
+    with MDF(path) as mdf:
+        for index, group in enumerate(mdf.groups):
+            mode = group.channel_group.acq_name or str(index)
+            sigs = [mdf.get(name, group=index) for name in names]
+            table = {"t": np.asarray(sigs[0].timestamps, float)}
+            table.update({name: np.asarray(sig.samples, float)
+                          for name, sig in zip(names, sigs, strict=True)})
+            out[mode] = table
+    return out
+
+
+class RowChunks:
+    """``service.on_cycle`` callback: one row per estimator in ``ests`` ((mode, Estimator),
+    vehicle 0) per cycle into preallocated chunks, flushed to ``sinks`` when full."""
+
+    def __init__(self, ests, sinks, chunk: int = CHUNK) -> None:
+        self.ests = list(ests)
+        self.sinks = list(sinks)
+        self.rows = 0                   # cycles recorded
+        self._k = 0
+        self._chunk = chunk
+        self._t = np.zeros(chunk)
+        n_out, n_flag = len(ESTIMATES), len(FLAGS)
+        self._values = [np.zeros((chunk, n_out)) for _ in self.ests]
+        self._flags = [np.zeros((chunk, n_flag), bool) for _ in self.ests]
+        self._columns = []
+        for mode, est in self.ests:
+            out, valid = est.outputs.rows[:, 0], est.valid.rows[:, 0]
+            if out.shape[0] != n_out or valid.shape[0] != n_flag:
+                raise ValueError(f"{mode}: the facade's blocks are not the estimates table")
+            self._columns.append((out, valid))
+
+    def __call__(self, now: float) -> None:
+        k = self._k
+        self._t[k] = now
+        for (out, valid), values, flags in zip(self._columns, self._values, self._flags,
+                                               strict=True):
+            values[k] = out
+            flags[k] = valid
+        self._k = k + 1
+        self.rows += 1
+        if self._k == self._chunk:
+            self.flush()
+
+    def flush(self) -> None:
+        k = self._k
+        if k == 0:
+            return
+        parts = [(mode, self._t[:k], values[:k], flags[:k])
+                 for (mode, _), values, flags in zip(self.ests, self._values, self._flags,
+                                                     strict=True)]
+        for sink in self.sinks:
+            sink.interleave(parts)
+        self._k = 0
+
+    def close(self) -> None:
+        """Write what is left, then close every sink."""
+        try:
+            self.flush()
+        finally:
+            for sink in self.sinks:
+                sink.close()
+
+
+__all__ = ["CHUNK", "CsvSink", "MdfSink", "RowChunks", "read_mdf", "require_extra", "sinks_for"]
