@@ -17,6 +17,7 @@ TARGETS: tuple[str, ...] = (
     "step",
     "report",
     "faults",
+    "replay",
 )
 
 
