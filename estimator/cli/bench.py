@@ -18,6 +18,7 @@ TARGETS: tuple[str, ...] = (
     "report",
     "faults",
     "sensors",
+    "replay",
 )
 
 
