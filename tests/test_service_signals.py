@@ -86,7 +86,10 @@ def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_ya
         assert d.wait_line("INFO estimator.run: config "), d.text
         time.sleep(0.5)                 # now inside Service(): the estimator compiles
         d.proc.send_signal(signal.SIGTERM)
-        rc = d.proc.wait(60.0)
+        # it stops before READY=1, not after the whole compilation (checked below); how soon
+        # is a benchmark figure (estimator bench faults: "SIGTERM while compiling on first
+        # start"); 300 s only bounds a process that does not stop
+        rc = d.proc.wait(300.0)
         d._reader.join(5.0)
     finally:
         d.close()
