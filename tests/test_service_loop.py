@@ -233,7 +233,7 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weav
     first_step = t[np.argmax(steps > 0)]
     assert 0.5 <= first_step < 0.52            # no step until the steering angle arrived
     assert not valid[t < 0.5].any()
-    assert svc.restarts == 1                   # 1.5 s without any input > RESTART_AFTER
+    assert svc.restarts == 1                   # 1.5 s without any input > start_rule.RESTART_AFTER
     truth_vx = np.interp(t, weave.truth["t"], weave.truth["vx"])
     # restarted from the wheel speeds: right at once, not after a slow convergence, but
     # flagged valid only after the warm-up (config/observer.yaml warmup: 0.5 s)

@@ -132,7 +132,7 @@ def test_the_loop_pings_only_while_healthy(path_socket):
         if k >= 460:
             stop.set()
 
-    svc._ready_to_step = lambda now, mask: True      # step from the first cycle, inputs or not
+    svc.start_rule.ready = lambda now, mask: True    # step from the first cycle, inputs or not
     svc.est.step = step
     svc.on_cycle.append(each)
     runner = threading.Thread(target=svc.run)

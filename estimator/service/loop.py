@@ -22,11 +22,10 @@ One :class:`Service` owns one estimator (facade), its input decoder and output e
 the status, ``enc.encode(now, status)``, send.  Nothing raises out of it: a failing step is
 counted (``step_errors``), logged once per state change, and makes the service unhealthy.
 
-**Start-up and outages**: the observers initialise from their first step's inputs (v_x from
-the wheel speeds), so the loop does not step the estimator until every mapped input has been
-fresh at once (or :data:`START_GRACE` after the first one was); until then the outputs go out
-flagged invalid.  When no input at all has been fresh for :data:`RESTART_AFTER`, the estimator
-is reset and starts again by the same rule: a state held through a long silence is stale.
+**Start-up and outages** (:mod:`estimator.service.start_rule`): the estimator is not stepped
+until every mapped input has been fresh at once (or START_GRACE after the first one was);
+until then the outputs go out flagged invalid.  After RESTART_AFTER without any input it is
+reset and starts again by the same rule.
 
 **Healthy** (the watchdog's condition; ``WATCHDOG=1`` is sent from the loop itself, so a hung
 loop stops it by construction): since the last ping, every estimator step ran without raising
@@ -63,6 +62,7 @@ from estimator.service.bus import BusLike, BusLink, link_for
 from estimator.service.frame_clock import FrameClock
 from estimator.service.ratekeeper import RateKeeper
 from estimator.service.sdnotify import Notifier
+from estimator.service.start_rule import StartRule
 from estimator.service.status_log import StatusLog, log_totals, status_line
 from estimator.service_config import ServiceConfig
 
@@ -74,14 +74,6 @@ STATUS_EVERY = 1.0
 
 DRAIN_SHARE = 0.25
 """Share of a period a late loop may spend reading frames already queued before its cycle."""
-
-START_GRACE = 1.0
-"""s: the estimator starts once every mapped input is fresh, or this long after the first one
-is (a mapped input that never comes must not keep it from starting)."""
-
-RESTART_AFTER = 1.0
-"""s: with no input fresh for longer than this (bus down, ECUs off), the estimator is reset
-and starts again by the start-up rule when inputs return."""
 
 GC_FORCE_AFTER = 10
 """The explicit collection waits for slack at most this many seconds, then runs anyway."""
@@ -128,10 +120,8 @@ class Service:
         """The frame-time schedule (play, finish)."""
         # state-change logging and health
         self.report = StatusLog(self.dec)
-        self._all_stale = sum(b for _, b in self.report.bits)
-        self._waiting = True
-        self._waiting_since: float | None = None
-        self._silent_since: float | None = None
+        self.start_rule = StartRule(self.report.bits, self._on_start)
+        """When the estimator is stepped (``start_rule.ready(now, stale_mask)``)."""
         self._step_failing = False
         self._health_step_errors = 0
         self._health_missed = 0
@@ -148,7 +138,7 @@ class Service:
         started = time.perf_counter()
         dec = self.dec
         dec.publish(now)
-        if self._ready_to_step(now, dec.stale_mask):
+        if self.start_rule.ready(now, dec.stale_mask):
             try:
                 self.est.step()
             except Exception:  # noqa: BLE001 - the loop must outlive a failing observer
@@ -191,32 +181,11 @@ class Service:
         if self.report.stale_changed():
             self.report.log_stale(self.cycles)
 
-    def _ready_to_step(self, now: float, mask: int) -> bool:
-        """The start-up rule (module docstring): False while waiting for inputs."""
-        if mask == self._all_stale:
-            if self._silent_since is None:
-                self._silent_since = now
-            elif not self._waiting and now - self._silent_since > RESTART_AFTER:
-                self._waiting = True
-                self._waiting_since = None
-                log.warning("no input for %.3g s: the estimator restarts when inputs return",
-                            now - self._silent_since)
-        else:
-            self._silent_since = None
-        if not self._waiting:
-            return True
-        if mask != self._all_stale and self._waiting_since is None:
-            self._waiting_since = now
-        if mask == 0 or (self._waiting_since is not None
-                         and now - self._waiting_since >= START_GRACE):
-            self._waiting = False
-            if self.steps:
-                self.est.reset()
-                self.restarts += 1
-            missing = [n for n, b in self.report.bits if mask & b]
-            log.info("estimator started%s", f" without {', '.join(missing)}" if missing else "")
-            return True
-        return False
+    def _on_start(self) -> None:
+        """A (re)start by the start-up rule: an estimator that has stepped is reset."""
+        if self.steps:
+            self.est.reset()
+            self.restarts += 1
 
     # -- frame time (replay, simulated-time demo) ------------------------------------------
 
@@ -249,8 +218,7 @@ class Service:
             log.warning("frame clock jumps by %+.6g s (from %.6f to %.6f): segment %d starts "
                         "there, the estimator restarts", t - last, last, t, fc.segments + 1)
             self.dec.clock_restarted()
-            self._waiting, self._waiting_since = True, None    # the start-up rule again
-            self._silent_since = None
+            self.start_rule.wait_again()
         fc.start_segment(t)
 
     def finish(self, t_end: float | None = None) -> None:
