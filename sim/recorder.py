@@ -3,10 +3,15 @@ sensor sample.  Keys and units are listed in :data:`sim.truth.UNITS` and docs/si
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from estimator.conventions import G
-from sim import vehicle as vm
+from sim import layout as L
+
+if TYPE_CHECKING:
+    from sim.vehicle import Plant
 
 SLIP_GUARD = 0.5
 """m/s: truth slip and sideslip divide by max(|u|, SLIP_GUARD), u the wheel-centre speed along
@@ -27,7 +32,7 @@ class TruthRecorder:
         self.truth.update({k: np.zeros((n, nsamp, 4)) for k in WHEEL_KEYS})
         self.spec = np.zeros((n, nsamp, 3))
 
-    def record(self, pl: vm.Plant, j: int, swa: float, delta: np.ndarray) -> None:
+    def record(self, pl: Plant, j: int, swa: float, delta: np.ndarray) -> None:
         """Sample j from the plant at the start of a step (after ``prepare``): state, and the
         forces of one derivative evaluation at that state."""
         y, f, tr = pl.y, pl.feat, self.truth
@@ -35,28 +40,28 @@ class TruthRecorder:
         pl.derivative()
         u, v = pl.u, -pl.sv[:, 4:8]
         den = np.maximum(np.abs(u), SLIP_GUARD)
-        tr["vx"][:, j] = y[:, vm.VX]
-        tr["vy"][:, j] = y[:, vm.VY]
-        tr["beta"][:, j] = np.arctan2(y[:, vm.VY], np.maximum(np.abs(y[:, vm.VX]), SLIP_GUARD))
-        tr["yaw_rate"][:, j] = y[:, vm.R]
-        tr["roll"][:, j] = y[:, vm.PHI]
-        tr["roll_rate"][:, j] = y[:, vm.PHID]
-        tr["pitch"][:, j] = pl.pitch_gain * y[:, vm.AXF]
+        tr["vx"][:, j] = y[:, L.VX]
+        tr["vy"][:, j] = y[:, L.VY]
+        tr["beta"][:, j] = np.arctan2(y[:, L.VY], np.maximum(np.abs(y[:, L.VX]), SLIP_GUARD))
+        tr["yaw_rate"][:, j] = y[:, L.R]
+        tr["roll"][:, j] = y[:, L.PHI]
+        tr["roll_rate"][:, j] = y[:, L.PHID]
+        tr["pitch"][:, j] = pl.pitch_gain * y[:, L.AXF]
         tr["grade"][:, j] = pl.road[:, 0]
         tr["bank"][:, j] = pl.road[:, 1]
-        tr["distance"][:, j] = y[:, vm.S]
+        tr["distance"][:, j] = y[:, L.S]
         tr["steering_wheel_angle"][:, j] = swa
         tr["mu"][:, j] = pl.mu
-        tr["fx"][:, j] = f[:, vm.FXW]
-        tr["fy"][:, j] = f[:, vm.FXW.stop:vm.F8.stop]
+        tr["fx"][:, j] = f[:, L.FXW]
+        tr["fy"][:, j] = f[:, L.FXW.stop:L.F8.stop]
         tr["fz"][:, j] = pl.fz
-        tr["slip"][:, j] = (pl.radius * y[:, vm.OMEGA] - u) / den
+        tr["slip"][:, j] = (pl.radius * y[:, L.OMEGA] - u) / den
         tr["sideslip"][:, j] = -np.arctan2(v, den)        # alpha = delta - atan2(v_wy, v_wx)
-        tr["wheel_speed"][:, j] = y[:, vm.OMEGA]
-        tr["motor_torque"][:, j] = y[:, vm.TM]
-        tr["brake_torque"][:, j] = f[:, vm.TB]
-        tr["brake_pressure"][:, j] = y[:, vm.P]
+        tr["wheel_speed"][:, j] = y[:, L.OMEGA]
+        tr["motor_torque"][:, j] = y[:, L.TM]
+        tr["brake_torque"][:, j] = f[:, L.TB]
+        tr["brake_pressure"][:, j] = y[:, L.P]
         tr["steer"][:, j] = delta
-        self.spec[:, j, 0] = (f[:, vm.SFX] - pl.drag * f[:, vm.DRAG]) / pl.mass
-        self.spec[:, j, 1] = f[:, vm.SFY] / pl.mass
+        self.spec[:, j, 0] = (f[:, L.SFX] - pl.drag * f[:, L.DRAG]) / pl.mass
+        self.spec[:, j, 1] = f[:, L.SFY] / pl.mass
         self.spec[:, j, 2] = G * np.cos(pl.road[:, 0]) * np.cos(pl.road[:, 1])

@@ -11,15 +11,17 @@ from pathlib import Path
 import can
 import numpy as np
 
+from estimator.jit import bind
 from estimator.vehicle_config import DEFAULT_VEHICLE, VehicleParams, load_vehicle
+from sim import layout as L
 from sim import vehicle as vm
-from sim.driver import bind_speed_control
+from sim.driver import speed_control
 from sim.frames import DEFAULT_DBC, encode_frames
-from sim.integrator import RK4
 from sim.maneuver import Maneuver, load_maneuver
 from sim.plant_params import DEFAULT_PLANT, PlantParams, load_plant
 from sim.recorder import TruthRecorder
 from sim.sensors import BIAS_OVERRIDES, TORQUE_SCALE_OVERRIDE, imu_truth, measure
+from sim.stepper import Schedule, begin_step, run_steps
 
 OVERRIDES = vm.PER_VEHICLE + BIAS_OVERRIDES + (TORQUE_SCALE_OVERRIDE,)
 """Names :func:`simulate_batch` accepts in ``overrides`` (each an array of shape (n,))."""
@@ -56,25 +58,25 @@ def _run_plant(man: Maneuver, vehicle: VehicleParams, plant: PlantParams, n: int
     target = man.speed_target(t_step) if man.speed_target is not None else None
 
     pl = vm.Plant(vehicle, plant, n, {k: v for k, v in overrides.items() if k in vm.PER_VEHICLE})
-    rk = RK4(pl, dt)
-    lookup = man.road.bind(pl.y[:, vm.S:vm.S + 1], vehicle.wheel_x, pl.road)
-    lookup()
+    table = man.road.stacked(vehicle.wheel_x)
+    man.road.bind(pl.y[:, L.S:L.S + 1], vehicle.wheel_x, pl.road)()
     pl.start(man.initial_speed, kin[0], force[0], drive[0], brake[0])
+    schedule = Schedule(np.ascontiguousarray(kin), np.ascontiguousarray(force),
+                        np.ascontiguousarray(drive), np.ascontiguousarray(brake),
+                        speed_control(pl, target, man.speed_gain), table, float(dt),
+                        np.zeros(1, dtype=np.int64))
+    begin = bind(begin_step, pl.arrays, schedule)
+    steps = bind(run_steps, pl.arrays, schedule, spp)
     rec = TruthRecorder(n, nsamp)
-    record, prepare, step = rec.record, pl.prepare, rk.step
-    control = (bind_speed_control(pl, target, man.speed_gain, drive) if target is not None
-               else None)
-    j = 0
+    record, k_now = rec.record, schedule.k
     start, cpu = time.perf_counter(), time.process_time()
-    for k in range(nsteps + 1):
-        lookup()
-        sample = k % spp == 0
-        prepare(kin[k], force[k], control(k) if control else drive[k], brake[k], sample)
-        if sample:
-            record(pl, j, swa[k], delta[k])
-            j += 1
+    for j in range(nsamp):
+        k = j * spp
+        k_now[0] = k
+        begin()
+        record(pl, j, swa[k], delta[k])
         if k < nsteps:
-            step()
+            steps()
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     truth = rec.truth
     truth["t"] = np.broadcast_to(np.arange(nsamp) * dt * spp, (n, nsamp)).copy()

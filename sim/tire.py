@@ -26,17 +26,21 @@ alpha = delta - atan(v_wy / v_wx) (paper-notes erratum 6).  The slip-angle input
 tangent slip of :mod:`sim.vehicle` (tan alpha); it differs from alpha by < 1.5 % up to 0.2 rad,
 where the curve already saturates.  Aligning moment is not modelled.
 
-The load-dependent factors (B, D, E) are computed by :meth:`MagicFormula.bind_coefficients` and
-the curve by :meth:`MagicFormula.bind` (both bound once to fixed buffers), so that the plant
-can hold the coefficients over the four RK4 stages of one step (see :mod:`sim.vehicle`).
+The load-dependent factors (B, D, E) are computed by :func:`coefficients_into` and the curve by
+:func:`forces_into`, compiled kernels (estimator.jit) over the batch that write fixed buffers, so
+that the plant holds the coefficients over the four RK4 stages of one step (see
+:mod:`sim.vehicle`); the plant's compiled right-hand side calls the same per-channel equations
+(:func:`channel_coefficients`, :func:`channel_force`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
+from estimator.jit import kernel, minimum, scalar
 from sim.plant_params import TireParams
 
 
@@ -51,8 +55,85 @@ class Coefficients(NamedTuple):
     g2: np.ndarray   # combined-slip r_B2 / mu
 
 
-SWAP = np.array([4, 5, 6, 7, 0, 1, 2, 3])
-"""Column permutation [kappa, alpha] -> [alpha, kappa] of the stacked slip."""
+class Constants(NamedTuple):
+    """The curve's constants per channel (8,) or per wheel (4,), rearranged for the kernels
+    (with dfz = F_z / F_z0 - 1: p_D1 + p_D2 dfz = d0 + d1 F_z, likewise inside K_x, and
+    sin(2 atan(x)) = 2 x / (1 + x^2) in K_y)."""
+
+    c: np.ndarray        # (8,) shape factor C
+    rc: np.ndarray       # (8,) combined-slip r_C1
+    d0: np.ndarray       # (8,) p_D1 - p_D2
+    d1: np.ndarray       # (8,) p_D2 / F_z0, 1/N
+    e0: np.ndarray       # (8,) p_E1 - p_E2
+    e1: np.ndarray       # (8,) p_E2 / F_z0, 1/N
+    rb1: np.ndarray      # (8,) r_B1 (per unit mu)
+    rb2: np.ndarray      # (8,) r_B2 (per unit mu)
+    kx0: np.ndarray      # (4,) p_Kx1 - p_Kx2
+    kx1: np.ndarray      # (4,) p_Kx2 / F_z0, 1/N
+    ex0: np.ndarray      # (4,) -p_Kx3
+    ex1: np.ndarray      # (4,) p_Kx3 / F_z0, 1/N
+    ky_load: np.ndarray  # (4,) 1 / (p_Ky2 F_z0), 1/N
+    ky_peak2: np.ndarray  # (4,) 2 p_Ky1 F_z0, N
+    const_e: bool        # E does not depend on the load (p_E2 = 0 in both channels)
+
+
+CD_EPS = 1e-3
+"""N: added to C D in B = K / (C D) (no division by zero on an unloaded wheel)."""
+
+
+def _channel_coefficients(j, fz, mu, q, coef, i):
+    """B, D, E, K and the combined-slip factors of channel ``j`` (0-3 longitudinal, 4-7
+    lateral, wheel j % 4) at load ``fz`` N and friction ``mu`` into row ``i`` of ``coef``."""
+    w = j % 4
+    d = (fz * q.d1[j] + q.d0[j]) * fz * mu                 # D = mu F_z (p_D1 + p_D2 dfz)
+    if j < 4:
+        k = math.exp(fz * q.ex1[w] + q.ex0[w]) * ((fz * q.kx1[w] + q.kx0[w]) * fz)  # eq. 4.E15
+    else:
+        x = fz * q.ky_load[w]
+        k = x / (x * x + 1.0) * q.ky_peak2[w]             # K_y, eq. 4.E25
+    coef.d[i, j] = d
+    coef.k[i, j] = k
+    coef.b[i, j] = k / (d * q.c[j] + CD_EPS)             # B = K / (C D)
+    coef.g1[i, j] = q.rb1[j] / mu
+    coef.g2[i, j] = q.rb2[j] / mu                        # combined-slip factors per unit mu
+    if q.const_e:
+        coef.e[i, j] = minimum(q.e0[j], 1.0)
+    else:
+        coef.e[i, j] = minimum(fz * q.e1[j] + q.e0[j], 1.0)
+
+
+def _channel_force(j, s, s_other, coef, i, q):
+    """F_x (j < 4) or F_y of channel ``j`` at slip ``s`` with the other channel's slip
+    ``s_other`` of the same wheel, from row ``i`` of ``coef``: pure slip F0 (eq. 4.E9 / 4.E19)
+    times the combined-slip weight G (eq. 4.E50 / 4.E58); cos(r_C atan(..)) is computed as
+    sin(r_C atan(..) + pi/2)."""
+    w1 = coef.b[i, j] * s                                # B s
+    t = w1 - coef.e[i, j] * (w1 - math.atan(w1))         # B s - E (B s - atan(B s))
+    bw = coef.g1[i, j] * math.cos(math.atan(coef.g2[i, j] * s))   # B_xa, B_yk
+    pure = math.sin(math.atan(t) * q.c[j] + 0.0)         # sin(C atan(..))
+    weight = math.sin(math.atan(bw * s_other) * q.rc[j] + math.pi / 2)
+    return coef.d[i, j] * pure * weight
+
+
+channel_coefficients = scalar(_channel_coefficients)
+channel_force = scalar(_channel_force)
+
+
+@kernel
+def coefficients_into(fz8, mu8, q, coef):
+    """:class:`Coefficients` ``coef`` for loads ``fz8`` and friction ``mu8`` (n, 8), both
+    given twice ([4 wheels, the same 4 wheels])."""
+    for i in range(fz8.shape[0]):
+        for j in range(8):
+            channel_coefficients(j, fz8[i, j % 4], mu8[i, j], q, coef, i)
+
+
+@kernel
+def forces_into(slip, coef, q, out):
+    """[F_x, F_y] (n, 8) N into ``out`` for the stacked slip (n, 8) = [kappa, tan alpha]."""
+    for i in range(slip.shape[0]):
+        for j in range(8):
+            out[i, j] = channel_force(j, slip[i, j], slip[i, (j + 4) % 8], coef, i, q)
 
 
 class MagicFormula:
@@ -60,19 +141,26 @@ class MagicFormula:
 
     def __init__(self, p: TireParams) -> None:
         self.p = p
-        self.fz0 = np.asarray(p.fz0, dtype=float)
-        self.inv_fz0 = 1.0 / np.concatenate([self.fz0, self.fz0])
-        self.c = np.repeat([p.pcx1, p.pcy1], 4)
-        self.pd1 = np.repeat([p.pdx1, p.pdy1], 4)
-        self.pd2 = np.repeat([p.pdx2, p.pdy2], 4)
-        self.pe1 = np.repeat([p.pex1, p.pey1], 4)
-        self.pe2 = np.repeat([p.pex2, p.pey2], 4)
-        self.rb1 = np.repeat([p.rbx1, p.rby1], 4)
-        self.rb2 = np.repeat([p.rbx2, p.rby2], 4)
-        self.rc = np.repeat([p.rcx1, p.rcy1], 4)
-        self.pkx1 = np.asarray(p.pkx1, dtype=float)
-        self.ky_peak = np.asarray(p.pky1, dtype=float) * self.fz0
-        self.ky_load = 1.0 / (p.pky2 * self.fz0)
+        fz0 = np.asarray(p.fz0, dtype=float)
+        inv_fz0 = 1.0 / np.concatenate([fz0, fz0])
+
+        def per8(x, y):
+            return np.repeat([x, y], 4).astype(float)
+
+        def per4(v):
+            return np.array(np.broadcast_to(np.asarray(v, dtype=float), (4,)))
+
+        pd1, pd2 = per8(p.pdx1, p.pdy1), per8(p.pdx2, p.pdy2)
+        pe1, pe2 = per8(p.pex1, p.pey1), per8(p.pex2, p.pey2)
+        self.constants = Constants(
+            c=per8(p.pcx1, p.pcy1), rc=per8(p.rcx1, p.rcy1),
+            d0=pd1 - pd2, d1=pd2 * inv_fz0, e0=pe1 - pe2, e1=pe2 * inv_fz0,
+            rb1=per8(p.rbx1, p.rby1), rb2=per8(p.rbx2, p.rby2),
+            kx0=per4(np.asarray(p.pkx1, dtype=float) - p.pkx2), kx1=per4(p.pkx2 / fz0),
+            ex0=per4(-p.pkx3), ex1=per4(p.pkx3 / fz0),
+            ky_load=per4(1.0 / (p.pky2 * fz0)),
+            ky_peak2=per4(2.0 * (np.asarray(p.pky1, dtype=float) * fz0)),
+            const_e=not np.any(pe2))
 
     def stiffness(self, fz: np.ndarray) -> np.ndarray:
         """[K_x (4), K_y (4)] at wheel loads ``fz`` (..., 4) N -> (..., 8), N/unit slip, N/rad."""
@@ -85,109 +173,14 @@ class MagicFormula:
         fz = np.array(np.atleast_2d(fz), dtype=float)
         mu = np.array(np.broadcast_to(mu, fz.shape), dtype=float)
         c = Coefficients(*(np.zeros((fz.shape[0], 8)) for _ in range(6)))
-        fz8, mu8 = np.concatenate([fz, fz], axis=1), np.concatenate([mu, mu], axis=1)
-        self.bind_coefficients(fz8, mu8, c)()
+        coefficients_into(np.concatenate([fz, fz], axis=1), np.concatenate([mu, mu], axis=1),
+                          self.constants, c)
         return c
-
-    def bind_coefficients(self, fz8: np.ndarray, mu8: np.ndarray, out: Coefficients):
-        """A no-argument function writing :meth:`coefficients` into ``out`` (arrays (n, 8)) for
-        the loads ``fz8`` and friction ``mu8`` (n, 8), both given twice ([4 wheels, the same 4
-        wheels]).  Every array is bound once and every constant is a full (n, 8)
-        array (numpy is fastest on equal shapes).  The equations of the module docstring,
-        rearranged: with dfz = F_z / F_z0 - 1,
-        p_D1 + p_D2 dfz = (p_D1 - p_D2) + (p_D2 / F_z0) F_z, likewise inside K_x, and
-        sin(2 atan(x)) = 2 x / (1 + x^2) in K_y."""
-        n = fz8.shape[0]
-        p = self.p
-        b, d, e, k, g1, g2 = out
-
-        def full(value, width=8):
-            return np.array(np.broadcast_to(value, (n, width)), dtype=float)
-
-        fz, t, t2 = fz8[:, :4], np.zeros((n, 8)), np.zeros((n, 8))
-        tx, kx, ky = t[:, :4], k[:, :4], k[:, 4:]
-        fz0x = self.fz0
-        d0, d1 = full(self.pd1 - self.pd2), full(self.pd2 * self.inv_fz0)
-        kx0, kx1 = full(self.pkx1 - p.pkx2, 4), full(p.pkx2 / fz0x, 4)
-        ex0, ex1 = full(-p.pkx3, 4), full(p.pkx3 / fz0x, 4)
-        yl, yp2, one = full(self.ky_load, 4), full(2.0 * self.ky_peak, 4), full(1.0, 4)
-        c, eps = full(self.c), full(1e-3)
-        e0, e1 = full(self.pe1 - self.pe2), full(self.pe2 * self.inv_fz0)
-        const_e = not np.any(self.pe2)
-        e[:] = np.minimum(e0, 1.0)
-        x, xx = t2[:, :4], t2[:, 4:]
-        rb1, rb2 = full(self.rb1), full(self.rb2)
-        mul, add, exp, div, minimum = np.multiply, np.add, np.exp, np.divide, np.minimum
-
-        def run() -> None:
-            mul(fz8, d1, t)
-            add(t, d0, t)
-            mul(t, fz8, t)
-            mul(t, mu8, d)                           # D = mu F_z (p_D1 + p_D2 dfz)
-            mul(fz, kx1, tx)
-            add(tx, kx0, tx)
-            mul(tx, fz, tx)
-            mul(fz, ex1, kx)
-            add(kx, ex0, kx)
-            exp(kx, kx)
-            mul(kx, tx, kx)                          # K_x, eq. 4.E15
-            mul(fz, yl, x)
-            mul(x, x, xx)
-            add(xx, one, xx)
-            div(x, xx, x)
-            mul(x, yp2, ky)                          # K_y, eq. 4.E25
-            mul(d, c, t)
-            add(t, eps, t)
-            div(k, t, b)                             # B = K / (C D)
-            div(rb1, mu8, g1)
-            div(rb2, mu8, g2)                        # combined-slip factors per unit mu
-            if not const_e:
-                mul(fz8, e1, e)
-                add(e, e0, e)
-                minimum(e, 1.0, out=e)
-
-        return run
-
-    def bind(self, slip: np.ndarray, coef: Coefficients, out: np.ndarray):
-        """A no-argument function writing [F_x, F_y] (n, 8) N into ``out`` for the slip in
-        ``slip`` (n, 8) and the coefficients ``coef``, all fixed buffers.
-
-        The two arctangents of each stage run in one call over (n, 16), and the cosine of the
-        weight is the sine of its angle plus pi/2, so the curve and the weight share one sine."""
-        n = slip.shape[0]
-        w, x = np.zeros((n, 16)), np.zeros((n, 16))
-        w1, w2, x1, x2, t = w[:, :8], w[:, 8:], x[:, :8], x[:, 8:], np.zeros((n, 8))
-        g = np.zeros((n, 8))
-        b, d, e, _, rb1, rb2 = coef
-        scale = np.array(np.broadcast_to(np.concatenate([self.c, self.rc]), (n, 16)))
-        phase = np.array(np.broadcast_to(np.repeat([0.0, np.pi / 2], 8), (n, 16)))
-        mul, sub, add, atan, sin, cos = np.multiply, np.subtract, np.add, np.arctan, np.sin, np.cos
-        take, swap = slip.take, SWAP
-
-        def run() -> None:
-            mul(b, slip, w1)                         # B s
-            mul(rb2, slip, w2)                       # r_B2 s
-            atan(w, x)
-            sub(w1, x1, t)
-            mul(e, t, t)
-            sub(w1, t, x1)                           # B s - E (B s - atan(B s))
-            cos(x2, t)
-            mul(rb1, t, t)                           # B_xa, B_yk
-            take(swap, axis=1, out=g)
-            mul(t, g, x2)                            # B_xa alpha, B_yk kappa
-            atan(x, x)
-            mul(x, scale, x)
-            add(x, phase, x)
-            sin(x, x)                                # sin(C atan(..)), cos(r_C atan(..))
-            mul(d, x1, out)                          # pure slip F0, eq. 4.E9 / 4.E19
-            mul(out, x2, out)                        # times G, eq. 4.E50 / 4.E58
-
-        return run
 
     def forces(self, slip: np.ndarray, fz: np.ndarray, mu: np.ndarray) -> np.ndarray:
         """[F_x (4), F_y (4)] (n, 8) N for slip (n, 8) = [kappa, tan alpha], fz, mu (n, 4)."""
         slip = np.array(np.atleast_2d(slip), dtype=float)
         coef = self.coefficients(np.broadcast_to(fz, slip.shape[:1] + (4,)), mu)
         out = np.zeros(slip.shape)
-        self.bind(slip, coef, out)()
+        forces_into(slip, coef, self.constants, out)
         return out

@@ -28,15 +28,16 @@ unsprung parts of the lateral transfer, driven by the specific forces through a 
 like the grade).  Motors: first-order lag to the saturated command.  Brakes: first-order pressure
 lag and an elasto-plastic (stick-slip) pad friction of capacity brake_gain * p.
 
-Speed: the right-hand side is linear in a feature vector (the state plus a few nonlinear terms),
-so one batched matmul with a constant matrix assembles it.  Quantities that move slowly within one
-1 ms step are held over the four RK4 stages and refreshed by ``Plant.prepare``: the road
-(grade, bank, mu at each wheel), the steering angles, the F_z-dependent tire coefficients (F_z
-moves through the 20 ms load lag), the brake capacity, the wheel-centre speed |u| in the slip
-relaxation, the rolling resistance and the motor torque/power limit.  Slower still, refreshed
-once per 10 ms sensor sample: the gravity components of grade and bank (the car moves 0.3 m in
-10 ms at 30 m/s), the drag C_x v_x |v_x| (changes < 0.1 % in 10 ms), the low-speed damping
-fade and the slip-dependent relaxation lengths.
+Speed: the right-hand side is linear in a feature vector (the state plus a few nonlinear terms,
+:mod:`sim.layout`), so one product with a constant matrix A assembles it; the kernels are
+compiled (:mod:`sim.plant_rhs`).  Quantities that move slowly within one 1 ms step are held
+over the four RK4 stages and refreshed by :meth:`Plant.prepare`: the road (grade, bank, mu at
+each wheel), the steering angles, the F_z-dependent tire coefficients (F_z moves through the
+20 ms load lag), the brake capacity, the wheel-centre speed |u| in the slip relaxation, the
+rolling resistance and the motor torque/power limit.  Slower still, refreshed once per 10 ms
+sensor sample: the gravity components of grade and bank (the car moves 0.3 m in 10 ms at
+30 m/s), the drag C_x v_x |v_x| (changes < 0.1 % in 10 ms), the low-speed damping fade and the
+slip-dependent relaxation lengths.
 The mechanical states (velocities, roll, wheel speeds, slips, torques, brake stiction) are
 otherwise integrated by plain RK4.
 """
@@ -46,31 +47,12 @@ from __future__ import annotations
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import bind
 from estimator.vehicle_config import VehicleParams
+from sim import layout as L
 from sim.plant_params import PlantParams
+from sim.plant_rhs import PlantArrays, derivative_into, prepare_into
 from sim.tire import Coefficients, MagicFormula
-
-# --- state layout (columns of the state array, shape (n, NS)) -------------------------------------
-VX, VY, R, PHI, PHID, S, AXF, AYF = range(8)
-OMEGA = slice(8, 12)
-KAPPA = slice(12, 16)
-ALPHA = slice(16, 20)      # relaxed tan(alpha)
-SLIP = slice(12, 20)
-TM = slice(20, 24)         # actual motor torque, N m
-P = slice(24, 28)          # caliper pressure, Pa
-Z = slice(28, 32)          # brake stiction deflection, rad
-NS = 32
-
-# --- extra features after the state (columns NS.. of the feature array) ---------------------------
-SFX, SFY, MZ, DRAG, RVX, RVY, SINROLL, SINGRADE, GLAT = range(NS, NS + 9)
-TCMD = slice(41, 45)
-PCMD = slice(45, 49)
-F8 = slice(49, 57)         # tire forces [F_x (4), F_y (4)] in the wheel frames
-FXW = slice(49, 53)
-TB = slice(57, 61)         # brake friction torque, positive opposing forward rotation
-RR = slice(61, 65)         # rolling-resistance moment
-CSLIP = slice(65, 73)      # |u| / sigma * slip, the decay term of the slip relaxation
-NF = 73
 
 PER_VEHICLE = ("mass", "yaw_inertia", "roll_inertia", "roll_stiffness", "roll_damping",
                "drag_coefficient", "mu_scale")
@@ -84,10 +66,10 @@ def road_wheel_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float)
     full-Ackermann difference, tan(delta_in/out) = L tan(delta) / (L -/+ b/2 tan(delta)).
     """
     d = np.asarray(swa, dtype=float) / vehicle.steering_ratio
-    L, hb = vehicle.wheelbase, vehicle.track_front / 2
+    wb, hb = vehicle.wheelbase, vehicle.track_front / 2
     t = np.tan(d)
-    left = np.arctan2(L * t, L - hb * t)
-    right = np.arctan2(L * t, L + hb * t)
+    left = np.arctan2(wb * t, wb - hb * t)
+    right = np.arctan2(wb * t, wb + hb * t)
     out = np.zeros(d.shape + (4,))
     out[..., 0] = d + ackermann * (left - d)
     out[..., 1] = d + ackermann * (right - d)
@@ -149,25 +131,12 @@ class Plant:
         self._build_matrices()
 
         # state, the RK4 stage lives in the first NS columns of the feature array
-        self.y = np.zeros((n, NS))
-        self.feat = np.zeros((n, NF))
-        self.ys = self.feat[:, :NS]
-        self.dy = np.zeros((n, NS))
-        self._feat3 = self.feat[:, None, :]
-        self._dy3 = self.dy[:, None, :]
-        # state -> [slip velocity R omega - u, -v (8), raw pad torque k z + c omega (4)]
-        self._kin = np.zeros((NS, 12))
-        self._kin[OMEGA, 0:4] = np.eye(4) * self.radius
-        self._kin[Z, 8:12] = np.eye(4) * p.brake_stiffness
-        self._kin[OMEGA, 8:12] = np.eye(4) * p.brake_damping
-        self._lin = np.zeros((n, 12))
+        self.y = np.zeros((n, L.NS))
+        self.feat = np.zeros((n, L.NF))
+        self.ys = self.feat[:, :L.NS]
         self.u = np.zeros((n, 4))                   # wheel-centre speed in the wheel frame, m/s
-        self._force = np.zeros((8, 3))
-        self.sv = self._lin[:, 0:8]                 # slip velocities [R omega - u, -v], m/s
-        self._c8 = np.zeros((n, 8))                 # |u| / sigma, 1/s
-        self._seff = np.zeros((n, 8))               # slip with low-speed contact damping
-        tp = p.tire
-        self._damp8 = np.repeat([tp.damping_long, tp.damping_lat], 4)
+        lin = np.zeros((n, 12))
+        self.sv = lin[:, 0:8]                       # slip velocities [R omega - u, -v], m/s
         # held over one step (refreshed by prepare)
         self.fz8 = np.zeros((n, 8))                 # wheel loads, twice (tire's stacked layout), N
         self.mu8 = np.ones((n, 8))                  # road friction at the wheels, twice
@@ -175,14 +144,33 @@ class Plant:
         self.road = np.zeros((n, 6))                # grade, bank (rad), mu x 4 at the wheels
         self.coef = Coefficients(*(np.zeros((n, 8)) for _ in range(6)))   # tire, per step
         self.coef.k[:] = 1.0
-        self._dampc = np.zeros((n, 8))              # low-speed damping, slip per (m/s)
-        self._tcap = np.zeros((n, 4))
-        self._ntcap = np.zeros((n, 4))
-        self._rr_gain = p.tire.rolling_resistance * self.radius
-        self._rr_omega = self.radius / p.tire.rolling_speed
-        self.derivative = self._make_derivative()
-        self.prepare = self._make_prepare()
-        self.project = self._make_project()
+        tp = p.tire
+
+        def per_wheel(value) -> np.ndarray:
+            return np.array(np.broadcast_to(np.asarray(value, dtype=float), (4,)))
+
+        self.arrays = PlantArrays(
+            y=self.y, feat=self.feat, dy=np.zeros((n, L.NS)), acc=np.zeros((n, L.NS)), A=self.A,
+            lin=lin, u=self.u, seff=np.zeros((n, 8)), c8=np.zeros((n, 8)),
+            dampc=np.zeros((n, 8)), inv_sig=np.zeros((n, 8)), fz8=self.fz8, mu8=self.mu8,
+            road=self.road, cos_gb=np.zeros(n), tcap=np.zeros((n, 4)), ntcap=np.zeros((n, 4)),
+            coef=self.coef, kin=np.zeros((3, 12)), force=np.zeros((8, 3)),
+            tcmd=np.zeros((n, 4)), pcmd=np.zeros((n, 4)), fzm=self.Fzm,
+            fz_static=self.fz_static, mu_scale=np.ascontiguousarray(self.mu_scale[:, 0]),
+            tire=self.tire.constants,
+            damp8=np.repeat([tp.damping_long, tp.damping_lat], 4).astype(float),
+            sigma0=np.repeat([tp.relaxation_long, tp.relaxation_lat], 4).astype(float),
+            radius=float(self.radius), brake_k=float(p.brake_stiffness),
+            brake_c=float(p.brake_damping), brake_gain=per_wheel(v.brake_gain),
+            inv_vlow=-1.0 / tp.low_speed, sig_floor=float(tp.relaxation_min),
+            inv_rate=1.0 / tp.relaxation_rate, rr_gain=tp.rolling_resistance * self.radius,
+            rr_omega=self.radius / tp.rolling_speed, tmax=per_wheel(p.motor_max_torque),
+            pmax=per_wheel(p.motor_max_power))
+        a = self.arrays
+        self.derivative = bind(derivative_into, a)
+        """``derivative()``: d(state)/dt (n, NS) into ``arrays.dy`` for the stage state in
+        ``self.ys`` (it also leaves the tire forces and slip velocities of that state)."""
+        self._prepare = {slow: bind(prepare_into, a, slow) for slow in (True, False)}
 
     def start(self, speed: float, kin: np.ndarray, force: np.ndarray, tcmd: np.ndarray,
               pcmd: np.ndarray) -> None:
@@ -197,22 +185,22 @@ class Plant:
         grade, bank = self.road[:, 0], self.road[:, 1]
         ms_gh = self.sprung_mass * G * self.h_roll
         y[:] = 0.0
-        y[:, VX] = speed
-        y[:, OMEGA] = speed / self.radius
-        y[:, AXF] = G * np.sin(grade)
-        y[:, AYF] = G * np.sin(bank) * np.cos(grade)
-        y[:, PHI] = ms_gh * np.sin(bank) / (self.roll_stiffness - ms_gh)
-        y[:, TM] = tcmd
-        y[:, P] = pcmd
+        y[:, L.VX] = speed
+        y[:, L.OMEGA] = speed / self.radius
+        y[:, L.AXF] = G * np.sin(grade)
+        y[:, L.AYF] = G * np.sin(bank) * np.cos(grade)
+        y[:, L.PHI] = ms_gh * np.sin(bank) / (self.roll_stiffness - ms_gh)
+        y[:, L.TM] = tcmd
+        y[:, L.P] = pcmd
         if speed != 0.0:
             return
         self.prepare(kin, force, np.broadcast_to(tcmd, (self.n, 4)),
                      np.broadcast_to(pcmd, (self.n, 4)))
         fx = self.fz * np.tan(grade)[:, None]
         fy = self.fz * (np.tan(bank) / np.cos(grade))[:, None]
-        y[:, KAPPA] = fx / self.coef.k[:, 0:4]
-        y[:, ALPHA] = fy / self.coef.k[:, 4:8]
-        y[:, Z] = -(self.radius * fx - y[:, TM]) / self.plant.brake_stiffness
+        y[:, L.KAPPA] = fx / self.coef.k[:, 0:4]
+        y[:, L.ALPHA] = fy / self.coef.k[:, 4:8]
+        y[:, L.Z] = -(self.radius * fx - y[:, L.TM]) / self.plant.brake_stiffness
         np.copyto(self.ys, y)
         self.derivative()                # tire forces of this state, for the relaxation length
 
@@ -226,240 +214,78 @@ class Plant:
         msh = ms * h
         det = m * jr - msh * msh
         tau = p.load_lag
-        A = np.zeros((n, NF, NS))
+        A = np.zeros((n, L.NF, L.NS))
         # longitudinal, eq. (2) first line with drag C_x v_x |v_x| (erratum 5) and grade
-        A[:, SFX, VX] = 1.0 / m
-        A[:, DRAG, VX] = -self.drag / m
-        A[:, SINGRADE, VX] = -G
-        A[:, RVY, VX] = 1.0
+        A[:, L.SFX, L.VX] = 1.0 / m
+        A[:, L.DRAG, L.VX] = -self.drag / m
+        A[:, L.SINGRADE, L.VX] = -G
+        A[:, L.RVY, L.VX] = 1.0
         # lateral and roll, coupled: [m, -msh; -msh, jr] [a_y, phi''] = [rhs1, rhs2]
-        for col, c1, c2 in ((VY, jr / det, msh / det), (PHID, msh / det, m / det)):
-            A[:, SFY, col] = c1
-            A[:, GLAT, col] = -m * G * c1
-            A[:, PHI, col] = -K * c2
-            A[:, PHID, col] = -C * c2
-            A[:, SINROLL, col] = ms * G * h * c2
-        A[:, RVX, VY] = -1.0
-        A[:, MZ, R] = 1.0 / self.yaw_inertia
-        A[:, PHID, PHI] = 1.0
-        A[:, VX, S] = 1.0
-        A[:, SFX, AXF] = 1.0 / (m * tau)
-        A[:, DRAG, AXF] = -self.drag / (m * tau)
-        A[:, AXF, AXF] = -1.0 / tau
-        A[:, SFY, AYF] = 1.0 / (m * tau)
-        A[:, AYF, AYF] = -1.0 / tau
+        for col, c1, c2 in ((L.VY, jr / det, msh / det), (L.PHID, msh / det, m / det)):
+            A[:, L.SFY, col] = c1
+            A[:, L.GLAT, col] = -m * G * c1
+            A[:, L.PHI, col] = -K * c2
+            A[:, L.PHID, col] = -C * c2
+            A[:, L.SINROLL, col] = ms * G * h * c2
+        A[:, L.RVX, L.VY] = -1.0
+        A[:, L.MZ, L.R] = 1.0 / self.yaw_inertia
+        A[:, L.PHID, L.PHI] = 1.0
+        A[:, L.VX, L.S] = 1.0
+        A[:, L.SFX, L.AXF] = 1.0 / (m * tau)
+        A[:, L.DRAG, L.AXF] = -self.drag / (m * tau)
+        A[:, L.AXF, L.AXF] = -1.0 / tau
+        A[:, L.SFY, L.AYF] = 1.0 / (m * tau)
+        A[:, L.AYF, L.AYF] = -1.0 / tau
         J, Rw = v.wheel_inertia, v.effective_radius
         for i in range(4):
             w, tm, pp, z = 8 + i, 20 + i, 24 + i, 28 + i
             A[:, tm, w] = 1.0 / J
-            A[:, FXW.start + i, w] = -Rw / J
-            A[:, TB.start + i, w] = -1.0 / J
-            A[:, RR.start + i, w] = -1.0 / J
-            A[:, TCMD.start + i, tm] = 1.0 / p.motor_lag
+            A[:, L.FXW.start + i, w] = -Rw / J
+            A[:, L.TB.start + i, w] = -1.0 / J
+            A[:, L.RR.start + i, w] = -1.0 / J
+            A[:, L.TCMD.start + i, tm] = 1.0 / p.motor_lag
             A[:, tm, tm] = -1.0 / p.motor_lag
-            A[:, PCMD.start + i, pp] = 1.0 / p.brake_lag
+            A[:, L.PCMD.start + i, pp] = 1.0 / p.brake_lag
             A[:, pp, pp] = -1.0 / p.brake_lag
             A[:, w, z] = 1.0
             # slip relaxation, Pacejka 2006 eq. 7.9: dkappa'/dt = (R omega - u - |u| kappa')/sigma
             # (the R omega / sigma and (-u, -v) / sigma entries are set per step by prepare)
-            A[:, CSLIP.start + i, 12 + i] = -1.0
-            A[:, CSLIP.start + 4 + i, 16 + i] = -1.0
+            A[:, L.CSLIP.start + i, 12 + i] = -1.0
+            A[:, L.CSLIP.start + 4 + i, 16 + i] = -1.0
         self.A = A
         # wheel loads: static part times cos(grade) cos(bank), plus the dynamic part (state @ Fzm)
-        L = v.wheelbase
-        share = np.array([v.l_rear, v.l_rear, v.l_front, v.l_front]) / L
+        wb = v.wheelbase
+        share = np.array([v.l_rear, v.l_rear, v.l_front, v.l_front]) / wb
         self.fz_static = (m * G / 2)[:, None] * share
         side = np.array([1.0, -1.0, 1.0, -1.0])
         track = np.array([v.track_front, v.track_front, v.track_rear, v.track_rear])
         lam = np.array([p.roll_stiffness_front] * 2 + [1.0 - p.roll_stiffness_front] * 2)
         mu_wheel = (m - ms)[:, None] / 4.0                   # unsprung mass per wheel
         h_rc, h_u = v.roll_centre_height, v.effective_radius
-        Fzm = np.zeros((n, NS, 4))
-        Fzm[:, AXF, :] = (m * v.cog_height / (2 * L))[:, None] * np.array([-1, -1, 1, 1.0])
-        Fzm[:, AYF, :] = -side * ((ms[:, None] * share * h_rc + 2 * mu_wheel * h_u) / track)
-        Fzm[:, PHI, :] = -side * lam / track * K[:, None]
-        Fzm[:, PHID, :] = -side * lam / track * C[:, None]
+        Fzm = np.zeros((n, L.NS, 4))
+        Fzm[:, L.AXF, :] = (m * v.cog_height / (2 * wb))[:, None] * np.array([-1, -1, 1, 1.0])
+        Fzm[:, L.AYF, :] = -side * ((ms[:, None] * share * h_rc + 2 * mu_wheel * h_u) / track)
+        Fzm[:, L.PHI, :] = -side * lam / track * K[:, None]
+        Fzm[:, L.PHID, :] = -side * lam / track * C[:, None]
         self.Fzm = np.concatenate([Fzm, Fzm], axis=2)              # (n, NS, 8), twice
         self.fz_static = np.concatenate([self.fz_static, self.fz_static], axis=1)
         self.pitch_gain = ms * p.pitch_arm / p.pitch_stiffness     # rad per m/s^2, nose up
 
     # -- per step ----------------------------------------------------------------------------------
-    def _make_prepare(self):
-        """``prepare(kin, force, tcmd, pcmd, slow)``: refresh what is held over one step from
-        ``self.road`` (n, 6) [grade, bank, mu x 4] (rad, -; written by the caller), ``kin`` and
-        ``force`` of :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) N m motor
-        command, ``pcmd`` (n, 4) Pa brake command.  With ``slow`` (once per sensor sample, and
-        on the first call) also the slowly varying terms: gravity components of grade and bank,
-        drag, the low-speed damping fade and the relaxation lengths.  Arrays and ufuncs
-        bound once; constants are full arrays of the operands' shape (numpy is fastest on equal
-        shapes)."""
-        f, y, n = self.feat, self.y, self.n
-
-        def full(value, width):
-            return np.array(np.broadcast_to(value, (n, width)), dtype=float)
-
-        road_h, fz8, u = self.road, self.fz8, self.u
-        grade, bank, mu_road = road_h[:, 0:1], road_h[:, 1:2], road_h[:, 2:6]
-        mu_a, mu_b = self.mu8[:, :4], self.mu8[:, 4:]
-        c1, c2, c3 = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
-        sing, glat = f[:, SINGRADE:SINGRADE + 1], f[:, GLAT:GLAT + 1]
-        kin_sv, force_h, mu_scale = self._kin[0:3, 0:8], self._force, full(self.mu_scale, 4)
-        a_relax = self.A[:, 0:3, SLIP]
-        shared = bool(np.all(self.Fzm == self.Fzm[:1]))
-        fzm, fzm2, fzd = self.Fzm, np.ascontiguousarray(self.Fzm[0]), np.zeros((n, 8))
-        y3, fzd3 = y[:, None, :], fzd[:, None, :]
-        fz_static, zero8 = self.fz_static, np.zeros((n, 8))
-        coefficients = self.tire.bind_coefficients(fz8, self.mu8, self.coef)
-        dampc, fade, t4 = self._dampc, np.zeros((n, 4)), np.zeros((n, 4))
-        damp8, k8 = full(self._damp8, 8), self.coef.k
-        inv_vlow = full(-1.0 / self.plant.tire.low_speed, 4)
-        one4, zero4 = full(1.0, 4), full(0.0, 4)
-        c8 = self._c8
-        tp = self.plant.tire
-        sigma0 = full(np.repeat([tp.relaxation_long, tp.relaxation_lat], 4), 8)
-        sig_floor, inv_rate = full(tp.relaxation_min, 8), full(1.0 / tp.relaxation_rate, 4)
-        f8_last, y_slip, k8c = f[:, F8], y[:, SLIP], self.coef.k
-        fs, ks, smin, inv_sig, one8 = (np.zeros((n, 8)) for _ in range(5))
-        one8[:] = 1.0
-        tiny, au4, radius4 = full(1e-6, 8), np.zeros((n, 4)), full(self.radius, 4)
-        inv_sig3 = inv_sig[:, None, :]
-        a0 = self.A[:, OMEGA.start, SLIP.start:]            # A[:, 8 + i, 12 + i], i = 0..3
-        a_diag = np.lib.stride_tricks.as_strided(
-            a0, shape=(n, 4), strides=(self.A.strides[0], self.A.strides[1] + self.A.strides[2]))
-        y_vel, u_kin = y[:, 0:3], np.zeros((3, 4))
-        vx, drag = y[:, VX:VX + 1], f[:, DRAG:DRAG + 1]
-        rr, rr_gain, w_rr = f[:, RR], full(self._rr_gain, 4), full(self._rr_omega, 4)
-        omega, pres, tcmd_h, pcmd_h = y[:, OMEGA], y[:, P], f[:, TCMD], f[:, PCMD]
-        pm = self.plant
-        tmax, pmax, eps = full(pm.motor_max_torque, 4), full(pm.motor_max_power, 4), full(1e-3, 4)
-        lim, nlim = np.zeros((n, 4)), np.zeros((n, 4))
-        tcap, ntcap, gain = self._tcap, self._ntcap, full(self.vehicle.brake_gain, 4)
-        mul, add, div, mm, dot, copyto = (np.multiply, np.add, np.divide, np.matmul, np.dot,
-                                          np.copyto)
-        absolute, sin, cos, minimum, maximum, negative, tanh = (
-            np.abs, np.sin, np.cos, np.minimum, np.maximum, np.negative, np.tanh)
-
-        def prepare(kin, force, tcmd, pcmd, slow: bool = True) -> None:
-            if slow:                                 # slowly varying: once per sensor sample
-                sin(grade, sing)
-                cos(grade, c1)
-                sin(bank, c2)
-                mul(c1, c2, glat)                    # cos(theta_r) sin(phi_r)
-                cos(bank, c3)
-                mul(c1, c3, c3)                      # cos(theta_r) cos(phi_r)
-                absolute(vx, drag)
-                mul(drag, vx, drag)                  # v_x |v_x| (erratum 5)
-            copyto(kin_sv, kin[:, 0:8])
-            copyto(force_h, force)
-            mul(mu_road, mu_scale, mu_a)
-            copyto(mu_b, mu_a)
-            if shared:                               # load transfer from the lagged specific
-                dot(y, fzm2, fzd)                    # forces and the roll moment
-            else:
-                mm(y3, fzm, fzd3)
-            mul(fz_static, c3, fz8)
-            add(fz8, fzd, fz8)
-            maximum(fz8, zero8, out=fz8)
-            coefficients()
-            copyto(u_kin, kin[:, 8:12])
-            dot(y_vel, u_kin, u)                     # wheel-centre speed u
-            absolute(u, au4)
-            copyto(fade, au4)
-            if slow:
-                mul(f8_last, y_slip, fs)             # relaxation length sigma0 F / (K s): the
-                add(fs, tiny, fs)                    # secant of the force curve (1 in the
-                mul(y_slip, y_slip, ks)              # linear range, small when sliding)
-                mul(ks, k8c, ks)
-                add(ks, tiny, ks)
-                div(fs, ks, fs)
-                minimum(fs, one8, out=fs)
-                mul(fs, sigma0, fs)
-                mul(au4, inv_rate, smin[:, :4])
-                copyto(smin[:, 4:], smin[:, :4])
-                maximum(smin, sig_floor, out=smin)
-                maximum(fs, smin, out=fs)            # floor: sigma_min and |u| / rate_max
-                div(one8, fs, inv_sig)
-            mul(au4, inv_sig[:, :4], c8[:, :4])
-            mul(au4, inv_sig[:, 4:], c8[:, 4:])      # |u| / sigma
-            mul(kin_sv, inv_sig3, a_relax)           # (-u, -v) / sigma in the slip rows
-            mul(inv_sig[:, :4], radius4, a_diag)     # R omega / sigma
-            if slow:
-                mul(fade, inv_vlow, fade)
-                add(fade, one4, fade)
-                maximum(fade, zero4, out=fade)       # low-speed damping fade
-                div(damp8, k8, dampc)
-                mul(dampc[:, :4], fade, dampc[:, :4])
-                mul(dampc[:, 4:], fade, dampc[:, 4:])
-            mul(omega, w_rr, t4)
-            tanh(t4, t4)
-            mul(t4, fz8[:, :4], rr)
-            mul(rr, rr_gain, rr)                     # f_r R F_z tanh(R omega / v_rr)
-            absolute(omega, lim)
-            add(lim, eps, lim)
-            div(pmax, lim, lim)
-            minimum(lim, tmax, out=lim)                  # torque and power limit
-            negative(lim, nlim)
-            minimum(tcmd, lim, out=tcmd_h)
-            maximum(tcmd_h, nlim, out=tcmd_h)
-            copyto(pcmd_h, pcmd)
-            mul(pres, gain, tcap)                    # brake capacity brake_gain * p
-            negative(tcap, ntcap)
-
-        return prepare
-
-    def _make_project(self):
-        """After a step: the stiction deflection stays within the brake capacity |z| <= T/k."""
-        z, tcap, ntcap = self.y[:, Z], self._tcap, self._ntcap
-        inv_k = 1.0 / self.plant.brake_stiffness
-        zmax, zmin = np.zeros_like(tcap), np.zeros_like(tcap)
-        mul, minimum, maximum = np.multiply, np.minimum, np.maximum
-
-        def project() -> None:
-            mul(tcap, inv_k, zmax)
-            mul(ntcap, inv_k, zmin)
-            minimum(z, zmax, out=z)
-            maximum(z, zmin, out=z)
-
-        return project
-
-    # -- per RK4 stage -----------------------------------------------------------------------------
-    def _make_derivative(self):
-        """``derivative()``: d(state)/dt (n, NS) into ``self.dy`` for the stage state in
-        ``self.ys``.  Arrays, views and ufuncs bound once (closure locals are the fastest
-        lookups in CPython; at N = 1 the step is bound by call overhead, not arithmetic)."""
-        f, ys, sv, dy, lin = self.feat, self.ys, self.sv, self.dy, self._lin
-        kin, force, A, feat3, dy3 = self._kin, self._force, self.A, self._feat3, self._dy3
-        slip = ys[:, SLIP]
-        seff, dampc, c8, cslip = self._seff, self._dampc, self._c8, f[:, CSLIP]
-        f8, sums = f[:, F8], f[:, SFX:SFX + 3]
-        r, vxy, phi = ys[:, R:R + 1], ys[:, VX:VY + 1], ys[:, PHI:PHI + 1]
-        rv, sinroll = f[:, RVX:RVY + 1], f[:, SINROLL:SINROLL + 1]
-        tb, tb_raw = f[:, TB], lin[:, 8:12]
-        bank = self.road[:, 1:2]                 # held over the step, like the road
-        tcap, ntcap = self._tcap, self._ntcap
-        tire = self.tire.bind(seff, self.coef, f8)
-        mul, add, mm, dot = np.multiply, np.add, np.matmul, np.dot
-        sum_forces = dot if sums.flags.c_contiguous else mm  # np.dot is quicker, needs C out
-        shared = self.n == 1                     # one vehicle: np.dot on the (73, 32) matrix
-        A2 = A[0]                                # a view: prepare updates the slip columns
-        sin, minimum, maximum = np.sin, np.minimum, np.maximum
-
-        def derivative() -> np.ndarray:
-            dot(ys, kin, lin)                        # slip velocities, raw pad torque k z + c omega
-            mul(sv, dampc, seff)
-            add(seff, slip, seff)                    # slip with low-speed contact damping
-            mul(c8, slip, cslip)                     # |u| slip / sigma (relaxation decay)
-            tire()                                   # MF forces in the wheel frames
-            sum_forces(f8, force, sums)              # sum F_xb, sum F_yb, M_z
-            mul(r, vxy, rv)                          # r v_x, r v_y
-            add(phi, bank, sinroll)
-            sin(sinroll, sinroll)                    # sin(phi + phi_r)
-            minimum(tb_raw, tcap, out=tb)
-            maximum(tb, ntcap, out=tb)               # elasto-plastic pad friction
-            if shared:                               # the whole right-hand side, linear in features
-                dot(f, A2, dy)
-            else:
-                mm(feat3, A, dy3)
-            return dy
-
-        return derivative
+    def prepare(self, kin: np.ndarray, force: np.ndarray, tcmd: np.ndarray, pcmd: np.ndarray,
+                slow: bool = True) -> None:
+        """Refresh what is held over one step from ``self.road`` (n, 6) [grade, bank, mu x 4]
+        (rad, -; written by the caller), ``kin`` (3, 12) and ``force`` (8, 3) of
+        :func:`wheel_matrices` for this step's steering, ``tcmd`` (n, 4) or (4,) N m motor
+        command, ``pcmd`` (n, 4) or (4,) Pa brake command: the road friction, the wheel loads
+        and tire coefficients, the wheel-centre speed in the slip relaxation, the rolling
+        resistance, the motor torque/power limit and the brake capacity.  With ``slow`` (once
+        per sensor sample, and on the first call) also the slowly varying terms: gravity
+        components of grade and bank, drag, the low-speed damping fade and the relaxation
+        lengths (:func:`sim.plant_rhs.prepare_into`)."""
+        a = self.arrays
+        np.copyto(a.kin, kin)
+        np.copyto(a.force, force)
+        np.copyto(a.tcmd, tcmd)
+        np.copyto(a.pcmd, pcmd)
+        self._prepare[bool(slow)]()

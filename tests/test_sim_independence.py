@@ -1,12 +1,13 @@
 """The plant imports nothing of the estimator but its data, conventions, checksum and
-default-file modules."""
+default-file modules, and estimator.jit (the compile policy: numpy's floating-point semantics
+and the cache, no physics), with which its kernels are compiled like the observers'."""
 
 import subprocess
 import sys
 
 ALLOWED = {"estimator", "estimator.vehicle_config", "estimator.conventions", "estimator.canbus",
            "estimator.canbus.e2e", "estimator.canbus.crc", "estimator.canbus.protection",
-           "estimator.yamlfile", "estimator.errors",
+           "estimator.yamlfile", "estimator.errors", "estimator.jit",
            "estimator.resources"}
 
 

@@ -3,7 +3,7 @@
 The figure is simulated seconds per second of the plant integration alone (RK4 at the plant's
 step and truth recording; sensors and CAN encoding are timed separately), best of ``--repeat``
 runs, on this machine: by the wall clock, and by the process's CPU time (which a busy machine
-inflates less: compare the two to see the load).  The issue asks for at least 10x real time at
+inflates less: compare the two to see the load).  Issue 16 asks for at least 30x real time at
 N = 1.
 """
 
