@@ -2,8 +2,9 @@
 frame player for the live loop.
 
 Tests take these as fixtures: ``config_dir``, ``service_yaml``, ``service_config``, ``weave``
-(the simulator's frames and truth), ``flaky_bus`` (a bus that fails on command) and ``live``
-(the live loop in a thread with a frame player); no test imports from another test module.
+(the simulator's frames and truth), ``notify_socket`` (where sd_notify datagrams arrive),
+``flaky_bus`` (a bus that fails on command) and ``live`` (the live loop in a thread with a frame
+player); no test imports from another test module.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import math
 import os
 import shutil
+import socket
 import sys
 import threading
 import time
@@ -84,6 +86,18 @@ def service_yaml(tmp_path):
         return path
 
     return write
+
+
+@pytest.fixture
+def notify_socket(tmp_path):
+    """``(path, sock)``: a unix datagram socket bound at ``path`` for ``NOTIFY_SOCKET`` (what
+    systemd listens on), 2 s receive timeout; closed after the test."""
+    path = str(tmp_path / "notify.sock")
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    sock.bind(path)
+    sock.settimeout(2.0)
+    yield path, sock
+    sock.close()
 
 
 class FlakyBus(can.BusABC):

@@ -13,7 +13,6 @@ import os
 import random
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -101,15 +100,6 @@ def multicast_group():
             pytest.skip("IPv4 multicast does not route over loopback and "
                         f"'ip route add 224.0.0.0/4 dev lo' failed: {add.stderr.strip()}")
     return group
-
-
-@pytest.fixture
-def notify_socket(tmp_path):
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
-    yield path, sock
-    sock.close()
 
 
 def _messages(sock, until, wanted):

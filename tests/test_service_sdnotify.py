@@ -10,18 +10,8 @@ import pytest
 from estimator.service.sdnotify import Notifier
 
 
-@pytest.fixture
-def path_socket(tmp_path):
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
-    sock.settimeout(2.0)
-    yield path, sock
-    sock.close()
-
-
-def test_ready_watchdog_status_stopping_on_a_path_socket(path_socket):
-    path, sock = path_socket
+def test_ready_watchdog_status_stopping_on_a_notify_socket(notify_socket):
+    path, sock = notify_socket
     n = Notifier({"NOTIFY_SOCKET": path})
     assert n.enabled
     assert n.ready("bus can0 open")
@@ -71,8 +61,8 @@ def test_a_vanished_socket_does_not_raise(tmp_path):
     assert not n.watchdog()
 
 
-def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
-    path, sock = path_socket        # bound, never read: its queue fills after ~10 datagrams
+def test_a_reader_that_falls_behind_never_blocks_the_sender(notify_socket):
+    path, sock = notify_socket        # bound, never read: its queue fills after ~10 datagrams
     n = Notifier({"NOTIFY_SOCKET": path})
     sent = []
     pinger = threading.Thread(target=lambda: sent.extend(n.watchdog() for _ in range(50)))
@@ -83,7 +73,7 @@ def test_a_reader_that_falls_behind_never_blocks_the_sender(path_socket):
     assert sock.recv(4096) == b"WATCHDOG=1"
 
 
-def test_the_loop_pings_only_while_healthy(path_socket):
+def test_the_loop_pings_only_while_healthy(notify_socket):
     """A live service whose estimator step starts raising: the loop goes on, the failures are
     counted, WATCHDOG=1 stops (systemd would restart it) and STATUS= goes on."""
     import can
@@ -91,7 +81,7 @@ def test_the_loop_pings_only_while_healthy(path_socket):
     from estimator.service.loop import Service
     from estimator.service_config import load_service_config
 
-    path, sock = path_socket
+    path, sock = notify_socket
     stop = threading.Event()
     notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "100000"})   # ping each 50 ms
     svc = Service(load_service_config(), lambda: can.Bus(interface="virtual",

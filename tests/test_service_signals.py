@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -57,10 +56,9 @@ class Daemon:
 
 
 @pytest.fixture
-def notify(tmp_path):
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
+def notify(notify_socket):
+    """``(path, drain)``: ``drain()`` reads what has come and returns every datagram so far."""
+    path, sock = notify_socket
     sock.settimeout(0.05)
     got: list[str] = []
 
@@ -71,8 +69,7 @@ def notify(tmp_path):
             except TimeoutError:
                 return got
 
-    yield path, drain
-    sock.close()
+    return path, drain
 
 
 def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_yaml, notify):
