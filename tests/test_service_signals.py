@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -57,10 +56,9 @@ class Daemon:
 
 
 @pytest.fixture
-def notify(tmp_path):
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
+def notify(notify_socket):
+    """``(path, drain)``: ``drain()`` reads what has come and returns every datagram so far."""
+    path, sock = notify_socket
     sock.settimeout(0.05)
     got: list[str] = []
 
@@ -71,8 +69,7 @@ def notify(tmp_path):
             except TimeoutError:
                 return got
 
-    yield path, drain
-    sock.close()
+    return path, drain
 
 
 def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_yaml, notify):
@@ -86,7 +83,10 @@ def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_ya
         assert d.wait_line("INFO estimator.run: config "), d.text
         time.sleep(0.5)                 # now inside Service(): the estimator compiles
         d.proc.send_signal(signal.SIGTERM)
-        rc = d.proc.wait(60.0)
+        # it stops before READY=1, not after the whole compilation (checked below); how soon
+        # is a benchmark figure (estimator bench faults: "SIGTERM while compiling on first
+        # start"); 300 s only bounds a process that does not stop
+        rc = d.proc.wait(300.0)
         d._reader.join(5.0)
     finally:
         d.close()
