@@ -225,7 +225,8 @@ def test_an_absent_build_falls_back_to_the_jit_under_auto(tmp_path):
                        capture_output=True, text=True, timeout=300,
                        env=_env(ESTIMATOR_KERNELS="auto", ESTIMATOR_AOT_DIR=str(tmp_path)))
     assert r.returncode == 0, r.stderr
-    assert "kernels: JIT (numba), as ESTIMATOR_KERNELS=auto and no AOT build" in r.stderr
+    assert "INFO estimator.aot: kernels: JIT (numba), as ESTIMATOR_KERNELS=auto and no AOT " \
+           "build" in r.stderr
 
 
 def test_an_unknown_kernels_mode_is_a_start_error():

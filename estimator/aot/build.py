@@ -37,12 +37,17 @@ log = logging.getLogger("estimator.aot.build")
 def exercise() -> None:
     """What the daemon runs, for every variant and shipped vehicle: build (which steps once),
     steps on finite and on non-finite inputs, a restart of every vehicle and of the whole
-    estimator.  Every kernel it calls from Python is what the build compiles."""
+    estimator; then the shipped service config on the plant's frames of a manoeuvre (the CAN
+    edge and the loop around the facade).  Every kernel it calls from Python is what the build
+    compiles."""
     from estimator.facade import Estimator
     from estimator.observer_config import load_observer_config
     from estimator.resources import CONFIG_DIR
+    from estimator.service.loop import Service
+    from estimator.service_config import load_service_config
     from estimator.variants import VARIANTS
     from estimator.vehicle_config import load_vehicle
+    from sim.run import simulate
 
     for path in [CONFIG_DIR / "vehicle.yaml", *sorted((CONFIG_DIR / "vehicles").glob("*.yaml"))]:
         vehicle = load_vehicle(path)
@@ -56,6 +61,7 @@ def exercise() -> None:
             if reset_vehicles is not None:
                 reset_vehicles(np.array([False, True]))
             est.reset()
+    Service(load_service_config(), None).play_all(simulate("split_mu_braking", seed=0).frames)
 
 
 def _sources(modules) -> set[str]:
@@ -88,8 +94,9 @@ def _wrapper(dispatcher, n_args: int):
     return scope["w"]
 
 
-def build(out: Path) -> Path:
-    """Trace, compile and index the kernels into ``out``; the index's path."""
+def build(out: Path, cpu: str = "") -> Path:
+    """Trace, compile and index the kernels into ``out`` for LLVM CPU ``cpu`` (empty: generic
+    for the architecture, e.g. any x86-64); the index's path."""
     from numba.core import typing
 
     from estimator import jit
@@ -102,6 +109,7 @@ def build(out: Path) -> Path:
         warnings.simplefilter("ignore")          # pycc's pending-deprecation warning
         from numba.pycc import CC
     cc = CC(EXTENSION, source_module=__name__)
+    cc.target_cpu = cpu
     entries, symbols = [], {}
     for dispatcher, key, types in calls:
         name = runtime.kernel_name(dispatcher.py_func)
@@ -141,6 +149,9 @@ def main(argv: list[str] | None = None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=runtime.DIRECTORY, metavar="DIR",
                         help=f"directory of the extension and its index ({runtime.DIRECTORY})")
+    parser.add_argument("--cpu", default="", metavar="NAME",
+                        help="LLVM CPU name to compile for, e.g. 'host' (default: generic for "
+                             "the architecture, so the build runs on any x86-64)")
     args = parser.parse_args(argv)
     handler = logging.StreamHandler()     # its own: setuptools resets the root's level
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
@@ -148,7 +159,11 @@ def main(argv: list[str] | None = None) -> int:
     log.setLevel(logging.INFO)
     log.propagate = False
     os.environ["ESTIMATOR_KERNELS"] = "jit"          # the trace runs the JIT
-    build(args.out)
+    if args.cpu == "host":
+        import llvmlite.binding as llvm
+
+        args.cpu = llvm.get_host_cpu_name()
+    build(args.out, args.cpu)
     return 0
 
 

@@ -5,7 +5,7 @@ Modes (``ESTIMATOR_KERNELS``, else the default a command passes to :func:`choose
 
 * ``jit``: numba compiles at first call (development, tests, benchmarks);
 * ``auto``: the AOT build if it is present and not stale, else the JIT, with a log line
-  saying why (``estimator run``'s default);
+  saying why (a warning when the build is stale; ``estimator run``'s default);
 * ``aot``: the AOT build, or a start-up error naming what is missing or stale (the systemd
   unit, whose ``MemoryDenyWriteExecute=yes`` would stop any JIT).
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib.util
 import logging
 import os
+from operator import is_
 from pathlib import Path
 
 from estimator.aot import DIRECTORY_ENV, EXTENSION, KERNELS_ENV, MODES, index
@@ -56,6 +57,8 @@ class AotKernel:
         self.__name__, self.__qualname__ = fn.__name__, fn.__qualname__
         self.__module__, self.__doc__ = fn.__module__, fn.__doc__
         self._seen: dict[tuple[int, ...], tuple[tuple, object]] = {}
+        self._last: tuple = ()
+        self._last_entry = None
 
     def entry(self, args: tuple):
         """The compiled entry point for ``args`` (RuntimeError if the build has none)."""
@@ -68,12 +71,15 @@ class AotKernel:
         return found
 
     def __call__(self, *args):
+        if len(args) == len(self._last) and all(map(is_, args, self._last)):
+            return self._last_entry(*args)          # the same objects as the last call
         ids = tuple(map(id, args))
         seen = self._seen.get(ids)       # the arguments are kept, so the ids are theirs
         if seen is None:
             if len(self._seen) >= _CACHE_SIZE:
                 self._seen.clear()
             seen = self._seen[ids] = (args, self.entry(args))
+        self._last, self._last_entry = seen
         return seen[1](*args)
 
 
@@ -119,8 +125,8 @@ def choose(default: str = "jit", directory: Path = DIRECTORY) -> Build | None:
             if mode == "aot":
                 raise ConfigError(f"{KERNELS_ENV}=aot", "", f"{problem}; build it with "
                                   "python -m estimator.aot.build") from exc
-            said = (logging.WARNING, f"kernels: JIT (numba), as {KERNELS_ENV}=auto and "
-                                     f"{problem}")
+            level = logging.WARNING if isinstance(exc, ValueError) else logging.INFO
+            said = (level, f"kernels: JIT (numba), as {KERNELS_ENV}=auto and {problem}")
     if build is not None:
         said = (logging.INFO, f"kernels: AOT build in {build.directory} "
                               f"({len(build.entries)} kernels), no JIT")
