@@ -247,3 +247,22 @@ def test_a_signature_the_build_lacks_is_named(build_dir):
     with pytest.raises(RuntimeError, match="estimator.observers.roll:_step: the AOT build "
                                            "has no entry point for \\(array\\(<f4, 2d, C\\)\\)"):
         k(np.zeros((2, 1), np.float32))
+
+
+def test_a_new_kernel_is_in_the_trace_without_a_list():
+    # what the build compiles is what jit.trace sees called from Python, by decorator alone
+    from estimator import jit
+
+    @jit.kernel
+    def twice(x, out):
+        for k in range(x.shape[0]):
+            out[k] = 2.0 * x[k]
+
+    x, out = np.arange(3.0), np.zeros(3)
+    calls = jit.trace(lambda: (twice(x, out), jit.bind(twice, x[::2], out[:2])()))
+    assert [(d is twice, key) for d, key, _ in calls] == [
+        (True, "array(<f8, 1d, C); array(<f8, 1d, C)"),
+        (True, "array(<f8, 1d, A); array(<f8, 1d, C)")]
+    assert [str(t) for t in calls[1][2]] == ["array(float64, 1d, A)", "array(float64, 1d, C)"]
+    assert out.tolist() == [0.0, 4.0, 4.0]
+    assert twice in jit.KERNELS
