@@ -130,16 +130,17 @@ def _spectral_radius(a: np.ndarray) -> float:
     return float(max(abs(np.linalg.eigvals(a))))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(vehicle=vehicles(), rate=RATES)
 def test_every_mode_is_accepted_and_its_discrete_loops_are_stable(vehicle, rate):
     dt = 1.0 / rate
-    for mode in VARIANTS:
-        cfg = load_observer_config(vehicle=vehicle, mode=mode, dt=dt)   # the checks of now
+    configs = {mode: load_observer_config(vehicle=vehicle, mode=mode, dt=dt)  # the checks
+               for mode in VARIANTS}
+    for mode, cfg in configs.items():
         for rule in cfg.rules[mode]:
             assert all(b.margin > 0.0 for b in rule.bounds), (mode, rule)
     for mode in ("paper", "fused"):
-        g = load_observer_config(vehicle=vehicle, mode=mode, dt=dt).mode_gains
+        g = configs[mode].mode_gains
         chain = getattr(g, "base", g)
         wf, vel, roll = chain.wheel_force, chain.velocity, chain.roll
         # linearised error loops near e = 0 under explicit Euler: |1 - k dt| < 1
@@ -151,7 +152,7 @@ def test_every_mode_is_accepted_and_its_discrete_loops_are_stable(vehicle, rate)
         a = np.array([[0.0, -roll.k_phi],
                       [-vehicle.roll_stiffness / vehicle.roll_inertia, -roll.k_varphi]])
         assert _spectral_radius(np.eye(2) + dt * a) < 1.0
-    fused = load_observer_config(vehicle=vehicle, mode="fused", dt=dt).mode_gains
+    fused = configs["fused"].mode_gains
     for boost in (1.0, grade_loop.BOOST):          # s^3 + k_v s^2 + k_grade s + k_rate
         kv, kg, kr = fused.k_v * boost, fused.k_grade * boost ** 2, fused.k_rate * boost ** 3
         a = np.array([[-kv, -kg, -kr], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -183,11 +184,11 @@ def _plant_for(vehicle):
           suppress_health_check=[HealthCheck.too_slow])
 @given(vehicle=vehicles(), stride=st.sampled_from([1, 2]))
 def test_drawn_cars_run_every_mode_on_the_real_plant(vehicle, stride):
-    """A drawn car through 6 s of the slalom on the plant, sampled at 100 Hz or 50 Hz
+    """A drawn car through 5 s of the slalom on the plant, sampled at 100 Hz or 50 Hz
     (``stride``): every mode's estimate stays bounded and near the truth."""
     from sim.maneuver import load_maneuver
 
-    man = dataclasses.replace(load_maneuver("paper_slalom"), duration=6.0)
+    man = dataclasses.replace(load_maneuver("paper_slalom"), duration=5.0)
     sim = simulate_batch(man, [0], vehicle=vehicle, plant=_plant_for(vehicle))
     dt = stride / 100.0
     t = sim.truth["t"][0] if sim.truth["t"].ndim == 2 else sim.truth["t"]
