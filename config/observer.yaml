@@ -15,9 +15,10 @@ paper:
   slip:
     v_min: 0.3       # m/s, low-speed guard of slips, sideslips and beta (notes item 6)
   wheel_force:       # eqs. (9)-(11) per wheel; omega_hat' = T/J - (l e + rho e/(|e|+eta))
-    l: auto          # 1/s, Luenberger gain, 10/85 of K_w = 0.446 R^2 C_sigma/(J_R 30 m/s): 10
+    l: auto          # 1/s, Luenberger gain: 10 (less only where 1.9/dt caps the loop)
     rho: auto        # rad/s^2, sliding gain 1.327 R_eff m g / (2 J_R) (eq. (10)): 3000
-    eta: auto        # rad/s, boundary layer: rho/eta = 75/85 K_w: 40, (l + rho/eta) dt = 0.85
+    eta: auto        # rad/s, boundary layer: 40, or rho/(1.9/dt - l) where larger;
+                     #   K_w = l + rho/eta = 85 1/s, (l + rho/eta) dt = 0.85
     filter_time: auto  # s, low-pass on the equivalent control (F_x read-out), 0.85/K_w: 0.01
     brake_sign_speed: 1.0  # rad/s, smoothing of sign(omega) in the brake torque
   lateral_force:     # eq. (12) with the small-slip rule
@@ -25,8 +26,8 @@ paper:
     v_trust: 2.0     # m/s, ... and for a wheel-centre speed above this
     relax_time: 2.0  # s, a held Dugoff factor relaxes to 1 (linear tire) with this time constant
   roll:              # eq. (14) corrected (notes item 2)
-    poles: auto      # 1/s, error poles -(0.601, 0.751) sqrt(K_roll/J_x): [-8, -10];
-                     # k_phi, k_varphi by pole placement
+    poles: auto      # 1/s, error poles [-8, -10] (|p| dt <= 1.9); k_phi, k_varphi by pole
+                     # placement from the vehicle's K_roll, J_x
   velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
     l_x: 1.0
     rho_x: 0.05      # m/s^2
@@ -70,8 +71,7 @@ wheel:               # estimator/variants/wheel.py: production-ESC baseline; doc
   slip_hold: 0.3     # s, correction off this long after the slip ends
   torque_band: 50.0  # N m, |sum T| below this: mean of the middle two wheels
   tau_vy: 1.0        # s, leak of the lateral integration
-  tau_roll: auto     # s, roll complementary filter (gyro vs eq. (13) steady state),
-                     #   6.66/sqrt(K_roll/J_x): 0.5
+  tau_roll: auto     # s, roll complementary filter (gyro vs eq. (13) steady state): 0.5
   tau_road: 1.0      # s, low-pass of grade and bank
   tau_force: auto    # s, low-pass of the wheel acceleration in F_x = (T - J domega/dt)/R,
                      #   9.53 J_R 30 m/s/(R^2 C_sigma): 0.05

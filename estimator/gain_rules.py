@@ -20,17 +20,22 @@ poles, which fall as 1/v, are slowest):
                      eq. (12)'s slip sensitivity saturates at 1/v_min, so the lateral loop's
                      gain is largest at v <= v_min.
 Rules (key: equation; the saloon at 100 Hz in brackets):
-  wheel_force  K_w = min(0.446 lambda_w, EULER_CAP/dt), 1/s  [85];  l = K_w 10/85 [10];
-               rho = 1.327 rho_0 [3000];  eta = rho / (K_w 75/85) [40];
+  wheel_force  rho = 1.327 rho_0 [3000];  l = min(10, (10/85) EULER_CAP/dt) 1/s [10];
+               eta = max(40 rad/s, rho/(EULER_CAP/dt - l)) [40], so that the bandwidth
+               K_w = l + rho/eta follows eq. (10)'s floor (rho_0/eta: the wheel's deceleration
+               under half the weight over a fixed wheel-speed error width) [85 1/s];
                filter_time = n_f / K_w, n_f = 0.85 paper, 1.7 fused [0.01 s, 0.02 s]
-  roll         poles = (-0.601, -0.751) omega_phi, each |p| <= EULER_CAP/dt  [-8, -10]
+  roll         poles = (-8, -10) 1/s, each |p| <= EULER_CAP/dt: the roll observer's error is
+               driven by the gyro's noise and eq. (13)'s model error, not by the roll mode
+               (measured: poles -(0.601, 0.751) omega_phi give the softer compact 16 %
+               more roll RMS on the slalom, the sudden steer and the banked turn)
   velocity     K_y = l_y + rho_y/eta_y = min(k_y, EULER_CAP m v_min/(sum(C_alpha) dt)), the
                correction rate relative to the lateral pole, k_y = 0.1 paper, 1.2 fused;
                l_y = s K_y, rho_y = (1 - s) K_y eta_y, s = 0.5 paper, 1/1.2 fused;
                k_r = l_r + rho_r/eta_r = min(c_r lambda_r, EULER_CAP/dt), c_r = 10.83 paper
                [71], 15.4 fused [101]: l_r = k_r - rho_r/eta_r
-  wheel        tau_roll = 6.66/omega_phi [0.5 s]; tau_force = 9.53/lambda_w [0.05 s]; >= dt
-  ekf          q_fx = 1.114 (m g/4), q_fy = 1.114 (m g/2), N/sqrt(s), 1/sqrt(s) times the
+  wheel        tau_force = max(9.53/lambda_w, dt) [0.05 s]; tau_roll = max(0.5 s, dt)
+  ekf          q_fx = 1.114 (m g/4), q_fy = 1.114 (m g/2), N/sqrt(s): 1/sqrt(s) times the
                static wheel and axle load [5000, 10000]
 The other keys (slip thresholds, friction coefficients, boundary layers eta_x, eta_y, eta_r,
 noise levels) do not scale with the vehicle and stay numbers in the file.
@@ -55,15 +60,16 @@ EULER_CAP = 1.9
 """Largest derived gain*dt (explicit Euler of e' = -k e is stable for k dt < 2; the saloon's
 fused lateral loop at v_min has always run at 1.90)."""
 
-WHEEL_BANDWIDTH = 0.446        # K_w / lambda_w
-WHEEL_SHARE = 10.0 / 85.0      # l / K_w, the Luenberger part of the wheel observer's gain
+WHEEL_L = 10.0                 # 1/s, the Luenberger gain of the wheel observer
+WHEEL_SHARE = 10.0 / 85.0      # l / K_w where the Euler cap binds
 WHEEL_SWITCH = 1.327           # rho / rho_0
+WHEEL_ETA = 40.0               # rad/s, the boundary layer: a wheel-speed error width
 WHEEL_FILTER = {"paper": 0.85, "fused": 1.7}   # filter_time K_w
-ROLL_POLES = (0.601, 0.751)    # -p / omega_phi
+ROLL_POLES = (8.0, 10.0)       # 1/s, -p
 LATERAL_GAIN = {"paper": 0.1, "fused": 1.2}    # K_y, dimensionless
 LATERAL_SHARE = {"paper": 0.5, "fused": 1.0 / 1.2}   # l_y / K_y
 YAW_GAIN = {"paper": 10.83, "fused": 15.4}     # k_r / lambda_r
-WHEEL_TAU_ROLL = 6.66          # tau_roll omega_phi
+WHEEL_TAU_ROLL = 0.5           # s, the roll complementary filter (as the roll poles: sensors)
 WHEEL_TAU_FORCE = 9.53         # tau_force lambda_w
 EKF_FORCE_WALK = 1.114         # q / static load, 1/sqrt(s)
 
@@ -170,31 +176,29 @@ def _sub(sec: dict, key: str) -> dict | None:
 
 def _wheel_force(c: _Context, sec: dict, p: str) -> None:
     v, dt = c.vehicle, c.dt
-    lam, rho0 = wheel_slip_rate(v), wheel_force_floor(v)
-    k_w = sig3(min(WHEEL_BANDWIDTH * lam, EULER_CAP / dt))
-    eq = (f"K_w = min({WHEEL_BANDWIDTH} lambda_w, {EULER_CAP}/dt) = {k_w:g} 1/s, "
-          f"lambda_w = R^2 min(C_sigma)/(J_R {V_REF:g} m/s) = {lam:.1f} 1/s")
-    l, rho = sig3(WHEEL_SHARE * k_w), sig3(WHEEL_SWITCH * rho0)
-    c.take(sec, p, "l", l, "1/s", f"l = K_w 10/85; {eq}")
+    rho0, cap = wheel_force_floor(v), EULER_CAP / dt
+    l, rho = sig3(min(WHEEL_L, WHEEL_SHARE * cap)), sig3(WHEEL_SWITCH * rho0)
+    c.take(sec, p, "l", l, "1/s", f"l = min({WHEEL_L:g} 1/s, (10/85) {EULER_CAP}/dt)")
     c.take(sec, p, "rho", rho, "rad/s^2",
            f"rho = {WHEEL_SWITCH} R (m g/2)/J_R = {WHEEL_SWITCH} x {rho0:.0f}")
     rho, l = _num(sec, "rho", rho), _num(sec, "l", l)
     c.bound(Bound("rho > R (m g/2)/J_R (eq. (10))", rho, rho0, lower=True))
-    eta = sig3(rho / ((1.0 - WHEEL_SHARE) * k_w))
-    c.take(sec, p, "eta", eta, "rad/s", "eta = rho/(K_w 75/85)")
+    eta = sig3(max(WHEEL_ETA, rho / (cap - l)))
+    c.take(sec, p, "eta", eta, "rad/s", f"eta = max({WHEEL_ETA:g} rad/s, rho/({EULER_CAP}/dt - l))")
     eta = _num(sec, "eta", eta)
+    k_w = l + rho / eta
     c.bound(Bound("rho dt/eta < 2 (notes 8)", rho * dt / eta, 2.0),
-            Bound("(l + rho/eta) dt < 2 (notes 8)", (l + rho / eta) * dt, 2.0))
+            Bound("(l + rho/eta) dt < 2 (notes 8)", k_w * dt, 2.0))
     n_f = WHEEL_FILTER[c.mode]
-    c.take(sec, p, "filter_time", sig3(n_f / k_w), "s", f"filter_time = {n_f:g}/K_w")
+    c.take(sec, p, "filter_time", sig3(n_f / k_w), "s",
+           f"filter_time = {n_f:g}/K_w, K_w = l + rho/eta = {k_w:.3g} 1/s")
 
 
 def _roll(c: _Context, sec: dict, p: str) -> None:
-    w = roll_frequency(c.vehicle)
-    poles = [-sig3(min(f * w, EULER_CAP / c.dt)) for f in ROLL_POLES]
+    poles = [-sig3(min(x, EULER_CAP / c.dt)) for x in ROLL_POLES]
     given = c.take(sec, p, "poles", poles, "1/s",
-                   f"poles = -({ROLL_POLES[0]}, {ROLL_POLES[1]}) sqrt(K_roll/J_x), "
-                   f"sqrt(K_roll/J_x) = {w:.2f} rad/s, |p| dt <= {EULER_CAP}")
+                   f"poles = -({ROLL_POLES[0]:g}, {ROLL_POLES[1]:g}) 1/s, each |p| dt <= "
+                   f"{EULER_CAP} (sqrt(K_roll/J_x) = {roll_frequency(c.vehicle):.2f} rad/s)")
     if isinstance(given, list) and all(isinstance(x, (int, float)) for x in given):
         c.bound(*(Bound(f"|1 + p dt| < 1, p = {x:g}", abs(1.0 + x * c.dt), 1.0) for x in given))
 
@@ -249,9 +253,8 @@ def _fused(c: _Context, sec: dict) -> None:
 def _wheel(c: _Context, sec: dict) -> None:
     v, dt = c.vehicle, c.dt
     w, lam = roll_frequency(v), wheel_slip_rate(v)
-    rules = (("tau_roll", WHEEL_TAU_ROLL / w,
-              f"tau_roll = max({WHEEL_TAU_ROLL}/sqrt(K_roll/J_x), dt), sqrt(K_roll/J_x) = "
-              f"{w:.2f} rad/s"),
+    rules = (("tau_roll", WHEEL_TAU_ROLL,
+              f"tau_roll = max({WHEEL_TAU_ROLL:g} s, dt) (sqrt(K_roll/J_x) = {w:.2f} rad/s)"),
              ("tau_force", WHEEL_TAU_FORCE / lam,
               f"tau_force = max({WHEEL_TAU_FORCE}/lambda_w, dt), lambda_w = {lam:.1f} 1/s"))
     for key, tau, equation in rules:

@@ -61,7 +61,7 @@ def test_a_number_is_an_override_and_a_missing_key_is_derived():
     filled, rules = resolve("paper", sec, SALOON, 0.01, "obs.yaml")
     by_key = {r.key: r for r in rules}
     assert filled["wheel_force"]["l"] == 12.5 and not by_key["wheel_force.l"].derived
-    assert filled["wheel_force"]["filter_time"] == 0.01
+    assert filled["wheel_force"]["filter_time"] == 0.00971   # 0.85/K_w, K_w = 12.5 + 3000/40
     assert by_key["wheel_force.filter_time"].derived
     assert sec["wheel_force"]["l"] == 12.5 and "filter_time" not in sec["wheel_force"]  # not edited
     margins = [b.margin for b in by_key["wheel_force.eta"].bounds]
@@ -208,3 +208,14 @@ def test_drawn_cars_run_every_mode_on_the_real_plant(vehicle, stride):
         assert np.all(np.isfinite(vx_err)) and np.all(np.isfinite(roll_err)), mode
         assert np.sqrt(np.mean(vx_err ** 2)) < 2.0, (mode, vehicle)
         assert np.sqrt(np.mean(roll_err ** 2)) < math.radians(1.0), (mode, vehicle)
+
+
+def test_a_derived_boundary_layer_keeps_an_overridden_luenberger_gain_under_the_cap():
+    sec = _mode_section("paper")
+    sec["wheel_force"]["l"] = 150.0
+    filled, _ = resolve("paper", sec, SALOON, 0.01, "obs.yaml")
+    wf = filled["wheel_force"]
+    assert wf["eta"] == 75.0                                  # 3000/(1.9/0.01 - 150)
+    assert (wf["l"] + wf["rho"] / wf["eta"]) * 0.01 == pytest.approx(1.9)
+    g = load_observer_config(vehicle=SALOON, mode="paper").mode_gains.wheel_force
+    assert (g.l, g.eta) == (10.0, 40.0)

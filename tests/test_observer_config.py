@@ -49,8 +49,8 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
         ("    rho: auto ", "    rho: lots ", "paper.wheel_force.rho", "must be a number"),
         # notes item 8: rho dt / eta < 2 for the smoothed switch
         ("    eta: auto ", "    eta: 10.0 ", "paper.wheel_force.rho", "unstable"),
-        # (l + rho/eta) dt < 2
-        ("    l: auto ", "    l: 150.0 ", "paper.wheel_force.l", "unstable"),
+        # (l + rho/eta) dt < 2 (up to l = 190 1/s the derived eta keeps it at 1.9)
+        ("    l: auto ", "    l: 200.0 ", "paper.wheel_force.l", "unstable"),
         # eq. (10): the switch must dominate the largest force
         ("    rho: auto ", "    rho: 1000.0 ", "paper.wheel_force.rho", "eq. (10)"),
         ("poles: auto ", "poles: [-8.0, 2.0] ", "paper.roll.poles", "must be negative"),
