@@ -254,3 +254,28 @@ def test_bus_link_sends_through_the_raw_socket_and_maps_its_errors(weave):
         assert not link.up and link.reconnects == 1
     finally:
         link.shutdown()
+
+
+def test_the_service_sends_each_output_frame_as_one_struct_on_the_raw_socket(service_config):
+    """On a raw socket the cycle sends the encoder's wire structs (``send_wire``): the bytes
+    python-can's ``build_can_frame`` makes of the frames ``encode`` gives, one datagram each."""
+    from estimator.service.loop import Service
+
+    tx, rx = _pair()
+    service = Service(service_config, UnixSocketcanBus(tx))
+    try:
+        assert service.link.open() and service.link.sends_wire
+        service.cycle(0.01)
+        sent = [rx.recv(CANFD_MTU) for _ in range(service.sent)]
+        enc = service.enc
+        alive = enc._state["alive"][0]      # the same cycle again: the same counters
+        alive[:] = (alive - 1) % enc._plan.frames["counter_mod"]
+        assert sent == [build_can_frame(m) for m in enc.encode(0.01, service.status)]
+        assert service.sent == len(service_config.outputs.messages) == 7
+        rx.close()
+        tx.close()                          # our socket closed: EBADF takes the link down
+        assert not service.link.send_wire(sent[0]) and not service.link.up
+        assert service.link.send_errors == 1
+        assert not service.link.send_wire(sent[0]) and service.link.send_errors == 2
+    finally:
+        service.link.shutdown()

@@ -9,7 +9,8 @@ reason, on the first failure:
               (:class:`estimator.canbus.protection.Protection`);
 ``decode``    cantools could not decode it, its timestamp is not finite, or anything else
               went wrong with the frame object (messages of plain integer signals are
-              decoded without cantools, to the same values: estimator/canbus/rawdecode.py);
+              decoded by the compiled kernel, to cantools' values bit for bit:
+              estimator/canbus/decode_kernels.py; a float or multiplexed one by cantools);
 ``counter``   the alive counter did not advance by 1..max_delta modulo its counter_modulo
               (a repeat, a step back, or a longer jump);
 ``nonfinite`` a mapped signal decodes to NaN or inf (float signals), or its SI value overflows;
@@ -51,8 +52,13 @@ estimates invalid (docs/architecture.md).
 
 from __future__ import annotations
 
+import functools
 import math
 
+import numba
+
+from estimator.canbus.decode_kernels import REASON_CODES, check_frame, publish
+from estimator.canbus.decode_plan import MAX_PAYLOAD, decode_plan, decode_state
 from estimator.canbus.decoder_stats import (  # noqa: F401 - imported from here by the service
     REASONS,
     DecoderStats,
@@ -60,7 +66,6 @@ from estimator.canbus.decoder_stats import (  # noqa: F401 - imported from here 
 )
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
 from estimator.canbus.message_handler import MessageHandler
-from estimator.canbus.protection import counter_ok
 from estimator.canbus.rawdecode import extract
 
 EXTENDED = 1 << 29
@@ -72,29 +77,26 @@ _RTR_OR_ERR = 0x40000000 | 0x20000000
 
 
 class InputDecoder:
-    """Decodes mapped frames into the facade's input arrays of vehicle ``vehicle_index``."""
+    """Decodes mapped frames into the facade's input arrays of vehicle ``vehicle_index``.
+
+    The checks, conversions and stores run in one compiled kernel call per frame
+    (:mod:`estimator.canbus.decode_kernels`); Python finds the message, copies the payload,
+    decodes it with cantools when its fields are not compiled, checks a third-party checksum,
+    and counts.  ``inputs`` is the facade's input :class:`~estimator.facade.Buffer`."""
 
     def __init__(self, mapping: InputMapping, inputs, vehicle_index: int = 0) -> None:
         self.mapping = mapping
         self.stats = DecoderStats()
         self.names = tuple(mapping.signals)
         self.stale: dict[str, bool] = dict.fromkeys(self.names, True)
-        n = len(self.names)
-        self._value = [math.nan] * n        # latest accepted SI value per mapped input
-        self._time = [-math.inf] * n        # its frame timestamp, s
-        self._timeout = [mapping.signals[k].timeout for k in self.names]
         self._bits = [1 << INPUT_BIT[k] for k in self.names]
         vi = vehicle_index
-        self._targets = []                  # (array, index) per mapped input
-        for k in self.names:
-            kind = mapping.signals[k].kind
-            arr = getattr(inputs, kind.attribute)
-            self._targets.append((arr, vi if kind.wheel is None else (vi, kind.wheel)))
-        self._zero = []                     # unmapped optional inputs: written 0 each publish
-        for k, kind in INPUTS.items():
-            if k not in mapping.signals:
-                arr = getattr(inputs, kind.attribute)
-                self._zero.append((arr, vi if kind.wheel is None else (vi, kind.wheel)))
+        def row(kind) -> int:
+            return int(inputs.starts[inputs.names.index(kind.attribute)]) + (kind.wheel or 0)
+        # (row, col, stale bit, timeout) per mapped input; unmapped optional inputs: written 0
+        targets = [(row(mapping.signals[k].kind), vi, 1 << INPUT_BIT[k],
+                    mapping.signals[k].timeout) for k in self.names]
+        zeros = [(row(kind), vi) for k, kind in INPUTS.items() if k not in mapping.signals]
         self._handlers: dict[int, MessageHandler] = {}
         slot = {k: i for i, k in enumerate(self.names)}
         for spec in mapping.messages.values():
@@ -104,14 +106,36 @@ class InputDecoder:
         # the same handlers keyed by the SocketCAN can_id word of their frames (feed_raw)
         self._raw_handlers = {(k - EXTENDED) | _EFF if k >= EXTENDED else k: h
                               for k, h in self._handlers.items()}
+        handlers = list(self._handlers.values())
+        self._plan = decode_plan(handlers, targets, zeros)
+        self._state = decode_state(self._plan)
+        self._slot_where = tuple(w for h in handlers for _, w, *_ in h.slots)
+        self._rows = inputs.rows
+        state, plan = self._state, self._plan
+        self._payload = memoryview(state["payload"][0])
+        self._values = state["values"][0]
+        self._kernel = _bound(check_frame, (plan.msgs, plan.fields, plan.slots, plan.choices,
+                                            plan.checksums.rows, state),
+                              (numba.int64, numba.int64, numba.float64, numba.int64,
+                               numba.int64))
+        self._publish = _bound(publish, (plan.targets, plan.zeros, state, inputs.rows),
+                               (numba.float64,))
         self.stale_mask = sum(self._bits)
-        self._read_at = -math.inf           # frames older than this less their timeout: late
-        self._read_limit = math.inf         # ... and ahead of this plus their timeout: future
         self._where = ""                    # where the frame being checked was rejected
+
+    @property
+    def _value(self) -> list[float]:
+        """The latest accepted SI value of every mapped input (NaN: none yet)."""
+        return self._state["value"][0].tolist()
+
+    @property
+    def _time(self) -> list[float]:
+        """Their frame times, s (-inf: none yet)."""
+        return self._state["time"][0].tolist()
 
     def reading(self, now: float) -> None:
         """Frames fed from now on are read at ``now`` (s, frame clock): see *late frames*."""
-        self._read_at = self._read_limit = now
+        self._state["clock"] = now
 
     @property
     def can_filters(self) -> list[dict]:
@@ -177,125 +201,65 @@ class InputDecoder:
             by[key] = by.get(key, 0) + 1
 
     def _check(self, h: MessageHandler, data, timestamp) -> str | None:
+        """Copy the payload, do what the kernel cannot, run it: the reason or None."""
         self._where = h.where
-        if self._read_at - timestamp > h.timeout:
-            h.last_counter = None           # frames skipped: the counter resyncs on the next
-            return "late"
-        if len(data) != h.length:
-            return "length"
-        if h.protection is not None and not h.protection.ok(h.frame_id, data):
-            return "checksum"
-        t = float(timestamp)
-        if not math.isfinite(t):
-            return "decode"                 # an age from it would never run out
-        t = min(t, self._read_limit + h.timeout)     # from the future: see the module doc
-        raw = h.raw
-        try:
-            if h.fast is not None:          # plain integer signals: bit-identical to cantools
-                extract(h.fast, data, raw)
-            else:
-                values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
-                for i, name in enumerate(h.names):
-                    raw[i] = values[name]
-        except Exception:  # noqa: BLE001 - cantools raises several kinds
-            return "decode"
-        i = 0
-        if h.counter is not None:
-            cur = int(raw[0])
-            i = 1
-            prev = h.last_counter
-            if t - h.last_time > h.timeout:
-                prev = None                 # after a gap longer than the timeout: resync
-            h.last_time = t
-            if not counter_ok(prev, cur, h.counter_bits, h.max_delta, h.counter_modulo):
-                if cur != prev and cur < h.counter_modulo:
-                    h.last_counter = cur    # a jump: the new value is the next reference
-                return "counter"            # (a repeat or a value past the modulo keeps it)
-            h.last_counter = cur
-        si = h.si
-        if h.per_input:
-            return self._take_per_input(h, raw, i, t)
-        for k, (_, where, a, b, gain, lo, hi, _) in enumerate(h.slots):
-            bad = self._to_si(si, k, raw[i + k], a, b, gain, lo, hi, where)
-            if bad is not None:
-                return bad
-        self._store(h, t, None)
-        return None
+        size = len(data)
+        values = 0 if h.compiled and h.fast is not None else 1
+        if size <= MAX_PAYLOAD:
+            try:
+                self._payload[:size] = data
+            except (TypeError, ValueError):     # not bytes-like: a list of ints, or junk
+                try:
+                    self._payload[:size] = bytes(data)
+                except (TypeError, ValueError):
+                    values = 2
+        checksum = 1 if h.protection is None else 0
+        if size == h.length and values != 2 and (values == 1 or h.python_checksum):
+            try:
+                if values == 1:
+                    self._python_values(h, data)
+                if checksum == 0 and h.python_checksum:
+                    checksum = 1 if h.protection.ok(h.frame_id, data) else 2
+            except Exception:  # noqa: BLE001 - cantools and third-party checks raise anything
+                values, checksum = 2, 1
+        reason = REASON_CODES[self._kernel(h.index, size, float(timestamp), checksum, values)]
+        if reason is not None:
+            where = int(self._state["where"][0])
+            self._where = h.where if where < 0 else self._slot_where[where]
+        return reason
 
-    def _to_si(self, si, k: int, v: float, a: float, b: float, gain: float, lo: float,
-               hi: float, where: str) -> str | None:
-        """Slot ``k``'s SI value from the DBC value ``v`` into ``si[k]`` (the config's physical
-        value p = a v + b, SI = gain p); the reason when it is not finite or p is out of
-        [lo, hi] (already widened by half a resolution), else None."""
-        p = a * v + b
-        si[k] = x = gain * p                # inf when a huge float signal overflows
-        if not (math.isfinite(v) and math.isfinite(x)):
-            self._where = where
-            return "nonfinite"
-        if p < lo or p > hi:
-            self._where = where
-            return "range"
-        return None
-
-    def _store(self, h: MessageHandler, t: float, failed: list[str | None] | None) -> None:
-        """Take the frame's SI values (stamped ``t``) into the inputs; an input whose
-        qualifier or direction ``failed`` is stale from the next publish on instead."""
-        value, time, si = self._value, self._time, h.si
-        for k, slot in enumerate(h.slots):
-            if failed is not None and failed[k] is not None:
-                time[slot[0]] = -math.inf
-                continue
-            value[slot[0]] = si[k]
-            if t > time[slot[0]]:           # a frame stamped earlier does not age it back
-                time[slot[0]] = t
-
-    def _take_per_input(self, h: MessageHandler, raw, i: int, t: float) -> str | None:
-        """The slot loop of :meth:`_check` for a message with ``valid_when`` or ``direction``
-        inputs: a failing qualifier or direction drops that input alone (see the module doc)."""
-        si = h.si
-        failed: list[str | None] = [None] * len(h.slots)
-        first: tuple[str, str] | None = None
-        for k, (_, where, a, b, gain, lo, hi, checks) in enumerate(h.slots):
-            if checks is not None:
-                qi, accepted, di, forward, backward = checks
-                if qi >= 0 and raw[qi] not in accepted:
-                    failed[k] = "qualifier"
-                elif di >= 0 and raw[di] in backward:
-                    gain = -gain
-                elif di >= 0 and raw[di] not in forward:
-                    failed[k] = "direction"
-                if failed[k] is not None:
-                    first = first or (failed[k], where)
-                    continue
-            bad = self._to_si(si, k, raw[i + k], a, b, gain, lo, hi, where)
-            if bad is not None:
-                return bad
-        self._store(h, t, failed)
-        if first is None:
-            return None
-        self._where = first[1]
-        return first[0]
+    def _python_values(self, h: MessageHandler, data) -> None:
+        """The DBC values of a message whose fields the kernel does not extract."""
+        out, raw = self._values, h.raw
+        if h.fast is not None:
+            extract(h.fast, data, raw)
+            out[:len(raw)] = raw
+            return
+        values = h.message.decode(bytes(data), decode_choices=False, scaling=True)
+        for i, name in enumerate(h.names):
+            out[i] = values[name]
 
     def clock_restarted(self) -> None:
         """The frames' clock restarted (a new segment in frame time): every input's age and
         every alive counter reference is forgotten; the inputs are stale until fed again."""
-        self._time[:] = [-math.inf] * len(self.names)
-        for h in self._handlers.values():
-            h.last_counter, h.last_time = None, -math.inf
+        state = self._state
+        state["time"] = -math.inf
+        state["last_counter"] = -1
+        state["last_time"] = -math.inf
 
     def publish(self, now: float) -> None:
         """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""
-        stale = self.stale
-        mask = 0
-        for i, name in enumerate(self.names):
-            arr, idx = self._targets[i]
-            if now - self._time[i] > self._timeout[i]:
-                arr[idx] = math.nan
-                stale[name] = True
-                mask |= self._bits[i]
-            else:
-                arr[idx] = self._value[i]
-                stale[name] = False
-        for arr, idx in self._zero:
-            arr[idx] = 0.0
-        self.stale_mask = mask
+        mask = self._publish(now)
+        if mask != self.stale_mask:
+            stale = self.stale
+            for name, bit in zip(self.names, self._bits, strict=True):
+                stale[name] = bool(mask & bit)
+            self.stale_mask = mask
+
+
+def _bound(function, fixed: tuple, rest: tuple):
+    """``function`` compiled for the types of ``fixed`` then ``rest``, with ``fixed`` bound:
+    called with the ``rest`` arguments only (estimator.jit.bind, for kernels whose last
+    arguments change per call)."""
+    entry = function.compile(tuple(numba.typeof(a) for a in fixed) + rest)
+    return functools.partial(entry, *fixed)

@@ -50,6 +50,8 @@ Third parties add an algorithm without editing this package: a distribution decl
 point in the group :data:`ENTRY_POINT_GROUP` whose name is the algorithm's name and whose object
 is such a factory; :func:`algorithms` finds it (a built-in name cannot be replaced).
 
+Every built-in algorithm's checksum is a :class:`~estimator.canbus.crc_checksum.CrcChecksum` or
+:class:`~estimator.canbus.crc_checksum.Xor8Checksum` (data the compiled CAN edge runs).
 Fields, layouts, the :class:`~estimator.canbus.protection.Protection` that applies a checksum,
 and alive counters are :mod:`estimator.canbus.protection`; the CRC engine and catalogue are
 :mod:`estimator.canbus.crc`.
@@ -61,6 +63,7 @@ from collections.abc import Callable
 from importlib.metadata import EntryPoint, entry_points
 
 from estimator.canbus.crc import Crc, CrcParams, crc_params
+from estimator.canbus.crc_checksum import CrcChecksum, Xor8Checksum
 from estimator.canbus.protection import Checksum, Factory, Layout, Protection
 from estimator.errors import ConfigError
 from estimator.yamlfile import Section
@@ -111,18 +114,13 @@ def _make_crc(opts: Section, layout: Layout, params: CrcParams | None = None,
                              "(AUTOSAR E2E profile 2)")
         if layout.counter is None:
             raise opts.error(id_key, "a data ID list is chosen by the counter: map a counter")
-        table, counter = bytes(raw), layout.counter.get
-
-        def by_counter(frame_id, data, lay):
-            return crc.final(crc.register(table[counter(data) & 0x0F:][:1],
-                                          crc.register(lay.data(data))))
-        return by_counter
+        return CrcChecksum(crc, by_counter=bytes(raw), by_counter_mask=0x0F, at_end=True)
     if position is None:
         position = "start" if params is not None else opts.string(
             "data_id_position", "start", choices=("start", "end"))
     at_end = position == "end"
     if raw == "none":
-        return lambda frame_id, data, lay: crc(lay.data(data))
+        return CrcChecksum(crc)
     n, order = 2, "little"                  # a preset's data ID: two bytes, low byte first
     if params is None:
         n = opts.integer("data_id_bytes", 2, lo=1, hi=4)
@@ -130,29 +128,12 @@ def _make_crc(opts: Section, layout: Layout, params: CrcParams | None = None,
             raise opts.error("data_id_bytes", "must be 1, 2 or 4")
         order = opts.string("data_id_order", "little", choices=("little", "big"))
     if raw == "frame_id":
-        if at_end:
-            def frame_id_at_end(frame_id, data, lay):
-                ident = (frame_id & ((1 << 8 * n) - 1)).to_bytes(n, order)
-                return crc.final(crc.register(ident, crc.register(lay.data(data))))
-            return frame_id_at_end
-        starts: dict[int, int] = {}         # register after each frame ID seen
-
-        def frame_id_at_start(frame_id, data, lay):
-            reg = starts.get(frame_id)
-            if reg is None:
-                reg = starts[frame_id] = crc.register(
-                    (frame_id & ((1 << 8 * n) - 1)).to_bytes(n, order))
-            return crc.final(crc.register(lay.data(data), reg))
-        return frame_id_at_start
+        return CrcChecksum(crc, frame_id_bytes=n, frame_id_order=order, at_end=at_end)
     if isinstance(raw, bool) or not isinstance(raw, int) or not 0 <= raw < 1 << 8 * n:
         raise opts.error(id_key, f"must be none, frame_id, an integer 0..{(1 << 8 * n) - 1} "
                          f"or a list of 16 bytes; got {raw!r}")
     ident = raw.to_bytes(n, order)
-    if at_end:
-        return lambda frame_id, data, lay: crc.final(crc.register(
-            ident, crc.register(lay.data(data))))
-    start = crc.register(ident)
-    return lambda frame_id, data, lay: crc.final(crc.register(lay.data(data), start))
+    return CrcChecksum(crc, tail=ident) if at_end else CrcChecksum(crc, head=ident)
 
 
 def _make_none(opts: Section, layout: Layout) -> None:
@@ -161,13 +142,7 @@ def _make_none(opts: Section, layout: Layout) -> None:
 
 def _make_xor8(opts: Section, layout: Layout) -> Checksum:
     _need_width(opts, "xor8", 8, layout)
-
-    def xor8(frame_id, data, lay):
-        acc = 0
-        for b in lay.data(data):
-            acc ^= b
-        return acc
-    return xor8
+    return Xor8Checksum()
 
 
 def _make_j1850_id(opts: Section, layout: Layout) -> Checksum:
@@ -187,33 +162,19 @@ def _make_p01(opts: Section, layout: Layout, profile: int = 1) -> Checksum:
     crc = Crc(P01_CRC)
     lo, hi = data_id & 0xFF, data_id >> 8
     if mode == "both":
-        start = crc.register(bytes((lo, hi)))
-        return lambda frame_id, data, lay: crc.final(crc.register(lay.data(data), start))
+        return CrcChecksum(crc, head=bytes((lo, hi)))
     if mode == "low":
-        start = crc.register(bytes((lo,)))
-        return lambda frame_id, data, lay: crc.final(crc.register(lay.data(data), start))
+        return CrcChecksum(crc, head=bytes((lo,)))
     if mode == "alt":
         if layout.counter is None:
             raise opts.error("data_id_mode", "alt chooses the data ID byte by the counter: "
                              "map a counter")
-        even, odd = crc.register(bytes((lo,))), crc.register(bytes((hi,)))
-        counter = layout.counter.get
-
-        def alt(frame_id, data, lay):
-            return crc.final(crc.register(lay.data(data), odd if counter(data) & 1 else even))
-        return alt
+        return CrcChecksum(crc, by_counter=bytes((lo, hi)), by_counter_mask=1)
     # nibble: the expected nibble in the high half of the byte after the checksum byte
     where = layout.checksum.last_byte() + 1
     if where >= layout.length:
         raise opts.error("data_id_mode", "nibble needs a byte after the checksum byte")
-    start = crc.register(bytes((lo, 0)))
-    nibble = (hi & 0x0F) << 4
-
-    def with_nibble(frame_id, data, lay):
-        b = bytearray(data)
-        b[where] = (b[where] & 0x0F) | nibble
-        return crc.final(crc.register(lay.data(b), start))
-    return with_nibble
+    return CrcChecksum(crc, head=bytes((lo, 0)), patch_at=where, patch_nibble=(hi & 0x0F) << 4)
 
 
 def _make_p11(opts: Section, layout: Layout) -> Checksum:

@@ -15,6 +15,12 @@ Value rules (docs/integration.md, "Output DBC"):
 * ``Valid_*`` = the facade's validity flag and every value of the estimate finite;
 * status counters are totals since start sent modulo their range (consumers take differences);
   the cycle time is clipped to its range.
+
+The rules run in one compiled kernel call per cycle (:mod:`estimator.canbus.encode_kernels`),
+which packs every frame into a buffer of SocketCAN frame structs: :meth:`OutputEncoder.
+encode_wire` returns them for one ``send`` each on a raw socket, :meth:`OutputEncoder.encode`
+as ``can.Message`` objects for any other bus and for logs.  A frame with a float or multiplexed
+signal would be packed by cantools instead (dbc/estimator.dbc has none).
 """
 
 from __future__ import annotations
@@ -24,6 +30,13 @@ from dataclasses import dataclass
 
 import can
 
+from estimator.canbus.encode_kernels import HEADER, encode
+from estimator.canbus.encode_plan import (
+    STATUS_ORDER,
+    encode_plan,
+    encode_state,
+    frame_rows,
+)
 from estimator.canbus.mapping import INPUT_BIT
 from estimator.canbus.output_spec import (
     ESTIMATE_FLAGS,
@@ -32,6 +45,7 @@ from estimator.canbus.output_spec import (
     STATUS_FIELDS,
     OutputSpec,
 )
+from estimator.jit import bind
 
 
 @dataclass
@@ -47,10 +61,11 @@ class ServiceStatus:
 
 
 class _Frame:
-    """One output message: its signal plan and alive counter."""
+    """One output message: its signals' slots, alive counter and place in the wire buffer."""
 
     __slots__ = ("spec", "names", "counter", "counter_mod", "protection", "frame_id",
-                 "extended", "fd", "length", "fields", "slots", "counter_slot")
+                 "extended", "fd", "length", "fields", "slots", "python_checksum", "wire",
+                 "payload")
 
     def __init__(self, msg) -> None:
         self.spec = msg.dbc
@@ -62,44 +77,26 @@ class _Frame:
         self.extended = msg.dbc.is_extended_frame
         self.fd = bool(msg.dbc.is_fd)
         self.length = msg.dbc.length
-        # Intel integer signals pack as (raw & mask) << start into one little-endian integer;
-        # a message with any other kind of signal goes through cantools instead.
-        simple = all(sg.byte_order == "little_endian" and not sg.is_float
-                     and not sg.is_multiplexer and not sg.multiplexer_ids
-                     for sg in msg.dbc.signals)
-        self.fields = tuple((sg.name, (1 << sg.length) - 1, sg.start)
-                            for sg in msg.dbc.signals) if simple else None
+        self.fields: bool | None = None     # True: the kernel packs it; None: cantools does
+        self.python_checksum = False
 
 
 class OutputEncoder:
     """Encodes one vehicle's estimates into the output frames (see the module docstring).
 
-    Every signal of every frame has a slot in one list of raw values, filled each cycle: the
-    estimates from one ``tolist()`` of the vehicle's column of the output block (and of the
-    validity block), the rest from the status; each frame then packs its slots."""
+    Every signal of every frame has a slot in one array of raw values, filled each cycle by
+    the kernel from the vehicle's column of the output block (and of the validity block) and
+    from the status; each frame is then packed from its slots."""
 
     def __init__(self, spec: OutputSpec, outputs, valid, vehicle_index: int = 0) -> None:
         self.spec = spec
-        self.clipped = 0        # values clipped to their DBC range, total
-        self.nonfinite = 0      # values sent as the invalid pattern, total
         self._frames = [_Frame(m) for m in spec.messages]
         names = list(dict.fromkeys(n for f in self._frames for n in f.names))
         slot = {n: i for i, n in enumerate(names)}
-        self._vals = [0] * len(names)
         for f in self._frames:
             f.slots = tuple(slot[n] for n in f.names)
-            f.counter_slot = slot[f.counter]
-            if f.fields is not None:
-                f.fields = tuple((slot[n], mask, start) for n, mask, start in f.fields)
-        self._alive = [0] * len(self._frames)
-        vi = vehicle_index
-        self._out_col = outputs.rows[:, vi]         # the vehicle's outputs, block order
-        self._valid_col = valid.rows[:, vi]
         groups = list(ESTIMATE_FLAGS.values())      # facade output name per flag group
-        self._groups = len(groups)
-        # estimate plan: (slot, row in the output block, scale, offset, raw_lo, raw_hi,
-        # raw_invalid, group)
-        self._estimates = []
+        estimates = []
         for name, (attr, wheel) in OUTPUT_ESTIMATES.items():
             if name not in slot:
                 continue
@@ -108,82 +105,83 @@ class OutputEncoder:
             lo = math.ceil((sig.minimum - sig.offset) / sig.scale - 1e-9)
             hi = math.floor((sig.maximum - sig.offset) / sig.scale + 1e-9)
             invalid = -(1 << (sig.length - 1)) if sig.is_signed else (1 << sig.length) - 1
-            self._estimates.append((slot[name], row, sig.scale, sig.offset, lo, hi, invalid,
-                                    groups.index(attr)))
-        # flags: (Valid_ slot or None, Saturated_ slot or None, group, row in the valid block)
-        self._flags = []
+            estimates.append((slot[name], row, sig.scale, sig.offset, lo, hi, invalid,
+                              groups.index(attr)))
+        flags = []      # (Valid_ slot or -1, Saturated_ slot or -1, group, row in valid)
         for g, (suffix, attr) in enumerate(ESTIMATE_FLAGS.items()):
-            v, s = slot.get(f"Valid_{suffix}"), slot.get(f"Saturated_{suffix}")
-            if v is not None or s is not None:
-                self._flags.append((v, s, g, int(valid.starts[valid.names.index(attr)])))
-        self._status = []
+            v, s = slot.get(f"Valid_{suffix}", -1), slot.get(f"Saturated_{suffix}", -1)
+            if v >= 0 or s >= 0:
+                flags.append((v, s, g, int(valid.starts[valid.names.index(attr)])))
+        status = []
         for name, attr in STATUS_FIELDS.items():
             if name in slot:
                 sig = _signal(spec, name)
                 hi = round((sig.maximum - sig.offset) / sig.scale)
-                self._status.append((slot[name], attr, sig.scale, sig.offset, hi,
-                                     attr == "cycle_time_s"))
-        self._stale = [(slot[name], 1 << INPUT_BIT[inp]) for name, inp in STALE_BITS.items()
-                       if name in slot]
+                status.append((slot[name], STATUS_ORDER.index(attr), sig.scale, sig.offset, hi,
+                               attr == "cycle_time_s"))
+        stale = [(slot[name], 1 << INPUT_BIT[inp]) for name, inp in STALE_BITS.items()
+                 if name in slot]
+        protections = [f.protection for f in self._frames]
+        rows, fields, wire = frame_rows(self._frames, slot, protections)
+        self._plan = plan = encode_plan(estimates, flags, status, stale, rows, fields,
+                                        protections, [f.frame_id for f in self._frames])
+        self._state = state = encode_state(plan, len(names), len(groups), wire)
+        wire_buf = state["wire"][0]
+        buf = memoryview(wire_buf)
+        for i, (f, r) in enumerate(zip(self._frames, plan.frames, strict=True)):
+            f.fields = True if r["compiled"] else None
+            f.python_checksum = bool(plan.checksums.python[i])
+            off = int(r["offset"])
+            f.wire = buf[off:off + HEADER + (64 if f.fd else 8)]
+            f.payload = wire_buf[off + HEADER:off + HEADER + f.length]
+        self._wire = tuple(f.wire for f in self._frames)
+        self._status = state["status"][0]
+        self._vals = state["vals"][0]
+        self._kernel = bind(encode, plan.estimates, plan.flags, plan.status, plan.stale,
+                            plan.frames, plan.fields, plan.checksums.rows, state, outputs.rows,
+                            valid.rows, vehicle_index)
+
+    @property
+    def clipped(self) -> int:
+        """Values clipped to their DBC range, total."""
+        return int(self._state["clipped"][0])
+
+    @property
+    def nonfinite(self) -> int:
+        """Values sent as the invalid pattern, total."""
+        return int(self._state["nonfinite"][0])
+
+    def encode_wire(self, now: float, status: ServiceStatus) -> tuple[memoryview, ...]:
+        """This cycle's frames as SocketCAN ``can_frame`` / ``canfd_frame`` structs, one
+        memoryview each, overwritten by the next call (``now`` is not in them)."""
+        values = self._status
+        for i, attr in enumerate(STATUS_ORDER):
+            values[i] = getattr(status, attr)
+        self._kernel()
+        for f in self._frames:
+            if f.fields is None or f.python_checksum:
+                self._pack_in_python(f)
+        return self._wire
 
     def encode(self, now: float, status: ServiceStatus) -> list[can.Message]:
         """The frames of this cycle, stamped ``now`` (s).  New Message objects each call."""
-        vals = self._vals
-        out = self._out_col.tolist()
-        bad = [False] * self._groups
-        sat = [False] * self._groups
-        for k, row, scale, offset, lo, hi, invalid, group in self._estimates:
-            v = out[row]
-            x = (v - offset) / scale        # raw units; inf for a huge finite v
-            if math.isfinite(v):
-                if lo - 0.5 <= x <= hi + 0.5:
-                    r = min(max(round(x), lo), hi)
-                else:
-                    r = lo if x < lo else hi
-                    sat[group] = True
-                    self.clipped += 1
-            else:
-                r = invalid
-                bad[group] = True
-                self.nonfinite += 1
-            vals[k] = r
-        if self._flags:
-            valid = self._valid_col.tolist()
-            for v_slot, s_slot, group, row in self._flags:
-                if v_slot is not None:
-                    vals[v_slot] = int(valid[row] and not bad[group])
-                if s_slot is not None:
-                    vals[s_slot] = int(sat[group])
-        for k, attr, scale, offset, hi, clip in self._status:
-            v = getattr(status, attr)
-            if clip:
-                x = (v - offset) / scale
-                vals[k] = min(max(round(x), 0), hi) if math.isfinite(x) else hi
-            else:
-                vals[k] = int(v) % (hi + 1) if math.isfinite(v) else hi
-        mask = int(status.stale_inputs)
-        for k, bit in self._stale:
-            vals[k] = 1 if mask & bit else 0
+        self.encode_wire(now, status)
+        return [can.Message(timestamp=now, arbitration_id=f.frame_id, is_extended_id=f.extended,
+                            is_fd=f.fd, bitrate_switch=f.fd, data=bytearray(f.payload),
+                            check=False) for f in self._frames]
 
-        frames = []
-        for i, f in enumerate(self._frames):
-            vals[f.counter_slot] = self._alive[i]
-            self._alive[i] = (self._alive[i] + 1) % f.counter_mod
-            if f.fields is not None:
-                word = 0
-                for k, m, start in f.fields:
-                    word |= (vals[k] & m) << start
-                data = bytearray(word.to_bytes(f.length, "little"))
-            else:
-                data = bytearray(f.spec.encode(
-                    {n: vals[k] for n, k in zip(f.names, f.slots, strict=True)},
-                    scaling=False, padding=False, strict=False))
-            if f.protection is not None:
-                f.protection.apply(f.frame_id, data)
-            frames.append(can.Message(timestamp=now, arbitration_id=f.frame_id,
-                                      is_extended_id=f.extended, is_fd=f.fd,
-                                      bitrate_switch=f.fd, data=data, check=False))
-        return frames
+    def _pack_in_python(self, f: _Frame) -> None:
+        """cantools packs a frame the kernel does not, or Python applies its checksum."""
+        vals = self._vals
+        if f.fields is None:
+            data = bytearray(f.spec.encode(
+                {n: int(vals[k]) for n, k in zip(f.names, f.slots, strict=True)},
+                scaling=False, padding=False, strict=False))
+        else:
+            data = bytearray(f.payload)
+        if f.protection is not None:
+            f.protection.apply(f.frame_id, data)
+        f.payload[:] = memoryview(data)
 
 
 def _signal(spec: OutputSpec, name: str):

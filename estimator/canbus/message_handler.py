@@ -14,8 +14,8 @@ class MessageHandler:
     """Precomputed per-ID work: the DBC message, its checks and the input slots it fills."""
 
     __slots__ = ("message", "length", "frame_id", "protection", "counter", "counter_bits",
-                 "counter_modulo", "max_delta", "timeout", "last_counter", "last_time", "slots",
-                 "si", "names", "raw", "fast", "where", "per_input")
+                 "counter_modulo", "max_delta", "timeout", "slots", "names", "raw", "fast",
+                 "where", "index", "compiled", "python_checksum")
 
     def __init__(self, spec, slots) -> None:
         self.message = spec.dbc
@@ -27,8 +27,6 @@ class MessageHandler:
         self.counter_modulo = spec.counter_modulo or (1 << spec.counter_bits)
         self.max_delta = spec.max_delta
         self.timeout = spec.timeout
-        self.last_counter: int | None = None
-        self.last_time = -math.inf
         self.where = spec.name              # where a rejection of the whole frame is counted
         # the DBC values it needs: the counter (if checked) first, then one per slot, then
         # the direction and qualifier signals of the slots
@@ -38,24 +36,14 @@ class MessageHandler:
                                                s.valid_when[0] if s.valid_when else None)
                  if n is not None]
         names += tuple(dict.fromkeys(n for n in extra if n not in names))
-        index = {n: i for i, n in enumerate(names)}
-        # (input slot index, "MESSAGE.SIGNAL", a, b, gain, lo, hi, per-input checks or None);
-        # per-input checks: (qualifier value index or -1, accepted values, direction value
-        # index or -1, forward values, backward values)
-        self.slots = tuple(
-            (k, f"{spec.name}.{s.signal}", s.a, s.b, s.gain, *_limits(s),
-             None if s.direction is None and s.valid_when is None else (
-                 index[s.valid_when[0]] if s.valid_when else -1,
-                 s.valid_when[1] if s.valid_when else frozenset(),
-                 index[s.direction[0]] if s.direction else -1,
-                 s.direction[1] if s.direction else frozenset(),
-                 s.direction[2] if s.direction else frozenset()))
-            for k, s in slots)
-        self.per_input = any(sl[7] is not None for sl in self.slots)
-        self.si = [0.0] * len(slots)        # SI values of the frame being checked
+        # (input slot index, "MESSAGE.SIGNAL", InputSignal, lo, hi)
+        self.slots = tuple((k, f"{spec.name}.{s.signal}", s, *_limits(s)) for k, s in slots)
         self.names = names
         self.raw = [0] * len(self.names)     # their DBC values in the frame being checked
         self.fast = plan(spec.dbc, self.names)  # None: decode with cantools
+        self.index = 0                      # row in the decode plan
+        self.compiled = False               # the plan extracts its fields (decode_plan)
+        self.python_checksum = False        # its checksum is checked in Python
 
 
 def _limits(s) -> tuple[float, float]:

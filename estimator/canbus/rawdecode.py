@@ -10,7 +10,8 @@ then gives the same values, bit for bit and of the same type, as
 offset`` with cantools' own conversion constants (an int for identity and integer
 conversions, a float otherwise).  Anything else (float signals, multiplexed messages, odd
 layouts) gets no plan and stays on cantools (tests/test_canbus_rawdecode.py compares the two
-on random payloads for every signal of the DBC files in use and in the tests).
+on random payloads for every signal of the DBC files in use and in the tests).  The compiled
+decoder (estimator/canbus/decode_plan.py) takes its fields from these plans.
 """
 
 from __future__ import annotations

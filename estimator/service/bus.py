@@ -15,6 +15,9 @@ Settings, first found wins per key: command-line flags (``--interface``, ``--cha
   times with a short growing pause, then the frame is dropped and counted; a send failing with
   a link-down error takes the bus down like a receive error.  Frames given while the bus is down
   are dropped and counted (``send_errors``).
+* :meth:`BusLink.send_wire` sends a frame already packed as the SocketCAN frame struct (the
+  output encoder's :meth:`~estimator.canbus.encoder.OutputEncoder.encode_wire`) with one
+  ``send`` on the raw socket, with the same retries and counts (:attr:`BusLink.sends_wire`).
 
 * :meth:`BusLink.drain` reads every frame queued without waiting (the live loop's read at each
   deadline); on python-can's SocketCAN bus it and :meth:`BusLink.send` use the bus's raw socket
@@ -28,6 +31,7 @@ from __future__ import annotations
 
 import errno
 import logging
+import socket
 import threading
 import time
 from collections.abc import Callable
@@ -276,14 +280,36 @@ class BusLink:
         if self.bus is None:
             self.send_errors += 1
             return False
-        pause = self.send_pause
         raw = self._raw
+        return self._deliver(raw.send if raw is not None else self._send_message, msg)
+
+    @property
+    def sends_wire(self) -> bool:
+        """True when :meth:`send_wire` can write frame structs straight to a raw socket."""
+        return self._raw is not None
+
+    def send_wire(self, frame) -> bool:
+        """Send one SocketCAN ``can_frame`` / ``canfd_frame`` struct (bytes-like, e.g. a frame
+        of :meth:`OutputEncoder.encode_wire`) with one ``send`` on the raw socket; as
+        :meth:`send` otherwise (False and counted; also while not on a raw socket)."""
+        raw = self._raw
+        if self.bus is None or raw is None:
+            self.send_errors += 1
+            return False
+        return self._deliver(self._send_struct, frame)
+
+    def _send_struct(self, frame) -> None:
+        self._raw.sock.send(frame, socket.MSG_DONTWAIT)
+
+    def _send_message(self, msg: can.Message) -> None:
+        self.bus.send(msg, timeout=0)
+
+    def _deliver(self, write, frame) -> bool:
+        """``write(frame)`` with the retries of the module docstring."""
+        pause = self.send_pause
         for attempt in range(self.send_retries + 1):
             try:
-                if raw is not None:
-                    raw.send(msg)
-                else:
-                    self.bus.send(msg, timeout=0)
+                write(frame)
                 if not self._proven:
                     self._carried_a_frame()
                 return True

@@ -173,16 +173,18 @@ class Service:
             st.send_errors = link.send_errors
         st.cycle_time_s = self.last_work
         frames = ()
+        wire = link is not None and link.sends_wire     # frame structs straight to the socket
         if self.encode:
             try:
-                frames = self.enc.encode(now, st)
+                frames = self.enc.encode_wire(now, st) if wire else self.enc.encode(now, st)
             except Exception:  # noqa: BLE001 - never seen; counted and logged if it happens
                 self.encode_errors += 1
                 if self.encode_errors == 1:
                     log.exception("encoding the outputs failed")
         if link is not None:
+            send = link.send_wire if wire else link.send
             for frame in frames:
-                if link.send(frame):
+                if send(frame):
                     self.sent += 1
         self.cycles += 1
         for callback in self.on_cycle:
