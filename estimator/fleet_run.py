@@ -47,7 +47,7 @@ def _submit(todo: list[Job], results: dict, scheduler: str | None, workers: int 
     cluster = None
     logging.getLogger("distributed").setLevel(logging.WARNING)  # its INFO: every start/stop
     if scheduler is None:
-        n = workers or os.cpu_count() or 1
+        n = workers or _cores()
         cluster = LocalCluster(n_workers=min(n, len(todo)), threads_per_worker=1,
                                processes=True, dashboard_address=None, memory_limit=0,
                                silence_logs=logging.WARNING)
@@ -73,6 +73,14 @@ def _submit(todo: list[Job], results: dict, scheduler: str | None, workers: int 
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _cores() -> int:
+    """The cores this process may run on (its CPU affinity), one at least."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:          # not on Linux
+        return os.cpu_count() or 1
 
 
 def format_table(summaries: list[dict]) -> str:

@@ -9,7 +9,8 @@ import pytest
 from asammdf import MDF
 
 from estimator.cli import main
-from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS, read_csv
+from estimator.service.demo import truth_table
+from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS, read_csv, write_columns
 from estimator.service.replay import replay
 from estimator.service.replay_modes import read_mode_csv, replay_configs
 from estimator.service.replay_output import CHUNK, read_mdf
@@ -70,11 +71,15 @@ def test_mdf_by_extension_through_the_cli_crosses_chunk_boundaries(tmp_path, wea
 
 
 def test_mode_all_gives_each_mode_the_rows_of_its_own_replay_bit_for_bit(tmp_path, candump,
-                                                                         capsys):
-    both = tmp_path / "all.csv"
+                                                                         capsys, weave):
+    both, truth = tmp_path / "all.csv", tmp_path / "truth.csv"
+    write_columns(truth, truth_table(weave.truth))
     assert main(["replay", str(candump), "--out", str(both), "--mdf", str(tmp_path / "all.mf4"),
-                 "--mode", "all", "--no-progress"]) == 0
-    assert "x 4 modes" in capsys.readouterr().out
+                 "--mode", "all", "--truth", str(truth), "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "x 4 modes" in text
+    assert [line for line in text.splitlines() if line.startswith("mode ")] == [
+        f"mode {m}:" for m in VARIANTS]                 # one error table per mode
     header = both.read_text().splitlines()[0].split(",")
     assert header == ["t", "mode", *COLUMNS[1:]]
     tables = read_mode_csv(both)

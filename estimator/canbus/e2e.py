@@ -260,7 +260,9 @@ def factory(name: str, known: dict | None = None) -> Factory:
     """The factory of algorithm ``name``; KeyError when there is none, ImportError or
     TypeError when a third-party entry point does not load as a callable."""
     found = (algorithms() if known is None else known)[name]
-    if not isinstance(found, EntryPoint):
+    # an entry point by what it does: once the importlib_metadata backport is imported (dask
+    # does), importlib.metadata.entry_points() returns the backport's EntryPoint objects
+    if not (isinstance(found, EntryPoint) or callable(getattr(found, "load", None))):
         return found
     obj = found.load()
     if not callable(obj):

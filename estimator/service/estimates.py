@@ -4,7 +4,8 @@ with a truth.
 Columns (SI: m/s, rad, rad/s, N): ``t`` (s, the cycle's time on the frames' clock), then
 :data:`ESTIMATES` (``vx vy beta yaw_rate roll grade bank fx_fl .. fx_rr fy_fl .. fy_rr``), then
 one ``valid_<name>`` (0/1) per facade validity flag (:data:`FLAGS`).  Floats are written with
-``repr`` so that a CSV read back is bit-for-bit the run that wrote it.
+``repr`` so that a CSV read back is bit-for-bit the run that wrote it.  A replay streams the
+same table in chunks (:class:`estimator.service.replay_output.CsvSink`).
 """
 
 from __future__ import annotations
@@ -69,25 +70,6 @@ class EstimateRecorder:
 
     def write_csv(self, path: str | Path) -> None:
         write_csv(path, self.rows)
-
-
-class EstimateWriter(EstimateRecorder):
-    """``service.on_cycle`` callback: writes one CSV row (as :func:`write_csv`) per cycle to
-    ``path`` as it comes, so that memory does not grow with the run; :meth:`close` at the end."""
-
-    def __init__(self, est, path: str | Path, index: int = 0) -> None:
-        super().__init__(est, index)
-        self.rows = 0                   # rows written
-        self._fh = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close
-        csv.writer(self._fh).writerow(COLUMNS)
-        self._write = self._fh.write
-
-    def __call__(self, now: float) -> None:
-        self._write(",".join(map(repr, self.row(now))) + "\r\n")    # csv.writer's lines
-        self.rows += 1
-
-    def close(self) -> None:
-        self._fh.close()
 
 
 def _address(a: np.ndarray, j) -> int:
@@ -178,5 +160,5 @@ def format_error_table(rows) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["COLUMNS", "ESTIMATES", "FLAGS", "EstimateRecorder", "EstimateWriter", "error_table",
+__all__ = ["COLUMNS", "ESTIMATES", "FLAGS", "EstimateRecorder", "error_table",
            "format_error_table", "read_csv", "write_columns", "write_csv"]
