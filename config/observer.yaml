@@ -21,6 +21,8 @@ paper:
     sigma_min: 0.02  # -, eq. (12) trusted for |sigma| > this (else the Dugoff factor is held)
     v_trust: 2.0     # m/s, ... and for a wheel-centre speed above this
     relax_time: 2.0  # s, a held Dugoff factor relaxes to 1 (linear tire) with this time constant
+    load_dependent: false  # C_sigma, C_alpha at each wheel's eq. (6) load (vehicle file tire_load;
+                     #   the paper: constant), also in fused's friction bound and wheel speeds
   roll:              # eq. (14) corrected (notes item 2)
     poles: [-8.0, -10.0]   # 1/s, error poles; k_phi, k_varphi by pole placement
   velocity:          # eqs. (16)-(19); e_x, e_y in m/s^2, e_r in rad/s
@@ -85,6 +87,8 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
       sigma_min: 0.02
       v_trust: 2.0
       relax_time: 2.0
+      load_dependent: false  # true: per-wheel F_y split by load (docs/accuracy.md); off while
+                     #   it moves paper_sudden_steer v_y past the regression guard
     roll:
       poles: [-8.0, -10.0]
     velocity:

@@ -30,6 +30,11 @@ long_stiffness:              # N per unit slip, C_sigma of eq. (4), per tire, ~1
 cornering_stiffness:         # N/rad, C_alpha of eq. (4), per tire (the source's 67862 / 45714 read
   front: 65000.0             # per axle would be implausibly soft for this mass); front/rear chosen
   rear: 80000.0              # for an understeer gradient of about 1.2 deg/g.
+tire_load:                   # load dependence of both stiffnesses (estimator/model/tire_stiffness.py):
+                             # C(F_z) = C u (2p - u)/(2p - 1), u = F_z / static load, C the value above.
+  long_peak_load: 3.0        # -, p of C_sigma: near-proportional to load (C/F_z -10 % at 1.5 loads).
+  cornering_peak_load: 2.0   # -, p of C_alpha: a passenger tire's cornering stiffness peaks near
+                             # twice its nominal load (Pacejka 2006, sec. 4.3).
 drag_coefficient: 0.39       # N s^2/m^2, C_x = rho c_d A / 2 = 1.2 * 0.28 * 2.3 / 2.
 steering_ratio: 15.0         # steering-wheel angle / road-wheel angle, rack ratio at centre.
 pitch_gradient: 0.00322      # rad of quasi-static body pitch (nose up) per m/s^2 of longitudinal

@@ -45,6 +45,8 @@ class VehicleParams:
     steering_ratio: float      # -
     brake_gain: np.ndarray     # N m/Pa per wheel, shape (4,)
     pitch_gradient: float = 0.0  # rad of body pitch (nose up) per m/s^2 of specific force a_x
+    long_peak_load: float = 3.0        # -, load at which C_sigma(F_z) peaks, in nominal loads
+    cornering_peak_load: float = 2.0   # -, load at which C_alpha(F_z) peaks, in nominal loads
     source: str = ""           # file it was read from
 
     @property
@@ -79,6 +81,17 @@ def _front_rear(sec: Section, name: str, *, lo: float, hi: float, unit: str) -> 
     return arr
 
 
+def _load_sensitivity(sec: Section) -> dict:
+    """The optional ``tire_load`` section: where C_sigma(F_z) and C_alpha(F_z) peak, in nominal
+    (static) loads (estimator.model.tire_stiffness); absent keys keep the defaults."""
+    sub = sec.section("tire_load", {})
+    peaks = {f"{key}_peak_load": sub.number(f"{key}_peak_load", default, lo=1.0, lo_open=True,
+                                            hi=20.0)
+             for key, default in (("long", 3.0), ("cornering", 2.0))}
+    sub.done()
+    return peaks
+
+
 def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
     """Read and check a vehicle parameter file; raise ConfigError naming file and key."""
     sec = read_yaml(path)
@@ -104,6 +117,7 @@ def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         steering_ratio=sec.number("steering_ratio", lo=1.0, hi=50.0),
         brake_gain=_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa"),
         pitch_gradient=sec.number("pitch_gradient", 0.0, lo=0.0, hi=0.02, unit="rad/(m/s^2)"),
+        **_load_sensitivity(sec),
         source=str(path),
     )
     sec.done()

@@ -18,14 +18,15 @@ def _forces(stopped):
     scales.front_scale[0], scales.rear_scale[0] = 0.5, 2.0
     out_fx, out_fy = np.zeros((4, 1)), np.zeros((4, 1))
     ax, ay, phi = np.array([-2.0]), np.array([1.5]), np.array([0.02])
-    force_outputs(fx, fy, np.array([30.0]), scales.rows, np.array([stopped]), load, ax, ay,
-                  phi, out_fx, out_fy)
+    offsets = np.array([[30.0], [20.0], [10.0], [0.0]])
+    force_outputs(fx, fy, offsets, scales.rows, np.array([stopped]), load, ax, ay, phi, out_fx,
+                  out_fy)
     return out_fx[:, 0], out_fy[:, 0], load[:, 0], ax[0], ay[0] - G * np.sin(phi[0])
 
 
 def test_rolling_wheels_output_the_observers_forces_corrected():
     out_fx, out_fy, *_ = _forces(0.0)
-    np.testing.assert_array_equal(out_fx, [70.0, 170.0, 270.0, 370.0])     # less the offset
+    np.testing.assert_array_equal(out_fx, [70.0, 180.0, 290.0, 400.0])     # less the offsets
     np.testing.assert_array_equal(out_fy, [500.0, 500.0, 1000.0, 1000.0])  # axle scales
 
 

@@ -18,11 +18,11 @@ C_ALPHA = np.asarray(VEHICLE.cornering_stiffness, dtype=float)
 
 
 def _bound(fx, fy, sigma, tan_alpha, ax=0.0, ay=0.0, mu_max=1.0):
-    obs = FrictionBound(VEHICLE, mu_max, C_SIGMA, C_ALPHA, 1)
+    obs = FrictionBound(VEHICLE, mu_max, 1)
     col = lambda a: np.asarray(a, dtype=float).reshape(4, 1).copy()  # noqa: E731
     fy = col(fy)
     bound_lateral_forces(obs.state.rows, obs.params, col(fx), fy, col(sigma), col(tan_alpha),
-                         np.array([ax]), np.array([ay]))
+                         np.array([ax]), np.array([ay]), col(C_SIGMA), col(C_ALPHA))
     return obs.state, fy[:, 0]
 
 

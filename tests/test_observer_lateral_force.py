@@ -108,3 +108,25 @@ def test_inconsistent_or_tiny_slip_is_not_trusted():
     got = _step(obs, 400.0, GAINS.sigma_min / 2, 0.05)   # huge ratio at tiny slip: ignored
     assert np.all(obs.factor <= 1.0)
     assert math.isfinite(float(np.sum(got)))
+
+
+def test_load_dependent_stiffness_splits_an_axle_by_its_loads():
+    """In a 6 m/s^2 left turn the same slip angle on both front tires gives the loaded right
+    tire (1) more force than the unloaded left one (0) by the ratio of their C_alpha(F_z), less
+    than the ratio of their loads; the shipped paper config keeps the constant tire."""
+    from estimator.model.tire_stiffness import TireStiffness, load_stiffness
+
+    assert not GAINS.load_dependent
+    stiff = TireStiffness(P, 1)
+    load_stiffness(stiff.params, np.zeros(1), np.array([6.0]), stiff.load, stiff.c_sigma,
+                   stiff.c_alpha)
+    obs = LateralForceObserver(P, GAINS, 1, DT)
+    obs.step(np.zeros((4, 1)), np.zeros((4, 1)), np.full((4, 1), 0.03), np.full((4, 1), 20.0),
+             stiff.c_sigma, stiff.c_alpha)
+    fy = obs.fy[0]
+    np.testing.assert_allclose(fy, 0.03 * stiff.c_alpha[:, 0], rtol=1e-12)
+    assert 1.0 < fy[1] / fy[0] < stiff.load[1, 0] / stiff.load[0, 0]
+    default = LateralForceObserver(P, GAINS, 1, DT)
+    default.step(np.zeros((4, 1)), np.zeros((4, 1)), np.full((4, 1), 0.03),
+                 np.full((4, 1), 20.0))
+    np.testing.assert_allclose(default.fy[0], 0.03 * P.cornering_stiffness, rtol=1e-12)

@@ -1,34 +1,81 @@
-"""observers.rolling_resistance: the offset of the wheel observer's F_x, learnt from fresh
-inputs on rolling wheels."""
+"""observers.rolling_resistance: the coefficient of the wheel observer's F_x excess over the
+body's specific force, learnt from fresh inputs on rolling wheels, taken off each wheel in
+proportion to its load."""
 
 import numpy as np
 import pytest
 
+from estimator.conventions import G
+from estimator.model.forces import body_forces
+from estimator.model.loads import normal_load_coefficients
 from estimator.observers.rolling_resistance import RR_TIME, RollingResistance, learn_offset
 from estimator.vehicle_config import load_vehicle
 
 VEHICLE = load_vehicle()
 DT = 0.01
+F_R = 0.012
+"""The rolling-resistance coefficient of the runs, -."""
 
 
-def _run(steps, fresh=True, stopped=0.0, offset=80.0):
-    """Cruise at 20 m/s at a_x = 0: the wheels' F_x carry drag plus ``offset`` N each."""
-    rr = RollingResistance(VEHICLE, 1, DT)
-    vx = 20.0
-    fx = np.full((4, 1), VEHICLE.drag_coefficient * vx * vx / 4 + offset)
+def _run(steps, fresh=True, stopped=0.0, ax=0.0, steer=0.0, fy_front=0.0, noise=0.0, rr=None):
+    """Cruise at 20 m/s at specific force ``ax``: each wheel's F_x (wheel frame) carries
+    f_r F_z,i more than the tire force (the loads of eq. (6) at ``ax``); the front wheels are
+    steered by ``steer`` rad with lateral force ``fy_front`` N each; the body forces come from
+    model.forces.body_forces as in the variant."""
+    rr = rr or RollingResistance(VEHICLE, 1, DT)
+    vx, m = 20.0, VEHICLE.mass
+    c0, c_ax, _ = normal_load_coefficients(VEHICLE)
+    load = (c0 + c_ax * ax).reshape(4, 1)
+    cos_d = np.cos([[steer], [steer], [0.0], [0.0]])
+    sin_d = np.sin([[steer], [steer], [0.0], [0.0]])
+    fy = np.array([[fy_front], [fy_front], [0.0], [0.0]])
+    drag = VEHICLE.drag_coefficient * vx * vx
+    share = load / load.sum() * (m * ax + drag)                # each wheel's body-x tire force
+    fx = (share + fy * sin_d) / cos_d + F_R * load             # wheel frame, with the RR
+    body = np.zeros((8, 1))
+    body_forces(fx, fy, cos_d, sin_d, body)
     velocity = np.array([[vx], [0.0], [0.0]])
     flag = np.array([fresh])
+    rng = np.random.default_rng(0)
     for _ in range(steps):
-        learn_offset(rr.state.rows, rr.params, fx, velocity, np.zeros(1), np.array([stopped]),
+        a = np.array([ax + noise * rng.standard_normal()])
+        learn_offset(rr.state.rows, rr.params, body, velocity, a, load, np.array([stopped]),
                      flag, flag, flag, np.ones(1, dtype=bool))
-    return rr.state.offset[0]
+    return rr, load[:, 0]
 
 
-def test_the_offset_converges_to_the_force_the_body_does_not_feel():
-    assert _run(int(RR_TIME / DT)) == pytest.approx(80.0 * (1 - np.exp(-1.0)), rel=0.01)
-    assert _run(int(6 * RR_TIME / DT)) == pytest.approx(80.0, rel=0.005)
+def test_the_offset_is_each_wheels_rolling_resistance():
+    rr, load = _run(10)
+    np.testing.assert_allclose(rr.state.offset[:, 0], F_R * load, rtol=1e-9)
+    assert rr.state.offset[0, 0] > rr.state.offset[2, 0]       # the loaded front carries more
+    rr, load = _run(10, ax=-6.0)                                # braking: more still
+    np.testing.assert_allclose(rr.state.offset[:, 0], F_R * load, rtol=1e-9)
+
+
+def test_steered_wheels_lateral_force_does_not_enter():
+    rr, load = _run(10, steer=0.08, fy_front=3000.0)     # -F_y sin(delta) = -240 N per wheel
+    rr_along_body = F_R * (load[:2].sum() * np.cos(0.08) + load[2:].sum()) / (VEHICLE.mass * G)
+    assert rr.state.coefficient[0] == pytest.approx(rr_along_body, rel=1e-9)
+    assert rr.state.coefficient[0] == pytest.approx(F_R, rel=5e-3)
+
+
+def test_it_starts_as_a_running_mean_then_filters_over_rr_time():
+    rr, _ = _run(100, noise=0.05)        # accelerometer noise: m 0.05 / (m g) per sample
+    assert rr.state.coefficient[0] == pytest.approx(F_R, abs=3 * 0.05 / G / np.sqrt(100))
+    assert rr.state.samples[0] == 100
+    rr, _ = _run(int(RR_TIME / DT), rr=rr)
+    held = rr.state.samples[0]
+    assert RR_TIME / DT - 1 <= held <= RR_TIME / DT        # held: a first-order filter now
+    rr, _ = _run(10, rr=rr)
+    assert rr.state.samples[0] == held
+    rr.state.coefficient[0] = 0.0
+    rr, _ = _run(int(RR_TIME / DT), rr=rr)
+    assert rr.state.coefficient[0] == pytest.approx(F_R * (1 - np.exp(-1.0)), rel=0.01)
 
 
 def test_held_inputs_and_stopped_wheels_do_not_teach_it():
-    assert _run(100, fresh=False) == 0.0
-    assert _run(100, stopped=1.0) == 0.0
+    for kwargs in ({"fresh": False}, {"stopped": 1.0}):
+        rr, _ = _run(100, **kwargs)
+        assert rr.state.coefficient[0] == 0.0
+        assert rr.state.samples[0] == 0.0
+        np.testing.assert_array_equal(rr.state.offset, 0.0)

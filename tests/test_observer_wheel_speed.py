@@ -21,9 +21,9 @@ class Straight:
     loads and wheel speeds, through the real observer with the gains of the file."""
 
     def __init__(self, fx, fy, load, omega, vx, ax=0.0):
-        self.obs = WheelSpeedResidual(VEHICLE, VEHICLE.long_stiffness, 1, DT, GAINS.mu_ref,
-                                      GAINS.slip_tol, GAINS.gate_speed, GAINS.gate_ratio,
-                                      GAINS.gate_accel)
+        self.obs = WheelSpeedResidual(VEHICLE, 1, DT, GAINS.mu_ref, GAINS.slip_tol,
+                                      GAINS.gate_speed, GAINS.gate_ratio, GAINS.gate_accel)
+        self.c_sigma = _col(VEHICLE.long_stiffness)
         self.fx, self.fy, self.load, self.omega = _col(fx), _col(fy), _col(load), _col(omega)
         self.velocity = np.array([[vx], [0.0], [0.0]])
         self.r, self.ax = np.zeros(1), np.array([ax])
@@ -32,7 +32,8 @@ class Straight:
 
     def step(self):
         wheel_residual(self.obs.state.rows, self.obs.params, self.fx, self.fy, self.load,
-                       self.omega, self.velocity, self.r, self.ax, self.cos_d, self.sin_d)
+                       self.c_sigma, self.omega, self.velocity, self.r, self.ax, self.cos_d,
+                       self.sin_d)
         return self.obs.state
 
 
@@ -108,9 +109,8 @@ def test_the_gate_widens_to_two_rolling_wheels_beside_two_locked_ones():
 
 
 def test_reset_vehicles_restarts_only_the_masked_vehicle():
-    obs = WheelSpeedResidual(VEHICLE, VEHICLE.long_stiffness, 2, DT, GAINS.mu_ref,
-                             GAINS.slip_tol, GAINS.gate_speed, GAINS.gate_ratio,
-                             GAINS.gate_accel)
+    obs = WheelSpeedResidual(VEHICLE, 2, DT, GAINS.mu_ref, GAINS.slip_tol, GAINS.gate_speed,
+                             GAINS.gate_ratio, GAINS.gate_accel)
     obs.state.rows[...] = 7.0
     omega = np.full((4, 2), 30.0)
     obs.reset_vehicles(np.array([True, False]), omega)

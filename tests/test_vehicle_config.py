@@ -18,6 +18,17 @@ def test_shipped_vehicle_loads_with_consistent_geometry():
     assert p.cornering_stiffness[0] == p.cornering_stiffness[1] == 65000.0
     with pytest.raises(ValueError):
         p.cornering_stiffness[0] = 1.0  # read-only: the object is immutable
+    assert (p.long_peak_load, p.cornering_peak_load) == (3.0, 2.0)
+
+
+def test_tire_load_section_is_optional(tmp_path):
+    text = DEFAULT_VEHICLE.read_text()
+    start = text.index("tire_load:")
+    end = text.index("drag_coefficient:")
+    path = tmp_path / "vehicle.yaml"
+    path.write_text(text[:start] + text[end:])
+    p = load_vehicle(path)
+    assert (p.long_peak_load, p.cornering_peak_load) == (3.0, 2.0)
 
 
 def _write(tmp_path: Path, old: str, new: str) -> Path:
@@ -40,6 +51,10 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
         ("  front: 65000.0", "  front: -65000.0", "cornering_stiffness.front", "must be > 1000"),
         ("sprung_mass: 1610.0", "sprung_mass: 1900.0", "sprung_mass", "less than mass"),
         ("roll_stiffness: 140000.0", "roll_stiffness: 5000.0", "roll_stiffness", "rolls over"),
+        ("cornering_peak_load: 2.0", "cornering_peak_load: 0.9", "tire_load.cornering_peak_load",
+         "must be > 1"),
+        ("long_peak_load: 3.0", "long_peak_loads: 3.0", "tire_load.long_peak_loads",
+         "unknown key"),
     ],
 )
 def test_bad_vehicle_file_names_file_key_and_problem(tmp_path, old, new, key, problem):

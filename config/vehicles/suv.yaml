@@ -37,6 +37,11 @@ long_stiffness:              # N per unit slip, C_sigma of eq. (4), per tire.  S
 cornering_stiffness:         # N/rad, C_alpha of eq. (4), per tire.  Saloon rule: the same stiffness
   front: 81500.0             # per unit static load (13.7 front, 19.0 rear per rad), which keeps
   rear: 128500.0             # the saloon's understeer gradient of about 1.2 deg/g.
+tire_load:                   # load dependence of both stiffnesses (estimator/model/tire_stiffness.py):
+                             # C(F_z) = C u (2p - u)/(2p - 1), u = F_z / static load, C the value above.
+  long_peak_load: 3.0        # -, p of C_sigma: near-proportional to load (C/F_z -10 % at 1.5 loads).
+  cornering_peak_load: 2.0   # -, p of C_alpha: a passenger tire's cornering stiffness peaks near
+                             # twice its nominal load (Pacejka 2006, sec. 4.3).
 drag_coefficient: 0.47       # N s^2/m^2, C_x = rho c_d A / 2 = 1.2 * 0.28 * 2.8 / 2.
 steering_ratio: 16.0         # steering-wheel angle / road-wheel angle (large-SUV racks 15.5-17).
 pitch_gradient: 0.00307      # rad of quasi-static body pitch (nose up) per m/s^2 of longitudinal

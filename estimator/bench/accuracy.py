@@ -34,6 +34,10 @@ ANGLES = frozenset({"beta", "yaw_rate", "roll", "grade", "bank"})
 """Signals reported in degrees (deg/s for the yaw rate)."""
 UNITS = {"vx": "m/s", "vy": "m/s", "beta": "deg", "yaw_rate": "deg/s", "roll": "deg",
          "fx": "N", "fy": "N", "grade": "deg", "bank": "deg"}
+WHEELS = ("fl", "fr", "rl", "rr")
+"""Wheel labels of the per-wheel figures, in wheel order (estimator.conventions)."""
+PER_WHEEL = ("fx_wheel", "fy_wheel")
+"""Per-wheel entries beside SIGNALS in each variant's errors (see :func:`wheel_errors`)."""
 SETTLE_S = 1.0
 """Start-up time left out of every error, s (the filters start from the first wheel speeds)."""
 SETTLE_ROAD_S = 3.0
@@ -143,6 +147,23 @@ def errors(t: np.ndarray, est: dict, truth: dict) -> dict:
             res[key] = {"rms": math.inf, "max": math.inf}
             continue
         res[key] = {"rms": float(np.sqrt(np.mean(err ** 2))), "max": float(np.max(np.abs(err)))}
+    res.update(wheel_errors(t, est, truth))
+    return res
+
+
+def wheel_errors(t: np.ndarray, est: dict, truth: dict) -> dict:
+    """Per-wheel force figures over the settled part: ``fx_wheel`` and ``fy_wheel``, each
+    {"rms": [4], "bias": [4] (mean error), "peak": [4] (the wheel's peak |truth|), "rms_pct":
+    [4] (RMS as % of that peak)}, N and %, in wheel order."""
+    keep = t >= SETTLE_S
+    res = {}
+    for key in ("fx", "fy"):
+        err = est[key][keep] - truth[key][keep]
+        peak = np.max(np.abs(truth[key][keep]), axis=0) if keep.any() else np.zeros(4)
+        rms = np.sqrt(np.mean(err ** 2, axis=0))
+        res[key + "_wheel"] = {"rms": rms.tolist(), "bias": np.mean(err, axis=0).tolist(),
+                               "peak": peak.tolist(),
+                               "rms_pct": (100.0 * rms / np.maximum(peak, 1.0)).tolist()}
     return res
 
 
@@ -166,6 +187,21 @@ def markdown_table(results: dict) -> str:
                 fmt = "{:.0f}" if s in ("fx", "fy") else "{:.3f}"
                 cells.append(f"{fmt.format(v['rms'])} / {fmt.format(v['max'])}")
             lines.append(f"| {man} | {variant} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def wheel_table(results: dict) -> str:
+    """One row per manoeuvre and variant: per-wheel F_x RMS (bias) N, F_y RMS as % of that
+    wheel's peak |F_y|, in wheel order FL FR RL RR."""
+    lines = ["| manoeuvre | variant | F_x rms (bias) [N] FL / FR / RL / RR | "
+             "F_y rms [% of wheel peak] FL / FR / RL / RR |", "|---|---|---|---|"]
+    for man, by_variant in results.items():
+        for variant, sig in by_variant.items():
+            fx, fy = sig["fx_wheel"], sig["fy_wheel"]
+            pairs = zip(fx["rms"], fx["bias"], strict=True)
+            cx = " / ".join(f"{r:.0f} ({b:+.0f})" for r, b in pairs)
+            cy = " / ".join(f"{p:.1f}" for p in fy["rms_pct"])
+            lines.append(f"| {man} | {variant} | {cx} | {cy} |")
     return "\n".join(lines)
 
 
@@ -230,6 +266,8 @@ def run(args) -> int:
                                   "plant_file": str(ref.plant_file),
                                   "estimator_mass_kg": masses}
         print(markdown_table(results))
+        print()
+        print(wheel_table(results))
     if args.json:
         doc = ({"vehicles": vehicles} if args.vehicle else
                {"results": results, "mean_speed_mps": speeds})

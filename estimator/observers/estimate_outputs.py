@@ -3,7 +3,7 @@
 Motion: v_x, v_y, r_hat as the velocity observer holds them after the corrections, beta by
 velocity.sideslip's equation, the roll phi_hat of eq. (14), grade and bank as asin of the
 :mod:`.grade_loop` and :mod:`.road_bank` states.
-Forces, per wheel: F_x of eqs. (9)-(11) less the rolling-resistance offset
+Forces, per wheel: F_x of eqs. (9)-(11) less its rolling-resistance offset
 (:mod:`.rolling_resistance`), F_y of eq. (12) (bounded) times its axle's scale
 (:mod:`.axle_forces`).  With all four wheels stopped (at rest, or locked in a slide) the
 wheels' forces are held by unknown brake torques and the slips are 0/0, so eqs. (7) and (12)
@@ -37,7 +37,7 @@ def motion_outputs(velocity, phi, sin_grade, sin_bank, v_min, out_vx, out_vy, ou
 @kernel
 def force_outputs(fx, fy, offset, scales, stopped, load, ax, ay, phi, out_fx, out_fy):
     """F_x, F_y (4, n), N, into ``out_fx``, ``out_fy`` (4, n) from the observers' ``fx``,
-    ``fy`` (4, n), the rolling-resistance ``offset`` (n,), the axle ``scales`` (its Block rows),
+    ``fy`` (4, n), the rolling-resistance ``offset`` (4, n), the axle ``scales`` (its Block rows),
     ``stopped`` (n,) 1 where all wheels are stopped, the eq. (6) ``load`` (4, n) N and the
     specific forces ``ax``, ``ay`` (n,) m/s^2 with the roll ``phi`` (n,) rad."""
     for k in range(ax.shape[0]):
@@ -49,5 +49,5 @@ def force_outputs(fx, fy, offset, scales, stopped, load, ax, ay, phi, out_fx, ou
         else:
             s_f, s_r = scales[axle.FRONT_SCALE, k], scales[axle.REAR_SCALE, k]
             for i in range(4):
-                out_fx[i, k] = fx[i, k] - offset[k]
+                out_fx[i, k] = fx[i, k] - offset[i, k]
                 out_fy[i, k] = fy[i, k] * (s_f if i < 2 else s_r)

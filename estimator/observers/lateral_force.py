@@ -18,6 +18,10 @@ F_y = C_alpha tan(alpha) f_hat, the linear lateral force scaled by the held fact
 1/(1 + sigma) of eq. (4) is dropped there, since either |sigma| <= sigma_min (a change of at
 most sigma_min) or force and slip disagree, and near a locked wheel 1/(1 + sigma) would be
 unbounded.  So |F_y| <= C_alpha |tan(alpha)| max(1, |F_x/(C_sigma sigma)|) always.
+C_sigma and C_alpha are per wheel and vehicle, (4, n): with ``load_dependent`` the variants
+pass the stiffnesses of :mod:`estimator.model.tire_stiffness` at each wheel's eq. (6) load
+(the same arrays every other use of the tire in the variant takes); otherwise, and when the
+observer is stepped without them, the vehicle file's constants.
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ class LateralForceGains:
     sigma_min: float    # -, smallest |slip| at which eq. (12) is trusted
     v_trust: float      # m/s, smallest wheel-centre speed at which eq. (12) is trusted
     relax_time: float   # s, time constant of f_hat towards 1 while the slip is not trusted
+    load_dependent: bool = False  # C_sigma, C_alpha at each wheel's eq. (6) load (else constant)
 
 
 def parse_lateral_force_gains(sec: Section, vehicle: VehicleParams,
@@ -47,6 +52,7 @@ def parse_lateral_force_gains(sec: Section, vehicle: VehicleParams,
         sigma_min=sec.number("sigma_min", lo=0.0, lo_open=True, hi=0.5),
         v_trust=sec.number("v_trust", lo=0.0, hi=30.0, unit="m/s"),
         relax_time=sec.number("relax_time", lo=dt, unit="s"),
+        load_dependent=sec.boolean("load_dependent", False),
     )
     sec.done()
     return g
@@ -63,7 +69,7 @@ def _step(force, factor, fx, sigma, tan_alpha, speed, c_sigma, c_alpha, sigma_mi
         for k in range(fx.shape[1]):
             s = sigma[i, k]
             kept = math.copysign(maximum(abs(s), sigma_min), s)    # sigma, kept away from 0
-            ratio = fx[i, k] / (kept * c_sigma[i])                 # F_x/(C_sigma sigma)
+            ratio = fx[i, k] / (kept * c_sigma[i, k])                 # F_x/(C_sigma sigma)
             w = minimum(minimum(abs(s) - sigma_min, ratio), speed[i, k] - v_trust)
             w = maximum(w, 0.0)
             w = w if w != w else (1.0 if w > 0.0 else 0.0)          # sign: 1 all hold, else 0
@@ -73,7 +79,7 @@ def _step(force, factor, fx, sigma, tan_alpha, speed, c_sigma, c_alpha, sigma_mi
             f = f + (f_new - f) * w                                # trusted: f = f_new
             factor[i, k] = f
             g = f / ((one_plus - 1.0) * w + 1.0)                   # f/(1 + sigma) or f_held
-            force[i, k] = tan_alpha[i, k] * c_alpha[i] * g         # eq. (4): C_a tan(a) g
+            force[i, k] = tan_alpha[i, k] * c_alpha[i, k] * g        # eq. (4): C_a tan(a) g
 
 
 class LateralForceObserver:
@@ -85,7 +91,10 @@ class LateralForceObserver:
         self.gains = gains
         self.c_sigma = np.asarray(vehicle.long_stiffness, dtype=float).reshape(4)
         self.c_alpha = np.asarray(vehicle.cornering_stiffness, dtype=float).reshape(4)
-        """C_sigma, N, and C_alpha, N/rad, per wheel (4,)."""
+        """C_sigma, N, and C_alpha, N/rad, per wheel (4,), of the vehicle file."""
+        self.c_sigma_wheels = np.repeat(self.c_sigma.reshape(4, 1), n, axis=1)
+        self.c_alpha_wheels = np.repeat(self.c_alpha.reshape(4, 1), n, axis=1)
+        """The same as (4, n): the stiffnesses :meth:`step` uses when given none."""
         self._relax = dt / gains.relax_time
         self.factor = np.ones((4, n))
         self.force = np.zeros((4, n))
@@ -101,20 +110,23 @@ class LateralForceObserver:
         self.force[:, mask] = 0.0
 
     def step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray,
-             speed: np.ndarray) -> None:
+             speed: np.ndarray, c_sigma: np.ndarray | None = None,
+             c_alpha: np.ndarray | None = None) -> None:
         """``fx`` N (from the wheel observer), ``sigma``, ``tan_alpha`` and ``speed`` (the
-        guarded |v_wx| of :func:`estimator.model.slips.slips`, m/s), each (4, n).
+        guarded |v_wx| of :func:`estimator.model.slips.slips`, m/s), each (4, n); ``c_sigma``
+        N and ``c_alpha`` N/rad (4, n), default the vehicle file's.
 
         Branch-free: the trust test is a 0/1 weight w = sign(max(min(|sigma| - sigma_min, ratio,
         speed - v_trust), 0)) and the held/updated factor a blend f = f_held + w (f_new - f_held),
         so the cost does not depend on the data."""
-        g = self.gains
-        _step(self.force, self.factor, fx, sigma, tan_alpha, speed, self.c_sigma,
-              self.c_alpha, g.sigma_min, g.v_trust, self._relax)
+        self.bound_step(fx, sigma, tan_alpha, speed, c_sigma, c_alpha)()
 
     def bound_step(self, fx: np.ndarray, sigma: np.ndarray, tan_alpha: np.ndarray,
-                   speed: np.ndarray):
+                   speed: np.ndarray, c_sigma: np.ndarray | None = None,
+                   c_alpha: np.ndarray | None = None):
         """:meth:`step` on these arrays as a call without arguments (estimator.jit.bind)."""
         g = self.gains
-        return bind(_step, self.force, self.factor, fx, sigma, tan_alpha, speed, self.c_sigma,
-                    self.c_alpha, g.sigma_min, g.v_trust, self._relax)
+        c_sigma = self.c_sigma_wheels if c_sigma is None else c_sigma
+        c_alpha = self.c_alpha_wheels if c_alpha is None else c_alpha
+        return bind(_step, self.force, self.factor, fx, sigma, tan_alpha, speed, c_sigma,
+                    c_alpha, g.sigma_min, g.v_trust, self._relax)

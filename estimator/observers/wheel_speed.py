@@ -31,7 +31,7 @@ import numpy as np
 from estimator.jit import kernel, maximum, minimum
 from estimator.model.dugoff import dugoff_f_of_use
 from estimator.model.geometry import OMEGA_STOP, cog_vx, geometry
-from estimator.observers.block import Block, record, row_starts, wheels
+from estimator.observers.block import Block, record, row_starts
 from estimator.vehicle_config import VehicleParams
 
 ACCEL_TIME = 0.05
@@ -47,7 +47,6 @@ LAYOUT = (("eps", 1), ("used", 1), ("widening", 1), ("residual", 4), ("omega_bef
 EPS, USED, WIDENING, RESIDUAL, OMEGA_BEFORE, WHEEL_ACCEL = row_starts(LAYOUT)
 
 PARAMS = np.dtype([
-    ("inv_c_sigma", "f8", (4,)),   # 1/N, 1/C_sigma per wheel
     ("wheel_x", "f8", (4,)),       # m, wheel positions from the CoG
     ("wheel_y", "f8", (4,)),       # m
     ("radius", "f8"),              # m, R_eff
@@ -62,11 +61,10 @@ PARAMS = np.dtype([
 ])
 
 
-def wheel_speed_params(vehicle: VehicleParams, c_sigma: np.ndarray, dt: float, mu_ref: float,
-                       slip_tol: float, gate_speed: float, gate_ratio: float,
-                       gate_accel: float) -> np.ndarray:
+def wheel_speed_params(vehicle: VehicleParams, dt: float, mu_ref: float, slip_tol: float,
+                       gate_speed: float, gate_ratio: float, gate_accel: float) -> np.ndarray:
     geo = geometry(vehicle)
-    return record(PARAMS, inv_c_sigma=1.0 / wheels(c_sigma), wheel_x=geo.x, wheel_y=geo.y,
+    return record(PARAMS, wheel_x=geo.x, wheel_y=geo.y,
                   radius=vehicle.effective_radius, dt=dt,
                   accel_k=dt / ACCEL_TIME, inv_mu_ref=1.0 / mu_ref, slip_tol=slip_tol,
                   gate_speed=gate_speed, gate_ratio=gate_ratio, gate_accel=gate_accel,
@@ -74,9 +72,10 @@ def wheel_speed_params(vehicle: VehicleParams, c_sigma: np.ndarray, dt: float, m
 
 
 @kernel
-def wheel_residual(state, params, fx, fy, load, omega, velocity, r, ax, cos_d, sin_d):
+def wheel_residual(state, params, fx, fy, load, c_sigma, omega, velocity, r, ax, cos_d, sin_d):
     """The residuals, gates and widening of the module doc into ``state``.  ``fx``, ``fy``
-    (4, n) N, ``load`` (4, n) N (>= 100), ``omega`` (4, n) rad/s, ``velocity`` (3, n)
+    (4, n) N, ``load`` (4, n) N (>= 100), ``c_sigma`` (4, n) N (each tire's at its load,
+    model.tire_stiffness), ``omega`` (4, n) rad/s, ``velocity`` (3, n)
     [v_x; v_y; r_hat], ``r`` (n,) the measured yaw rate, rad/s, ``ax`` (n,) m/s^2,
     ``cos_d``, ``sin_d`` (4, n) of the steering angles."""
     p = params[0]
@@ -88,7 +87,7 @@ def wheel_residual(state, params, fx, fy, load, omega, velocity, r, ax, cos_d, s
         n_cand, hi, lo = 0.0, -math.inf, math.inf
         for i in range(4):
             rim = omega[i, k] * p.radius
-            slip_speed = fx[i, k] * p.inv_c_sigma[i] * rim   # R omega sigma/(1 + sigma), linear
+            slip_speed = fx[i, k] / c_sigma[i, k] * rim   # R omega sigma/(1 + sigma), linear
             v = rim - slip_speed
             v = cog_vx(v, vy, r[k], p.wheel_x[i], p.wheel_y[i], cos_d[i, k], sin_d[i, k]) - vx
             state[RESIDUAL + i, k] = v
@@ -123,12 +122,12 @@ def wheel_residual(state, params, fx, fy, load, omega, velocity, r, ax, cos_d, s
 class WheelSpeedResidual:
     """The residual for n vehicles: ``state`` (Block of LAYOUT), ``params`` (record of PARAMS)."""
 
-    def __init__(self, vehicle: VehicleParams, c_sigma: np.ndarray, n: int, dt: float,
-                 mu_ref: float, slip_tol: float, gate_speed: float, gate_ratio: float,
+    def __init__(self, vehicle: VehicleParams, n: int, dt: float, mu_ref: float,
+                 slip_tol: float, gate_speed: float, gate_ratio: float,
                  gate_accel: float) -> None:
         self.state = Block(LAYOUT, n)
-        self.params = wheel_speed_params(vehicle, c_sigma, dt, mu_ref, slip_tol, gate_speed,
-                                         gate_ratio, gate_accel)
+        self.params = wheel_speed_params(vehicle, dt, mu_ref, slip_tol, gate_speed, gate_ratio,
+                                         gate_accel)
 
     def reset(self) -> None:
         """Everything but the wheel-acceleration filter (:meth:`start` sets that)."""

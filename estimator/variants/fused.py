@@ -130,11 +130,10 @@ class Variant(paper.Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains.base, n, dt, inputs, outputs)
         self.fused_gains = gains
-        g, lat = gains, self.lateral
-        self.friction = friction_bound.FrictionBound(vehicle, g.mu_max, lat.c_sigma,
-                                                     lat.c_alpha, n)
+        g = gains
+        self.friction = friction_bound.FrictionBound(vehicle, g.mu_max, n)
         self.wheel_speed = wheel_speed.WheelSpeedResidual(
-            vehicle, lat.c_sigma, n, dt, g.mu_ref, g.slip_tol, g.gate_speed, g.gate_ratio,
+            vehicle, n, dt, g.mu_ref, g.slip_tol, g.gate_speed, g.gate_ratio,
             g.gate_accel)
         self.grade = grade_loop.GradeLoop(g.k_v, g.k_grade, g.k_rate, n, dt)
         self.fade = friction_fade.FrictionFade(g.use_start, g.use_full, g.bank_hold, n, dt)
@@ -184,14 +183,15 @@ class Variant(paper.Chain):
         return self._tire_calls() + (
             bind(pitch_compensated, i.ax, p.pitch_gradient, f_x),
             bind(friction_bound.bound_lateral_forces, fb.rows, self.friction.params,
-                 wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay),
+                 wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay,
+                 self.stiffness.c_sigma, self.stiffness.c_alpha),
         ) + self._body_calls() + (
             bind(road_bank.gyro_bank_rate, bk.rows, self.bank.params, i.roll_rate, i.ay,
                  i.yaw_rate, gr.sin_grade),
             v.bound_step(f_x, i.ay, i.yaw_rate, roll.phi, self._accel3),
             bind(wheel_speed.wheel_residual, ws.rows, self.wheel_speed.params, wheel.force,
-                 lat.force, fb.load, self._omega, vel, i.yaw_rate, f_x, self._cos_d,
-                 self._sin_d),
+                 lat.force, fb.load, self.stiffness.c_sigma, self._omega, vel, i.yaw_rate, f_x,
+                 self._cos_d, self._sin_d),
             bind(grade_loop.correct_and_learn, gr.rows, self.grade.params, ws.rows, vel),
             bind(friction_fade.fade_lateral_feedback, fa.state.rows, fa.params, fb.use, u_y,
                  vel),
@@ -201,8 +201,8 @@ class Variant(paper.Chain):
                  i.yaw_rate),
             bind(standstill.zero_velocity_update, st.rows, self.standstill.params, self._omega,
                  f_x, i.ay, roll.phi, vel, gr.rows, bk.rows),
-            bind(rolling_resistance.learn_offset, rr.state.rows, rr.params, wheel.force, vel,
-                 f_x, st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque,
+            bind(rolling_resistance.learn_offset, rr.state.rows, rr.params, self._body, vel,
+                 f_x, fb.load, st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque,
                  fresh.brake_pressure, fresh.ax),
             bind(grade_loop.remember, gr.rows),
             bind(axle_forces.axle_scales, ax.state.rows, ax.params, wheel.force, lat.force,

@@ -5,7 +5,9 @@ Per step (fixed dt):
      and sin (model.slips.steering_cos_sin);
   2. wheel forces F_x, eqs. (9)-(11), from wheel speeds and net torques (observers.wheel_force);
   3. slips from the current velocity estimate and the measured yaw rate (notes item 6);
-  4. lateral forces F_y, eq. (12) with the small-slip rule (observers.lateral_force);
+  4. lateral forces F_y, eq. (12) with the small-slip rule (observers.lateral_force); with
+     ``lateral_force.load_dependent`` each tire's C_sigma, C_alpha at its eq. (6) load
+     (model.tire_stiffness), else the vehicle file's constants;
   5. total forces and yaw moment, eqs. (2)-(3), drag as notes item 5 (model.forces);
   6. roll angle, eq. (14) corrected (observers.roll);
   7. velocities and yaw rate, eqs. (16)-(19) corrected (observers.velocity);
@@ -27,6 +29,7 @@ from estimator.jit import bind
 from estimator.model.forces import body_forces, force_matrix, total_forces
 from estimator.model.geometry import Geometry, geometry
 from estimator.model.slips import slips, steering_cos_sin, wheel_velocities
+from estimator.model.tire_stiffness import TireStiffness, load_stiffness
 from estimator.observers.lateral_force import (
     LateralForceGains,
     LateralForceObserver,
@@ -127,6 +130,7 @@ class Chain:
         self.inputs, self.outputs = inputs, outputs
         self.wheel = WheelForceObserver(vehicle, gains.wheel_force, n, dt)
         self.lateral = LateralForceObserver(vehicle, gains.lateral_force, n, dt)
+        self.stiffness = TireStiffness(vehicle, n)
         self.roll = RollObserver(vehicle, gains.roll, n, dt)
         self.velocity = VelocityObserver(vehicle, gains.velocity, n, dt)
         k = chain_constants(vehicle)
@@ -145,7 +149,7 @@ class Chain:
         self._primed = False
 
     def _reset_chain(self) -> None:
-        for obs in (self.wheel, self.lateral, self.roll, self.velocity):
+        for obs in (self.wheel, self.lateral, self.roll, self.velocity, self.stiffness):
             obs.reset()
         self._primed = False
 
@@ -168,9 +172,12 @@ class Chain:
         self._primed = True
 
     def _tire_calls(self) -> tuple:
-        """Steps 1-4 of the module doc as bound calls: steering, F_x, slips, F_y (the wheel
-        observer is started by :meth:`_prime`)."""
+        """Steps 1-4 of the module doc as bound calls: steering, F_x, slips, loads and
+        stiffnesses, F_y (the wheel observer is started by :meth:`_prime`)."""
         i, v, p, wheel, geo = self.inputs, self.velocity, self.vehicle, self.wheel, self.geometry
+        st = self.stiffness
+        loads = ((bind(load_stiffness, st.params, i.ax, i.ay, st.load, st.c_sigma, st.c_alpha),)
+                 if self.gains.lateral_force.load_dependent else ())
         return (
             bind(steering_cos_sin, i.steering_wheel_angle, p.steering_ratio, self._cos_d,
                  self._sin_d),
@@ -179,7 +186,9 @@ class Chain:
                  self._sin_d, self._vwx, self._vwy),
             bind(slips, self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
                  self._sigma, self._tan_alpha, self._den),
-            self.lateral.bound_step(wheel.force, self._sigma, self._tan_alpha, self._den),
+        ) + loads + (
+            self.lateral.bound_step(wheel.force, self._sigma, self._tan_alpha, self._den,
+                                    st.c_sigma, st.c_alpha),
         )
 
     def _body_calls(self) -> tuple:
