@@ -2,7 +2,7 @@
 
 import json
 
-from estimator.bench.accuracy import SIGNALS
+from estimator.bench.accuracy import PER_WHEEL, SIGNALS
 from estimator.cli import main
 
 
@@ -14,12 +14,18 @@ def test_accuracy_json_has_the_documented_shape(tmp_path, capsys):
     by_variant = doc["results"]["standstill_banked"]
     assert set(by_variant) == {"wheel", "fused"}
     for signals in by_variant.values():
-        assert set(signals) == set(SIGNALS)
-        for value in signals.values():
-            assert set(value) == {"rms", "max"}
-            assert 0.0 <= value["rms"] <= value["max"]
+        assert set(signals) == set(SIGNALS) | set(PER_WHEEL)
+        for signal in SIGNALS:
+            assert set(signals[signal]) == {"rms", "max"}
+            assert 0.0 <= signals[signal]["rms"] <= signals[signal]["max"]
+        for wheel in PER_WHEEL:
+            value = signals[wheel]
+            assert set(value) == {"rms", "bias", "peak", "rms_pct"}
+            assert all(len(v) == 4 for v in value.values())
+            assert all(abs(b) <= r for b, r in zip(value["bias"], value["rms"], strict=True))
     table = capsys.readouterr().out
     assert "| standstill_banked | fused |" in table and "vx [m/s]" in table
+    assert "F_y rms [% of wheel peak]" in table
 
 
 def test_robustness_reports_median_and_p95_per_variant(tmp_path, capsys):

@@ -12,7 +12,9 @@ one) and points the estimator at that car's vehicle file (:func:`service_for`: t
 as loaded, with the vehicle, its observer gains and its input mapping re-derived; the shipped
 files are not changed); the JSON then holds ``vehicles[NAME]`` with that car's ``results``.
 Without it the saloon runs with the config's own vehicle file and the JSON keeps its shape
-``results[manoeuvre][variant][signal]``.
+``results[manoeuvre][variant][signal]``.  Beside the signals ({"rms", "max"}) each variant has
+the per-wheel force figures ``fx_wheel`` and ``fy_wheel`` ({"rms", "bias", "peak", "rms_pct"},
+lists in wheel order: :func:`wheel_errors`), printed as a second table.
 """
 
 from __future__ import annotations
