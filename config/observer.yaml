@@ -113,3 +113,13 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     use_start: 0.7   # -, friction use max_i |F_i|/(mu_max F_z,i) that eq. (12) claims, at
     use_full: 1.1    #   which the lateral tire feedback starts to fade, and is gone
     bank_hold: 1.0   # s, the bank loop waits this long after the limit
+  friction:          # observers.friction_estimate: friction use and peak mu per wheel
+    ratio_lo: 0.25   # -, |F| / linear tire's force at which mu is read: around the peak of the
+    ratio_hi: 0.5    #   slip-force curve (past its linear range, short of a sliding tire)
+    use_min: 0.1     # -, |F| / F_z below this: no estimate (the force is noise)
+    v_min: 3.0       # m/s, slips trusted from this speed
+    filter_time: 0.02  # s, low-pass of the friction use before its peak is taken
+    dwell_time: 0.08 # s, time with ratio_lo <= r <= ratio_hi before mu claims validity (a
+                     #   faster pass is one the force observer's lag cannot follow)
+    plateau_time: 0.05  # s, time without a new peak of the use before mu claims validity
+    rise_tol: 0.01   # -, a new peak is one above mu + rise_tol

@@ -94,6 +94,14 @@ OUTPUTS: tuple[Output, ...] = (
     Output("fx", 4, "N", "Fx", ("wheel_speed", "motor_torque", "brake_pressure"),
            "longitudinal tire force in each wheel's frame"),
     Output("fy", 4, "N", "Fy", _ALL, "lateral tire force in each wheel's frame"),
+    Output("friction_use", 4, "-", "FrictionUse", _ALL,
+           "friction use |(F_x, F_y)| / F_z of each wheel (eq. (6) load; fused mode, else 0)"),
+    Output("mu_peak", 4, "-", "MuPeak", _ALL,
+           "peak friction coefficient under each wheel, the last estimate (fused mode: "
+           "observers.friction_estimate); use it where mu_confidence > 0"),
+    Output("mu_confidence", 4, "-", "MuConfidence", _ALL,
+           "confidence of mu_peak, 0..1; 0 while the excitation allows no estimate (and in "
+           "modes without one)"),
 )
 """Every estimate, in buffer order.  ``depends`` is the paper's chain (Figure 3): the roll
 observer reads only the roll rate and a_y, the wheel observer only wheel speeds and torques;

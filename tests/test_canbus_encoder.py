@@ -22,6 +22,8 @@ from estimator.canbus.mapping import INPUT_BIT, INPUTS
 from estimator.canbus.output_spec import ESTIMATE_FLAGS, load_output_spec, output_signal_known
 from estimator.errors import ConfigError
 from estimator.facade import OUTPUTS
+from estimator.signals import OUTPUTS as CATALOGUE
+from estimator.signals import columns
 from estimator.yamlfile import Section, read_yaml
 
 EST = cantools.database.load_file(str(ESTIMATOR_DBC), strict=True)
@@ -92,7 +94,7 @@ def test_frames_decode_to_the_estimates_with_counters_and_checksums(tmp_path, fd
                            stale_inputs=1 << INPUT_BIT["yaw_rate"])
     for cycle in range(18):
         frames = enc.encode(10.0 + cycle * 0.01, status)
-        assert len(frames) == (1 if fd else 7)
+        assert len(frames) == (1 if fd else 9)
         for f in frames:
             m = EST.get_message_by_frame_id(f.arbitration_id)
             assert f.is_fd == fd and not f.is_extended_id and len(f.data) == m.length
@@ -153,7 +155,7 @@ def test_candump_log_decodes_with_the_cantools_command_line(tmp_path):
                              str(ESTIMATOR_DBC)], stdin=log.open(), capture_output=True,
                             text=True, timeout=120, check=True)
     lines = [ln for ln in result.stdout.splitlines() if "::" in ln]
-    assert len(lines) == 3 * 7 + 3
+    assert len(lines) == 3 * 9 + 3
     assert sum("EST_ALL_FD(" in ln for ln in lines) == 3
     assert sum("EST_VELOCITY(" in ln for ln in lines) == 3
     for ln in lines:
@@ -205,13 +207,14 @@ def shared_estimator():
     return estimator()
 
 
+ESTIMATE_COLUMNS = columns(CATALOGUE)
 _values = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
                     st.floats(-50, 50), st.sampled_from([0.0, -0.0, 1e300, -1e-300]))
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.lists(_values, min_size=15, max_size=15), st.lists(st.booleans(), min_size=9,
-                                                             max_size=9),
+@given(st.lists(_values, min_size=len(ESTIMATE_COLUMNS), max_size=len(ESTIMATE_COLUMNS)),
+       st.lists(st.booleans(), min_size=len(OUTPUTS), max_size=len(OUTPUTS)),
        st.integers(0, 2**40), st.floats(allow_nan=True, allow_infinity=True))
 def test_fuzz_any_estimate_encodes_to_a_decodable_in_range_or_invalid_frame(values, flags,
                                                                            count, cycle):
@@ -233,7 +236,7 @@ def test_fuzz_any_estimate_encodes_to_a_decodable_in_range_or_invalid_frame(valu
     SUFFIX = {attr: suffix for suffix, attr in ESTIMATE_FLAGS.items()}
     got = decode_all(enc.encode(0.0, status))
     for j, name in enumerate(names):
-        cols = est.outputs.block[0, est.outputs.starts[j]:][:4 if name in ("fx", "fy") else 1]
+        cols = est.outputs.block[0, est.outputs.starts[j]:][:dict(OUTPUTS)[name]]
         flag = f"Valid_{SUFFIX[name]}"
         assert got[flag] == int(flags[j] and all(math.isfinite(c) for c in cols))
 

@@ -54,7 +54,8 @@ def test_facade_buffers_follow_the_catalogue():
 
 def test_estimate_columns_units_and_flags_follow_the_catalogue():
     assert ESTIMATES[:7] == ("vx", "vy", "beta", "yaw_rate", "roll", "grade", "bank")
-    assert ESTIMATES[7:] == signals.per_wheel("fx") + signals.per_wheel("fy")
+    assert ESTIMATES[7:] == sum((signals.per_wheel(stem) for stem in (
+        "fx", "fy", "friction_use", "mu_peak", "mu_confidence")), ())
     assert FLAGS == tuple(o.name for o in signals.OUTPUTS)
     assert COLUMNS == ("t",) + ESTIMATES + tuple(f"valid_{f}" for f in FLAGS)
     assert UNITS["fy_rr"] == "N" and UNITS["beta"] == "rad" and UNITS["vx"] == "m/s"

@@ -19,7 +19,8 @@ module builds them and sets their order.  Per step:
  10. ``kinematic_vy``: v_y -> l_R r at small lateral specific force;
  11. ``standstill``: zero-velocity update, road angles at rest;
  12. ``rolling_resistance``: the F_x offset learnt; ``grade_loop`` remembers the grade;
- 13. ``axle_forces`` and ``estimate_outputs``: the outputs.
+ 13. ``axle_forces`` and ``estimate_outputs``: the outputs;
+ 14. ``friction_estimate``: friction use and peak mu per wheel from those outputs.
 docs/accuracy.md has what each observer does to the benchmark's figures.
 """
 
@@ -34,6 +35,7 @@ from estimator.observers import (
     axle_forces,
     estimate_outputs,
     friction_bound,
+    friction_estimate,
     friction_fade,
     grade_loop,
     kinematic_vy,
@@ -65,6 +67,7 @@ class Gains:
     use_start: float       # -, claimed friction use at which the fade starts
     use_full: float        # -, ... and at which v_y is the kinematics alone
     bank_hold: float       # s, bank loop held this long after the limit
+    friction: friction_estimate.FrictionGains  # section ``fused.friction``
 
 
 def _grade_poles(ws: Section, dt: float) -> tuple[float, float, float]:
@@ -107,6 +110,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
         raise lim.error("use_full", f"must be above use_start ({use_start:g})")
     bank_hold = lim.number("bank_hold", lo=dt, hi=100.0, unit="s")
     lim.done()
+    friction = friction_estimate.parse_friction_gains(section.section("friction"), dt)
     section.done()
     # bank loop: with the lateral gain k_y = l_y + rho_y/eta_y near e = 0 the integral adds the
     # pole -k_bank*k_y...; bounded by the same Euler condition on k_bank*k_y.
@@ -116,7 +120,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_rate=k_rate, k_bank=k_bank,
                  mu_max=mu_max, rest_time=rest_time, use_start=use_start, use_full=use_full,
-                 bank_hold=bank_hold, **wheel_keys)
+                 bank_hold=bank_hold, friction=friction, **wheel_keys)
 
 
 class Variant(paper.Chain):
@@ -144,10 +148,13 @@ class Variant(paper.Chain):
         self.standstill = standstill.Standstill(g.rest_time, n, dt)
         self.rolling_resistance = rolling_resistance.RollingResistance(vehicle, n, dt)
         self.axle = axle_forces.AxleForces(vehicle, n, dt)
+        self.friction_estimate = friction_estimate.FrictionEstimate(
+            lat.c_sigma, lat.c_alpha, g.friction, g.mu_max, n, dt)
         self.f_x = np.zeros(n)
         """a_x without the body pitch (observers.pitch), m/s^2."""
         self._additions = (self.friction, self.wheel_speed, self.grade, self.fade, self.bank,
-                           self.standstill, self.rolling_resistance, self.axle)
+                           self.standstill, self.rolling_resistance, self.axle,
+                           self.friction_estimate)
         self._sequence = None
 
     def reset(self) -> None:
@@ -159,7 +166,7 @@ class Variant(paper.Chain):
         """Restart the vehicles where ``mask`` (n,) is True (facade's rare path; allocates)."""
         self._reset_chain_vehicles(mask)
         for obs in (self.friction, self.grade, self.fade, self.standstill,
-                    self.rolling_resistance, self.axle):
+                    self.rolling_resistance, self.axle, self.friction_estimate):
             obs.reset_vehicles(mask)
         self.wheel_speed.reset_vehicles(mask, self._omega)
         self.bank.reset_vehicles(mask, self.inputs.ay)
@@ -180,6 +187,7 @@ class Variant(paper.Chain):
         wheel, lat, roll, base = self.wheel, self.lateral, self.roll, self.gains
         fb, ws, gr, fa = self.friction.state, self.wheel_speed.state, self.grade.state, self.fade
         bk, st, rr, ax = self.bank.state, self.standstill.state, self.rolling_resistance, self.axle
+        fe = self.friction_estimate.state
         vel, f_x, u_y, u_r = v.rows, self.f_x, v.sliding_rows[1], v.sliding_rows[2]
         return self._tire_calls() + (
             bind(pitch_compensated, i.ax, p.pitch_gradient, f_x),
@@ -212,6 +220,12 @@ class Variant(paper.Chain):
             bind(estimate_outputs.force_outputs, wheel.force, lat.force, rr.state.offset,
                  ax.state.rows, st.wheels_stopped, fb.load, f_x, i.ay, roll.phi,
                  self._out_fx, self._out_fy),
+            bind(friction_estimate.estimate_friction, fe.rows, self.friction_estimate.params,
+                 self._out_fx, self._out_fy, fb.load, self._sigma, self._tan_alpha, vel,
+                 st.wheels_stopped),
+            bind(np.copyto, o.friction_use.T, fe.use),
+            bind(np.copyto, o.mu_peak.T, fe.mu),
+            bind(np.copyto, o.mu_confidence.T, fe.confidence),
         )
 
     def step(self) -> None:

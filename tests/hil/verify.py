@@ -329,8 +329,8 @@ def run_check(outdir: Path) -> int:
               f"(frames dropped by the faults)")
         if fd:
             fdf = [f for f in frames if f.can_id == FD_OUT]
-            check(f"{name}: EST_ALL_FD frames are CAN FD, 48 bytes, no classic outputs",
-                  fdf and all(f.fd and len(f.data) == 48 for f in fdf)
+            check(f"{name}: EST_ALL_FD frames are CAN FD, 64 bytes, no classic outputs",
+                  fdf and all(f.fd and len(f.data) == 64 for f in fdf)
                   and not any(f.can_id in CLASSIC_OUT for f in frames),
                   f"{len(fdf)} frames")
         est = estimates_table(decoded, fd)
