@@ -17,11 +17,13 @@ import numpy as np
 import pytest
 
 from estimator.canbus.mapping import INPUT_BIT
+from estimator.observers.convergence import poles_rate
 from estimator.service.demo import run_demo
 from estimator.service.estimates import EstimateRecorder
 from estimator.service.loop import Service
 from estimator.service.replay import replay
 from estimator.service_config import load_service_config
+from estimator.validity import N_TAU
 
 sys.path.insert(0, str(Path(__file__).resolve().parent / "hil"))
 import bounds  # noqa: E402  (tests/hil/bounds.py: the RMS bounds, shared with the HIL lane)
@@ -153,7 +155,9 @@ def test_stale_input_flags_dependent_estimates_and_they_recover(weave, service_c
     fx_valid = np.array([r[3] for r in rows])
     timeout = cfg.inputs.signals["yaw_rate"].timeout
     inside = (t > 2.0 + timeout + 0.02) & (t < 2.99)
-    after = t > 3.1
+    # recovered once roll's settling clock has run (estimator.validity): N_TAU / its rate
+    settle = N_TAU / poles_rate(service_config.observer.mode_gains.base.roll.poles)
+    after = t > 3.0 + timeout + settle + 0.05
     before = (t > 1.0) & (t < 1.99)
     assert stale[inside].all() and not stale[before].any() and not stale[after].any()
     assert not roll_valid[inside].any()          # roll needs the roll rate
@@ -220,11 +224,14 @@ def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weav
     assert svc.restarts == 1                   # 1.5 s without any input > RESTART_AFTER
     truth_vx = np.interp(t, weave.truth["t"], weave.truth["vx"])
     # restarted from the wheel speeds: right at once, not after a slow convergence, but
-    # flagged valid only after the warm-up (config/observer.yaml warmup: 0.5 s)
+    # flagged valid only once v_x's settling clock has run (estimator.validity: N_TAU / k_v,
+    # longer than the warm-up of config/observer.yaml)
     after = (t > 3.52) & (t < 3.7)
     assert np.max(np.abs(vx[after] - truth_vx[after])) < 1.0
-    assert not valid[(t > 3.5) & (t < 3.95)].any()
-    assert valid[(t > 4.05) & (t < 5.0)].all()
+    settle = N_TAU / service_config.observer.mode_gains.k_v
+    assert settle > service_config.observer.warmup
+    assert not valid[(t > 3.5) & (t < 3.5 + settle - 0.05)].any()
+    assert valid[(t > 3.5 + settle + 0.05) & (t < 5.0)].all()
 
 
 def test_realtime_demo_runs_the_live_loop_on_the_wall_clock(weave, service_config):
