@@ -23,6 +23,7 @@ from estimator.observers.convergence import (
     convergence_rates,
     poles_rate,
 )
+from estimator.signals import OUTPUTS
 from estimator.validity import N_TAU
 from estimator.vehicle_config import load_vehicle
 
@@ -43,7 +44,8 @@ class Car:
     def __init__(self, speed=20.0, used=4.0, use=0.2, u_y=0.0, rest=0.0):
         self.state = Block(LAYOUT, 1)
         self.params = convergence_params(VEHICLE, GAINS, DT)
-        self.rate, self.ok = np.zeros((9, 1)), np.ones((9, 1), dtype=bool)
+        rows = len(OUTPUTS)
+        self.rate, self.ok = np.zeros((rows, 1)), np.ones((rows, 1), dtype=bool)
         self.velocity = np.array([[speed], [0.0], [0.0]])
         self.u_y = np.array([u_y])
         self.wheels = Block(wheel_speed.LAYOUT, 1, initial={"used": used})

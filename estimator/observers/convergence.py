@@ -26,7 +26,10 @@ initial error starts at p2/(p2 - p1) times it):
     wheels teach the grade (two or more used SETTLE_TIME s, |v_x| > V_GRADE), 1/rest_time at
     rest, else 0 (the grade is held: its clock holds); observable as v_x;
   * bank: k_bank k_y (road_bank's integral pole), 1/rest_time at rest;
-  * fx: min(l + rho/eta, 1/filter_time) of the wheel force observer (eqs. (9)-(11)).
+  * fx: min(l + rho/eta, 1/filter_time) of the wheel force observer (eqs. (9)-(11));
+  * friction_use, mu_peak, mu_confidence (:mod:`.friction_estimate`, made of F_x and F_y):
+    the slower of fx's and fy's rates, observable as fy; whether mu_peak is a reading of the
+    road is its own mu_confidence (> 0), not this flag.
 DRIFT_BUDGET is the time v_x's error grows to the v_x target (0.15 m/s) at an a_x error of
 AX_ERROR (an accelerometer bias and a grade the loop holds): 0.15/0.1 = 1.5 s.
 State: ``no_wheel`` s without a usable wheel.
@@ -57,6 +60,8 @@ ROWS = {o.name: j for j, o in enumerate(OUTPUTS)}
 """Output name -> its row in ``rate`` and ``observable`` (the facade's valid rows)."""
 VX, VY, BETA, YAW, ROLL, GRADE, BANK, FX, FY = (ROWS[k] for k in (
     "vx", "vy", "beta", "yaw_rate", "roll", "grade", "bank", "fx", "fy"))
+FRICTION_ROWS = np.array([ROWS[k] for k in ("friction_use", "mu_peak", "mu_confidence")])
+"""Rows of the friction estimate's outputs (made of F_x and F_y)."""
 
 PARAMS = np.dtype([
     ("dt", "f8"),             # s
@@ -155,6 +160,9 @@ def convergence_rates(state, params, rate, observable, velocity, velocity_u_y, w
         observable[FY, k] = settled_y
         observable[BETA, k] = vx_ok and settled_y
         observable[GRADE, k] = vx_ok
+        for j in FRICTION_ROWS:
+            rate[j, k] = minimum(p.p_force, lateral)
+            observable[j, k] = settled_y
 
 
 class Convergence:
@@ -162,6 +170,9 @@ class Convergence:
     grade-loop and friction-bound states (read-only); ``step`` fills ``rate`` and ``observable``."""
 
     def __init__(self, variant, rate: np.ndarray, observable: np.ndarray) -> None:
+        if rate.shape != observable.shape or rate.shape[0] != len(OUTPUTS):
+            raise ValueError(f"rate and observable must be (outputs = {len(OUTPUTS)}, n), "
+                             f"got {rate.shape} and {observable.shape}")  # kernel writes rows
         self.state = Block(LAYOUT, variant.n)
         self.params = convergence_params(variant.vehicle, variant.fused_gains, variant.dt)
         self._args = (self.state.rows, self.params, rate, observable, variant.velocity.rows,

@@ -147,8 +147,10 @@ class Variant(paper.Chain):
         self.standstill = standstill.Standstill(g.rest_time, n, dt)
         self.rolling_resistance = rolling_resistance.RollingResistance(vehicle, n, dt)
         self.axle = axle_forces.AxleForces(vehicle, n, dt)
+        # The vehicle file's stiffnesses at nominal load: the ratio r of the friction
+        # estimate's window is calibrated on them (observers.friction_estimate).
         self.friction_estimate = friction_estimate.FrictionEstimate(
-            lat.c_sigma, lat.c_alpha, g.friction, g.mu_max, n, dt)
+            self.lateral.c_sigma, self.lateral.c_alpha, g.friction, g.mu_max, n, dt)
         self.f_x = np.zeros(n)
         """a_x without the body pitch (observers.pitch), m/s^2."""
         self._additions = (self.friction, self.wheel_speed, self.grade, self.fade, self.bank,
