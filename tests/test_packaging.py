@@ -5,6 +5,7 @@ package list of pyproject.toml against the source tree."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import sysconfig
@@ -132,8 +133,12 @@ def test_a_wheel_in_a_fresh_venv_runs_from_another_directory(tmp_path):
     assert f"config   {site / 'estimator' / '_data' / 'config' / 'service.yaml'}" in r.stdout
     r = run("demo", "--list")
     assert r.returncode == 0 and "paper_slalom" in r.stdout, r.stderr
-    # a real demo, its kernels in plain Python: a fresh install compiles them for a minute
-    r = run("demo", "--maneuver", "standstill_banked", NUMBA_DISABLE_JIT="1")
+    # a real demo, its kernels in plain Python (a fresh install compiles them for a minute):
+    # the estimator's and the plant's, so 1 s of a shipped manoeuvre from a file
+    short = tmp_path / "standstill_1s.yaml"
+    shipped_man = (ROOT / "sim" / "maneuvers" / "standstill_banked.yaml").read_text()
+    short.write_text(re.sub(r"(?m)^duration: .*$", "duration: 1.0", shipped_man))
+    r = run("demo", "--maneuver", str(short), "--skip", "0.5", NUMBA_DISABLE_JIT="1")
     assert r.returncode == 0, r.stderr
     assert "vx" in r.stdout and "fy_rr" in r.stdout
     r = run("config", "export", "car")
