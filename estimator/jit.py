@@ -122,6 +122,8 @@ def kernel(fn):
     if _BUILD is not None:
         return _BUILD.kernel(fn)
     dispatcher = _cached(lambda cache: numba.njit(cache=cache, **_OPTIONS)(fn))
+    if DISABLED:                        # NUMBA_DISABLE_JIT=1: the plain function
+        return dispatcher
     KERNELS.append(dispatcher)
     compile_for_args = dispatcher._compile_for_args     # numba calls it for new arg types
 

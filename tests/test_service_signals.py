@@ -81,7 +81,8 @@ def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_ya
     sock_path, drain = notify
     cache = tmp_path / "numba-cache"
     cache.mkdir()
-    d = Daemon(service_yaml(), sock_path, "sigterm-compile", env={"NUMBA_CACHE_DIR": str(cache)})
+    d = Daemon(service_yaml(), sock_path, "sigterm-compile",      # the JIT, not an AOT build
+               env={"NUMBA_CACHE_DIR": str(cache), "ESTIMATOR_KERNELS": "jit"})
     try:
         assert d.wait_line("INFO estimator.run: config "), d.text
         time.sleep(0.5)                 # now inside Service(): the estimator compiles
