@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import can
+import cantools
 import numpy as np
 import pytest
 
@@ -41,7 +42,8 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     assert "cycles: 600 stepped (600 estimator steps, 0 restarts) in 1 segment," in text
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
-    assert set(table) == set(ESTIMATES)
+    assert set(table) == set(ESTIMATES) & set(read_csv(truth))   # every estimate with a truth
+    assert {"vx", "vy", "yaw_rate", "roll", "fx_fl", "fy_rr"} <= set(table)
     assert float(table["yaw_rate"][2]) < bounds.RMS_BOUNDS["yaw_rate"]   # RMS, the loop test's
     est = read_csv(out)
     assert len(est["t"]) == 600 and np.isfinite(est["vx"]).all()
@@ -119,11 +121,17 @@ def test_demo_prints_the_error_table(capsys, tmp_path):
     assert decoded.returncode == 0
     assert "Unknown frame id" not in decoded.stdout
     frames = len(out_log.read_text().splitlines())
-    assert frames % 7 == 0 and decoded.stdout.count("EST_STATUS(") == frames // 7 > 900
+    per_cycle = sum(not m.is_fd for m in cantools.database.load_file(
+        str(Path(__file__).resolve().parents[1] / "dbc" / "estimator.dbc")).messages)
+    assert per_cycle >= 7                            # the classic messages, one each per cycle
+    assert frames % per_cycle == 0
+    assert decoded.stdout.count("EST_STATUS(") == frames // per_cycle > 900
     out = capsys.readouterr().out
     assert "errors against the truth" in out
     rows = [ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in ESTIMATES]
-    assert len(rows) == len(ESTIMATES)
+    # every estimate the simulator has a truth for (the friction outputs have none)
+    assert {r[0] for r in rows} == {n for n in ESTIMATES
+                                    if not n.startswith(("friction_use", "mu_"))}
     roll = next(r for r in rows if r[0] == "roll")
     assert int(roll[4]) > 800 and float(roll[2]) < 0.01   # RMS rad; samples after 1 s of 10 s
 
