@@ -24,7 +24,7 @@ def _with(tmp_path: Path, old: str, new: str) -> Path:
 
 @pytest.mark.parametrize(("old", "new", "key"), [
     ("  k_wheel: 5.0 ", "  k_wheel: 150.0 ", "wheel.k_wheel"),       # k dt > 1
-    ("  tau_force: 0.05 ", "  tau_force: 0.001 ", "wheel.tau_force"),  # tau < dt
+    ("  tau_force: auto ", "  tau_force: 0.001 ", "wheel.tau_force"),  # tau < dt
     ("  tau_vy: 1.0 ", "  tau_vee: 1.0 ", "wheel.tau_vy"),             # missing key
 ])
 def test_bad_gains_name_the_key(tmp_path, old, new, key):
