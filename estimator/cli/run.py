@@ -18,7 +18,9 @@ the bus all depend on the config and nothing of them carries over safely.
 from __future__ import annotations
 
 import logging
+import os
 import signal
+import sys
 import threading
 
 from estimator.cli import add_mode_argument
@@ -27,12 +29,6 @@ log = logging.getLogger("estimator.run")
 
 EXIT_RELOAD = 75
 """Exit code after a SIGHUP with a valid config (EX_TEMPFAIL): systemd restarts the service."""
-
-
-class _Stopped(BaseException):
-    """Raised by the SIGTERM/SIGINT handler while the service is being built (config, kernel
-    compilation): that work is abandoned at once.  BaseException, as KeyboardInterrupt, so
-    that no ``except Exception`` on the way swallows it."""
 
 
 def add_parser(sub) -> None:
@@ -65,46 +61,23 @@ def run(args) -> int:
     from estimator.service.sdnotify import Notifier
 
     stop = threading.Event()
-    building = [True]           # SIGTERM raises _Stopped while True (the service is built)
+    wake = threading.Event()    # set by a stop request and by the end of the build
     reload_ok = threading.Event()
     notifier = Notifier()
 
     def on_stop(signum, _frame) -> None:
         log.info("%s: stopping", signal.Signals(signum).name)
         stop.set()
-        if building[0]:
-            building[0] = False         # raise once; the handler may run again on the way out
-            raise _Stopped
+        wake.set()
 
     def on_hup(_signum, _frame) -> None:
-        threading.Thread(target=_reload, args=(args, stop, reload_ok), name="sighup-reload",
-                         daemon=True).start()
+        threading.Thread(target=_reload, args=(args, stop, reload_ok, wake),
+                         name="sighup-reload", daemon=True).start()
 
     signal.signal(signal.SIGTERM, on_stop)
     signal.signal(signal.SIGINT, on_stop)
     signal.signal(signal.SIGHUP, on_hup)
-    try:
-        return _serve(args, stop, building, reload_ok, notifier)
-    except _Stopped:
-        notifier.stopping("stopped while starting")
-        log.info("stopped while starting")
-        return 0
-
-
-def _serve(args, stop, building, reload_ok, notifier) -> int:
-    import can
-
-    from estimator.service.loop import Service
-
-    config, settings = load(args)
-    log.info("config %s; bus %s %s", config.source, settings.get("interface"),
-             settings.get("channel"))
-    service = Service(config, lambda: can.Bus(**settings), stop=stop, notifier=notifier,
-                      name=str(settings.get("channel") or settings.get("interface")))
-    building[0] = False             # from here a stop request is the stop event alone
-    if stop.is_set():               # a SIGHUP's valid config while building: restart on it
-        notifier.stopping("stopped while starting")
-        return EXIT_RELOAD if reload_ok.is_set() else 0
+    service, settings = _build_or_stop(args, stop, wake, reload_ok, notifier)
     service.run()
     if reload_ok.is_set():
         log.info("exiting with code %d to restart on the new config", EXIT_RELOAD)
@@ -112,7 +85,53 @@ def _serve(args, stop, building, reload_ok, notifier) -> int:
     return 0
 
 
-def _reload(args, stop: threading.Event, reload_ok: threading.Event) -> None:
+def _build_or_stop(args, stop, wake, reload_ok, notifier):
+    """The service (config read, kernels compiled, nothing opened yet) and its bus settings,
+    built in a worker thread while the main thread waits for the build or a stop request.  A
+    stop (SIGTERM/SIGINT, or a SIGHUP's valid config) while building ends the process at once
+    with exit code 0 (EXIT_RELOAD after the SIGHUP): the build holds nothing to save, and a
+    compiler run cannot be interrupted from a signal handler safely (an exception raised there
+    can land in a finaliser, which Python prints and ignores).  A ConfigError of the build is
+    raised here, as if the build had run in this thread."""
+    import can
+
+    from estimator.service.loop import Service
+
+    built: dict = {}
+
+    def build() -> None:
+        try:
+            config, settings = load(args)
+            log.info("config %s; bus %s %s", config.source, settings.get("interface"),
+                     settings.get("channel"))
+            built["result"] = (Service(config, lambda: can.Bus(**settings), stop=stop,
+                                       notifier=notifier,
+                                       name=str(settings.get("channel")
+                                                or settings.get("interface"))), settings)
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+            built["error"] = exc
+        finally:
+            wake.set()
+
+    threading.Thread(target=build, name="build", daemon=True).start()
+    while not ("result" in built or "error" in built or stop.is_set()):
+        wake.wait()
+        wake.clear()
+    if "error" in built and not stop.is_set():
+        raise built["error"]
+    if stop.is_set():
+        code = EXIT_RELOAD if reload_ok.is_set() else 0
+        notifier.stopping("stopped while starting")
+        log.info("stopped while starting")
+        logging.shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return built["result"]
+
+
+def _reload(args, stop: threading.Event, reload_ok: threading.Event,
+            wake: threading.Event) -> None:
     """SIGHUP: check the config file again; stop the service if it is valid (module doc)."""
     from estimator.errors import ConfigError
 
@@ -129,3 +148,4 @@ def _reload(args, stop: threading.Event, reload_ok: threading.Event) -> None:
     log.info("SIGHUP: %s is valid: stopping to restart on it", args.config)
     reload_ok.set()
     stop.set()
+    wake.set()
