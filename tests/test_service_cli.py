@@ -41,7 +41,9 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     assert "cycles: 600 stepped (600 estimator steps, 0 restarts) in 1 segment," in text
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
-    assert set(table) == set(ESTIMATES)
+    truth_columns = set(read_csv(truth)) - {"t"}     # the simulator's truth has no mu columns
+    assert "vx" in truth_columns and "fy_rr" in truth_columns
+    assert set(table) == set(ESTIMATES) & truth_columns
     assert float(table["yaw_rate"][2]) < bounds.RMS_BOUNDS["yaw_rate"]   # RMS, the loop test's
     est = read_csv(out)
     assert len(est["t"]) == 600 and np.isfinite(est["vx"]).all()
@@ -119,11 +121,13 @@ def test_demo_prints_the_error_table(capsys, tmp_path):
     assert decoded.returncode == 0
     assert "Unknown frame id" not in decoded.stdout
     frames = len(out_log.read_text().splitlines())
-    assert frames % 7 == 0 and decoded.stdout.count("EST_STATUS(") == frames // 7 > 900
+    assert frames % 9 == 0 and decoded.stdout.count("EST_STATUS(") == frames // 9 > 900
     out = capsys.readouterr().out
     assert "errors against the truth" in out
     rows = [ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in ESTIMATES]
-    assert len(rows) == len(ESTIMATES)
+    in_truth = [c for c in ESTIMATES      # the simulator's truth has no friction columns
+                if not c.startswith(("friction_use_", "mu_peak_", "mu_confidence_"))]
+    assert [r[0] for r in rows] == in_truth
     roll = next(r for r in rows if r[0] == "roll")
     assert int(roll[4]) > 800 and float(roll[2]) < 0.01   # RMS rad; samples after 1 s of 10 s
 
