@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from estimator.canbus.crc_checksum import CrcChecksum, Xor8Checksum
-from estimator.canbus.payload_kernels import field_of
+from estimator.canbus.payload_kernels import field_of, kernel_array
 
 ROW = np.dtype([
     ("kind", np.int64), ("reflected", np.bool_), ("wide", np.bool_), ("flip", np.bool_),
@@ -97,4 +97,4 @@ def checksum_plan(protections, frame_ids) -> ChecksumPlan:
             r["kind"] = 2
             continue
         _crc_row(r, fn, frame_id)
-    return plan
+    return plan._replace(rows=kernel_array(plan.rows))

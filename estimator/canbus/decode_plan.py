@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from estimator.canbus.checksum_plan import ChecksumPlan, checksum_plan
+from estimator.canbus.payload_kernels import kernel_array
 
 MSG = np.dtype([("length", np.int64), ("timeout", np.float64), ("has_counter", np.bool_),
                 ("counter_modulo", np.int64), ("max_delta", np.int64), ("n_values", np.int64),
@@ -84,7 +85,7 @@ def _field(f) -> tuple | None:
 def field_rows(fast) -> np.ndarray | None:
     """The FIELD rows of a rawdecode plan, or None when one is not exact here."""
     rows = [_field(f) for f in fast[2]]
-    return None if any(r is None for r in rows) else np.array(rows, FIELD)
+    return None if any(r is None for r in rows) else kernel_array(np.array(rows, FIELD))
 
 
 def _choices(out: list, values) -> tuple[int, int]:
@@ -117,7 +118,7 @@ def decode_plan(handlers, targets, zeros) -> DecodePlan:
         msgs.append((h.length, h.timeout, h.counter is not None, h.counter_modulo,
                      h.max_delta, len(h.names), len(fields), len(slots), len(h.slots)))
         if h.compiled:
-            fields.extend(rows.tolist())
+            fields.extend(np.asarray(rows).tolist())
         else:
             fields.extend([(False, 0, 1, 0, 0, 0, 1, 0, 1.0, 0.0)] * len(h.names))
         base = 1 if h.counter is not None else 0
@@ -127,8 +128,9 @@ def decode_plan(handlers, targets, zeros) -> DecodePlan:
     for h in handlers:
         h.python_checksum = bool(sums.python[h.index])
     return DecodePlan(
-        np.array(msgs, MSG), np.array(fields, FIELD), np.array(slots, SLOT),
-        np.array(choices + [math.nan], np.float64), np.array(targets, TARGET),
+        kernel_array(np.array(msgs, MSG)), kernel_array(np.array(fields, FIELD)),
+        kernel_array(np.array(slots, SLOT)), np.array(choices + [math.nan], np.float64),
+        kernel_array(np.array(targets, TARGET)),
         np.array(zeros, np.int64).reshape(-1, 2), sums)
 
 
@@ -142,4 +144,4 @@ def decode_state(plan: DecodePlan) -> np.ndarray:
     state["last_time"] = state["time"] = -np.inf
     state["value"] = np.nan
     state["clock"] = (-np.inf, np.inf)
-    return state
+    return kernel_array(state)

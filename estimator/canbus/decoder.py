@@ -261,5 +261,7 @@ def _bound(function, fixed: tuple, rest: tuple):
     """``function`` compiled for the types of ``fixed`` then ``rest``, with ``fixed`` bound:
     called with the ``rest`` arguments only (estimator.jit.bind, for kernels whose last
     arguments change per call)."""
+    if not isinstance(function, numba.core.registry.CPUDispatcher):
+        return functools.partial(function, *fixed)     # NUMBA_DISABLE_JIT=1: plain Python
     entry = function.compile(tuple(numba.typeof(a) for a in fixed) + rest)
     return functools.partial(entry, *fixed)

@@ -17,7 +17,7 @@ import numpy as np
 
 from estimator.canbus.checksum_plan import ChecksumPlan, checksum_plan
 from estimator.canbus.encode_kernels import HEADER, STATUS_ORDER
-from estimator.canbus.payload_kernels import field_of
+from estimator.canbus.payload_kernels import field_of, kernel_array
 
 ESTIMATE = np.dtype([("slot", np.int64), ("row", np.int64), ("scale", np.float64),
                      ("offset", np.float64), ("lo", np.int64), ("hi", np.int64),
@@ -96,13 +96,14 @@ def encode_state(plan: EncodePlan, slots: int, groups: int, wire: bytearray) -> 
     """A fresh (1,) state record: counters at 0, the wire buffer with its headers."""
     state = np.zeros(1, state_dtype(slots, len(plan.frames), groups, len(wire)))
     state["wire"] = np.frombuffer(bytes(wire), np.uint8)
-    return state
+    return kernel_array(state)
 
 
 def encode_plan(estimates, flags, status, stale, frames, fields, protections,
                 frame_ids) -> EncodePlan:
     """The plan from rows of each kind (tuples in the dtypes' order)."""
     return EncodePlan(
-        np.array(estimates, ESTIMATE), np.array(flags, FLAG), np.array(status, STATUS),
-        np.array(stale, np.int64).reshape(-1, 2),
-        np.array(frames, FRAME), np.array(fields, FIELD), checksum_plan(protections, frame_ids))
+        kernel_array(np.array(estimates, ESTIMATE)), kernel_array(np.array(flags, FLAG)),
+        kernel_array(np.array(status, STATUS)), np.array(stale, np.int64).reshape(-1, 2),
+        kernel_array(np.array(frames, FRAME)), kernel_array(np.array(fields, FIELD)),
+        checksum_plan(protections, frame_ids))

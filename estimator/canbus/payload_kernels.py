@@ -15,11 +15,19 @@ is a :func:`estimator.jit.scalar`, inlined into the decode and encode kernels.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from estimator.jit import kernel, scalar
 
 _BYTE = np.uint64(0xFF)
+
+
+def kernel_array(a: np.ndarray) -> np.ndarray:
+    """A structured array as the kernels take it: plain when compiled, a ``np.recarray``
+    under ``NUMBA_DISABLE_JIT=1``, where they run as Python and read ``row.field``
+    (estimator.observers.block.record does the same)."""
+    return a.view(np.recarray) if numba.config.DISABLE_JIT else a
 
 
 def field_of(byte_order: str, start: int, length: int, size: int) -> tuple[bool, int, int]:
