@@ -5,7 +5,8 @@ import subprocess
 import sys
 
 ALLOWED = {"estimator", "estimator.vehicle_config", "estimator.conventions", "estimator.canbus",
-           "estimator.canbus.e2e", "estimator.canbus.crc", "estimator.canbus.protection",
+           "estimator.canbus.e2e", "estimator.canbus.crc", "estimator.canbus.crc_checksum",
+           "estimator.canbus.protection",
            "estimator.yamlfile", "estimator.errors",
            "estimator.resources"}
 
