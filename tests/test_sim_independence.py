@@ -1,6 +1,7 @@
 """The plant imports nothing of the estimator but its data, conventions, checksum and
-default-file modules, and estimator.jit (the compile policy: numpy's floating-point semantics
-and the cache, no physics), with which its kernels are compiled like the observers'."""
+default-file modules, and estimator.jit with the estimator.aot modules it selects kernels through (the compile
+policy: numpy's floating-point semantics, the cache or the ahead-of-time build; no physics),
+with which its kernels are compiled like the observers'."""
 
 import subprocess
 import sys
@@ -9,7 +10,8 @@ ALLOWED = {"estimator", "estimator.vehicle_config", "estimator.conventions", "es
            "estimator.canbus.e2e", "estimator.canbus.crc", "estimator.canbus.crc_checksum",
            "estimator.canbus.protection",
            "estimator.yamlfile", "estimator.errors", "estimator.jit",
-           "estimator.resources"}
+           "estimator.aot", "estimator.aot.index", "estimator.aot.runtime",
+           "estimator.aot.signature", "estimator.resources"}
 
 
 def test_sim_imports_only_allowed_estimator_modules():
