@@ -189,3 +189,17 @@ def bind(function, *args) -> Callable[[], None]:
         entry = function.compile(tuple(numba.typeof(a) for a in args))
         return functools.partial(entry, *args)
     return functools.partial(function, *args)
+
+
+def bind_leading(function, fixed: tuple, rest: tuple) -> Callable:
+    """``function`` with ``fixed`` bound as its first arguments, called with the others: a
+    :func:`kernel` compiled (or taken from the AOT build) for the types of ``fixed`` and of the
+    example values ``rest`` (e.g. ``np.int64(0)``, ``np.float64(0.0)``), as :func:`bind` for
+    kernels whose last arguments change per call (the CAN decoder's frame fields)."""
+    if isinstance(function, runtime.AotKernel):
+        return functools.partial(function.entry(fixed + rest), *fixed)
+    if _BUILD is None and isinstance(function, numba.core.registry.CPUDispatcher):
+        _record(function, fixed + rest)
+        entry = function.compile(tuple(numba.typeof(a) for a in fixed + rest))
+        return functools.partial(entry, *fixed)
+    return functools.partial(function, *fixed)

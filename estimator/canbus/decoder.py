@@ -52,10 +52,9 @@ estimates invalid (docs/architecture.md).
 
 from __future__ import annotations
 
-import functools
 import math
 
-import numba
+import numpy as np
 
 from estimator.canbus.decode_kernels import REASON_CODES, check_frame, publish
 from estimator.canbus.decode_plan import MAX_PAYLOAD, decode_plan, decode_state
@@ -67,6 +66,7 @@ from estimator.canbus.decoder_stats import (  # noqa: F401 - imported from here 
 from estimator.canbus.mapping import INPUT_BIT, INPUTS, InputMapping
 from estimator.canbus.message_handler import MessageHandler
 from estimator.canbus.rawdecode import extract
+from estimator.jit import bind_leading
 
 EXTENDED = 1 << 29
 """Added to an extended frame ID to key the handler table (IDs are at most 29 bits)."""
@@ -114,12 +114,12 @@ class InputDecoder:
         state, plan = self._state, self._plan
         self._payload = memoryview(state["payload"][0])
         self._values = state["values"][0]
-        self._kernel = _bound(check_frame, (plan.msgs, plan.fields, plan.slots, plan.choices,
-                                            plan.checksums.rows, state),
-                              (numba.int64, numba.int64, numba.float64, numba.int64,
-                               numba.int64))
-        self._publish = _bound(publish, (plan.targets, plan.zeros, state, inputs.rows),
-                               (numba.float64,))
+        i64, f64 = np.int64(0), np.float64(0.0)      # the types of the per-frame arguments
+        self._kernel = bind_leading(check_frame, (plan.msgs, plan.fields, plan.slots,
+                                                  plan.choices, plan.checksums.rows, state),
+                                    (i64, i64, f64, i64, i64))
+        self._publish = bind_leading(publish, (plan.targets, plan.zeros, state, inputs.rows),
+                                     (f64,))
         self.stale_mask = sum(self._bits)
         self._where = ""                    # where the frame being checked was rejected
 
@@ -255,13 +255,3 @@ class InputDecoder:
             for name, bit in zip(self.names, self._bits, strict=True):
                 stale[name] = bool(mask & bit)
             self.stale_mask = mask
-
-
-def _bound(function, fixed: tuple, rest: tuple):
-    """``function`` compiled for the types of ``fixed`` then ``rest``, with ``fixed`` bound:
-    called with the ``rest`` arguments only (estimator.jit.bind, for kernels whose last
-    arguments change per call)."""
-    if not isinstance(function, numba.core.registry.CPUDispatcher):
-        return functools.partial(function, *fixed)     # NUMBA_DISABLE_JIT=1: plain Python
-    entry = function.compile(tuple(numba.typeof(a) for a in fixed) + rest)
-    return functools.partial(entry, *fixed)

@@ -15,10 +15,9 @@ is a :func:`estimator.jit.scalar`, inlined into the decode and encode kernels.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-from estimator.jit import kernel, scalar
+from estimator.jit import DISABLED, kernel, scalar
 
 _BYTE = np.uint64(0xFF)
 
@@ -27,7 +26,7 @@ def kernel_array(a: np.ndarray) -> np.ndarray:
     """A structured array as the kernels take it: plain when compiled, a ``np.recarray``
     under ``NUMBA_DISABLE_JIT=1``, where they run as Python and read ``row.field``
     (estimator.observers.block.record does the same)."""
-    return a.view(np.recarray) if numba.config.DISABLE_JIT else a
+    return a.view(np.recarray) if DISABLED else a
 
 
 def field_of(byte_order: str, start: int, length: int, size: int) -> tuple[bool, int, int]:
