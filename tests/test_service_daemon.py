@@ -246,3 +246,16 @@ def test_fd_outputs_on_a_classic_bus_is_a_config_error(tmp_path, caplog, service
     rc = main(["run", "--config", str(service_yaml(fd_out)), "--interface", "virtual",
                "--channel", "fd-check"])
     assert rc == 2 and "bus.fd" in caplog.text
+
+
+def test_the_daemon_does_not_import_what_it_never_uses():
+    """python-can imports asammdf (and with it pandas) at ``import can`` where it is installed,
+    for MF4 logs the daemon never reads; ``estimator run`` goes without it (cli.run)."""
+    code = ("import sys; from estimator.cli import main; "
+            "rc = main(['run', '--config', '/nonexistent/service.yaml']); "
+            "print(rc, 'asammdf' in sys.modules and sys.modules['asammdf'] is not None, "
+            "'pandas' in sys.modules, 'can' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.stdout.split() == ["2", "False", "False", "True"], (out.stdout, out.stderr)
+    assert "/nonexistent/service.yaml" in out.stderr

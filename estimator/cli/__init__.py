@@ -55,6 +55,10 @@ def main(argv: list[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     command = next((a for a in argv if not a.startswith("-")), None)
+    if command == "run":    # before python-can is imported (the subcommands import it)
+        from estimator.cli.run import skip_unused_imports
+
+        skip_unused_imports()
     try:    # before any kernel is defined: the daemon runs the AOT build where it can
         runtime.choose(default="auto" if command == "run" else "jit")
     except ConfigError as exc:

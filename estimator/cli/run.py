@@ -31,6 +31,19 @@ EXIT_RELOAD = 75
 """Exit code after a SIGHUP with a valid config (EX_TEMPFAIL): systemd restarts the service."""
 
 
+UNUSED_BY_THE_DAEMON = ("asammdf",)
+"""Modules python-can imports at ``import can`` when they are installed (for its MF4 reader and
+writer), which the daemon never uses: asammdf brings pandas with it, 4 s of start on the 2-core
+development machine and minutes under the HIL lane's emulated CPU, and about 46 MB of memory."""
+
+
+def skip_unused_imports() -> None:
+    """Make ``import asammdf`` fail in this process (python-can then goes without MF4), unless
+    it is imported already.  ``estimator run`` calls it before anything imports python-can."""
+    for name in UNUSED_BY_THE_DAEMON:
+        sys.modules.setdefault(name, None)
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run the estimator service on a CAN bus",
                        description=__doc__.splitlines()[0])
