@@ -13,6 +13,8 @@
 #                                     cantools and compares them with the truth
 #
 # Every step appends "<name> <unix time>" to OUTDIR/events.txt for verify.py.
+# HIL_KERNELS=aot (default) builds the kernels ahead of time in the prepare phase and the daemon
+# runs on them (the gateway's way, systemd/estimator@.service); HIL_KERNELS=jit compiles at start.
 # HIL_MANEUVER (default tests/hil/weave.yaml) and HIL_SEED (default 3) choose the drive; HIL_FD=0
 # leaves out the CAN FD part (a gateway without an FD controller); HIL_DAEMON is the daemon's
 # command before its arguments (default: "$HIL_PYTHON -m estimator run").
@@ -32,6 +34,12 @@ prepare)
     "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-$here/weave.yaml}" --seed "${HIL_SEED:-3}" \
         --log "$out/drive.log" --truth "$out/truth.csv"
     echo "$config" >"$out/config.txt"           # the guest and verify.py read it from here
+    # the kernels ahead of time, as a gateway installs them (systemd unit: ESTIMATOR_KERNELS=aot):
+    # under the VM's emulated CPU the JIT takes minutes to compile them at start
+    rm -rf "$out/aot"
+    if [ "${HIL_KERNELS:-aot}" = aot ]; then
+        "$py" -m estimator.aot.build --out "$out/aot"
+    fi
     exit 0 ;;
 verify)
     exec "$py" "$here/verify.py" check "$out" ;;
@@ -40,6 +48,9 @@ guest) ;;
     echo "usage: scenario_full.sh prepare|guest|verify OUTDIR" >&2; exit 2 ;;
 esac
 
+if [ -f "$out/aot/kernels.json" ]; then          # the build of the prepare phase
+    export ESTIMATOR_KERNELS=aot ESTIMATOR_AOT_DIR="$out/aot"
+fi
 ch=${HIL_CHANNEL:-vcan0}
 ev="$out/events.txt"
 : >"$ev"
