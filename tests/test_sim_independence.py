@@ -1,7 +1,7 @@
 """The plant imports nothing of the estimator but its data, conventions, checksum and
-default-file modules, and estimator.jit with the estimator.aot modules it selects kernels through (the compile
-policy: numpy's floating-point semantics, the cache or the ahead-of-time build; no physics),
-with which its kernels are compiled like the observers'."""
+default-file modules, and estimator.jit with the estimator.aot modules it selects kernels
+through (the compile policy: numpy's floating-point semantics, the cache or the ahead-of-time
+build; no physics), with which its kernels are compiled like the observers'."""
 
 import subprocess
 import sys

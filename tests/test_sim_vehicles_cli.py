@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from estimator.bench.accuracy import SIGNALS, service_for
+from estimator.bench.accuracy import PER_WHEEL, SIGNALS, service_for
 from estimator.cli import main
 from estimator.conventions import G
 from estimator.service_config import load_service_config
@@ -41,7 +41,7 @@ def test_accuracy_vehicle_reaches_the_estimator(tmp_path, capsys):
     assert compact["estimator_mass_kg"] == {"fused": MASS["compact"], "wheel": MASS["compact"]}
     assert compact["vehicle_file"].endswith("config/vehicles/compact.yaml")
     signals = compact["results"]["standstill_banked"]["fused"]
-    assert set(signals) == set(SIGNALS)
+    assert set(signals) == set(SIGNALS) | set(PER_WHEEL)
     assert "vehicle compact" in capsys.readouterr().out
 
 
@@ -53,7 +53,7 @@ def test_accuracy_vehicle_all_keys_every_car(tmp_path):
     assert list(doc["vehicles"]) == ["saloon", "compact", "suv"]
     for name, entry in doc["vehicles"].items():
         assert entry["estimator_mass_kg"] == {"fused": MASS[name]}
-        assert set(entry["results"]["standstill_banked"]["fused"]) == set(SIGNALS)
+        assert set(entry["results"]["standstill_banked"]["fused"]) == set(SIGNALS) | set(PER_WHEEL)
 
 
 def test_robustness_vehicle_perturbs_that_car(tmp_path, capsys):
