@@ -74,16 +74,6 @@ class VehicleParams:
         return np.array([bf, -bf, br, -br])
 
 
-def _front_rear(sec: Section, name: str, *, lo: float, hi: float, unit: str) -> np.ndarray:
-    sub = sec.section(name)
-    front = sub.number("front", lo=lo, hi=hi, lo_open=True, unit=unit)
-    rear = sub.number("rear", lo=lo, hi=hi, lo_open=True, unit=unit)
-    sub.done()
-    arr = np.array([front, front, rear, rear])
-    arr.setflags(write=False)
-    return arr
-
-
 NO_BRAKE_GAIN = np.zeros(4)
 """brake_gain of a vehicle file without the key (a car whose CAN carries no brake pressures)."""
 NO_BRAKE_GAIN.setflags(write=False)
@@ -127,11 +117,11 @@ def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         roll_damping=sec.number("roll_damping", lo=10.0, hi=2e5, unit="N m s/rad"),
         wheel_inertia=sec.number("wheel_inertia", lo=0.1, hi=20.0, unit="kg m^2"),
         effective_radius=sec.number("effective_radius", lo=0.15, hi=0.8, unit="m"),
-        long_stiffness=_front_rear(sec, "long_stiffness", lo=1e3, hi=1e6, unit="N"),
-        cornering_stiffness=_front_rear(sec, "cornering_stiffness", lo=1e3, hi=1e6, unit="N/rad"),
+        long_stiffness=sec.front_rear("long_stiffness", lo=1e3, hi=1e6, unit="N"),
+        cornering_stiffness=sec.front_rear("cornering_stiffness", lo=1e3, hi=1e6, unit="N/rad"),
         drag_coefficient=sec.number("drag_coefficient", lo=0.0, hi=5.0, unit="N s^2/m^2"),
         steering_ratio=sec.number("steering_ratio", lo=1.0, hi=50.0),
-        brake_gain=(_front_rear(sec, "brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa")
+        brake_gain=(sec.front_rear("brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa")
                     if "brake_gain" in sec else NO_BRAKE_GAIN),
         pitch_gradient=sec.number("pitch_gradient", 0.0, lo=0.0, hi=0.02, unit="rad/(m/s^2)"),
         **_load_sensitivity(sec),

@@ -22,6 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from estimator.errors import ConfigError
@@ -181,6 +182,18 @@ class Section:
                  unit: str = "") -> float:
         """A finite number > 0 (and <= ``hi``)."""
         return self.number(name, default, lo=0.0, lo_open=True, hi=hi, unit=unit)
+
+    def front_rear(self, name: str, *, lo: float = 0.0, hi: float | None = None,
+                   unit: str = "") -> np.ndarray:
+        """A ``{front: X, rear: Y}`` sub-section, each number in ``(lo, hi]``, as a read-only
+        per-wheel array ``[X, X, Y, Y]`` (wheel order FL, FR, RL, RR)."""
+        sub = self.section(name)
+        front = sub.number("front", lo=lo, hi=hi, lo_open=True, unit=unit)
+        rear = sub.number("rear", lo=lo, hi=hi, lo_open=True, unit=unit)
+        sub.done()
+        arr = np.array([front, front, rear, rear])
+        arr.setflags(write=False)
+        return arr
 
     def integer(self, name: str, default: Any = ..., *, lo: int | None = None,
                 hi: int | None = None) -> int:

@@ -90,29 +90,19 @@ class PlantParams:
         return int(round(1.0 / (self.sample_rate * self.step)))
 
 
-def _front_rear(sec: Section, name: str, unit: str = "") -> np.ndarray:
-    sub = sec.section(name)
-    front = sub.positive("front", unit=unit)
-    rear = sub.positive("rear", unit=unit)
-    sub.done()
-    arr = np.array([front, front, rear, rear])
-    arr.setflags(write=False)
-    return arr
-
-
 def _tire(sec: Section) -> TireParams:
     num = sec.number
     tire = TireParams(
-        fz0=_front_rear(sec, "fz0", "N"),
+        fz0=sec.front_rear("fz0", unit="N"),
         pcx1=num("pcx1", lo=1.0, hi=2.0), pdx1=sec.positive("pdx1", hi=2.0),
         pdx2=num("pdx2", lo=-0.5, hi=0.5), pex1=num("pex1", lo=-5.0, hi=1.0),
         pex2=num("pex2", lo=-1.0, hi=1.0),
-        pkx1=_front_rear(sec, "pkx1"), pkx2=num("pkx2", lo=-20.0, hi=20.0),
+        pkx1=sec.front_rear("pkx1"), pkx2=num("pkx2", lo=-20.0, hi=20.0),
         pkx3=num("pkx3", lo=-2.0, hi=2.0),
         pcy1=num("pcy1", lo=1.0, hi=2.0), pdy1=sec.positive("pdy1", hi=2.0),
         pdy2=num("pdy2", lo=-0.5, hi=0.5), pey1=num("pey1", lo=-5.0, hi=1.0),
         pey2=num("pey2", lo=-1.0, hi=1.0),
-        pky1=_front_rear(sec, "pky1"), pky2=sec.positive("pky2", hi=10.0),
+        pky1=sec.front_rear("pky1"), pky2=sec.positive("pky2", hi=10.0),
         rbx1=sec.positive("rbx1"), rbx2=sec.positive("rbx2"), rcx1=sec.positive("rcx1", hi=2.0),
         rby1=sec.positive("rby1"), rby2=sec.positive("rby2"), rcy1=sec.positive("rcy1", hi=2.0),
         relaxation_long=sec.positive("relaxation_long", hi=2.0, unit="m"),

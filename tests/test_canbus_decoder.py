@@ -186,6 +186,9 @@ def test_feed_survives_objects_that_are_not_frames():
     f3.timestamp = math.nan                          # would never age out
     dec.feed(f3)
     assert dec.stats.decode == 3 and dec.stats.frames == 3
+    dec.feed(object())                               # no frame attributes at all
+    assert dec.stats.decode == 4 and dec.stats.frames == 4
+    assert dec.stats.rejections_by_signal[("decode", "frame")] == 1
     dec.publish(0.0)
     assert dec.stale["yaw_rate"]
 

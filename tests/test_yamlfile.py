@@ -157,3 +157,20 @@ def test_nesting_too_deep_is_an_error_not_a_traceback(tmp_path):
     path.write_text("a: " + "[" * 50_000 + "]" * 50_000 + "\n")
     e = _error(read_yaml, path)
     assert e.file == str(path) and "not valid YAML" in e.problem
+
+
+def test_front_rear_pairs_expand_to_wheel_order_and_name_the_bad_key(tmp_path):
+    """``{front, rear}`` becomes [FL, FR, RL, RR], read-only; the vehicle and the plant file
+    read their axle pairs through it, so one bad value names its dotted key in either."""
+    path = tmp_path / "pairs.yaml"
+    path.write_text("stiffness: {front: 2.0, rear: 3.0}\nbad: {front: 1.0, rear: 0.0}\n"
+                    "extra: {front: 1.0, rear: 1.0, middle: 1.0}\n")
+    sec = read_yaml(path)
+    pair = sec.front_rear("stiffness", unit="N")
+    assert pair.tolist() == [2.0, 2.0, 3.0, 3.0] and not pair.flags.writeable
+    with pytest.raises(ConfigError) as err:
+        sec.front_rear("bad")
+    assert err.value.key == "bad.rear" and "must be > 0" in err.value.problem
+    with pytest.raises(ConfigError) as err:
+        sec.front_rear("extra")
+    assert err.value.key == "extra.middle" and err.value.problem == "unknown key"

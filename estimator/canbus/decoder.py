@@ -148,21 +148,18 @@ class InputDecoder:
         stats = self.stats
         stats.frames += 1
         try:
-            if msg.is_error_frame or msg.is_remote_frame:
-                stats.unmapped += 1
-                return
-            h = self._handlers.get(msg.arbitration_id + (EXTENDED if msg.is_extended_id else 0))
-            if h is None:
-                stats.unmapped += 1
-                return
-            reason = self._check(h, msg.data, msg.timestamp)
-        except Exception:  # noqa: BLE001 - a malformed frame object must not reach the loop
-            reason = "decode"
-            self._where = h.where
-        if reason is None:
-            stats.accepted += 1
-        else:
-            self._count(reason)
+            h = None if msg.is_error_frame or msg.is_remote_frame else self._handlers.get(
+                msg.arbitration_id + (EXTENDED if msg.is_extended_id else 0))
+            if h is not None:
+                data, timestamp = msg.data, msg.timestamp
+        except Exception:  # noqa: BLE001 - not a frame object: nothing to look a handler up by
+            self._where = "frame"
+            self._count("decode")
+            return
+        if h is None:
+            stats.unmapped += 1
+            return
+        self._checked(h, data, timestamp)
 
     def feed_raw(self, can_id: int, data: bytes, timestamp: float) -> None:
         """:meth:`feed` for a frame read from a raw SocketCAN socket, without a message object.
@@ -182,13 +179,18 @@ class InputDecoder:
                     (can_id & 0x1FFFFFFF) | _EFF if can_id & _EFF else can_id & 0x7FF)) is None:
                 stats.unmapped += 1
                 return
+        self._checked(h, data, timestamp)
+
+    def _checked(self, h: MessageHandler, data, timestamp) -> None:
+        """Check one frame's payload and time for handler ``h``; count the outcome (whatever
+        raises counts as ``decode`` of the message)."""
+        self._where = h.where
         try:
             reason = self._check(h, data, timestamp)
-        except Exception:  # noqa: BLE001 - as feed: nothing reaches the loop
+        except Exception:  # noqa: BLE001 - a malformed frame must not reach the loop
             reason = "decode"
-            self._where = h.where
         if reason is None:
-            stats.accepted += 1
+            self.stats.accepted += 1
         else:
             self._count(reason)
 
