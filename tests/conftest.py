@@ -88,16 +88,50 @@ def service_yaml(tmp_path):
     return write
 
 
+class NotifySocket:
+    """A unix datagram socket bound at ``path`` for ``NOTIFY_SOCKET`` (what systemd listens
+    on); ``sock`` has a 2 s receive timeout."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(path)
+        self.sock.settimeout(2.0)
+
+    def until(self, wanted: str, seconds: float) -> list[str]:
+        """Datagrams until one contains ``wanted`` or ``seconds`` pass."""
+        got: list[str] = []
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.sock.settimeout(max(0.01, end - time.monotonic()))
+            try:
+                got.append(self.sock.recv(4096).decode())
+            except TimeoutError:
+                break
+            if wanted in got[-1]:
+                break
+        return got
+
+    def drain(self) -> list[str]:
+        """The datagrams queued now, without waiting."""
+        got: list[str] = []
+        timeout = self.sock.gettimeout()
+        self.sock.setblocking(False)
+        try:
+            while True:
+                got.append(self.sock.recv(4096).decode())
+        except BlockingIOError:
+            return got
+        finally:
+            self.sock.settimeout(timeout)
+
+
 @pytest.fixture
 def notify_socket(tmp_path):
-    """``(path, sock)``: a unix datagram socket bound at ``path`` for ``NOTIFY_SOCKET`` (what
-    systemd listens on), 2 s receive timeout; closed after the test."""
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
-    sock.settimeout(2.0)
-    yield path, sock
-    sock.close()
+    """A :class:`NotifySocket` at ``tmp_path/notify.sock``; closed after the test."""
+    notify = NotifySocket(str(tmp_path / "notify.sock"))
+    yield notify
+    notify.sock.close()
 
 
 class FlakyBus(can.BusABC):

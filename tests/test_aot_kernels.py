@@ -15,7 +15,6 @@ import json
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -136,30 +135,15 @@ def test_the_jit_cannot_run_under_mdwe():
     assert "cannot allocate executable memory" in r.stderr
 
 
-def _messages(sock, until: float, wanted: str) -> list[str]:
-    got = []
-    while time.monotonic() < until:
-        sock.settimeout(max(0.01, until - time.monotonic()))
-        try:
-            got.append(sock.recv(4096).decode())
-        except TimeoutError:
-            break
-        if wanted in got[-1]:
-            break
-    return got
-
-
-def test_the_daemon_runs_under_mdwe_and_stops_on_sigterm(build_dir, tmp_path):
-    path = str(tmp_path / "notify.sock")
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
-    sock.bind(path)
+def test_the_daemon_runs_under_mdwe_and_stops_on_sigterm(build_dir, notify_socket):
+    path = notify_socket.path
     env = _env(NOTIFY_SOCKET=path, ESTIMATOR_KERNELS="aot", ESTIMATOR_AOT_DIR=str(build_dir))
     env.pop("WATCHDOG_USEC", None)
     cmd = [sys.executable, "-c", UNDER_MDWE, sys.executable, "-m", "estimator", "run",
            "--config", str(SERVICE_YAML), "--interface", "virtual", "--channel", "mdwe"]
     daemon = subprocess.Popen(cmd, env=env, stderr=subprocess.PIPE, text=True)
     try:
-        ready = _messages(sock, time.monotonic() + 60.0, "READY=1")
+        ready = notify_socket.until("READY=1", 60.0)
         if daemon.poll() == 3:
             pytest.skip("this kernel has no prctl(PR_SET_MDWE) (Linux >= 6.3)")
         assert ready and "READY=1" in ready[-1], daemon.poll()
@@ -167,7 +151,6 @@ def test_the_daemon_runs_under_mdwe_and_stops_on_sigterm(build_dir, tmp_path):
         daemon.send_signal(signal.SIGTERM)
         rc = daemon.wait(5.0)
     finally:
-        sock.close()
         if daemon.poll() is None:
             daemon.kill()
             daemon.wait()

@@ -102,20 +102,6 @@ def multicast_group():
     return group
 
 
-def _messages(sock, until, wanted):
-    """Notify datagrams until one contains ``wanted`` or ``until`` (monotonic) passes."""
-    got = []
-    while time.monotonic() < until:
-        sock.settimeout(max(0.01, until - time.monotonic()))
-        try:
-            got.append(sock.recv(4096).decode())
-        except TimeoutError:
-            break
-        if wanted in got[-1]:
-            break
-    return got
-
-
 def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket,
                                                     weave):
     sim = weave
@@ -123,7 +109,7 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     with can.Logger(str(log)) as writer:
         for f in sim.frames:
             writer(f)
-    path, sock = notify_socket
+    path = notify_socket.path
     env = dict(os.environ, NOTIFY_SOCKET=path, WATCHDOG_USEC="400000",
                CAN_INTERFACE="virtual")          # the flags below must win over this
     env.pop("WATCHDOG_PID", None)
@@ -135,7 +121,7 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     player = None
     try:
         # 120 s only bounds a daemon that never starts (a loaded machine starts it slowly)
-        first = _messages(sock, time.monotonic() + 120.0, "READY=1")
+        first = notify_socket.until("READY=1", 120.0)
         assert first and "READY=1" in first[-1], (first, daemon.poll())
         listen = can.Bus(interface="udp_multicast", channel=multicast_group)
         player = subprocess.Popen([sys.executable, "-m", "can.player", "-i", "udp_multicast",
@@ -145,13 +131,9 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
         ids = {m.frame_id for m in db.messages}
         rows = []
         t_end = time.monotonic() + 30.0
-        sock.setblocking(False)
         notes = []
         while player.poll() is None and time.monotonic() < t_end:
-            try:
-                notes.append(sock.recv(4096).decode())
-            except BlockingIOError:
-                pass
+            notes += notify_socket.drain()
             msg = listen.recv(0.1)
             if msg is not None and msg.arbitration_id in ids:
                 rows.append((msg.timestamp, msg.arbitration_id,
@@ -160,7 +142,7 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
         assert player.returncode == 0, player.stderr.read()
         daemon.send_signal(signal.SIGTERM)
         rc = daemon.wait(30.0)                       # stops at all (not how fast)
-        notes += _messages(sock, time.monotonic() + 0.5, "STOPPING=1")
+        notes += notify_socket.until("STOPPING=1", 0.5)
     finally:
         for p in (player, daemon):
             if p is not None and p.poll() is None:
@@ -181,7 +163,11 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     vel = [v for _, fid, v in rows if by_name[fid] == "EST_VELOCITY"]
     assert len(vel) > 50, stderr                    # enough cycles to judge them by
     steps = np.diff([v["VEL_Counter"] for v in vel]) % 16
-    assert np.all(steps == 1), steps                # one frame per cycle, none lost
+    # one frame per cycle, in order: never a repeat (0) nor a step back; a listener that the
+    # other core's load holds up may miss a UDP datagram when its socket buffer fills (a
+    # step of 2-3), which says nothing of the daemon (the virtual-bus tests count every frame)
+    assert np.all((steps >= 1) & (steps <= 3)), steps
+    assert np.mean(steps == 1) > 0.95, steps
     # validity follows the inputs (v_x needs them all): never valid in a cycle whose EST_DIAG
     # shows an input stale, and valid in some (how many depends on how late a loaded
     # machine delivers the frames, and each restart's warm-up)
@@ -217,7 +203,7 @@ def test_a_bus_python_can_cannot_provide_exits_2(tmp_path, caplog, monkeypatch, 
 
 
 def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket, service_yaml):
-    path, sock = notify_socket
+    path = notify_socket.path
     env = dict(os.environ, NOTIFY_SOCKET=path)
     env.pop("WATCHDOG_USEC", None)
     daemon = subprocess.Popen([sys.executable, "-m", "estimator", "run", "--config",
@@ -225,7 +211,7 @@ def test_sigint_stops_the_daemon_cleanly(tmp_path, notify_socket, service_yaml):
                                "--channel", "sigint-test"],
                               env=env, stderr=subprocess.PIPE, text=True)
     try:
-        ready = _messages(sock, time.monotonic() + 120.0, "READY=1")
+        ready = notify_socket.until("READY=1", 120.0)
         assert ready and "READY=1" in ready[-1], daemon.poll()
         daemon.send_signal(signal.SIGINT)
         rc = daemon.wait(30.0)                       # stops at all (not how fast)

@@ -11,7 +11,7 @@ from estimator.service.sdnotify import Notifier
 
 
 def test_ready_watchdog_status_stopping_on_a_notify_socket(notify_socket):
-    path, sock = notify_socket
+    path, sock = notify_socket.path, notify_socket.sock
     n = Notifier({"NOTIFY_SOCKET": path})
     assert n.enabled
     assert n.ready("bus can0 open")
@@ -62,7 +62,8 @@ def test_a_vanished_socket_does_not_raise(tmp_path):
 
 
 def test_a_reader_that_falls_behind_never_blocks_the_sender(notify_socket):
-    path, sock = notify_socket        # bound, never read: its queue fills after ~10 datagrams
+    # bound, never read: its queue fills after ~10 datagrams
+    path, sock = notify_socket.path, notify_socket.sock
     n = Notifier({"NOTIFY_SOCKET": path})
     sent = []
     pinger = threading.Thread(target=lambda: sent.extend(n.watchdog() for _ in range(50)))
@@ -81,7 +82,7 @@ def test_the_loop_pings_only_while_healthy(notify_socket):
     from estimator.service.loop import Service
     from estimator.service_config import load_service_config
 
-    path, sock = notify_socket
+    path, sock = notify_socket.path, notify_socket.sock
     stop = threading.Event()
     notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "100000"})   # ping each 50 ms
     svc = Service(load_service_config(), lambda: can.Bus(interface="virtual",

@@ -58,18 +58,13 @@ class Daemon:
 @pytest.fixture
 def notify(notify_socket):
     """``(path, drain)``: ``drain()`` reads what has come and returns every datagram so far."""
-    path, sock = notify_socket
-    sock.settimeout(0.05)
     got: list[str] = []
 
     def drain():
-        while True:
-            try:
-                got.append(sock.recv(4096).decode())
-            except TimeoutError:
-                return got
+        got.extend(notify_socket.drain())
+        return got
 
-    return path, drain
+    return notify_socket.path, drain
 
 
 def test_sigterm_during_the_first_compilation_stops_at_once(tmp_path, service_yaml, notify):
