@@ -1,13 +1,11 @@
 """observers.friction_estimate: friction use per wheel, and the peak mu claimed only where the
 slip-force relation is at its peak, long enough, in the longitudinal channel."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from estimator.errors import ConfigError
-from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
+from estimator.observer_config import load_observer_config
 from estimator.observers.friction_estimate import FrictionEstimate, estimate_friction
 from estimator.vehicle_config import load_vehicle
 
@@ -112,18 +110,3 @@ def test_an_episode_restarts_the_peak():
                               col(0.0), col(FZ), col(s), col(0.0), vel, stopped)
     assert obs.state.confidence[0, 0] > 0
     assert obs.state.mu[0, 0] == pytest.approx(0.3, abs=0.01)
-
-
-@pytest.mark.parametrize(("old", "new", "key"), [
-    ("ratio_hi: 0.5 ", "ratio_hi: 0.2 ", "fused.friction.ratio_hi"),    # below ratio_lo
-    ("dwell_time: 0.08 ", "dwell_time: 0.0 ", "fused.friction.dwell_time"),
-    ("use_min: 0.1 ", "use_min: -0.1 ", "fused.friction.use_min"),
-])
-def test_bad_friction_gains_name_the_key(tmp_path: Path, old, new, key):
-    text = DEFAULT_OBSERVER.read_text()
-    assert text.count(old) == 1
-    path = tmp_path / "observer.yaml"
-    path.write_text(text.replace(old, new))
-    with pytest.raises(ConfigError) as err:
-        load_observer_config(path, VEHICLE)
-    assert err.value.key == key

@@ -30,6 +30,9 @@ VEHICLE = load_vehicle()
     ("bank_hold: 1.0 ", "bank_hold: -1.0 ", "fused.limit.bank_hold"),
     ("slip_tol: 0.05 ", "slip_tol: -0.05 ", "fused.wheel_speed.slip_tol"),
     ("slip_tol: 0.05 ", "util_max: 0.6 ", "fused.wheel_speed.slip_tol"),   # the old key
+    ("ratio_hi: 0.5 ", "ratio_hi: 0.2 ", "fused.friction.ratio_hi"),    # below ratio_lo
+    ("dwell_time: 0.08 ", "dwell_time: 0.0 ", "fused.friction.dwell_time"),
+    ("use_min: 0.1 ", "use_min: -0.1 ", "fused.friction.use_min"),
 ])
 def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
     text = DEFAULT_OBSERVER.read_text()
