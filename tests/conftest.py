@@ -88,6 +88,21 @@ def service_yaml(tmp_path):
     return write
 
 
+@pytest.fixture
+def edited(tmp_path):
+    """``edited(src, old, new) -> Path``: a copy of the file ``src`` under ``tmp_path`` (same
+    name) with the first ``old`` in its text, which must stand in it, replaced by ``new``."""
+
+    def write(src: Path, old: str, new: str) -> Path:
+        text = Path(src).read_text()
+        assert old in text, (src, old)
+        path = tmp_path / Path(src).name
+        path.write_text(text.replace(old, new, 1))
+        return path
+
+    return write
+
+
 class NotifySocket:
     """A unix datagram socket bound at ``path`` for ``NOTIFY_SOCKET`` (what systemd listens
     on); ``sock`` has a 2 s receive timeout."""

@@ -1,6 +1,5 @@
 """Observer config: the shipped file loads at 100 Hz and 1 kHz; bad gain files are clear errors."""
 
-from pathlib import Path
 
 import pytest
 
@@ -24,21 +23,13 @@ def test_shipped_config_loads_every_mode_at_100_hz_and_1_khz():
     assert roll.poles == (-8.0, -10.0) and roll.k_phi < 0 < roll.k_varphi
 
 
-def test_only_the_selected_mode_is_checked(tmp_path):
+def test_only_the_selected_mode_is_checked(edited):
     """A broken section of another mode does not stop the mode that runs (issue 13)."""
-    path = _write(tmp_path, "    rho: auto ", "    rho: lots ")      # in paper's section
+    path = edited(DEFAULT_OBSERVER, "    rho: auto ", "    rho: lots ")      # in paper's section
     assert load_observer_config(path, VEHICLE).mode == "fused"
     with pytest.raises(ConfigError) as info:
         load_observer_config(path, VEHICLE, mode="paper")
     assert info.value.key == "paper.wheel_force.rho"
-
-
-def _write(tmp_path: Path, old: str, new: str) -> Path:
-    text = DEFAULT_OBSERVER.read_text()
-    assert old in text, old
-    path = tmp_path / "observer.yaml"
-    path.write_text(text.replace(old, new, 1))
-    return path
 
 
 @pytest.mark.parametrize(
@@ -67,8 +58,8 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
          "    gain: 1.0", "paper.road_angles.gain", "unknown key"),
     ],
 )
-def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, problem):
-    path = _write(tmp_path, old, new)
+def test_bad_gain_file_names_file_key_and_problem(edited, tmp_path, old, new, key, problem):
+    path = edited(DEFAULT_OBSERVER, old, new)
     mode = key.split(".")[0] if "." in key else None
     with pytest.raises(ConfigError) as info:
         load_observer_config(path, VEHICLE, mode=mode)
@@ -77,9 +68,9 @@ def test_bad_gain_file_names_file_key_and_problem(tmp_path, old, new, key, probl
     assert problem in err.problem, str(err)
 
 
-def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step(tmp_path):
+def test_gains_stable_at_100_hz_can_be_unstable_at_a_slower_step(edited):
     """The saloon's 100 Hz gains written out (overrides) fail at 20 Hz; ``auto`` adapts."""
-    path = _write(tmp_path, "    l: auto          ", "    l: 10.0          ")
+    path = edited(DEFAULT_OBSERVER, "    l: auto          ", "    l: 10.0          ")
     path.write_text(path.read_text().replace("    rho: auto ", "    rho: 3000.0 ", 1)
                     .replace("    eta: auto ", "    eta: 40.0 ", 1))
     assert load_observer_config(path, VEHICLE, mode="paper").mode_gains.wheel_force.eta == 40.0

@@ -1,6 +1,5 @@
 """sim/plant.yaml: the shipped file loads; a bad file names the file and the key."""
 
-from pathlib import Path
 
 import pytest
 
@@ -20,11 +19,8 @@ def test_shipped_plant_parameters_load():
     ("  sample_rate: 100.0", "  sample_rate: 300.0", "integration.sample_rate"),
     ("    front: 17.63", "    front: fast", "tire.pky1.front"),
 ])
-def test_bad_plant_file_names_file_and_key(tmp_path: Path, old, new, key):
-    text = DEFAULT_PLANT.read_text()
-    assert old in text
-    path = tmp_path / "plant.yaml"
-    path.write_text(text.replace(old, new, 1))
+def test_bad_plant_file_names_file_and_key(edited, old, new, key):
+    path = edited(DEFAULT_PLANT, old, new)
     with pytest.raises(ConfigError) as err:
         load_plant(path)
     assert err.value.file == str(path) and err.value.key == key

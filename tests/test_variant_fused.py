@@ -34,13 +34,9 @@ VEHICLE = load_vehicle()
     ("dwell_time: 0.08 ", "dwell_time: 0.0 ", "fused.friction.dwell_time"),
     ("use_min: 0.1 ", "use_min: -0.1 ", "fused.friction.use_min"),
 ])
-def test_bad_gains_name_the_key(tmp_path: Path, old, new, key):
-    text = DEFAULT_OBSERVER.read_text()
-    assert text.count(old) == 1
-    path = tmp_path / "observer.yaml"
-    path.write_text(text.replace(old, new))
+def test_bad_gains_name_the_key(edited, old, new, key):
     with pytest.raises(ConfigError) as err:
-        load_observer_config(path, VEHICLE)
+        load_observer_config(edited(DEFAULT_OBSERVER, old, new), VEHICLE)
     assert err.value.key == key
 
 

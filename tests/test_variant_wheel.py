@@ -1,7 +1,6 @@
 """The ``wheel`` baseline: its gain checks, and the ESC logic of dropping the wheel-speed
 correction while the wheels spin."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,22 +13,14 @@ from estimator.vehicle_config import load_vehicle
 VEHICLE = load_vehicle()
 
 
-def _with(tmp_path: Path, old: str, new: str) -> Path:
-    text = DEFAULT_OBSERVER.read_text()
-    assert text.count(old) == 1
-    path = tmp_path / "observer.yaml"
-    path.write_text(text.replace(old, new))
-    return path
-
-
 @pytest.mark.parametrize(("old", "new", "key"), [
     ("  k_wheel: 5.0 ", "  k_wheel: 150.0 ", "wheel.k_wheel"),       # k dt > 1
     ("  tau_force: auto ", "  tau_force: 0.001 ", "wheel.tau_force"),  # tau < dt
     ("  tau_vy: 1.0 ", "  tau_vee: 1.0 ", "wheel.tau_vy"),             # missing key
 ])
-def test_bad_gains_name_the_key(tmp_path, old, new, key):
+def test_bad_gains_name_the_key(edited, tmp_path, old, new, key):
     with pytest.raises(ConfigError) as err:
-        load_observer_config(_with(tmp_path, old, new), VEHICLE, mode="wheel")
+        load_observer_config(edited(DEFAULT_OBSERVER, old, new), VEHICLE, mode="wheel")
     assert err.value.key == key
 
 

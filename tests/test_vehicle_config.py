@@ -1,6 +1,5 @@
 """Vehicle parameter file: the shipped set loads, and every kind of bad file is a clear error."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,14 +30,6 @@ def test_tire_load_section_is_optional(tmp_path):
     assert (p.long_peak_load, p.cornering_peak_load) == (3.0, 2.0)
 
 
-def _write(tmp_path: Path, old: str, new: str) -> Path:
-    text = DEFAULT_VEHICLE.read_text()
-    assert old in text
-    path = tmp_path / "vehicle.yaml"
-    path.write_text(text.replace(old, new, 1))
-    return path
-
-
 @pytest.mark.parametrize(
     ("old", "new", "key", "problem"),
     [
@@ -57,8 +48,8 @@ def _write(tmp_path: Path, old: str, new: str) -> Path:
          "unknown key"),
     ],
 )
-def test_bad_vehicle_file_names_file_key_and_problem(tmp_path, old, new, key, problem):
-    path = _write(tmp_path, old, new)
+def test_bad_vehicle_file_names_file_key_and_problem(edited, tmp_path, old, new, key, problem):
+    path = edited(DEFAULT_VEHICLE, old, new)
     with pytest.raises(ConfigError) as info:
         load_vehicle(path)
     err = info.value
