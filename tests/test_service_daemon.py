@@ -13,6 +13,7 @@ import os
 import random
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -102,9 +103,20 @@ def multicast_group():
     return group
 
 
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("", 0))
+        return s.getsockname()[1]
+
+
 def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket,
-                                                    weave):
+                                                    weave, service_yaml):
+    """Its own group and port: a Linux socket bound to a port hears every group any socket on
+    the host joined (IP_MULTICAST_ALL), so two runs of this test on python-can's default port
+    would hear each other's daemon."""
     sim = weave
+    port = _free_udp_port()
+    config = service_yaml(lambda d: d.setdefault("bus", {}).update(port=port))
     log = tmp_path / "vehicle.log"
     with can.Logger(str(log)) as writer:
         for f in sim.frames:
@@ -114,7 +126,7 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
                CAN_INTERFACE="virtual")          # the flags below must win over this
     env.pop("WATCHDOG_PID", None)
     daemon = subprocess.Popen(
-        [sys.executable, "-m", "estimator", "run", "--config", str(SERVICE_YAML),
+        [sys.executable, "-m", "estimator", "run", "--config", str(config),
          "--interface", "udp_multicast", "--channel", multicast_group],
         env=env, stderr=subprocess.PIPE, text=True)
     listen = None
@@ -123,9 +135,10 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
         # 120 s only bounds a daemon that never starts (a loaded machine starts it slowly)
         first = notify_socket.until("READY=1", 120.0)
         assert first and "READY=1" in first[-1], (first, daemon.poll())
-        listen = can.Bus(interface="udp_multicast", channel=multicast_group)
+        listen = can.Bus(interface="udp_multicast", channel=multicast_group, port=port)
         player = subprocess.Popen([sys.executable, "-m", "can.player", "-i", "udp_multicast",
-                                   "-c", multicast_group, str(log)],
+                                   "-c", multicast_group, f"--bus-kwargs=port={port}",
+                                   str(log)],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         db = cantools.database.load_file(str(ESTIMATOR_DBC))
         ids = {m.frame_id for m in db.messages}
@@ -163,11 +176,7 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
     vel = [v for _, fid, v in rows if by_name[fid] == "EST_VELOCITY"]
     assert len(vel) > 50, stderr                    # enough cycles to judge them by
     steps = np.diff([v["VEL_Counter"] for v in vel]) % 16
-    # one frame per cycle, in order: never a repeat (0) nor a step back; a listener that the
-    # other core's load holds up may miss a UDP datagram when its socket buffer fills (a
-    # step of 2-3), which says nothing of the daemon (the virtual-bus tests count every frame)
-    assert np.all((steps >= 1) & (steps <= 3)), steps
-    assert np.mean(steps == 1) > 0.95, steps
+    assert np.all(steps == 1), steps                # one frame per cycle, none lost
     # validity follows the inputs (v_x needs them all): never valid in a cycle whose EST_DIAG
     # shows an input stale, and valid in some (how many depends on how late a loaded
     # machine delivers the frames, and each restart's warm-up)
