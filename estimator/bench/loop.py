@@ -1,10 +1,10 @@
 """Service loop at 100 Hz and 1 kHz on a virtual bus: CPU share, lateness, missed deadlines.
 
-For each rate the live loop (:meth:`Service.run`, monotonic deadlines) runs ``--seconds`` s on
-a python-can ``virtual`` bus that a feeder thread fills at the vehicle's real rates: the
-simulator's frames of one manoeuvre (every ``dbc/vehicle.dbc`` message each 10 ms, 1000
-frames/s), sent on the wall clock and looped.  The feeder also drains the service's outputs,
-as a consumer would.  Figures:
+For each rate the live loop (:meth:`Service.run`, monotonic deadlines) runs ``--seconds`` s,
+counted from its first cycle, on a python-can ``virtual`` bus that a feeder thread fills at
+the vehicle's real rates: the simulator's frames of one manoeuvre (every ``dbc/vehicle.dbc``
+message each 10 ms, 1000 frames/s), sent on the wall clock and looped.  The feeder also
+drains the service's outputs, as a consumer would.  Figures:
 
 ``cpu_share``        CPU time of the service thread / wall time (1.0 = one core), start-up
                      included (opening the bus, the full collection and gc.freeze());
@@ -21,7 +21,7 @@ the manoeuvre), ``send_errors``.
 ``floor_*``: the machine's own floor at the same rate: a loop that does nothing but sleep to the
 same RateKeeper deadlines (one thread, no bus, no estimator) for ``--floor-seconds``.  On a
 shared or virtual machine its missed deadlines are the scheduler's, and the service cannot do
-better than them (measured here 14 Dec 2026: 0.34-0.42 % at 1 kHz, under SCHED_FIFO too).
+better than them (docs/performance.md has the figures of one machine).
 
 "100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
 candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers at dt = 1 ms.
@@ -42,6 +42,9 @@ import can
 from estimator.bench.report import write_json
 
 RATES = (100, 1000)
+
+START_TIMEOUT = 300.0
+"""Most seconds the live run waits for the service's first cycle before its ``--seconds``."""
 
 
 def add_arguments(parser) -> None:
@@ -121,10 +124,12 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     feeder_bus = can.Bus(interface="virtual", channel=channel)
     span = frames[-1].timestamp - frames[0].timestamp + 0.01
     cpu = {}
+    cycling = threading.Event()
 
     def first_cycle(_now: float) -> None:       # in the service thread: its CPU clock
         if "first" not in cpu:
             cpu["first"] = (time.thread_time(), time.monotonic())
+            cycling.set()
 
     service.on_cycle.append(first_cycle)
 
@@ -158,6 +163,7 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     server.start()
     feeder.start()
     started = time.monotonic()
+    cycling.wait(START_TIMEOUT)         # start-up (bus, collection, first compile) not counted
     time.sleep(seconds)
     stop.set()
     server.join(10.0)

@@ -21,8 +21,10 @@ from estimator.facade import Estimator
 from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
 from estimator.vehicle_config import DEFAULT_VEHICLE, load_vehicle
 
-TARGET_N1_MEDIAN_US = 150.0
-TARGET_BATCH = 3e6
+TARGET_N1_MEDIAN_US = 8.0
+"""Fused step at N = 1, median (us): the target of docs/performance.md (``## Targets``)."""
+TARGET_BATCH = 10e6
+"""Vehicle-steps per second at N = 10,000 (fused): the same table's target."""
 
 
 def add_arguments(parser) -> None:
