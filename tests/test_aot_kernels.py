@@ -5,8 +5,8 @@ PR_MDWE_REFUSE_EXEC_GAIN) (6.3 on) is the same restriction, inherited across exe
 processes below set it first and then exec the estimator.  With it numba cannot even be
 imported (the JIT test shows the restriction holds), and the AOT build runs every variant.
 
-The build is the package's own (``python -m estimator.aot.build``) when it is fresh, else one
-made for this module into a scratch directory (a minute or more).
+The build is made for this module into a scratch directory (a minute or more), traced with
+the shipped config and its CAN FD variant.
 """
 
 from __future__ import annotations
@@ -79,14 +79,20 @@ def _under_mdwe(cmd: list[str], **kw) -> subprocess.CompletedProcess:
 
 
 @pytest.fixture(scope="module")
-def build_dir(tmp_path_factory) -> Path:
-    try:
-        runtime.load(runtime.DIRECTORY)
-        return runtime.DIRECTORY
-    except (OSError, ValueError):
-        pass
+def fd_yaml(tmp_path_factory) -> Path:
+    """The shipped service config with CAN FD outputs (other record layouts in the encoder)."""
+    path = tmp_path_factory.mktemp("fd") / "service-fd.yaml"
+    subprocess.run([sys.executable, str(ROOT / "tests" / "hil" / "fd_config.py"),
+                    str(SERVICE_YAML), str(path)], check=True)
+    return path
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory, fd_yaml) -> Path:
+    """A build made for this module, traced with the FD config too (``--config``)."""
     out = tmp_path_factory.mktemp("aot")
-    r = subprocess.run([sys.executable, "-m", "estimator.aot.build", "--out", str(out)],
+    r = subprocess.run([sys.executable, "-m", "estimator.aot.build", "--out", str(out),
+                        "--config", str(fd_yaml)],
                        capture_output=True, text=True, timeout=1800, env=_env())
     if r.returncode != 0 and not shutil.which("cc"):
         pytest.skip(f"no C compiler: the AOT build cannot be made ({r.stderr[-300:]})")
@@ -220,16 +226,22 @@ def test_an_unknown_kernels_mode_is_a_start_error():
     assert "ESTIMATOR_KERNELS: 'fast' is not one of jit, auto, aot" in r.stderr
 
 
-def test_a_signature_the_build_lacks_is_named(build_dir):
-    # an AOT kernel called with argument types the trace never saw says which and what to do
-    build = runtime.load(build_dir)
+def test_a_signature_the_build_lacks_is_a_start_error_naming_the_fix(build_dir):
+    """An AOT kernel called with argument types the trace never saw (a service config whose
+    DBC layouts the build was not given): a ConfigError, exit code 2 at start, naming the
+    build's index, the kernel, the types and the command that fixes it."""
+    from estimator.errors import ConfigError
     from estimator.observers import roll
 
+    build = runtime.load(build_dir)
     k = build.kernel(roll._step.py_func)
     assert k.entries, "the roll observer's kernel is in the build"
-    with pytest.raises(RuntimeError, match="estimator.observers.roll:_step: the AOT build "
-                                           "has no entry point for \\(array\\(<f4, 2d, C\\)\\)"):
+    with pytest.raises(ConfigError) as err:
         k(np.zeros((2, 1), np.float32))
+    assert err.value.file == str(build_dir / "kernels.json")
+    assert err.value.key == "estimator.observers.roll:_step"
+    assert "no entry point for these argument types (array(<f4, 2d, C))" in err.value.problem
+    assert "python -m estimator.aot.build --config SERVICE_YAML" in err.value.problem
 
 
 def test_a_new_kernel_is_in_the_trace_without_a_list():
@@ -249,3 +261,28 @@ def test_a_new_kernel_is_in_the_trace_without_a_list():
     assert [str(t) for t in calls[1][2]] == ["array(float64, 1d, A)", "array(float64, 1d, C)"]
     assert out.tolist() == [0.0, 4.0, 4.0]
     assert twice in jit.KERNELS
+
+
+# A config the build traced runs under MDWE; its service's frames are decoded and stepped.
+PLAY_CONFIG = """
+import sys
+import can
+from estimator.aot import runtime
+runtime.choose()
+from estimator.service.loop import Service
+from estimator.service_config import load_service_config
+svc = Service(load_service_config(sys.argv[1]), None)
+svc.play_all(can.LogReader(sys.argv[2]))
+print(svc.cycles, svc.dec.stats.accepted, svc.dec.stats.rejected, "numba" in sys.modules)
+"""
+
+
+def test_a_config_given_to_the_build_runs_on_it(build_dir, fd_yaml, logs):
+    r = _under_mdwe([sys.executable, "-c", PLAY_CONFIG, str(fd_yaml), logs[1]],
+                    capture_output=True, text=True, timeout=600,
+                    env=_env(ESTIMATOR_KERNELS="aot", ESTIMATOR_AOT_DIR=str(build_dir)))
+    assert r.returncode == 0, r.stderr
+    cycles, accepted, rejected, numba = r.stdout.split()
+    assert int(cycles) > 900 and int(accepted) > 9000 and int(rejected) == 0
+    assert numba == "False"
+

@@ -1,4 +1,4 @@
-"""Build the AOT kernels: ``python -m estimator.aot.build [--out DIR]``.
+"""Build the AOT kernels: ``python -m estimator.aot.build [--out DIR] [--config FILE ...]``.
 
 1. Trace (:func:`estimator.jit.trace`): build the facade of every variant with the shipped
    vehicles and observer files, step it, step it on non-finite inputs and restart vehicles
@@ -31,15 +31,18 @@ from types import ModuleType
 
 import numpy as np
 
+from estimator.errors import EXIT_CONFIG, ConfigError
+
 log = logging.getLogger("estimator.aot.build")
 
 
-def exercise() -> None:
+def exercise(configs: tuple[Path, ...] = ()) -> None:
     """What the daemon runs, for every variant and shipped vehicle: build (which steps once),
     steps on finite and on non-finite inputs, a restart of every vehicle and of the whole
     estimator; then the shipped service config on the plant's frames of a manoeuvre (the CAN
-    edge and the loop around the facade).  Every kernel it calls from Python is what the build
-    compiles."""
+    edge and the loop around the facade), and each service config of ``configs`` on frames of
+    its own mapped messages (:func:`_config_frames`).  Every kernel it calls from Python is
+    what the build compiles."""
     from estimator.facade import Estimator
     from estimator.observer_config import load_observer_config
     from estimator.resources import CONFIG_DIR
@@ -62,6 +65,22 @@ def exercise() -> None:
                 reset_vehicles(np.array([False, True]))
             est.reset()
     Service(load_service_config(), None).play_all(simulate("split_mu_braking", seed=0).frames)
+    for path in configs:
+        config = load_service_config(path)
+        Service(config, None).play_all(_config_frames(config))
+
+
+def _config_frames(config, cycles: int = 5) -> list:
+    """Every mapped input message of ``config`` each cycle for ``cycles`` cycles, zero
+    payloads of the DBC's length: the decode, step and encode kernels run with the record
+    layouts of that config's DBC files and mapping (their values do not matter to the build;
+    most of the frames are rejected by their checks, which run in the same kernels)."""
+    import can
+
+    period = 1.0 / config.rate_hz
+    return [can.Message(arbitration_id=spec.frame_id, is_extended_id=spec.extended,
+                        is_fd=spec.is_fd, data=bytes(spec.length), timestamp=k * period)
+            for k in range(1, cycles + 1) for spec in config.inputs.messages.values()]
 
 
 def _sources(modules) -> set[str]:
@@ -94,16 +113,17 @@ def _wrapper(dispatcher, n_args: int):
     return scope["w"]
 
 
-def build(out: Path, cpu: str = "") -> Path:
-    """Trace, compile and index the kernels into ``out`` for LLVM CPU ``cpu`` (empty: generic
-    for the architecture, e.g. any x86-64); the index's path."""
+def build(out: Path, cpu: str = "", configs: tuple[Path, ...] = ()) -> Path:
+    """Trace (with the service ``configs`` too), compile and index the kernels into ``out`` for
+    LLVM CPU ``cpu`` (empty: generic for the architecture, e.g. any x86-64); the index's
+    path."""
     from numba.core import typing
 
     from estimator import jit
     from estimator.aot import EXTENSION, index, runtime
 
     t0 = time.perf_counter()
-    calls = jit.trace(exercise)
+    calls = jit.trace(lambda: exercise(configs))
     t1 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")          # pycc's pending-deprecation warning
@@ -152,6 +172,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cpu", default="", metavar="NAME",
                         help="LLVM CPU name to compile for, e.g. 'host' (default: generic for "
                              "the architecture, so the build runs on any x86-64)")
+    parser.add_argument("--config", type=Path, action="append", default=[], metavar="FILE",
+                        help="a service config the daemon will run (repeat for several): its "
+                             "DBC files and mapping size some kernels' records, so a build "
+                             "without it serves the shipped config only")
     args = parser.parse_args(argv)
     handler = logging.StreamHandler()     # its own: setuptools resets the root's level
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
@@ -163,7 +187,11 @@ def main(argv: list[str] | None = None) -> int:
         import llvmlite.binding as llvm
 
         args.cpu = llvm.get_host_cpu_name()
-    build(args.out, args.cpu)
+    try:
+        build(args.out, args.cpu, tuple(args.config))
+    except ConfigError as exc:
+        log.error("%s", exc)
+        return EXIT_CONFIG
     return 0
 
 

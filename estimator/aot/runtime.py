@@ -22,7 +22,7 @@ import os
 from operator import is_
 from pathlib import Path
 
-from estimator.aot import DIRECTORY_ENV, EXTENSION, KERNELS_ENV, MODES, index
+from estimator.aot import DIRECTORY_ENV, EXTENSION, INDEX, KERNELS_ENV, MODES, index
 from estimator.aot.signature import args_key
 from estimator.errors import ConfigError
 
@@ -43,17 +43,20 @@ class Build:
         self.entries = entries
 
     def kernel(self, fn) -> AotKernel:
-        return AotKernel(fn, self.entries.get(kernel_name(fn), {}))
+        return AotKernel(fn, self.entries.get(kernel_name(fn), {}), self.directory)
 
 
 class AotKernel:
     """A kernel of the AOT build: called as the numba kernel it was compiled from, with the
     argument types of a call chosen by their signature text (:mod:`estimator.aot.signature`).
-    A signature the build lacks is an error: without numba there is nothing to compile it."""
+    A signature the build lacks is a ConfigError (exit code 2 at start): without numba there
+    is nothing to compile it.  Argument types follow the service config (the DBC's layouts
+    size some record fields), so the build traces the configs it is given (``--config``)."""
 
-    def __init__(self, fn, entries: dict[str, object]) -> None:
+    def __init__(self, fn, entries: dict[str, object], directory: Path = DIRECTORY) -> None:
         self.py_func = fn
         self.entries = entries
+        self.directory = directory
         self.__name__, self.__qualname__ = fn.__name__, fn.__qualname__
         self.__module__, self.__doc__ = fn.__module__, fn.__doc__
         self._seen: dict[tuple[int, ...], tuple[tuple, object]] = {}
@@ -61,13 +64,15 @@ class AotKernel:
         self._last_entry = None
 
     def entry(self, args: tuple):
-        """The compiled entry point for ``args`` (RuntimeError if the build has none)."""
+        """The compiled entry point for ``args`` (ConfigError if the build has none)."""
         key = args_key(args)
         found = self.entries.get(key)
         if found is None:
-            raise RuntimeError(
-                f"{kernel_name(self.py_func)}: the AOT build has no entry point for "
-                f"({key}); rebuild it (python -m estimator.aot.build)")
+            raise ConfigError(
+                str(self.directory / INDEX), kernel_name(self.py_func),
+                f"no entry point for these argument types ({_short(key)}): the build did "
+                "not trace this service config (its DBC and mapping size the kernels' "
+                "records); rebuild it with python -m estimator.aot.build --config SERVICE_YAML")
         return found
 
     def __call__(self, *args):
@@ -81,6 +86,10 @@ class AotKernel:
             seen = self._seen[ids] = (args, self.entry(args))
         self._last, self._last_entry = seen
         return seen[1](*args)
+
+
+def _short(text: str, most: int = 200) -> str:
+    return text if len(text) <= most else f"{text[:most]}..."
 
 
 def kernel_name(fn) -> str:

@@ -34,11 +34,18 @@ prepare)
     "$py" -m estimator sim --maneuver "${HIL_MANEUVER:-$here/weave.yaml}" --seed "${HIL_SEED:-3}" \
         --log "$out/drive.log" --truth "$out/truth.csv"
     echo "$config" >"$out/config.txt"           # the guest and verify.py read it from here
-    # the kernels ahead of time, as a gateway installs them (systemd unit: ESTIMATOR_KERNELS=aot):
-    # under the VM's emulated CPU the JIT takes minutes to compile them at start
+    # the kernels ahead of time, as a gateway installs them (systemd unit: ESTIMATOR_KERNELS=aot),
+    # traced with the configs the guest runs (their DBCs size some kernels' records): under the
+    # VM's emulated CPU the JIT takes minutes to compile them at start
     rm -rf "$out/aot"
     if [ "${HIL_KERNELS:-aot}" = aot ]; then
-        "$py" -m estimator.aot.build --out "$out/aot"
+        configs="--config $config"
+        if [ "${HIL_FD:-1}" != 0 ]; then
+            "$py" "$here/fd_config.py" "$config" "$out/service-fd.yaml"
+            configs="$configs --config $out/service-fd.yaml"
+        fi
+        # shellcheck disable=SC2086  # two words per config
+        "$py" -m estimator.aot.build --out "$out/aot" $configs
     fi
     exit 0 ;;
 verify)
