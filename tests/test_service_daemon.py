@@ -135,23 +135,24 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
         # 120 s only bounds a daemon that never starts (a loaded machine starts it slowly)
         first = notify_socket.until("READY=1", 120.0)
         assert first and "READY=1" in first[-1], (first, daemon.poll())
+        db = cantools.database.load_file(str(ESTIMATOR_DBC))
+        ids = {m.frame_id for m in db.messages}
+        # from here the listener only receives (its socket holds about 200 datagrams, 0.1 s of
+        # this bus's 1900 frames/s): decoding waits until the drive has been played
         listen = can.Bus(interface="udp_multicast", channel=multicast_group, port=port)
         player = subprocess.Popen([sys.executable, "-m", "can.player", "-i", "udp_multicast",
                                    "-c", multicast_group, f"--bus-kwargs=port={port}",
                                    str(log)],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        db = cantools.database.load_file(str(ESTIMATOR_DBC))
-        ids = {m.frame_id for m in db.messages}
-        rows = []
+        heard = []
         t_end = time.monotonic() + 30.0
         notes = []
         while player.poll() is None and time.monotonic() < t_end:
             notes += notify_socket.drain()
             msg = listen.recv(0.1)
-            if msg is not None and msg.arbitration_id in ids:
-                rows.append((msg.timestamp, msg.arbitration_id,
-                             db.decode_message(msg.arbitration_id, msg.data,
-                                               decode_choices=False)))
+            while msg is not None:
+                heard.append(msg)
+                msg = listen.recv(0.0)
         assert player.returncode == 0, player.stderr.read()
         daemon.send_signal(signal.SIGTERM)
         rc = daemon.wait(30.0)                       # stops at all (not how fast)
@@ -163,6 +164,9 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
                 p.wait()
         if listen is not None:
             listen.shutdown()
+    rows = [(m.timestamp, m.arbitration_id,
+             db.decode_message(m.arbitration_id, m.data, decode_choices=False))
+            for m in heard if m.arbitration_id in ids]
     stderr = daemon.stderr.read()
     assert rc == 0, stderr
     joined = "\n".join(first + notes)
