@@ -182,13 +182,7 @@ def bind(function, *args) -> Callable[[], None]:
     kept) with NamedTuples (module doc); the entry point unboxes the same arguments without
     typing them.  The arguments must stay the same objects: arrays and records allocated once.
     """
-    if isinstance(function, runtime.AotKernel):
-        return functools.partial(function.entry(args), *args)
-    if _BUILD is None and isinstance(function, numba.core.registry.CPUDispatcher):
-        _record(function, args)
-        entry = function.compile(tuple(numba.typeof(a) for a in args))
-        return functools.partial(entry, *args)
-    return functools.partial(function, *args)
+    return bind_leading(function, args, ())
 
 
 def bind_leading(function, fixed: tuple, rest: tuple) -> Callable:
