@@ -90,12 +90,13 @@ def service_yaml(tmp_path):
 
 @pytest.fixture
 def edited(tmp_path):
-    """``edited(src, old, new) -> Path``: a copy of the file ``src`` under ``tmp_path`` (same
-    name) with the first ``old`` in its text, which must stand in it, replaced by ``new``."""
+    """``edited(src, old, new, unique=False) -> Path``: a copy of the file ``src`` under
+    ``tmp_path`` (same name) with the first ``old`` in its text, which must stand in it (exactly
+    once with ``unique``), replaced by ``new``."""
 
-    def write(src: Path, old: str, new: str) -> Path:
+    def write(src: Path, old: str, new: str, unique: bool = False) -> Path:
         text = Path(src).read_text()
-        assert old in text, (src, old)
+        assert text.count(old) == 1 if unique else old in text, (src, old)
         path = tmp_path / Path(src).name
         path.write_text(text.replace(old, new, 1))
         return path

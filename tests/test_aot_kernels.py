@@ -285,4 +285,3 @@ def test_a_config_given_to_the_build_runs_on_it(build_dir, fd_yaml, logs):
     cycles, accepted, rejected, numba = r.stdout.split()
     assert int(cycles) > 900 and int(accepted) > 9000 and int(rejected) == 0
     assert numba == "False"
-

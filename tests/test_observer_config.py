@@ -1,6 +1,5 @@
 """Observer config: the shipped file loads at 100 Hz and 1 kHz; bad gain files are clear errors."""
 
-
 import pytest
 
 from estimator.errors import ConfigError
@@ -58,7 +57,7 @@ def test_only_the_selected_mode_is_checked(edited):
          "    gain: 1.0", "paper.road_angles.gain", "unknown key"),
     ],
 )
-def test_bad_gain_file_names_file_key_and_problem(edited, tmp_path, old, new, key, problem):
+def test_bad_gain_file_names_file_key_and_problem(edited, old, new, key, problem):
     path = edited(DEFAULT_OBSERVER, old, new)
     mode = key.split(".")[0] if "." in key else None
     with pytest.raises(ConfigError) as info:

@@ -1,7 +1,6 @@
 """observers.friction_estimate: friction use per wheel, and the peak mu claimed only where the
 slip-force relation is at its peak, long enough, in the longitudinal channel."""
 
-
 import numpy as np
 import pytest
 

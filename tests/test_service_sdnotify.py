@@ -82,9 +82,9 @@ def test_the_loop_pings_only_while_healthy(notify_socket):
     from estimator.service.loop import Service
     from estimator.service_config import load_service_config
 
-    path, sock = notify_socket.path, notify_socket.sock
     stop = threading.Event()
-    notifier = Notifier({"NOTIFY_SOCKET": path, "WATCHDOG_USEC": "100000"})   # ping each 50 ms
+    # ping each 50 ms
+    notifier = Notifier({"NOTIFY_SOCKET": notify_socket.path, "WATCHDOG_USEC": "100000"})
     svc = Service(load_service_config(), lambda: can.Bus(interface="virtual",
                                                          channel="sdnotify-health"),
                   stop=stop, notifier=notifier)
@@ -93,7 +93,6 @@ def test_the_loop_pings_only_while_healthy(notify_socket):
     # (each cycle is at least a period, so 150 cycles span 30 ping intervals or more)
     failing = threading.Event()
     phases = {"healthy": [], "sick": [], "again": []}
-    sock.setblocking(False)
 
     def step():
         if failing.is_set():
@@ -112,12 +111,7 @@ def test_the_loop_pings_only_while_healthy(notify_socket):
     def each(now):
         k = svc.cycles
         failing.set() if 160 <= k < 310 else failing.clear()
-        got = []
-        while True:
-            try:
-                got.append(sock.recv(4096).decode())
-            except BlockingIOError:
-                break
+        got = notify_socket.drain()
         if phase_of(k) is not None:
             phases[phase_of(k)] += got
         if k >= 460:

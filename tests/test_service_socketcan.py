@@ -271,7 +271,7 @@ def test_the_service_sends_each_output_frame_as_one_struct_on_the_raw_socket(ser
         alive = enc._state["alive"][0]      # the same cycle again: the same counters
         alive[:] = (alive - 1) % enc._plan.frames["counter_mod"]
         assert sent == [build_can_frame(m) for m in enc.encode(0.01, service.status)]
-        assert service.sent == len(service_config.outputs.messages) >= 7   # one per message
+        assert service.sent == len(service_config.outputs.messages) == 9
         rx.close()
         tx.close()                          # our socket closed: EBADF takes the link down
         assert not service.link.send_wire(sent[0]) and not service.link.up

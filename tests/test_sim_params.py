@@ -1,6 +1,5 @@
 """sim/plant.yaml: the shipped file loads; a bad file names the file and the key."""
 
-
 import pytest
 
 from estimator.errors import ConfigError

@@ -36,7 +36,7 @@ VEHICLE = load_vehicle()
 ])
 def test_bad_gains_name_the_key(edited, old, new, key):
     with pytest.raises(ConfigError) as err:
-        load_observer_config(edited(DEFAULT_OBSERVER, old, new), VEHICLE)
+        load_observer_config(edited(DEFAULT_OBSERVER, old, new, unique=True), VEHICLE)
     assert err.value.key == key
 
 

@@ -1,7 +1,6 @@
 """The ``wheel`` baseline: its gain checks, and the ESC logic of dropping the wheel-speed
 correction while the wheels spin."""
 
-
 import numpy as np
 import pytest
 
@@ -18,9 +17,10 @@ VEHICLE = load_vehicle()
     ("  tau_force: auto ", "  tau_force: 0.001 ", "wheel.tau_force"),  # tau < dt
     ("  tau_vy: 1.0 ", "  tau_vee: 1.0 ", "wheel.tau_vy"),             # missing key
 ])
-def test_bad_gains_name_the_key(edited, tmp_path, old, new, key):
+def test_bad_gains_name_the_key(edited, old, new, key):
     with pytest.raises(ConfigError) as err:
-        load_observer_config(edited(DEFAULT_OBSERVER, old, new), VEHICLE, mode="wheel")
+        load_observer_config(edited(DEFAULT_OBSERVER, old, new, unique=True), VEHICLE,
+                             mode="wheel")
     assert err.value.key == key
 
 

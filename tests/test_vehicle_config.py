@@ -1,6 +1,5 @@
 """Vehicle parameter file: the shipped set loads, and every kind of bad file is a clear error."""
 
-
 import numpy as np
 import pytest
 
@@ -48,7 +47,7 @@ def test_tire_load_section_is_optional(tmp_path):
          "unknown key"),
     ],
 )
-def test_bad_vehicle_file_names_file_key_and_problem(edited, tmp_path, old, new, key, problem):
+def test_bad_vehicle_file_names_file_key_and_problem(edited, old, new, key, problem):
     path = edited(DEFAULT_VEHICLE, old, new)
     with pytest.raises(ConfigError) as info:
         load_vehicle(path)
