@@ -58,6 +58,7 @@ class PlantArrays(NamedTuple):
     fzm: np.ndarray        # (n, NS, 8) state -> dynamic wheel load, twice
     fz_static: np.ndarray  # (n, 8) static wheel loads on the level, twice, N
     mu_scale: np.ndarray   # (n,) per-vehicle friction scale
+    cornering_scale: np.ndarray  # (n,) per-vehicle scale of the tires' cornering stiffness K_y
     tire: Constants
     damp8: np.ndarray      # (8,) contact damping, slip per (m/s) times K
     sigma0: np.ndarray     # (8,) relaxation lengths in the linear range, m
@@ -193,7 +194,8 @@ def _prepare_row(a, i, slow):
             total += y[k] * a.fzm[i, k, m]
         a.fz8[i, m] = maximum(a.fz_static[i, m] * a.cos_gb[i] + total, 0.0)
     for j in range(8):
-        channel_coefficients(j, a.fz8[i, j % 4], a.mu8[i, j], a.tire, a.coef, i)
+        channel_coefficients(j, a.fz8[i, j % 4], a.mu8[i, j], a.cornering_scale[i], a.tire,
+                             a.coef, i)
     for j in range(4):                                    # wheel-centre speed u
         u = y[L.VX] * kin[0, 8 + j] + y[L.VY] * kin[1, 8 + j] + y[L.R] * kin[2, 8 + j]
         a.u[i, j] = u

@@ -7,7 +7,10 @@ that one numpy call serves both.  Pure slip (Pacejka eq. 4.E9 / 4.E19):
     F0 = D sin(C atan(B s - E (B s - atan(B s)))),   D = mu F_z (p_D1 + p_D2 dfz),
     dfz = F_z / F_z0 - 1,  B = K / (C D),  E = p_E1 + p_E2 dfz  (<= 1)
     K_x = F_z (p_Kx1 + p_Kx2 dfz) exp(p_Kx3 dfz)              (eq. 4.E15)
-    K_y = p_Ky1 F_z0 sin(2 atan(F_z / (p_Ky2 F_z0)))          (eq. 4.E25, no camber)
+    K_y = lambda_Ky p_Ky1 F_z0 sin(2 atan(F_z / (p_Ky2 F_z0)))   (eq. 4.E25, no camber)
+
+with lambda_Ky the plant's per-vehicle ``cornering_scale`` (1 by default; MF-Tyre's user
+scaling factor of the cornering stiffness).
 
 Combined slip weights (eq. 4.E50-4.E67, no shifts), F_x = G_x F_x0, F_y = G_y F_y0:
 
@@ -81,16 +84,18 @@ CD_EPS = 1e-3
 """N: added to C D in B = K / (C D) (no division by zero on an unloaded wheel)."""
 
 
-def _channel_coefficients(j, fz, mu, q, coef, i):
+def _channel_coefficients(j, fz, mu, ky_scale, q, coef, i):
     """B, D, E, K and the combined-slip factors of channel ``j`` (0-3 longitudinal, 4-7
-    lateral, wheel j % 4) at load ``fz`` N and friction ``mu`` into row ``i`` of ``coef``."""
+    lateral, wheel j % 4) at load ``fz`` N and friction ``mu`` into row ``i`` of ``coef``;
+    a lateral channel's K_y is multiplied by ``ky_scale`` (-, another tire or inflation
+    pressure: B = K / (C D) follows, the peak D does not)."""
     w = j % 4
     d = (fz * q.d1[j] + q.d0[j]) * fz * mu                 # D = mu F_z (p_D1 + p_D2 dfz)
     if j < 4:
         k = math.exp(fz * q.ex1[w] + q.ex0[w]) * ((fz * q.kx1[w] + q.kx0[w]) * fz)  # eq. 4.E15
     else:
         x = fz * q.ky_load[w]
-        k = x / (x * x + 1.0) * q.ky_peak2[w]             # K_y, eq. 4.E25
+        k = x / (x * x + 1.0) * q.ky_peak2[w] * ky_scale  # K_y, eq. 4.E25, scaled
     coef.d[i, j] = d
     coef.k[i, j] = k
     coef.b[i, j] = k / (d * q.c[j] + CD_EPS)             # B = K / (C D)
@@ -125,7 +130,7 @@ def coefficients_into(fz8, mu8, q, coef):
     given twice ([4 wheels, the same 4 wheels])."""
     for i in range(fz8.shape[0]):
         for j in range(8):
-            channel_coefficients(j, fz8[i, j % 4], mu8[i, j], q, coef, i)
+            channel_coefficients(j, fz8[i, j % 4], mu8[i, j], 1.0, q, coef, i)
 
 
 @kernel

@@ -55,8 +55,11 @@ from sim.plant_rhs import PlantArrays, derivative_into, prepare_into
 from sim.tire import Coefficients, MagicFormula
 
 PER_VEHICLE = ("mass", "yaw_inertia", "roll_inertia", "roll_stiffness", "roll_damping",
-               "drag_coefficient", "mu_scale")
-"""Names of the vehicle quantities :class:`Plant` accepts as per-vehicle overrides (shape (n,))."""
+               "drag_coefficient", "mu_scale", "cornering_scale")
+"""Names of the vehicle quantities :class:`Plant` accepts as per-vehicle overrides (shape (n,)):
+``mu_scale`` multiplies the road friction at every wheel, ``cornering_scale`` the Magic-Formula
+cornering stiffness K_y of every tire (another tire or inflation pressure; the peak lateral
+force mu F_z stays, so the tire saturates at a slip angle ~1/cornering_scale as large)."""
 
 
 def road_wheel_angles(swa: np.ndarray, vehicle: VehicleParams, ackermann: float) -> np.ndarray:
@@ -126,6 +129,7 @@ class Plant:
         self.roll_damping = per("roll_damping", v.roll_damping)
         self.drag = per("drag_coefficient", v.drag_coefficient)
         self.mu_scale = per("mu_scale", 1.0)[:, None]
+        self.cornering_scale = per("cornering_scale", 1.0)
         self.radius = v.effective_radius
         self.h_roll = v.roll_arm
         self._build_matrices()
@@ -157,6 +161,7 @@ class Plant:
             coef=self.coef, kin=np.zeros((3, 12)), force=np.zeros((8, 3)),
             tcmd=np.zeros((n, 4)), pcmd=np.zeros((n, 4)), fzm=self.Fzm,
             fz_static=self.fz_static, mu_scale=np.ascontiguousarray(self.mu_scale[:, 0]),
+            cornering_scale=self.cornering_scale,
             tire=self.tire.constants,
             damp8=np.repeat([tp.damping_long, tp.damping_lat], 4).astype(float),
             sigma0=np.repeat([tp.relaxation_long, tp.relaxation_lat], 4).astype(float),

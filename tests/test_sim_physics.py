@@ -162,3 +162,36 @@ def test_hard_stop_on_a_downhill_grade_then_held_by_the_brakes():
     assert truth["distance"][-1] - truth["distance"][stop] > -0.05   # m
     assert np.max(np.abs(vx[t > t[stop] + 1.0])) < 0.01
     assert np.max(np.abs(truth["wheel_speed"][t > t[stop] + 1.0])) < 0.05
+
+
+def test_cornering_scale_scales_the_lateral_tire_stiffness_in_a_steady_turn(tmp_path):
+    """The same small-slip steady turn (a_y about 1.3 m/s^2) on tires of 0.8, 1 and 1.2 times the
+    cornering stiffness: each wheel's slip angle per unit lateral force scales as
+    1/cornering_scale (the tire's secant stiffness F_y / alpha is cornering_scale K_y(F_z)),
+    and the yaw gain follows the single-track model with K_us / cornering_scale."""
+    man = _maneuver(tmp_path, "steady_turn", """
+description: steady low-acceleration left turn
+duration: 7.0
+initial_speed: 20.0
+road: {mu: 0.9}
+inputs:
+  steering_wheel_deg: [[0, 0], [0.5, 0], [1.5, 10]]
+  speed_control: {target: 20.0, gain: 1.0}
+""")
+    scale = np.array([0.8, 1.0, 1.2])
+    res = simulate_batch(man, [0, 0, 0], {"cornering_scale": scale}, ideal_sensors=True)
+    end = slice(-100, None)
+    alpha = res.truth["sideslip"][:, end].mean(axis=1)         # (3, 4) rad
+    fy = res.truth["fy"][:, end].mean(axis=1)                   # (3, 4) N
+    fz = res.truth["fz"][:, end].mean(axis=1)
+    assert np.all(np.abs(alpha) < np.radians(1.0))              # linear range
+    ky = np.stack([MagicFormula(PLANT.tire).stiffness(f)[4:] for f in fz])
+    np.testing.assert_allclose(fy / alpha, scale[:, None] * ky, rtol=0.03)
+    compliance = alpha / fy * scale[:, None]                    # rad/N, per wheel, times scale
+    np.testing.assert_allclose(compliance, np.broadcast_to(compliance[1], (3, 4)), rtol=0.02)
+    vx = res.truth["vx"][:, end].mean(axis=1)
+    r = res.truth["yaw_rate"][:, end].mean(axis=1)
+    delta = res.truth["steer"][:, end, :2].mean(axis=(1, 2))
+    expected = vx / (VEH.wheelbase + _understeer_gradient() / scale * vx * vx)
+    np.testing.assert_allclose(r / delta, expected, rtol=0.05)
+    assert r[0] < r[1] < r[2]                                   # stiffer tires: less understeer
