@@ -24,7 +24,8 @@ def test_shipped_manoeuvres_include_the_issue_list():
             "split_mu_braking", "banked_turn", "coast_down", "standstill_banked"} <= names
     for name in names:
         man = load_maneuver(name)
-        assert 10.0 <= man.duration <= 30.0, name
+        longest = 60.0 if name == "drive_cycle" else 30.0   # issue 14: a minute of driving
+        assert 10.0 <= man.duration <= longest, name
 
 
 @pytest.mark.parametrize("name", list_maneuvers())
