@@ -135,3 +135,13 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
                      #   faster pass is one the force observer's lag cannot follow)
     plateau_time: 0.05  # s, time without a new peak of the use before mu claims validity
     rise_tol: 0.01   # -, a new peak is one above mu + rise_tol
+  calibration:       # observers.calibration*: online self-calibration (docs/calibration.md)
+    enabled: true    # false: the values stay as restored (or nominal) and nothing learns
+    radius_relative_time: 5.0   # s, relative wheel radii from straight driving (the mean
+                                #   radius is not observable: observers.calibration_radius)
+    mass_time: 10.0             # s, mass from the force balance (accelerating, regen braking)
+    mass_window: 8.0            # s, window of that fit
+    ax_bias_time: 20.0          # s, a_x bias from the force balance and the tires' f_r
+    ay_bias_time: 300.0         # s, a_y bias: the bank held longer than this (a bias lasts
+                                #   the sensor's life, a bank rarely 5 minutes)
+    yaw_bias_time: 1.0          # s, yaw-gyro bias at rest

@@ -2,9 +2,10 @@
 
 Every key is required but ``brake_gain``, which a car whose CAN mapping carries no brake
 pressure may leave out (:func:`require_brake_gain`, checked with the service config; 0 then:
-no friction-brake torque is modelled); ``pitch_gradient`` defaults to 0.  Physical quantities
-must be positive and within plausible bounds for a passenger car, so that a unit slip (mm for
-m, g for kg) is caught at start-up.  Per-tire values are given for front and rear and expanded
+no friction-brake torque is modelled); ``pitch_gradient`` defaults to 0 and
+``rolling_resistance`` to :data:`ROLLING_RESISTANCE`.  Physical quantities must be positive
+and within plausible bounds for a passenger car, so that a unit slip (mm for m, g for kg) is
+caught at start-up.  Per-tire values are given for front and rear and expanded
 to arrays of length 4 in wheel order (see :mod:`estimator.conventions`).
 """
 
@@ -21,6 +22,12 @@ from estimator.resources import CONFIG_DIR
 from estimator.yamlfile import Section, read_yaml
 
 DEFAULT_VEHICLE = CONFIG_DIR / "vehicle.yaml"
+
+
+ROLLING_RESISTANCE = 0.010
+"""-, f_r where the vehicle file gives none: a passenger-car tire's on asphalt (0.007-0.013,
+low-rolling-resistance EV tires at the low end).  Used by the self-calibration's force balance
+(observers.calibration_longitudinal)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,7 @@ class VehicleParams:
     steering_ratio: float      # -
     brake_gain: np.ndarray     # N m/Pa per wheel, shape (4,)
     pitch_gradient: float = 0.0  # rad of body pitch (nose up) per m/s^2 of specific force a_x
+    rolling_resistance: float = ROLLING_RESISTANCE  # f_r, -, the tires' coefficient
     long_peak_load: float = 3.0        # -, load at which C_sigma(F_z) peaks, in nominal loads
     cornering_peak_load: float = 2.0   # -, load at which C_alpha(F_z) peaks, in nominal loads
     source: str = ""           # file it was read from
@@ -124,6 +132,8 @@ def load_vehicle(path: str | Path = DEFAULT_VEHICLE) -> VehicleParams:
         brake_gain=(sec.front_rear("brake_gain", lo=0.0, hi=1e-2, unit="N m/Pa")
                     if "brake_gain" in sec else NO_BRAKE_GAIN),
         pitch_gradient=sec.number("pitch_gradient", 0.0, lo=0.0, hi=0.02, unit="rad/(m/s^2)"),
+        rolling_resistance=sec.number("rolling_resistance", ROLLING_RESISTANCE, lo=0.0,
+                                      hi=0.05),
         **_load_sensitivity(sec),
         source=str(path),
     )

@@ -262,7 +262,9 @@ def test_reset_gives_the_estimator_a_fresh_one_would_be(mode):
     """The facade compiles by stepping once and resetting (estimator/facade.py), and restarts
     after an outage the same way: after reset() every variant must behave exactly as a new one.
     A used estimator (a slalom-like drive, braking, a standstill) is reset, then it and a new
-    one get the same 300 steps: every output equal, bit for bit."""
+    one get the same 300 steps: every output equal, bit for bit.  What fused's
+    self-calibration learnt is kept by a reset (observers.calibration), so its new one starts
+    from the used one's calibration."""
     config = load_observer_config(vehicle=VEHICLE, mode=mode)
     used, fresh = Estimator(VEHICLE, config, 2), Estimator(VEHICLE, config, 2)
 
@@ -282,6 +284,9 @@ def test_reset_gives_the_estimator_a_fresh_one_would_be(mode):
         drive(used, k, k > 500)
         used.step()
     used.reset()
+    calibration = getattr(used.variant, "calibration", None)
+    if calibration is not None:
+        fresh.variant.calibration.restore(calibration.snapshot(), calibration.valid_snapshot())
     for k in range(300):
         for est in (used, fresh):
             drive(est, k, 0.0)

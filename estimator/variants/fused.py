@@ -33,6 +33,10 @@ import numpy as np
 from estimator.jit import bind
 from estimator.observers import (
     axle_forces,
+    calibration,
+    calibration_lateral,
+    calibration_longitudinal,
+    calibration_radius,
     estimate_outputs,
     friction_bound,
     friction_estimate,
@@ -44,6 +48,7 @@ from estimator.observers import (
     standstill,
     wheel_speed,
 )
+from estimator.observers.calibration_gains import CalibrationGains, parse_calibration_gains
 from estimator.observers.pitch import pitch_compensated
 from estimator.variants import paper
 from estimator.vehicle_config import VehicleParams
@@ -68,6 +73,7 @@ class Gains:
     use_full: float        # -, ... and at which v_y is the kinematics alone
     bank_hold: float       # s, bank loop held this long after the limit
     friction: friction_estimate.FrictionGains  # section ``fused.friction``
+    calibration: CalibrationGains  # section ``fused.calibration``
 
 
 def _grade_poles(ws: Section, dt: float) -> tuple[float, float, float]:
@@ -111,6 +117,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
     bank_hold = lim.number("bank_hold", lo=dt, hi=100.0, unit="s")
     lim.done()
     friction = friction_estimate.parse_friction_gains(section.section("friction"), dt)
+    calib = parse_calibration_gains(section.section("calibration"), dt)
     section.done()
     # bank loop: with the lateral gain k_y = l_y + rho_y/eta_y near e = 0 the integral adds the
     # pole -k_bank*k_y...; bounded by the same Euler condition on k_bank*k_y.
@@ -120,7 +127,7 @@ def parse_gains(section: Section, vehicle: VehicleParams, dt: float) -> Gains:
                          "must be < 1")
     return Gains(base=base, k_v=k_v, k_grade=k_grade, k_rate=k_rate, k_bank=k_bank,
                  mu_max=mu_max, rest_time=rest_time, use_start=use_start, use_full=use_full,
-                 bank_hold=bank_hold, friction=friction, **wheel_keys)
+                 bank_hold=bank_hold, friction=friction, calibration=calib, **wheel_keys)
 
 
 class Variant(paper.Chain):
@@ -132,9 +139,27 @@ class Variant(paper.Chain):
 
     def __init__(self, vehicle: VehicleParams, gains: Gains, n: int, dt: float, inputs,
                  outputs) -> None:
-        super().__init__(vehicle, gains.base, n, dt, inputs, outputs)
+        from estimator.facade import INPUTS, Buffer
+
+        # The chain reads the inputs as corrected by the learnt calibration (step 0).
+        self.measured = inputs
+        super().__init__(vehicle, gains.base, n, dt, Buffer(n, INPUTS), outputs)
         self.fused_gains = gains
         g = gains
+        cg = g.calibration
+        self.calibration = calibration.SelfCalibration(n, cg.enabled)
+        """The learnt values (observers.calibration): persist across :meth:`reset`."""
+        self.radius_learner = calibration_radius.RadiusLearner(cg.radius, n, dt)
+        self.longitudinal_learner = calibration_longitudinal.LongitudinalLearner(
+            cg.longitudinal, vehicle.rolling_resistance, n, dt)
+        self.lateral_learner = calibration_lateral.LateralLearner(cg.lateral, n, dt)
+        self._c_alpha_nominal = np.array(self.stiffness.c_alpha)
+        m, c = inputs, self.inputs
+        self._correct = (
+            bind(np.copyto, c.rows, m.rows),
+            bind(calibration.correct_inputs, self.calibration.values.rows, m.wheel_speed.T,
+                 m.ax, m.ay, m.yaw_rate, c.wheel_speed.T, c.ax, c.ay, c.yaw_rate),
+        )
         self.friction = friction_bound.FrictionBound(vehicle, g.mu_max, n)
         self.wheel_speed = wheel_speed.WheelSpeedResidual(
             vehicle, n, dt, g.mu_ref, g.slip_tol, g.gate_speed, g.gate_ratio,
@@ -155,7 +180,8 @@ class Variant(paper.Chain):
         """a_x without the body pitch (observers.pitch), m/s^2."""
         self._additions = (self.friction, self.wheel_speed, self.grade, self.fade, self.bank,
                            self.standstill, self.rolling_resistance, self.axle,
-                           self.friction_estimate)
+                           self.friction_estimate, self.radius_learner,
+                           self.longitudinal_learner, self.lateral_learner)
         self._sequence = None
 
     def reset(self) -> None:
@@ -169,6 +195,8 @@ class Variant(paper.Chain):
         for obs in (self.friction, self.grade, self.fade, self.standstill,
                     self.rolling_resistance, self.axle, self.friction_estimate):
             obs.reset_vehicles(mask)
+        for learner in (self.radius_learner, self.longitudinal_learner, self.lateral_learner):
+            learner.reset(mask)
         self.wheel_speed.reset_vehicles(mask, self._omega)
         self.bank.reset_vehicles(mask, self.inputs.ay)
 
@@ -189,6 +217,7 @@ class Variant(paper.Chain):
         fb, ws, gr, fa = self.friction.state, self.wheel_speed.state, self.grade.state, self.fade
         bk, st, rr, ax = self.bank.state, self.standstill.state, self.rolling_resistance, self.axle
         fe = self.friction_estimate.state
+        cal = self.calibration.values
         vel, f_x, u_y, u_r = v.rows, self.f_x, v.sliding_rows[1], v.sliding_rows[2]
         return self._tire_calls() + (
             bind(pitch_compensated, i.ax, p.pitch_gradient, f_x),
@@ -196,6 +225,7 @@ class Variant(paper.Chain):
                  wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay,
                  self.stiffness.c_sigma, self.stiffness.c_alpha),
         ) + self._body_calls() + (
+            bind(calibration.scale_body_accel, cal.rows, self._accel3),
             bind(road_bank.gyro_bank_rate, bk.rows, self.bank.params, i.roll_rate, i.ay,
                  i.yaw_rate, gr.sin_grade),
             v.bound_step(f_x, i.ay, i.yaw_rate, roll.phi, self._accel3),
@@ -228,9 +258,37 @@ class Variant(paper.Chain):
             bind(np.copyto, o.friction_use.T, fe.use),
             bind(np.copyto, o.mu_peak.T, fe.mu),
             bind(np.copyto, o.mu_confidence.T, fe.confidence),
+        ) + (self._learner_calls() if self.calibration.enabled else ())
+
+    def _stiffness_calls(self) -> tuple:
+        """Each C_alpha times its axle's learnt cornering_scale (observers.calibration)."""
+        st = self.stiffness
+        nominal = st.c_alpha if self.gains.lateral_force.load_dependent else self._c_alpha_nominal
+        return (bind(calibration.scale_cornering, self.calibration.values.rows, nominal,
+                     st.c_alpha),)
+
+    def _learner_calls(self) -> tuple:
+        """The self-calibration's learners, last: they read this step's residuals and forces."""
+        i, fresh, vel = self.inputs, self.input_fresh, self.velocity.rows
+        values, valid = self.calibration.values.rows, self.calibration.valid.rows
+        ws, fb, st = self.wheel_speed.state, self.friction.state, self.standstill.state
+        rl, ll, al = self.radius_learner, self.longitudinal_learner, self.lateral_learner
+        return (
+            bind(calibration_radius.learn_radii, rl.state.rows, rl.params, values, valid,
+                 ws.residual, ws.used, vel, i.yaw_rate, self.f_x, i.ay, fb.use,
+                 fresh.wheel_speed, fresh.ax),
+            bind(calibration_longitudinal.learn_mass_and_bias, ll.state.rows, ll.params, values,
+                 valid, self._accel3, self.f_x, vel, self._brake, ws.used, fb.use,
+                 st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure,
+                 fresh.ax),
+            bind(calibration_lateral.learn_lateral_biases, al.state.rows, al.params, values,
+                 valid, i.yaw_rate, self.bank.state.sin_bank, vel, st.rest, self.fade.state.hold,
+                 fresh.yaw_rate, fresh.ay),
         )
 
     def step(self) -> None:
+        for call in self._correct:
+            call()
         if not self._primed:
             self._prime()
         for call in self._sequence:
