@@ -163,3 +163,39 @@ def test_no_prelude_runs_the_manoeuvres_alone(tmp_path, capsys):
 def test_an_unknown_prelude_is_refused(caplog):
     assert main(["bench", "robustness", "-n", "2", "--prelude", "nowhere"]) == 2
     assert "nowhere.yaml: unknown manoeuvre" in caplog.text
+
+
+def test_fused_learns_on_the_drive_cycle_and_restarts_with_it(monkeypatch, tmp_path):
+    """The fused learner itself: the manoeuvre's estimator is restored with exactly what the
+    prelude's estimator held at the drive cycle's end, and the gyro bias (learnt in the 4 s
+    standing) is far nearer the truth than the untrained zero."""
+    from estimator.observers.calibration import SelfCalibration
+
+    made, restored = [], []
+    real_make, real_restore = robustness.estimator_for, SelfCalibration.restore
+
+    def estimator_for(mode, vehicle, observer, n):
+        made.append(real_make(mode, vehicle, observer, n))
+        return made[-1]
+
+    def restore(self, values, valid):
+        restored.append((values, valid))
+        real_restore(self, values, valid)
+
+    monkeypatch.setattr(robustness, "estimator_for", estimator_for)
+    monkeypatch.setattr(SelfCalibration, "restore", restore)
+    out = tmp_path / "rob.json"
+    assert main(["bench", "robustness", "-n", "2", "--seconds", "2", "--maneuver", "coast_down",
+                 "--variant", "fused", "--json", str(out)]) == 0
+    assert len(made) == 2 and len(restored) == 1
+    (values, valid), = restored
+    learnt = made[0].variant.calibration
+    for name, value in learnt.snapshot().items():
+        np.testing.assert_array_equal(values[name], value)
+        np.testing.assert_array_equal(valid[name], learnt.valid_snapshot()[name])
+    errors = json.loads(out.read_text())["calibration"]["coast_down"]["fused"]
+    assert set(errors) == {"radius_scale", "ax_bias", "ay_bias", "yaw_rate_bias", "mass_scale",
+                           "cornering_scale"}
+    assert all(0.0 <= e["valid"] <= 1.0 for e in errors.values())
+    gyro = errors["yaw_rate_bias"]
+    assert gyro["valid"] == 1.0 and gyro["p95"] < gyro["nominal_p95"] / 3
