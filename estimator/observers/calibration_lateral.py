@@ -3,7 +3,7 @@
 
 Yaw gyro, at rest: while :mod:`.standstill` holds the car at rest the true yaw rate is 0, so
 the corrected gyro reading is what is left of its bias; b_r moves against it with the time
-constant T_yaw.  Valid after 3 T_yaw of rest.  While driving it is not learnt: the other
+constant T_yaw.  Valid after 2 T_yaw of rest.  While driving it is not learnt: the other
 kinematic yaw rate, (v_RR - v_RL) / b_R from the rear wheels, carries the relative radius
 error times v_x / b_R (0.1 % at 20 m/s is 0.012 rad/s, more than the bias).
 
@@ -15,7 +15,7 @@ driving (|v_x| >= V_MIN, fresh a_y, not at the friction limit) is bias,
 and the corrected a_y gives the bank loop the rest.  A bank that lasts longer than T_ay (a
 crowned motorway) moves into b_y: the bank output then reads the departure from the road's
 usual bank, while v_y and beta, which see only a_y - g sin(bank) - b_y, are unchanged.  Valid
-after 3 T_ay of driving.
+after 2 T_ay of driving.
 State: ``rest_time``, ``drive_time`` s.
 """
 
@@ -33,7 +33,7 @@ from estimator.yamlfile import Section
 
 V_MIN = 5.0
 """m/s, slowest speed at which the bank loop's slow part is taken as bias."""
-SETTLED = 3.0
+SETTLED = 2.0
 """Time constants of learning before a value is valid."""
 
 LAYOUT = (("rest_time", 1), ("drive_time", 1))

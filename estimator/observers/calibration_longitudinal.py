@@ -20,7 +20,7 @@ reference of :mod:`.grade_loop` sees g sin(grade) + b_x as one).
 Samples are taken while the wheels roll (|v_x| >= V_MIN, two or more used), no friction brake
 acts (every pressure below P_BRAKE: the pads' torque is known only to the brake gain's
 accuracy), the claimed friction use is below USE_MAX and the wheel speeds, motor torques,
-brake pressures and a_x are fresh.  Valid after 3 time constants of samples (the mass: of
+brake pressures and a_x are fresh.  Valid after 2 time constants of samples (the mass: of
 excitation).
 State: ``mass_time``, ``bias_time`` s, the fit's sums (``fit``).
 """
@@ -46,7 +46,7 @@ USE_MAX = 0.5
 """-, largest claimed friction use (friction_bound) at which a sample is taken."""
 VAR_MIN = 0.25
 """m^2/s^4, smallest var(x) over the window for the slope to be used (0.5 m/s^2 spread)."""
-SETTLED = 3.0
+SETTLED = 2.0
 """Time constants of learning before a value is valid."""
 
 LAYOUT = (("mass_time", 1), ("bias_time", 1), ("fit", line_fit.ROWS))

@@ -8,14 +8,20 @@ below USE_MAX, wheel speeds and a_x fresh) each wheel's departure from the four'
 d_i = eps_i - mean_j eps_j, is its radius error relative to the others, d_i / v_x; each scale
 moves against it with the time constant T_rel:
     s_i <- s_i (1 - dt/T_rel d_i / v_x)
-(sum_i d_i = 0: the step leaves the mean scale alone).  Valid after 3 T_rel of such driving.
+(sum_i d_i = 0: the step leaves the mean scale alone).  Valid after 2 T_rel of such driving
+(e^-2: 14 % of the first error left): the relative radii; their mean stays as restored.
 
-The mean radius is not learnt.  The force balance cannot tell it from the mass (F_x = T/R
-and a = F/m: only R m is seen, :mod:`.calibration_longitudinal` learns it as the mass), and
-the fit of the wheels' acceleration against the accelerometer's is confounded by the grade's
-changes: they correlate with the accelerations of a drive over a window long enough to fit
-(on paper_sudden_steer's road, a true 1.000 was fitted as 1.028).  A speed reference the car
-does not have (GNSS) would be needed.
+The mean radius is not learnt: none of what the car measures gives it to the 0.3 % it would
+need (0.06 m/s at 20 m/s), measured on the simulator:
+  * the force balance sees only R m (F_x = T/R, a = F/m; :mod:`.calibration_longitudinal`
+    learns that product as the mass);
+  * a fit of the wheels' acceleration on the accelerometer's is confounded by the grade's
+    changes, which correlate with a drive's accelerations over any window long enough to fit
+    (paper_sudden_steer's road: a true 1.000 fitted as 1.028);
+  * a fit of the rear wheels' speed difference on r b_R (the yaw rate's kinematics) is
+    confounded by the curve's load transfer, which moves each rear tire's slip by more than
+    the radius error (drive_cycle: a true +1.0 % read as -1.1 to -4.8 %).
+A speed reference the car does not have (GNSS) would be needed.
 State: ``rel_time`` s.
 """
 
@@ -38,7 +44,7 @@ A_STRAIGHT = 1.5
 """m/s^2, largest |f_x| and |a_y| of straight driving (the linear slip correction holds)."""
 USE_MAX = 0.5
 """-, largest claimed friction use (friction_bound) at which a sample is taken."""
-SETTLED = 3.0
+SETTLED = 2.0
 """Time constants of learning before a value is valid."""
 
 LAYOUT = (("rel_time", 1),)
