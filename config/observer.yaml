@@ -137,8 +137,8 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     rise_tol: 0.01   # -, a new peak is one above mu + rise_tol
   calibration:       # observers.calibration*: online self-calibration (docs/calibration.md)
     enabled: true    # false: the values stay as restored (or nominal) and nothing learns
-    radius_relative_time: 4.0   # s, relative wheel radii from straight driving (the mean
-                                #   radius is not observable: observers.calibration_radius)
+    radius_relative_time: 4.0   # s, relative wheel radii from straight driving (their mean
+                                #   is not observable: observers.calibration_radius)
     mass_time: 10.0             # s, mass from the force balance (accelerating, regen braking)
     mass_window: 8.0            # s, window of that fit
     ax_bias_time: 20.0          # s, a_x bias from the force balance and the tires' f_r

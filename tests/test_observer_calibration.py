@@ -52,12 +52,13 @@ def learnt(drive_cycle_sensors):
 
 def test_a_drive_cycle_learns_the_relative_radii(learnt):
     """The sensor reads (1 + e_i) of the wheel's speed: the radius scale that corrects it is
-    1/(1 + e_i), learnt relative to the four's mean to 0.4 % (from errors of up to 4 %)."""
+    1/(1 + e_i), learnt relative to the four's mean to 0.1 % (from errors of up to 4 %); the
+    mean is not learnt (observers.calibration_radius) and stays 1."""
     values, valid = learnt
     truth = 1.0 / (1.0 + RADIUS_ERROR)
     learnt_rel = values["radius_scale"] / values["radius_scale"].mean(axis=1, keepdims=True)
     truth_rel = truth / truth.mean(axis=1, keepdims=True)
-    np.testing.assert_allclose(learnt_rel, truth_rel, atol=0.004)
+    np.testing.assert_allclose(learnt_rel, truth_rel, atol=0.001)
     np.testing.assert_allclose(values["radius_scale"].mean(axis=1), 1.0, atol=0.002)
     assert valid["radius_scale"].all()
 

@@ -149,7 +149,7 @@ class Variant(paper.Chain):
         cg = g.calibration
         self.calibration = calibration.SelfCalibration(n, cg.enabled)
         """The learnt values (observers.calibration): persist across :meth:`reset`."""
-        self.radius_learner = calibration_radius.RadiusLearner(cg.radius, n, dt)
+        self.radius_learner = calibration_radius.RadiusLearner(cg.radius, vehicle, n, dt)
         self.longitudinal_learner = calibration_longitudinal.LongitudinalLearner(
             cg.longitudinal, vehicle.rolling_resistance, n, dt)
         self.lateral_learner = calibration_lateral.LateralLearner(cg.lateral, n, dt)
@@ -275,8 +275,9 @@ class Variant(paper.Chain):
         rl, ll, al = self.radius_learner, self.longitudinal_learner, self.lateral_learner
         return (
             bind(calibration_radius.learn_radii, rl.state.rows, rl.params, values, valid,
-                 ws.residual, ws.used, vel, i.yaw_rate, self.f_x, i.ay, fb.use,
-                 fresh.wheel_speed, fresh.ax),
+                 ws.residual, ws.used, vel, self._omega, self.wheel.force,
+                 self.stiffness.c_sigma, fb.load, i.yaw_rate, self.f_x, i.ay, fb.use,
+                 fresh.wheel_speed, fresh.motor_torque, fresh.ax),
             bind(calibration_longitudinal.learn_mass_and_bias, ll.state.rows, ll.params, values,
                  valid, self._accel3, self.f_x, vel, self._brake, ws.used, fb.use,
                  st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque, fresh.brake_pressure,
