@@ -7,6 +7,11 @@ vehicle: vehicle.yaml
 observer: observer.yaml
 rate_hz: 100                 # estimator steps per second; must equal 1 / observer dt
 
+calibration:                 # fused's self-calibration across restarts (docs/service.md)
+  state_dir: auto            # auto: $STATE_DIRECTORY (the unit's StateDirectory=), else not
+                             #   kept; a directory (relative to this file); none: not kept
+  save_every: 60             # s between saves while the learnt values change
+
 bus:                         # python-can arguments; CLI flags and python-can's own config
   interface: socketcan       # (~/can.ini, CAN_INTERFACE / CAN_CHANNEL) override or fill them
   channel: can0

@@ -1,4 +1,5 @@
-"""The service config (``config/service.yaml``): vehicle, observer, rate, bus, CAN mapping.
+"""The service config (``config/service.yaml``): vehicle, observer, rate, bus, CAN mapping,
+where the self-calibration is kept (``calibration``, estimator.calibration.settings).
 
 :func:`load_service_config` reads it strictly (every key known, see docs/integration.md) and
 resolves everything it names: the vehicle parameter file, the observer config, the input DBC
@@ -17,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from estimator.calibration.settings import Persistence, parse_persistence
 from estimator.canbus.lint import Finding, errors, lint
 from estimator.canbus.mapping import InputMapping, load_input_mapping
 from estimator.canbus.output_spec import OutputSpec, load_output_spec
@@ -44,6 +46,7 @@ class ServiceConfig:
     outputs: OutputSpec
     source: str = ""            # the file it was read from
     findings: tuple[Finding, ...] = ()   # DBC lint warnings (estimator.canbus.lint)
+    calibration: Persistence = Persistence(None, 60.0, "no calibration section read")
 
 
 def load_service_config(path: str | Path = DEFAULT_SERVICE, *,
@@ -63,10 +66,12 @@ def load_service_config(path: str | Path = DEFAULT_SERVICE, *,
     _raise_first(sec.file, errors(inputs, outputs, bus.get("fd") if "fd" in bus else None))
     observer = load_observer_config(_file(sec, base, "observer"), vehicle, mode=mode)
     rate_hz = _rate(sec, float(observer.dt))
+    calibration = parse_persistence(sec.section("calibration", None), base)
     sec.done()
     return ServiceConfig(vehicle=vehicle, observer=observer, rate_hz=rate_hz, bus=bus,
                          inputs=inputs, outputs=outputs, source=str(path),
-                         findings=tuple(lint(inputs, vehicle.effective_radius, bus.get("fd"))))
+                         findings=tuple(lint(inputs, vehicle.effective_radius, bus.get("fd"))),
+                         calibration=calibration)
 
 
 def run_bus_settings(config: ServiceConfig, *, interface: str | None = None,

@@ -52,6 +52,7 @@ def describe(cfg: ServiceConfig) -> str:
              f"vehicle  {cfg.vehicle.source}  (R_eff {cfg.vehicle.effective_radius:g} m)",
              f"observer mode {cfg.observer.mode}, dt {cfg.observer.dt:g} s, "
              f"rate {cfg.rate_hz:g} Hz",
+             f"calibration {persistence(cfg)}",
              f"bus      {cfg.bus or '(from CLI flags / python-can config)'}",
              "input DBCs:"]
     lines += [f"  {src}  ({len(db.messages)} messages)" for src, db in cfg.inputs.databases]
@@ -97,6 +98,18 @@ def describe(cfg: ServiceConfig) -> str:
         lines.append(f"warnings ({len(cfg.findings)}, DBC lint):")
         lines += [f"  {f}" for f in cfg.findings]
     return "\n".join(lines) + "\n"
+
+
+def persistence(cfg: ServiceConfig) -> str:
+    """Where ``estimator run`` keeps the self-calibration (estimator.calibration.settings)."""
+    p = cfg.calibration
+    if cfg.observer.mode != "fused":
+        return f"none (mode {cfg.observer.mode} has no self-calibration)"
+    if not cfg.observer.mode_gains.calibration.enabled:
+        return "off (fused.calibration.enabled is false)"
+    if p.file is None:
+        return f"learnt, not kept across restarts ({p.why})"
+    return f"learnt, kept in {p.file} ({p.why}), saved every {p.save_every:g} s"
 
 
 def availability(cfg: ServiceConfig) -> list[str]:

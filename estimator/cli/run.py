@@ -5,7 +5,8 @@ config, compiling the kernels, opening the bus, running); 2 for a bad config, DB
 setting (the message names file, key and problem); :data:`EXIT_RELOAD` after a SIGHUP whose
 config is valid.  Under systemd (``Type=notify``) it sends READY=1 once the bus is open,
 WATCHDOG=1 while healthy, a short STATUS= line and STOPPING=1 on the way out; see
-docs/service.md.
+docs/service.md.  It keeps the self-calibration of ``fused`` across restarts where the
+config's ``calibration`` section says (estimator.service.calibration_keeper).
 
 **SIGHUP** re-reads the config file in a thread beside the running loop, with the checks of a
 start.  A config with a problem is logged (``FILE: KEY: PROBLEM``) and the service runs on with
@@ -118,7 +119,7 @@ def _build_or_stop(args, stop, wake, reload_ok, notifier):
             log.info("config %s; bus %s %s", config.source, settings.get("interface"),
                      settings.get("channel"))
             built["result"] = (Service(config, lambda: can.Bus(**settings), stop=stop,
-                                       notifier=notifier,
+                                       notifier=notifier, persist=True,
                                        name=str(settings.get("channel")
                                                 or settings.get("interface"))), settings)
         except BaseException as exc:  # noqa: BLE001 - handed to the main thread

@@ -41,6 +41,11 @@ possibly just before a deadline.  Instead the loop collects explicitly once per 
 after a cycle and only when more than half a period of slack is left (after 10 s without such
 slack, anyway), which bounds what cyclic garbage a rare exception or a bus reconnect leaves.
 ``gc_collected`` counts what those collections freed.  ``run`` restores the collector on exit.
+
+**Self-calibration** (``persist``, ``estimator run`` only;
+:mod:`estimator.service.calibration_keeper`): restored when the service is built, saved every
+``calibration.save_every`` s after a cycle with half a period of slack (the write in the
+keeper's thread), and when :meth:`Service.run` ends.
 """
 
 from __future__ import annotations
@@ -59,6 +64,7 @@ from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.errors import ConfigError
 from estimator.facade import Estimator
 from estimator.service.bus import BusLike, BusLink, link_for
+from estimator.service.calibration_keeper import CalibrationKeeper
 from estimator.service.frame_clock import FrameClock
 from estimator.service.ratekeeper import RateKeeper
 from estimator.service.sdnotify import Notifier
@@ -87,17 +93,20 @@ class Service:
     ``bus``: an open python-can bus, a function that opens one (then the service reopens it
     after a failure), a ready :class:`BusLink`, or None (no bus: replay; frames are dropped).
     ``stop`` ends :meth:`run` / :meth:`run_frame_time` when set.  ``encode`` False skips the
-    output encoder (replay without an output log: the estimates are the same).
+    output encoder (replay without an output log: the estimates are the same).  ``persist``
+    keeps the self-calibration across restarts as ``config.calibration`` says (the daemon).
     """
 
     def __init__(self, config: ServiceConfig, bus: BusLike = None, *,
                  stop: threading.Event | None = None, notifier: Notifier | None = None,
-                 name: str = "", encode: bool = True) -> None:
+                 name: str = "", encode: bool = True, persist: bool = False) -> None:
         self.config = config
         self.period = 1.0 / config.rate_hz
         self.stop = stop if stop is not None else threading.Event()
         self.est = Estimator(config.vehicle, config.observer, n=1,
                              absent=absent_inputs(config.inputs.signals))
+        self.calibration = CalibrationKeeper.start(config, self.est) if persist else None
+        """The persisted self-calibration (None: not kept)."""
         self.dec = InputDecoder(config.inputs, self.est.inputs)
         self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid)
         self.status = ServiceStatus()
@@ -138,8 +147,14 @@ class Service:
     def cycle(self, now: float) -> None:
         """One deadline at ``now`` (s, frame clock): publish, step, encode, send."""
         started = time.perf_counter()
+        self.dec.publish(now)
+        self.cycle_published(now, started)
+
+    def cycle_published(self, now: float, started: float) -> None:
+        """:meth:`cycle` after the publish: the decoder has written the inputs for ``now``
+        (the bulk replay writes them from its arrays); ``started`` is the cycle's
+        ``time.perf_counter()``."""
         dec = self.dec
-        dec.publish(now)
         if self.start_rule.ready(now, dec.stale_mask):
             try:
                 self.est.step()
@@ -264,7 +279,15 @@ class Service:
     # -- live -----------------------------------------------------------------------------
 
     def run(self) -> None:
-        """The live loop on absolute monotonic deadlines until ``stop`` is set."""
+        """The live loop on absolute monotonic deadlines until ``stop`` is set; then the
+        calibration's last save."""
+        try:
+            self._run_live()
+        finally:
+            if self.calibration is not None:
+                self.calibration.close()
+
+    def _run_live(self) -> None:
         link = self._require_link()
         if not self._open_live(link):
             self.notifier.stopping()
@@ -349,9 +372,12 @@ class Service:
         next_status = clock() + STATUS_EVERY
         gc_every = max(1, int(round(self.config.rate_hz)))
         last_gc = 0
+        calibration = self.calibration
+        save_every = calibration.every if calibration is not None else float("inf")
+        next_save = clock() + save_every
 
         def duties() -> None:
-            nonlocal next_ping, next_status, last_gc
+            nonlocal next_ping, next_status, last_gc, next_save
             now = clock()
             if now >= next_ping:
                 if self._healthy():
@@ -367,6 +393,10 @@ class Service:
                 self.gc_collected += gc.collect()
                 self.gc_runs += 1
                 last_gc = keeper.cycles
+            if now >= next_save and (keeper.remaining() > 0.5 * self.period
+                                     or now >= next_save + GC_FORCE_AFTER):
+                calibration.save_soon()
+                next_save = now + save_every
         return duties
 
     # -- health, status and logging -------------------------------------------------------
