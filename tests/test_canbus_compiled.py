@@ -213,11 +213,14 @@ def test_wire_structs_are_python_cans_frames_of_the_encoded_messages(fd):
     enc = OutputEncoder(_outputs_spec(fd), est.outputs, est.valid)
     status = ServiceStatus(cycle_time_s=0.0012, overruns=3, stale_inputs=0b101)
     for cycle in range(20):
+        state, phase = enc._state.copy(), enc._cycle
         wire = [bytes(w) for w in enc.encode_wire(0.0, status)]
-        alive = enc._state["alive"][0]      # encode this cycle again: the same counters
-        alive[:] = (alive - 1) % enc._plan.frames["counter_mod"]
+        for key in ("alive", "cycle"):      # encode this cycle again: the same counters
+            enc._state[key] = state[key]
+        enc._cycle = phase
         msgs = enc.encode(0.01 * cycle, status)
         assert wire == [build_can_frame(m) for m in msgs]
+        assert len(wire) == (1 if fd else 11 if cycle % 10 == 0 else 9)
 
 
 def test_field_rows_leave_inexact_conversions_to_python():

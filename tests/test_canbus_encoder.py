@@ -11,17 +11,26 @@ import sys
 
 import can
 import cantools
+import numpy as np
 import pytest
 from canbus_frames import ESTIMATOR_DBC, VEHICLE_DBC, estimator, write_config
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from estimator.calibration.schema import BY_NAME
 from estimator.canbus.e2e import CHECKSUMS
 from estimator.canbus.encoder import OutputEncoder, ServiceStatus
 from estimator.canbus.mapping import INPUT_BIT, INPUTS
-from estimator.canbus.output_spec import ESTIMATE_FLAGS, load_output_spec, output_signal_known
+from estimator.canbus.output_spec import (
+    CALIBRATION_FLAGS,
+    CALIBRATION_VALUES,
+    ESTIMATE_FLAGS,
+    load_output_spec,
+    output_signal_known,
+)
 from estimator.errors import ConfigError
 from estimator.facade import OUTPUTS
+from estimator.observers.calibration import SelfCalibration
 from estimator.signals import OUTPUTS as CATALOGUE
 from estimator.signals import columns
 from estimator.yamlfile import Section, read_yaml
@@ -69,7 +78,7 @@ def test_estimator_dbc_is_documented_and_apart_from_the_vehicle_ids():
     assert not {m.frame_id for m in EST.messages} & {m.frame_id for m in veh.messages}
     assert all(0x300 <= m.frame_id <= 0x30F for m in EST.messages)
     for m in EST.messages:
-        assert m.comment and m.cycle_time == 10
+        assert m.comment and m.cycle_time == (100 if m.name.startswith("EST_CALIB") else 10)
         for s in m.signals:
             assert s.comment, (m.name, s.name)
             assert output_signal_known(s.name) or s.name.endswith(("_Counter", "_Checksum"))
@@ -94,13 +103,15 @@ def test_frames_decode_to_the_estimates_with_counters_and_checksums(tmp_path, fd
                            stale_inputs=1 << INPUT_BIT["yaw_rate"])
     for cycle in range(18):
         frames = enc.encode(10.0 + cycle * 0.01, status)
-        assert len(frames) == (1 if fd else 9)
+        # the calibration's two frames every 10th cycle (GenMsgCycleTime 100 against 10)
+        assert len(frames) == (1 if fd else 11 if cycle % 10 == 0 else 9)
         for f in frames:
             m = EST.get_message_by_frame_id(f.arbitration_id)
             assert f.is_fd == fd and not f.is_extended_id and len(f.data) == m.length
             assert f.timestamp == 10.0 + cycle * 0.01
             assert f.data[0] == CHECKSUMS["crc8_j1850_id"](f.arbitration_id, f.data, 0)
-            assert f.data[1] & 0x0F == cycle % 16                     # alive counter
+            sent = cycle // 10 if m.name.startswith("EST_CALIB") else cycle
+            assert f.data[1] & 0x0F == sent % 16                      # alive counter
     got = decode_all(frames)
     for name, (value, tol) in EXPECT.items():
         assert got[name] == pytest.approx(value, abs=tol), name
@@ -140,6 +151,51 @@ def test_nan_is_the_invalid_pattern_and_clipping_is_flagged(tmp_path):
     assert enc.clipped == 2 and enc.nonfinite == 2
 
 
+def test_calibration_signals_hold_the_schema_range_and_its_nominal_values_exactly():
+    for m in EST.messages:
+        for s in m.signals:
+            if s.name in CALIBRATION_VALUES:
+                q = BY_NAME[CALIBRATION_VALUES[s.name][0]]
+                assert s.minimum <= q.lo and s.maximum >= q.hi, (m.name, s.name)
+                for value in (q.lo, q.nominal, q.hi):
+                    raw = (value - s.offset) / s.scale
+                    assert raw == pytest.approx(round(raw), abs=1e-9), (m.name, s.name, value)
+    names = {s.name for m in EST.messages for s in m.signals}
+    assert set(CALIBRATION_VALUES) | set(CALIBRATION_FLAGS) <= names
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_the_self_calibration_goes_out_with_its_validity(tmp_path, fd):
+    est = sample_outputs()
+    cal = SelfCalibration(1, True)
+    learnt = {"radius_scale": [[1.0123, 0.9877, 0.95, 1.05]], "ax_bias": [-0.0731],
+              "ay_bias": [0.5], "yaw_rate_bias": [0.00417], "mass_scale": [1.4],
+              "cornering_scale": [[0.6, 1.234]]}
+    cal.restore(learnt, {"radius_scale": [True], "ay_bias": [True],
+                         "cornering_scale": [True]})
+    enc = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid, calibration=cal)
+    nominal = OutputEncoder(spec(tmp_path, fd), est.outputs, est.valid)     # modes without one
+    got, base = decode_all(enc.encode(0.0, ServiceStatus())), decode_all(
+        nominal.encode(0.0, ServiceStatus()))
+    for name, (quantity, i) in CALIBRATION_VALUES.items():
+        value = np.ravel(learnt[quantity][0])[i]
+        sig = next(s for m in EST.messages if bool(m.is_fd) == fd for s in m.signals
+                   if s.name == name)
+        assert got[name] == pytest.approx(value, abs=sig.scale / 2 + 1e-12), name
+        assert base[name] == BY_NAME[quantity].nominal, name
+    for name, quantity in CALIBRATION_FLAGS.items():
+        assert got[name] == int(quantity in ("radius_scale", "ay_bias", "cornering_scale"))
+        assert base[name] == 0
+    assert enc.clipped == 0 and enc.nonfinite == 0       # the bounds are inside the DBC ranges
+    # the values follow the calibration's arrays in place, every 10th cycle on classic CAN
+    cal.values.yaw_rate_bias[0] = -0.02
+    for cycle in range(1, 11):
+        frames = enc.encode(cycle * 0.01, ServiceStatus())
+        assert any(f.arbitration_id == (0x30A if fd else 0x30E) for f in frames) == (
+            fd or cycle == 10)
+    assert decode_all(frames)["YawRateBias"] == pytest.approx(-0.02)
+
+
 def test_candump_log_decodes_with_the_cantools_command_line(tmp_path):
     """Frames written by python-can's candump logger; `python -m cantools decode` reads them."""
     log = tmp_path / "out.log"
@@ -155,7 +211,7 @@ def test_candump_log_decodes_with_the_cantools_command_line(tmp_path):
                              str(ESTIMATOR_DBC)], stdin=log.open(), capture_output=True,
                             text=True, timeout=120, check=True)
     lines = [ln for ln in result.stdout.splitlines() if "::" in ln]
-    assert len(lines) == 3 * 9 + 3
+    assert len(lines) == 3 * 9 + 2 + 3           # the calibration's two at the first cycle
     assert sum("EST_ALL_FD(" in ln for ln in lines) == 3
     assert sum("EST_VELOCITY(" in ln for ln in lines) == 3
     for ln in lines:

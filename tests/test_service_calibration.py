@@ -13,6 +13,7 @@ import subprocess
 import sys
 
 import can
+import cantools
 import numpy as np
 import pytest
 import yaml
@@ -56,13 +57,29 @@ def _yaw(svc):
     return float(cal.values.yaw_rate_bias[0]), bool(cal.valid.yaw_rate_bias[0])
 
 
+def _calib_frames(listener, db, seconds=0.0):
+    """EST_CALIB_BIAS frames the listener heard (waiting up to ``seconds`` for the first),
+    decoded with cantools from the output DBC."""
+    got = []
+    msg = listener.recv(seconds)
+    while msg is not None:
+        if msg.arbitration_id == db.get_message_by_name("EST_CALIB_BIAS").frame_id:
+            got.append(db.decode_message(msg.arbitration_id, msg.data, decode_choices=False))
+            if seconds:
+                break
+        msg = listener.recv(0.0)
+    return got
+
+
 def test_the_live_loop_learns_saves_and_a_restart_restores(service_yaml, state_dir, standing,
                                                            live, caplog):
     caplog.set_level(logging.INFO, "estimator")
     cfg = _config(service_yaml, state_dir)
+    db = cantools.database.load_file(cfg.outputs.path)
     svc = Service(cfg, lambda: can.Bus(interface="virtual", channel="calib-live"), persist=True)
     assert "no stored calibration in" in caplog.text
     path = state_dir / store.FILE_NAME
+    listener = can.Bus(interface="virtual", channel="calib-live")
     run = live(svc, "calib-live")
     run.play(standing)
     periodic = store.load(path)                      # a save every second while it learnt
@@ -75,15 +92,30 @@ def test_the_live_loop_learns_saves_and_a_restart_restores(service_yaml, state_d
     assert stored.matches(cfg.vehicle) and stored.mode == "fused"
     assert "calibration at stop: saved to" in caplog.text
     assert svc.calibration.save_errors == 0 and svc.calibration.encode_time < 0.01
+    # on CAN, decoded from the output DBC: 0 and invalid at first, then the learnt bias, valid
+    heard = _calib_frames(listener, db)
+    listener.shutdown()
+    assert len(heard) >= 30                          # every 10th cycle of 4 s
+    assert heard[0]["YawRateBias"] == 0.0 and heard[0]["Valid_YawRateBias"] == 0
+    assert heard[-1]["Valid_YawRateBias"] == 1 and heard[-1]["Valid_AxBias"] == 0
+    assert heard[-1]["YawRateBias"] == pytest.approx(learnt, abs=0.00025 / 2 + 1e-12)
 
     caplog.clear()
-    again = Service(cfg, None, persist=True)
+    again = Service(cfg, lambda: can.Bus(interface="virtual", channel="calib-live-2"),
+                    persist=True)
     assert _yaw(again) == (learnt, True)
     assert f"calibration restored from {path} (saved at {stored.saved_at}" in caplog.text
     assert "1 of 6 quantities valid" in caplog.text
     for name, value in svc.est.variant.calibration.snapshot().items():
         assert np.array_equal(again.est.variant.calibration.snapshot()[name], value), name
-    again.calibration.close()
+    # the restored value goes out valid from the first cycle, before any input arrives
+    listener = can.Bus(interface="virtual", channel="calib-live-2")
+    run = live(again, "calib-live-2")
+    first = _calib_frames(listener, db, seconds=5.0)
+    run.stop()
+    listener.shutdown()
+    assert first and first[0]["Valid_YawRateBias"] == 1
+    assert first[0]["YawRateBias"] == heard[-1]["YawRateBias"]
     assert "calibration at stop: unchanged since the last save" in caplog.text
     assert path.read_bytes() == saved_bytes
 

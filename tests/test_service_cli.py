@@ -121,11 +121,14 @@ def test_demo_prints_the_error_table(capsys, tmp_path):
     assert decoded.returncode == 0
     assert "Unknown frame id" not in decoded.stdout
     frames = len(out_log.read_text().splitlines())
-    per_cycle = sum(not m.is_fd for m in cantools.database.load_file(
-        str(Path(__file__).resolve().parents[1] / "dbc" / "estimator.dbc")).messages)
-    assert per_cycle >= 7                            # the classic messages, one each per cycle
-    assert frames % per_cycle == 0
-    assert decoded.stdout.count("EST_STATUS(") == frames // per_cycle > 900
+    classic = [m for m in cantools.database.load_file(
+        str(Path(__file__).resolve().parents[1] / "dbc" / "estimator.dbc")).messages
+        if not m.is_fd]
+    assert len(classic) >= 7                         # the classic messages
+    cycles = decoded.stdout.count("EST_STATUS(")
+    assert cycles > 900
+    # each every cycle, the calibration's (GenMsgCycleTime 100 against 10) every 10th
+    assert frames == sum(-(-cycles // (m.cycle_time // 10)) for m in classic)
     out = capsys.readouterr().out
     assert "errors against the truth" in out
     rows = [ln.split() for ln in out.splitlines() if ln.split() and ln.split()[0] in ESTIMATES]

@@ -146,7 +146,8 @@ def test_reference_config_loads():
     assert all(0.03 <= s.timeout <= 0.05 for s in cfg.inputs.signals.values())  # 3-5 cycles
     assert all(m.counter and m.checksum for m in cfg.inputs.messages.values())
     assert cfg.bus == {"interface": "socketcan", "channel": "can0", "fd": False}
-    assert len(cfg.outputs.messages) == 9 and not cfg.outputs.fd
+    assert len(cfg.outputs.messages) == 11 and not cfg.outputs.fd
+    assert [m.every for m in cfg.outputs.messages] == [1] * 9 + [10, 10]   # calibration: 100 ms
 
 
 def test_rate_must_match_the_observer_step(tmp_path):

@@ -39,9 +39,8 @@ def test_end_to_end_over_a_virtual_bus_matches_the_truth_and_the_estimator(weave
     # every input frame reached the decoder and was accepted; one output set per cycle
     assert svc.dec.stats.frames == len(sim.frames)
     assert svc.dec.stats.accepted == len(sim.frames)
-    n_msgs = len(service_config.outputs.messages)
     assert svc.cycles == pytest.approx(SECONDS * 100, abs=2)
-    assert demo.listener.frames == svc.cycles * n_msgs
+    assert demo.listener.frames == svc.enc.frames_in(svc.cycles)   # the calibration's 1 in 10
     assert demo.listener.decode_errors == 0 and svc.link.send_errors == 0
     out = demo.outputs
     assert np.all(np.diff(out["t"]) > 0)
@@ -220,7 +219,7 @@ def test_live_loop_survives_send_and_receive_failures_and_recovers(weave, servic
         got += m.arbitration_id >= 0x300
     listen.shutdown()
     assert got == svc.sent
-    assert svc.sent - sent_before[0] >= 100 * len(service_config.outputs.messages)
+    assert svc.sent - sent_before[0] >= svc.enc.frames_in(100)
 
 
 def test_estimator_waits_for_every_input_then_restarts_after_a_long_silence(weave, service_config):
@@ -278,7 +277,7 @@ def test_realtime_demo_runs_the_live_loop_on_the_wall_clock(weave, service_confi
     assert np.all(np.diff(index) >= 1)
     assert index[-1] + 1 == keeper.cycles + keeper.missed
     # every cycle's frames reached the listener, decoded with the output DBC alone
-    assert demo.listener.frames == svc.cycles * len(service_config.outputs.messages)
+    assert demo.listener.frames == svc.enc.frames_in(svc.cycles)
     assert demo.listener.decode_errors == 0
     # the inputs were read and the estimator ran on them: fresh cycles with a valid v_x
     assert svc.steps > 0 and svc.dec.stats.accepted > 0

@@ -268,10 +268,10 @@ def test_the_service_sends_each_output_frame_as_one_struct_on_the_raw_socket(ser
         service.cycle(0.01)
         sent = [rx.recv(CANFD_MTU) for _ in range(service.sent)]
         enc = service.enc
-        alive = enc._state["alive"][0]      # the same cycle again: the same counters
-        alive[:] = (alive - 1) % enc._plan.frames["counter_mod"]
+        enc._state["alive"] = 0             # the same cycle again: the same counters
+        enc._state["cycle"], enc._cycle = 0, 0
         assert sent == [build_can_frame(m) for m in enc.encode(0.01, service.status)]
-        assert service.sent == len(service_config.outputs.messages) == 9
+        assert service.sent == len(service_config.outputs.messages) == 11   # all at cycle 0
         rx.close()
         tx.close()                          # our socket closed: EBADF takes the link down
         assert not service.link.send_wire(sent[0]) and not service.link.up

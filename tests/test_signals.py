@@ -7,6 +7,7 @@ from pathlib import Path
 import cantools
 
 from estimator import signals
+from estimator.calibration.schema import QUANTITIES
 from estimator.facade import INPUTS, OUTPUTS, Estimator
 from estimator.observer_config import load_observer_config
 from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS, flag_of
@@ -38,7 +39,9 @@ def test_every_output_has_its_value_and_status_signals_in_the_output_dbc():
         assert set(_stems(o)) <= names, o.name
         assert {f"Valid_{o.dbc}", f"Saturated_{o.dbc}"} <= names, o.name
     flags = {n.partition("_")[2] for n in names if n.startswith(("Valid_", "Saturated_"))}
-    assert flags == {o.dbc for o in signals.OUTPUTS}
+    # and the self-calibration's validity bits (estimator.calibration.schema), no other
+    assert flags == {o.dbc for o in signals.OUTPUTS} | {q.dbc for q in QUANTITIES}
+    assert not {f"Saturated_{q.dbc}" for q in QUANTITIES} & names
 
 
 def test_facade_buffers_follow_the_catalogue():

@@ -5,10 +5,13 @@ status into every output frame, packed, counted and checksummed, in the wire buf
 raw values ``state.vals`` (one per signal of the output messages): estimates rounded to their
 resolution (half to even, as Python's ``round``) and clipped to their raw range, the invalid
 pattern for a non-finite one, the ``Valid_*`` / ``Saturated_*`` bits, status counters modulo
-their range, the cycle time clipped, the stale bits; then per frame the alive counter, the
-fields packed into the frame's data bytes of ``state.wire`` (little or big endian, signed as
-two's complement) and its checksum.  The arrays are :mod:`estimator.canbus.encode_plan`'s; a
-frame whose ``compiled`` is False is packed (and checksummed) by Python with cantools after.
+their range, the cycle time clipped, the stale bits, the self-calibration's values (the same
+rules, without a Saturated_ bit: the schema bounds them inside the DBC range) and validity
+bits; then per frame due at this cycle (``state.cycle`` a multiple of its ``every``) the alive
+counter, the fields packed into the frame's data bytes of ``state.wire`` (little or big endian,
+signed as two's complement) and its checksum.  The arrays are
+:mod:`estimator.canbus.encode_plan`'s; a frame whose ``compiled`` is False is packed (and
+checksummed) by Python with cantools after.
 """
 
 from __future__ import annotations
@@ -29,26 +32,46 @@ _STALE = STATUS_ORDER.index("stale_inputs")
 
 
 @scalar
+def _raw(e, v):
+    """The raw value of ``v`` for signal row ``e`` (ESTIMATE) and 0, 1 clipped, 2 not finite."""
+    x = (v - e.offset) / e.scale                # raw units; inf for a huge finite v
+    if not math.isfinite(v):
+        return e.invalid, 2
+    if e.lo - 0.5 <= x <= e.hi + 0.5:
+        return min(max(np.int64(np.rint(x)), e.lo), e.hi), 0
+    return (e.lo if x < e.lo else e.hi), 1
+
+
+@scalar
 def _estimates(estimates, state, out, col):
     vals, bad, sat = state.vals, state.bad, state.sat
     bad[:] = 0
     sat[:] = 0
     for k in range(estimates.shape[0]):
         e = estimates[k]
-        v = out[e.row, col]
-        x = (v - e.offset) / e.scale            # raw units; inf for a huge finite v
-        if math.isfinite(v):
-            if e.lo - 0.5 <= x <= e.hi + 0.5:
-                r = min(max(np.int64(np.rint(x)), e.lo), e.hi)
-            else:
-                r = e.lo if x < e.lo else e.hi
-                sat[e.group] = 1
-                state.clipped += 1
-        else:
-            r = e.invalid
+        r, how = _raw(e, out[e.row, col])
+        if how == 1:
+            sat[e.group] = 1
+            state.clipped += 1
+        elif how == 2:
             bad[e.group] = 1
             state.nonfinite += 1
         vals[e.slot] = r
+
+
+@scalar
+def _calibration(calibration, calibration_flags, state, values, valid, col):
+    vals = state.vals
+    for k in range(calibration.shape[0]):
+        e = calibration[k]
+        r, how = _raw(e, values[e.row, col])
+        if how == 1:
+            state.clipped += 1
+        elif how == 2:
+            state.nonfinite += 1
+        vals[e.slot] = r
+    for k in range(calibration_flags.shape[0]):
+        vals[calibration_flags[k, 0]] = 1 if valid[calibration_flags[k, 1], col] > 0.5 else 0
 
 
 @scalar
@@ -84,16 +107,24 @@ def pack_fields(fields, first, count, vals, data, size):
 
 
 @kernel
-def encode(estimates, flags, status, stale, frames, fields, checksums, states, out, valid, col):
-    """Every output frame of vehicle ``col`` into the state's wire buffer (module docstring);
-    the arrays are an EncodePlan's (``checksums``: its ``checksums.rows``), ``states`` the
-    encoder's (1,) state record, ``out`` / ``valid`` the facade's output and validity rows."""
+def encode(estimates, flags, status, stale, calibration, calibration_flags, frames, fields,
+           checksums, states, out, valid, cal_values, cal_valid, col):
+    """Every output frame of vehicle ``col`` due at this cycle into the state's wire buffer
+    (module docstring); the arrays are an EncodePlan's (``checksums``: its ``checksums.rows``),
+    ``states`` the encoder's (1,) state record, ``out`` / ``valid`` the facade's output and
+    validity rows, ``cal_values`` / ``cal_valid`` the self-calibration's value and validity
+    rows (estimator.observers.calibration)."""
     state = states[0]
     _estimates(estimates, state, out, col)
     _status(flags, status, stale, state, valid, col)
+    _calibration(calibration, calibration_flags, state, cal_values, cal_valid, col)
     vals, wire = state.vals, state.wire
+    cycle = state.cycle
+    state.cycle += 1
     for i in range(frames.shape[0]):
         f = frames[i]
+        if cycle % f.every != 0:
+            continue
         vals[f.counter_slot] = state.alive[i]
         state.alive[i] = (state.alive[i] + 1) % f.counter_mod
         if not f.compiled:

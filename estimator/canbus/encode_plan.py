@@ -28,7 +28,7 @@ STATUS = np.dtype([("slot", np.int64), ("index", np.int64), ("scale", np.float64
                    ("offset", np.float64), ("hi", np.int64), ("clip", np.bool_)])
 FRAME = np.dtype([("counter_slot", np.int64), ("counter_mod", np.int64), ("field0", np.int64),
                   ("n_fields", np.int64), ("offset", np.int64), ("length", np.int64),
-                  ("compiled", np.bool_), ("checksum", np.bool_)])
+                  ("compiled", np.bool_), ("checksum", np.bool_), ("every", np.int64)])
 FIELD = np.dtype([("slot", np.int64), ("big", np.bool_), ("shift", np.int64),
                   ("length", np.int64)])
 
@@ -42,6 +42,8 @@ class EncodePlan(NamedTuple):
     flags: np.ndarray           # FLAG per estimate group with a Valid_ or Saturated_ bit
     status: np.ndarray          # STATUS per status signal
     stale: np.ndarray           # (k, 2) int64: slot, input bit
+    calibration: np.ndarray     # ESTIMATE per self-calibration value signal (group unused)
+    calibration_flags: np.ndarray   # (k, 2) int64: slot, row in the calibration's validity
     frames: np.ndarray          # FRAME per output frame
     fields: np.ndarray          # FIELD, each frame's n_fields from field0
     checksums: ChecksumPlan     # kernels take checksums.rows
@@ -50,11 +52,11 @@ class EncodePlan(NamedTuple):
 def state_dtype(slots: int, frames: int, groups: int, wire: int) -> np.dtype:
     """The encoder's state as one record: the raw value per signal slot, the alive counter
     per frame (the next one to send), per estimate group whether a value was not finite (bad)
-    or clipped (sat), the totals of clipped and non-finite values, the status (STATUS_ORDER)
-    and the wire buffer of the frames."""
+    or clipped (sat), the totals of clipped and non-finite values, the cycles encoded, the
+    status (STATUS_ORDER) and the wire buffer of the frames."""
     return np.dtype([("vals", np.int64, (slots,)), ("alive", np.int64, (frames,)),
                      ("bad", np.uint8, (groups,)), ("sat", np.uint8, (groups,)),
-                     ("clipped", np.int64), ("nonfinite", np.int64),
+                     ("clipped", np.int64), ("nonfinite", np.int64), ("cycle", np.int64),
                      ("status", np.float64, (len(STATUS_ORDER),)), ("wire", np.uint8, (wire,))])
 
 
@@ -85,7 +87,7 @@ def frame_rows(frames, slot: dict, protections) -> tuple[list, list, bytearray]:
             fields += [(slot[s.name], *field_of(s.byte_order, s.start, s.length, msg.length))
                        for s in msg.signals]
         rows.append((slot[f.counter], f.counter_mod, first, len(fields) - first, len(wire),
-                     msg.length, compiled, prot is not None))
+                     msg.length, compiled, prot is not None, f.every))
         size = HEADER + (64 if f.fd else 8)
         wire += wire_header(f.frame_id, f.extended, f.fd, msg.length)
         wire += bytes(size - HEADER)
@@ -99,11 +101,13 @@ def encode_state(plan: EncodePlan, slots: int, groups: int, wire: bytearray) -> 
     return kernel_array(state)
 
 
-def encode_plan(estimates, flags, status, stale, frames, fields, protections,
-                frame_ids) -> EncodePlan:
+def encode_plan(estimates, flags, status, stale, calibration, calibration_flags, frames,
+                fields, protections, frame_ids) -> EncodePlan:
     """The plan from rows of each kind (tuples in the dtypes' order)."""
     return EncodePlan(
         kernel_array(np.array(estimates, ESTIMATE)), kernel_array(np.array(flags, FLAG)),
         kernel_array(np.array(status, STATUS)), np.array(stale, np.int64).reshape(-1, 2),
+        kernel_array(np.array(calibration, ESTIMATE)),
+        np.array(calibration_flags, np.int64).reshape(-1, 2),
         kernel_array(np.array(frames, FRAME)), kernel_array(np.array(fields, FIELD)),
         checksum_plan(protections, frame_ids))

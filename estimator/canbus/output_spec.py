@@ -1,8 +1,15 @@
 """The output side of the signal mapping: the ``outputs:`` section of the service config (the
-output DBC and its classic or FD messages, each with its counter and checksum) and where each
-output DBC signal's value comes from.  Checked against the DBC at start-up so that the encoder
-never meets an unknown name at run time; every problem is a
-:class:`~estimator.errors.ConfigError` naming the file, the key and the problem."""
+output DBC and its classic or FD messages, each with its counter, checksum and cycle) and where
+each output DBC signal's value comes from: an estimate and its flags (estimator.signals), the
+service status, a stale bit, or a self-calibration value and its validity
+(estimator.calibration.schema).  Checked against the DBC at start-up so that the encoder never
+meets an unknown name at run time; every problem is a :class:`~estimator.errors.ConfigError`
+naming the file, the key and the problem.
+
+Cycle: a message is sent every service cycle, unless its ``GenMsgCycleTime`` is a multiple k > 1
+of the shortest among the messages chosen (dbc/estimator.dbc: the estimates' 10 ms, every
+cycle whatever the service rate): then every k cycles (``OutputMessage.every``), the first at the
+first cycle.  The calibration messages' 100 ms are 10 cycles."""
 
 from __future__ import annotations
 
@@ -11,6 +18,7 @@ from dataclasses import dataclass, field
 import cantools
 
 from estimator import signals
+from estimator.calibration.schema import AXLES, QUANTITIES
 from estimator.canbus.checksum_config import protection
 from estimator.canbus.dbc_files import load_dbc, resolve_path
 from estimator.canbus.mapping import INPUTS
@@ -30,6 +38,7 @@ class OutputMessage:
     checksum_byte: int
     algorithm: str = "crc8_j1850_id"
     protection: Protection | None = None
+    every: int = 1              # service cycles between two frames (module doc)
 
 
 @dataclass(frozen=True)
@@ -62,9 +71,29 @@ STALE_BITS: dict[str, str] = {kind.dbc_stale_signal: name for name, kind in INPU
 """Output DBC stale bit -> estimator input name."""
 
 
+def calibration_signals(q) -> tuple[str, ...]:
+    """The output DBC signals of calibration quantity ``q``: ``<dbc>``, ``<dbc>_FL .. _RR`` per
+    wheel, ``<dbc>_Front``, ``<dbc>_Rear`` per axle."""
+    if q.width == 1:
+        return (q.dbc,)
+    if q.width == 2:
+        return tuple(f"{q.dbc}_{a.capitalize()}" for a in AXLES)
+    return signals.per_wheel(q.dbc, upper=True)
+
+
+CALIBRATION_VALUES: dict[str, tuple[str, int]] = {
+    sig: (q.name, i) for q in QUANTITIES for i, sig in enumerate(calibration_signals(q))}
+"""Output DBC signal -> (self-calibration quantity, element index), from the schema."""
+
+CALIBRATION_FLAGS: dict[str, str] = {f"Valid_{q.dbc}": q.name for q in QUANTITIES}
+"""Output DBC validity bit of a self-calibration quantity -> its name."""
+
+
 def output_signal_known(name: str) -> bool:
     """True when the encoder knows where the value of output signal ``name`` comes from."""
     if name in OUTPUT_ESTIMATES or name in STATUS_FIELDS or name in STALE_BITS:
+        return True
+    if name in CALIBRATION_VALUES or name in CALIBRATION_FLAGS:
         return True
     head, _, tail = name.partition("_")
     return head in ("Valid", "Saturated") and tail in ESTIMATE_FLAGS
@@ -80,6 +109,7 @@ def load_output_spec(sec: Section) -> OutputSpec:
     chosen = [m for m in db.messages if bool(m.is_fd) == fd]
     if not chosen:
         raise ConfigError(str(path), key, f"has no {'CAN FD' if fd else 'classic CAN'} messages")
+    shortest = min(_cycle_time(m) for m in chosen)
     messages = []
     for msg in chosen:
         def err(problem, msg=msg):
@@ -97,5 +127,20 @@ def load_output_spec(sec: Section) -> OutputSpec:
             dbc=msg, counter=counters[0].name, counter_bits=counters[0].length,
             checksum=checksums[0].name, checksum_byte=min(Field.of(checksums[0]).byte_masks()),
             protection=protection("crc8_j1850_id", options, checksums[0], msg.length,
-                                  Field.of(counters[0]), msg.name)))
+                                  Field.of(counters[0]), msg.name),
+            every=_every(_cycle_time(msg), shortest)))
     return OutputSpec(path=str(path), database=db, fd=fd, messages=tuple(messages))
+
+
+def _cycle_time(msg) -> float:
+    """GenMsgCycleTime of ``msg`` (ms; cantools gives the DBC's default where it has none),
+    0 where there is none at all (sent every cycle)."""
+    return float(msg.cycle_time or 0)
+
+
+def _every(cycle_time: float, shortest: float) -> int:
+    """Service cycles between frames of a message of ``cycle_time`` (module doc)."""
+    if shortest <= 0 or cycle_time <= shortest:
+        return 1
+    k = round(cycle_time / shortest)
+    return k if abs(k * shortest - cycle_time) < 1e-6 * cycle_time else 1

@@ -108,7 +108,8 @@ class Service:
         self.calibration = CalibrationKeeper.start(config, self.est) if persist else None
         """The persisted self-calibration (None: not kept)."""
         self.dec = InputDecoder(config.inputs, self.est.inputs)
-        self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid)
+        self.enc = OutputEncoder(config.outputs, self.est.outputs, self.est.valid,
+                                 calibration=getattr(self.est.variant, "calibration", None))
         self.status = ServiceStatus()
         self.encode = encode
         self.notifier = notifier if notifier is not None else Notifier({})
