@@ -39,6 +39,20 @@ class StateLock:
         self._fd = fd
         return True
 
+    def held(self) -> bool:
+        """True when a process holds the lock now (nothing is written)."""
+        try:
+            fd = os.open(self.path, os.O_RDONLY | os.O_CLOEXEC)
+        except FileNotFoundError:
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        finally:
+            os.close(fd)
+        return False
+
     def holder(self) -> str:
         """The PID the file names (``?`` when it names none)."""
         with contextlib.suppress(OSError, ValueError):

@@ -14,6 +14,7 @@ from estimator.errors import EXIT_CONFIG, ConfigError
 
 SUBCOMMANDS: tuple[str, ...] = (
     "bench",
+    "calibration",
     "check_config",
     "config_export",
     "demo",
