@@ -145,3 +145,5 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     ay_bias_time: 300.0         # s, a_y bias: the bank held longer than this (a bias lasts
                                 #   the sensor's life, a bank rarely 5 minutes)
     yaw_bias_time: 1.0          # s, yaw-gyro bias at rest
+    cornering_time: 10.0        # s, cornering stiffness: the understeer part of the steering
+    cornering_window: 30.0      #   angle against the axle forces of a_y, dr/dt; its window

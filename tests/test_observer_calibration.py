@@ -18,6 +18,7 @@ VEHICLE = load_vehicle()
 MASS = np.array([1.15, 0.85, 1.10, 0.90])            # x the vehicle file's mass
 AX_BIAS = np.array([0.15, -0.15, 0.08, -0.05])       # m/s^2
 YAW_BIAS = np.array([0.005, -0.004, 0.002, -0.005])  # rad/s
+CORNERING = np.array([0.85, 1.15, 1.0, 0.8])         # x every tire's cornering stiffness
 RADIUS_ERROR = np.array([[0.02, -0.02, 0.01, -0.01],  # wheel-speed sensor scale - 1, per wheel
                          [-0.015, 0.02, -0.02, 0.015],
                          [0.0, 0.01, 0.02, -0.02],
@@ -33,10 +34,12 @@ def drive(est: Estimator, sensors: dict) -> None:
 
 @pytest.fixture(scope="module")
 def drive_cycle_sensors():
-    """The 60 s drive cycle of four cars, each with its own mass, a_x and gyro bias and
-    per-wheel radius errors (the sensors scaled as sim.robustness does)."""
+    """The 60 s drive cycle of four cars, each with its own mass, a_x and gyro bias, tire
+    cornering stiffness and per-wheel radius errors (the sensors scaled as the robustness
+    bench does)."""
     sim = simulate_batch("drive_cycle", range(4), {
-        "mass": VEHICLE.mass * MASS, "imu_bias_ax": AX_BIAS, "imu_bias_yaw_rate": YAW_BIAS})
+        "mass": VEHICLE.mass * MASS, "imu_bias_ax": AX_BIAS, "imu_bias_yaw_rate": YAW_BIAS,
+        "cornering_scale": CORNERING})
     sensors = dict(sim.sensors)
     sensors["wheel_speed"] = sensors["wheel_speed"] * (1.0 + RADIUS_ERROR)[:, None, :]
     return sensors
@@ -78,11 +81,18 @@ def test_the_stops_of_a_drive_cycle_learn_the_yaw_gyro_bias(learnt):
     assert valid["yaw_rate_bias"].all()
 
 
-def test_what_is_not_learnt_stays_nominal_and_invalid(learnt):
-    """a_y bias: its time constant (300 s) is five drive cycles; cornering scale: not learnt."""
+def test_the_curves_of_a_drive_cycle_learn_the_cornering_stiffness(learnt):
+    """To 5 % of the plant's scale (its Magic Formula's K_y is itself 3 % above the vehicle
+    file's C_alpha at the nominal load, and falls with the load transfer of a curve)."""
     values, valid = learnt
-    assert not valid["ay_bias"].any() and not valid["cornering_scale"].any()
-    np.testing.assert_array_equal(values["cornering_scale"], 1.0)
+    np.testing.assert_allclose(values["cornering_scale"], np.stack([CORNERING] * 2, axis=1),
+                               rtol=0.05)
+    assert valid["cornering_scale"].all()
+
+
+def test_the_lateral_accelerometer_bias_is_not_valid_after_one_drive_cycle(learnt):
+    """Its time constant (300 s) is five drive cycles."""
+    assert not learnt[1]["ay_bias"].any()
 
 
 def test_a_short_ay_time_constant_learns_the_lateral_bias_by_time_scale(edited):

@@ -36,3 +36,4 @@ def slope_and_variance(state, row, k):
     if s1 <= 0.0 or den <= 0.0:
         return 0.0, 0.0
     return (s1 * sxy - sx * sy) / den, den / (s1 * s1)
+

@@ -34,6 +34,7 @@ from estimator.jit import bind
 from estimator.observers import (
     axle_forces,
     calibration,
+    calibration_cornering,
     calibration_lateral,
     calibration_longitudinal,
     calibration_radius,
@@ -153,6 +154,8 @@ class Variant(paper.Chain):
         self.longitudinal_learner = calibration_longitudinal.LongitudinalLearner(
             cg.longitudinal, vehicle.rolling_resistance, n, dt)
         self.lateral_learner = calibration_lateral.LateralLearner(cg.lateral, n, dt)
+        self.cornering_learner = calibration_cornering.CorneringLearner(cg.cornering, vehicle,
+                                                                        n, dt)
         self._c_alpha_nominal = np.array(self.stiffness.c_alpha)
         m, c = inputs, self.inputs
         self._correct = (
@@ -181,7 +184,8 @@ class Variant(paper.Chain):
         self._additions = (self.friction, self.wheel_speed, self.grade, self.fade, self.bank,
                            self.standstill, self.rolling_resistance, self.axle,
                            self.friction_estimate, self.radius_learner,
-                           self.longitudinal_learner, self.lateral_learner)
+                           self.longitudinal_learner, self.lateral_learner,
+                           self.cornering_learner)
         self._sequence = None
 
     def reset(self) -> None:
@@ -195,7 +199,8 @@ class Variant(paper.Chain):
         for obs in (self.friction, self.grade, self.fade, self.standstill,
                     self.rolling_resistance, self.axle, self.friction_estimate):
             obs.reset_vehicles(mask)
-        for learner in (self.radius_learner, self.longitudinal_learner, self.lateral_learner):
+        for learner in (self.radius_learner, self.longitudinal_learner, self.lateral_learner,
+                        self.cornering_learner):
             learner.reset(mask)
         self.wheel_speed.reset_vehicles(mask, self._omega)
         self.bank.reset_vehicles(mask, self.inputs.ay)
@@ -273,6 +278,7 @@ class Variant(paper.Chain):
         values, valid = self.calibration.values.rows, self.calibration.valid.rows
         ws, fb, st = self.wheel_speed.state, self.friction.state, self.standstill.state
         rl, ll, al = self.radius_learner, self.longitudinal_learner, self.lateral_learner
+        cl = self.cornering_learner
         return (
             bind(calibration_radius.learn_radii, rl.state.rows, rl.params, values, valid,
                  ws.residual, ws.used, vel, self._omega, self.wheel.force,
@@ -285,6 +291,10 @@ class Variant(paper.Chain):
             bind(calibration_lateral.learn_lateral_biases, al.state.rows, al.params, values,
                  valid, i.yaw_rate, self.bank.state.sin_bank, vel, st.rest, self.fade.state.hold,
                  fresh.yaw_rate, fresh.ay),
+            bind(calibration_cornering.learn_cornering, cl.state.rows, cl.params, values, valid,
+                 self._body, i.yaw_rate, i.ay, self.roll.phi, i.steering_wheel_angle, vel,
+                 fb.use, fresh.yaw_rate,
+                 fresh.ay, fresh.wheel_speed, fresh.steering_wheel_angle),
         )
 
     def step(self) -> None:
