@@ -78,6 +78,17 @@ def test_no_writable_executable_memory_and_no_compile_cache():
     assert "CacheDirectory" not in service
 
 
+def test_the_calibration_is_kept_per_interface_under_the_hardening():
+    # systemd makes /var/lib/estimator/<interface> (/var/lib/private/... for the dynamic user)
+    # writable through ProtectSystem=strict and names it in $STATE_DIRECTORY, which the
+    # service config's calibration.state_dir: auto reads (estimator.calibration.settings)
+    service = _unit()["Service"]
+    assert service["StateDirectory"] == "estimator/%i"
+    assert service["StateDirectoryMode"] == "0700"
+    assert service["ProtectSystem"] == "strict" and "ReadWritePaths" not in service
+    assert "SystemCallFilter=@system-service\n" in UNIT.read_text()   # fsync, rename, flock
+
+
 @needs_analyze
 def test_security_exposure_is_at_most_0_8():
     out = subprocess.run([ANALYZE, "security", "--offline=true", str(UNIT)],
