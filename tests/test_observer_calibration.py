@@ -12,6 +12,7 @@ from estimator.errors import ConfigError
 from estimator.facade import INPUTS, Estimator
 from estimator.observer_config import DEFAULT_OBSERVER, load_observer_config
 from estimator.vehicle_config import load_vehicle
+from sim.plant_params import load_plant
 from sim.run import simulate_batch
 
 VEHICLE = load_vehicle()
@@ -82,11 +83,18 @@ def test_the_stops_of_a_drive_cycle_learn_the_yaw_gyro_bias(learnt):
 
 
 def test_the_curves_of_a_drive_cycle_learn_the_cornering_stiffness(learnt):
-    """To 5 % of the plant's scale (its Magic Formula's K_y is itself 3 % above the vehicle
-    file's C_alpha at the nominal load, and falls with the load transfer of a curve)."""
+    """What eq. (12) needs is the stiffness at the car's own load: the plant's Magic Formula
+    K_y = pky1 F_z0 sin(2 atan(F_z / (pky2 F_z0))) grows with the load, so a car of MASS
+    times the file's has K_y larger by sin(2 atan(MASS / pky2)) / sin(2 atan(1 / pky2)), on top
+    of its cornering_scale.  Learnt to 4 % of that (the plant's K_y is also 3 % above the
+    vehicle file's C_alpha at the nominal load, and the curves' load transfer lowers an
+    axle's sum)."""
     values, valid = learnt
-    np.testing.assert_allclose(values["cornering_scale"], np.stack([CORNERING] * 2, axis=1),
-                               rtol=0.05)
+    pky2 = load_plant().tire.pky2
+    load_factor = np.sin(2 * np.arctan(MASS / pky2)) / np.sin(2 * np.arctan(1 / pky2))
+    truth = CORNERING * load_factor
+    np.testing.assert_allclose(values["cornering_scale"], np.stack([truth] * 2, axis=1),
+                               rtol=0.04)
     assert valid["cornering_scale"].all()
 
 

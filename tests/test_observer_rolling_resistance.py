@@ -17,15 +17,17 @@ F_R = 0.012
 """The rolling-resistance coefficient of the runs, -."""
 
 
-def _run(steps, fresh=True, stopped=0.0, ax=0.0, steer=0.0, fy_front=0.0, noise=0.0, rr=None):
+def _run(steps, fresh=True, stopped=0.0, ax=0.0, steer=0.0, fy_front=0.0, noise=0.0, rr=None,
+         mass=1.0, mass_scale=1.0):
     """Cruise at 20 m/s at specific force ``ax``: each wheel's F_x (wheel frame) carries
     f_r F_z,i more than the tire force (the loads of eq. (6) at ``ax``); the front wheels are
     steered by ``steer`` rad with lateral force ``fy_front`` N each; the body forces come from
-    model.forces.body_forces as in the variant."""
+    model.forces.body_forces as in the variant.  The car weighs ``mass`` times the vehicle
+    file's; the learner is told ``mass_scale``."""
     rr = rr or RollingResistance(VEHICLE, 1, DT)
-    vx, m = 20.0, VEHICLE.mass
+    vx, m = 20.0, VEHICLE.mass * mass
     c0, c_ax, _ = normal_load_coefficients(VEHICLE)
-    load = (c0 + c_ax * ax).reshape(4, 1)
+    load = (c0 + c_ax * ax).reshape(4, 1) * mass
     cos_d = np.cos([[steer], [steer], [0.0], [0.0]])
     sin_d = np.sin([[steer], [steer], [0.0], [0.0]])
     fy = np.array([[fy_front], [fy_front], [0.0], [0.0]])
@@ -40,7 +42,7 @@ def _run(steps, fresh=True, stopped=0.0, ax=0.0, steer=0.0, fy_front=0.0, noise=
     for _ in range(steps):
         a = np.array([ax + noise * rng.standard_normal()])
         learn_offset(rr.state.rows, rr.params, body, velocity, a, load, np.array([stopped]),
-                     flag, flag, flag, np.ones(1, dtype=bool))
+                     np.array([mass_scale]), flag, flag, flag, np.ones(1, dtype=bool))
     return rr, load[:, 0]
 
 
@@ -50,6 +52,15 @@ def test_the_offset_is_each_wheels_rolling_resistance():
     assert rr.state.offset[0, 0] > rr.state.offset[2, 0]       # the loaded front carries more
     rr, load = _run(10, ax=-6.0)                                # braking: more still
     np.testing.assert_allclose(rr.state.offset[:, 0], F_R * load, rtol=1e-9)
+
+
+def test_a_heavier_car_needs_its_learnt_mass():
+    """1.15 times the file's mass, accelerating at 2 m/s^2: with mass_scale 1.15 the
+    coefficient is f_r; taken as the file's mass, 0.15 a_x / g of it is the acceleration's."""
+    rr, _ = _run(10, ax=2.0, mass=1.15, mass_scale=1.15)
+    assert rr.state.coefficient[0] == pytest.approx(F_R, rel=1e-9)
+    rr, _ = _run(10, ax=2.0, mass=1.15)
+    assert rr.state.coefficient[0] == pytest.approx(1.15 * F_R + 0.15 * 2.0 / G, rel=1e-9)
 
 
 def test_steered_wheels_lateral_force_does_not_enter():

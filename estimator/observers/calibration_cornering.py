@@ -12,8 +12,11 @@ angles' difference needs no v_y:
     alpha_F - alpha_R = delta_F - L r / v_x,
 so that  z = delta_F - L r / v_x = (1/c) x + z_0,  x = Y_F / C_F - Y_R / C_R  (rad),
 a line (:mod:`.line_fit`, window T_window) whose slope is 1/c; z_0 takes a steering-angle
-offset.  x is the understeer part of the steering angle (the understeer gradient times
-a_y): a car that steers neutrally (l_R C_R = l_F C_F) gives x = 0 and nothing to learn.
+offset.  The window holds x of the vehicle file's m and J_z (x / mass_scale, the yaw moment
+of the wheels' X_i divided by mass_scale), and c = mass_scale / slope with the mass_scale of
+the step: a mass learnt while the window fills does not leave its earlier value in it.
+x is the understeer part of the steering angle (the understeer gradient times a_y): a car
+that steers neutrally (l_R C_R = l_F C_F) gives x = 0 and nothing to learn.
 Slope and intercept are told apart only by curves both ways: one steady curve is one point,
 and the fit would split it between them (banked_turn, one left turn: a slope of 0.70-0.93
 for a true 1.0).  So the scale moves to 1/slope, with the time constant T_c, only while the
@@ -109,8 +112,8 @@ def learn_cornering(state, params, values, valid, body_xy, yaw_rate, a_y, phi, s
         moment_x = 0.0
         for i in range(4):
             moment_x += p.wheel_y[i] * body_xy[i, k]
-        force = p.mass * scale * state[AY_LP, k]
-        moment = p.yaw_inertia * scale * state[RATE_LP, k] + moment_x
+        force = p.mass * state[AY_LP, k]                  # the file's mass: x / mass_scale
+        moment = p.yaw_inertia * state[RATE_LP, k] + moment_x / scale
         y_front = (p.l_rear * force + moment) / length
         y_rear = (p.l_front * force - moment) / length
         x = y_front * p.inv_c_front - y_rear * p.inv_c_rear
@@ -122,7 +125,8 @@ def learn_cornering(state, params, values, valid, body_xy, yaw_rate, a_y, phi, s
         weight = state[FIT, k]
         if (minimum(state[SIDE, k], state[SIDE + 1, k]) >= X2_MIN * weight
                 and slope > 0.0):
-            target = minimum(maximum(1.0 / slope, cal.LO[cal.CORNERING]), cal.HI[cal.CORNERING])
+            target = minimum(maximum(scale / slope, cal.LO[cal.CORNERING]),
+                             cal.HI[cal.CORNERING])
             for axle in range(2):
                 c = values[cal.CORNERING + axle, k]
                 values[cal.CORNERING + axle, k] = c + p.k_c * (target - c)

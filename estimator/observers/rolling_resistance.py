@@ -4,7 +4,8 @@ Eq. (7) has no rolling resistance, so the wheel observer's F_x (eqs. (9)-(11)) h
 force plus the rolling-resistance force f_r F_z,i (the resisting moment f_r R F_z,i over R),
 while the body's specific force holds the tire force alone.  The coefficient
     f_hat = LP( (sum_i X_i - m f_x - C_x v_x |v_x|) / (m g) ),   -,
-with X_i = F_x,i cos(delta_i) - F_y,i sin(delta_i) the wheel's force along the body x axis
+with m the vehicle file's mass times the learnt mass_scale (observers.calibration_longitudinal),
+X_i = F_x,i cos(delta_i) - F_y,i sin(delta_i) the wheel's force along the body x axis
 (model.forces; the steered wheels' F_y sin(delta) is part of the body's specific force, about
 -7 N per front wheel in the paper slalom if left in f_hat), is learnt, and f_hat F_z,i (F_z,i
 the wheel's eq. (6) load) is taken off each F_x output: the front wheels carry more of it than
@@ -47,19 +48,20 @@ def rolling_resistance_params(vehicle: VehicleParams, dt: float) -> np.ndarray:
 
 
 @kernel
-def learn_offset(state, params, body_xy, velocity, ax, load, stopped, fresh_wheel, fresh_motor,
-                 fresh_brake, fresh_ax):
+def learn_offset(state, params, body_xy, velocity, ax, load, stopped, mass_scale, fresh_wheel,
+                 fresh_motor, fresh_brake, fresh_ax):
     """The coefficient one step on and the offsets from ``body_xy`` (8, n) N (rows 0-3 X_i of
     model.forces.body_forces), v_x (row 0 of
     ``velocity``), ``ax`` (n,) m/s^2, the eq. (6) ``load`` (4, n) N, ``stopped`` (n,) 1 where
-    all wheels are stopped, and the inputs' freshness (n,)."""
+    all wheels are stopped, ``mass_scale`` (n,) the learnt mass / the vehicle file's
+    (observers.calibration; 1 without it), and the inputs' freshness (n,)."""
     p = params[0]
     for k in range(ax.shape[0]):
         if (stopped[k] < 0.5 and fresh_wheel[k] and fresh_motor[k] and fresh_brake[k]
                 and fresh_ax[k]):
             vx = velocity[0, k]
             total = body_xy[0, k] + body_xy[1, k] + body_xy[2, k] + body_xy[3, k]
-            f = (total - abs(vx) * vx * p.drag - ax[k] * p.mass) * p.inv_weight
+            f = ((total - abs(vx) * vx * p.drag) / mass_scale[k] - ax[k] * p.mass) * p.inv_weight
             n = state[SAMPLES, k] + 1.0
             gain = maximum(1.0 / n, p.k)                  # running mean, then the low-pass
             state[SAMPLES, k] = n if gain > p.k else state[SAMPLES, k]

@@ -247,8 +247,8 @@ class Variant(paper.Chain):
             bind(standstill.zero_velocity_update, st.rows, self.standstill.params, self._omega,
                  f_x, i.ay, roll.phi, vel, gr.rows, bk.rows),
             bind(rolling_resistance.learn_offset, rr.state.rows, rr.params, self._body, vel,
-                 f_x, fb.load, st.wheels_stopped, fresh.wheel_speed, fresh.motor_torque,
-                 fresh.brake_pressure, fresh.ax),
+                 f_x, fb.load, st.wheels_stopped, cal.mass_scale, fresh.wheel_speed,
+                 fresh.motor_torque, fresh.brake_pressure, fresh.ax),
             bind(grade_loop.remember, gr.rows),
             bind(axle_forces.axle_scales, ax.state.rows, ax.params, wheel.force, lat.force,
                  self._cos_d, self._sin_d, roll.phi, i.ay, u_r, fa.state.hold),
@@ -293,8 +293,8 @@ class Variant(paper.Chain):
                  fresh.yaw_rate, fresh.ay),
             bind(calibration_cornering.learn_cornering, cl.state.rows, cl.params, values, valid,
                  self._body, i.yaw_rate, i.ay, self.roll.phi, i.steering_wheel_angle, vel,
-                 fb.use, fresh.yaw_rate,
-                 fresh.ay, fresh.wheel_speed, fresh.steering_wheel_angle),
+                 fb.use, fresh.yaw_rate, fresh.ay, fresh.wheel_speed,
+                 fresh.steering_wheel_angle),
         )
 
     def step(self) -> None:
