@@ -206,7 +206,7 @@ class InputDecoder:
         """Copy the payload, do what the kernel cannot, run it: the reason or None."""
         self._where = h.where
         size = len(data)
-        values = 0 if h.compiled and h.fast is not None else 1
+        copied = True
         if size <= MAX_PAYLOAD:
             try:
                 self._payload[:size] = data
@@ -214,25 +214,38 @@ class InputDecoder:
                 try:
                     self._payload[:size] = bytes(data)
                 except (TypeError, ValueError):
-                    values = 2
-        checksum = 1 if h.protection is None else 0
-        if size == h.length and values != 2 and (values == 1 or h.python_checksum):
-            try:
-                if values == 1:
-                    self._python_values(h, data)
-                if checksum == 0 and h.python_checksum:
-                    checksum = 1 if h.protection.ok(h.frame_id, data) else 2
-            except Exception:  # noqa: BLE001 - cantools and third-party checks raise anything
-                values, checksum = 2, 1
+                    copied = False
+        checksum, values = self.python_checks(h, data, size, copied, self._values)
         reason = REASON_CODES[self._kernel(h.index, size, float(timestamp), checksum, values)]
         if reason is not None:
             where = int(self._state["where"][0])
             self._where = h.where if where < 0 else self._slot_where[where]
         return reason
 
-    def _python_values(self, h: MessageHandler, data) -> None:
-        """The DBC values of a message whose fields the kernel does not extract."""
-        out, raw = self._values, h.raw
+    @staticmethod
+    def python_checks(h: MessageHandler, data, size: int, copied: bool,
+                      out: np.ndarray) -> tuple[int, int]:
+        """What Python does before the kernel for a frame of ``h`` (payload ``data`` of
+        ``size`` bytes; ``copied`` False when it was not bytes-like): the kernel's
+        ``checksum_state`` and ``values_state`` (decode_kernels); the DBC values go to ``out``
+        when the kernel does not extract them (values_state 1)."""
+        values = 0 if h.compiled else 1 if copied else 2
+        checksum = 1 if h.protection is None else 0
+        if size == h.length and values != 2 and (values == 1 or h.python_checksum):
+            try:
+                if values == 1:
+                    InputDecoder._python_values(h, data, out)
+                if checksum == 0 and h.python_checksum:
+                    checksum = 1 if h.protection.ok(h.frame_id, data) else 2
+            except Exception:  # noqa: BLE001 - cantools and third-party checks raise anything
+                values, checksum = 2, 1
+        return checksum, values
+
+    @staticmethod
+    def _python_values(h: MessageHandler, data, out: np.ndarray) -> None:
+        """The DBC values of a message whose fields the kernel does not extract, into
+        ``out``."""
+        raw = h.raw
         if h.fast is not None:
             extract(h.fast, data, raw)
             out[:len(raw)] = raw
@@ -251,7 +264,11 @@ class InputDecoder:
 
     def publish(self, now: float) -> None:
         """Write every input for the step at ``now`` (s, the frames' timestamp clock)."""
-        mask = self._publish(now)
+        self.published(self._publish(now))
+
+    def published(self, mask: int) -> None:
+        """The inputs were written with stale mask ``mask`` (publish, or the bulk replay's
+        kernel): the stale flags follow it."""
         if mask != self.stale_mask:
             stale = self.stale
             for name, bit in zip(self.names, self._bits, strict=True):

@@ -148,8 +148,14 @@ class Service:
     def cycle(self, now: float) -> None:
         """One deadline at ``now`` (s, frame clock): publish, step, encode, send."""
         started = time.perf_counter()
+        self.dec.publish(now)
+        self.cycle_published(now, started)
+
+    def cycle_published(self, now: float, started: float) -> None:
+        """:meth:`cycle` after the publish: the decoder has written the inputs for ``now``
+        (the bulk replay writes them from its arrays); ``started`` is the cycle's
+        ``time.perf_counter()``."""
         dec = self.dec
-        dec.publish(now)
         if self.start_rule.ready(now, dec.stale_mask):
             try:
                 self.est.step()
