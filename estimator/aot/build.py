@@ -40,8 +40,9 @@ def exercise(configs: tuple[Path, ...] = ()) -> None:
     """What the daemon runs, for every variant and shipped vehicle: build (which steps once),
     steps on finite and on non-finite inputs, a restart of every vehicle and of the whole
     estimator; then the shipped service config on the plant's frames of a manoeuvre (the CAN
-    edge and the loop around the facade), and each service config of ``configs`` on frames of
-    its own mapped messages (:func:`_config_frames`).  Every kernel it calls from Python is
+    edge and the loop around the facade, live and in a bulk replay of them), and each service
+    config of ``configs`` on frames of its own mapped messages (:func:`_config_frames`), the
+    same two ways.  Every kernel it calls from Python is
     what the build compiles."""
     from estimator.facade import Estimator
     from estimator.observer_config import load_observer_config
@@ -64,10 +65,28 @@ def exercise(configs: tuple[Path, ...] = ()) -> None:
             if reset_vehicles is not None:
                 reset_vehicles(np.array([False, True]))
             est.reset()
-    Service(load_service_config(), None).play_all(simulate("split_mu_braking", seed=0).frames)
+    frames = simulate("split_mu_braking", seed=0).frames
+    Service(load_service_config(), None).play_all(frames)
+    _bulk_replay(load_service_config(), frames)
     for path in configs:
         config = load_service_config(path)
         Service(config, None).play_all(_config_frames(config))
+        _bulk_replay(config, _config_frames(config))
+
+
+def _bulk_replay(config, frames) -> None:
+    """The bulk replay's kernels (estimator.service.replay_bulk, candump_kernel) on
+    ``frames``, written as a candump log and replayed as ``estimator replay`` does."""
+    import can
+
+    from estimator.service.replay import replay
+
+    with tempfile.TemporaryDirectory(prefix="estimator-aot-") as tmp:
+        log = Path(tmp) / "frames.log"
+        with can.Logger(str(log)) as writer:
+            for frame in frames:
+                writer(frame)
+        replay(log, config)
 
 
 def _config_frames(config, cycles: int = 5) -> list:

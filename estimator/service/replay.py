@@ -38,7 +38,9 @@ import can
 from estimator.errors import ConfigError
 from estimator.observer_config import ObserverConfig
 from estimator.service.estimates import EstimateRecorder
+from estimator.service.log_blocks import log_blocks
 from estimator.service.loop import Service
+from estimator.service.replay_bulk import Stages, play_blocks
 from estimator.service.replay_modes import ModeFollowers
 from estimator.service.replay_output import RowChunks, sinks_for
 from estimator.service_config import ServiceConfig
@@ -69,6 +71,8 @@ class ReplayResult:
     rows: int = 0           # estimate rows written (one per cycle)
     recorder: EstimateRecorder | None = None    # the rows, with keep_rows=True
     followers: ModeFollowers | None = None      # the other modes' estimators, with also=
+    stages: dict[str, float] | None = None
+    """Bulk replay: seconds spent reading, decoding, stepping and writing (replay_bulk)."""
 
     @property
     def speed(self) -> float:
@@ -114,45 +118,51 @@ def frames_of(reader, stats: LogReadStats | None = None, *, strict: bool = False
     if not isinstance(reader, can.CanutilsLogReader):
         yield from _other_frames(reader, stats, path)
         return
-    message, fromhex = can.Message, bytearray.fromhex
     number = 0
     for raw in reader.file.buffer:
         number += 1
-        try:
-            line = raw.decode("ascii")
-        except UnicodeDecodeError as exc:
-            _bad_line(stats, strict, path, number, f"not ASCII text (byte 0x{raw[exc.start]:02x})")
-            continue
-        parts = line.split()
-        n = len(parts)
-        if n == 3 or (n == 4 and parts[3] in _RX):
-            cid, sep, data = parts[2].partition("#")
-            if sep and data[:1] not in ("#", "r", "R"):
-                try:
-                    can_id = int(cid, 16)
-                    payload = fromhex(data) if not len(data) % 2 else None
-                    ts = float(parts[0][1:-1]) if parts[0][:1] == "(" else None
-                except ValueError:
-                    payload = None
-                if payload is not None and ts is not None and not can_id & _CAN_ERR_FLAG:
-                    ch = parts[1]
-                    stats.frames += 1
-                    yield message(timestamp=ts, arbitration_id=can_id & 0x1FFFFFFF,
-                                  is_extended_id=len(cid) > 3, is_remote_frame=False,
-                                  is_fd=False, is_rx=_RX[parts[3]] if n == 4 else True,
-                                  bitrate_switch=False, error_state_indicator=False,
-                                  dlc=len(payload), data=payload,
-                                  channel=int(ch) if ch.isdigit() else ch)
-                    continue
-        if n:
+        yield from line_frames(raw, number, stats, strict, path)
+
+
+def line_frames(raw: bytes, number: int, stats: LogReadStats, strict: bool = False,
+                path: str = "") -> list[can.Message]:
+    """The frames of line ``number`` (``raw``, bytes) of a candump log, counted in ``stats``
+    (:func:`frames_of`; a line that does not parse is counted and gives none)."""
+    try:
+        line = raw.decode("ascii")
+    except UnicodeDecodeError as exc:
+        _bad_line(stats, strict, path, number, f"not ASCII text (byte 0x{raw[exc.start]:02x})")
+        return []
+    parts = line.split()
+    n = len(parts)
+    if n == 3 or (n == 4 and parts[3] in _RX):
+        cid, sep, data = parts[2].partition("#")
+        if sep and data[:1] not in ("#", "r", "R"):
             try:
-                msgs = list(can.CanutilsLogReader(io.StringIO(line)))
-            except Exception as exc:  # noqa: BLE001 - python-can's parser raises many kinds
-                _bad_line(stats, strict, path, number, f"not a candump frame "
-                          f"({type(exc).__name__}: {exc})")
-                continue
-            stats.frames += len(msgs)
-            yield from msgs
+                can_id = int(cid, 16)
+                payload = bytearray.fromhex(data) if not len(data) % 2 else None
+                ts = float(parts[0][1:-1]) if parts[0][:1] == "(" else None
+            except ValueError:
+                payload = None
+            if payload is not None and ts is not None and not can_id & _CAN_ERR_FLAG:
+                ch = parts[1]
+                stats.frames += 1
+                return [can.Message(timestamp=ts, arbitration_id=can_id & 0x1FFFFFFF,
+                                    is_extended_id=len(cid) > 3, is_remote_frame=False,
+                                    is_fd=False, is_rx=_RX[parts[3]] if n == 4 else True,
+                                    bitrate_switch=False, error_state_indicator=False,
+                                    dlc=len(payload), data=payload,
+                                    channel=int(ch) if ch.isdigit() else ch)]
+    if not n:
+        return []
+    try:
+        msgs = list(can.CanutilsLogReader(io.StringIO(line)))
+    except Exception as exc:  # noqa: BLE001 - python-can's parser raises many kinds
+        _bad_line(stats, strict, path, number, f"not a candump frame "
+                  f"({type(exc).__name__}: {exc})")
+        return []
+    stats.frames += len(msgs)
+    return msgs
 
 
 def _bad_line(stats: LogReadStats, strict: bool, path: str, number: int, problem: str) -> None:
@@ -189,12 +199,17 @@ def _other_frames(reader, stats: LogReadStats, path: str) -> Iterator[can.Messag
 def replay(log_path: str | Path, config: ServiceConfig, *,
            out: str | Path | Sequence[str | Path] | None = None, keep_rows: bool = False,
            strict: bool = False, progress: Progress | None = None,
-           also: dict[str, ObserverConfig] | None = None) -> ReplayResult:
+           also: dict[str, ObserverConfig] | None = None, bulk: bool = True) -> ReplayResult:
     """Run the service over every frame of ``log_path``; estimates streamed to ``out`` (a
     path or several: CSV, or MDF 4 for ``.mf4``/``.mdf``, :mod:`estimator.service.replay_output`)
     and, with ``keep_rows``, kept in ``result.recorder``.  ``also`` (mode -> observer config)
     runs those modes too over the same decode (:mod:`estimator.service.replay_modes`); the
-    tables then have a ``mode`` column.  A log without frames is a ConfigError."""
+    tables then have a ``mode`` column.  A log without frames is a ConfigError.
+
+    ``bulk`` (default) parses and decodes the log in blocks of arrays
+    (:mod:`estimator.service.replay_bulk`; ``result.stages`` says where the time went);
+    ``bulk=False`` plays it frame by frame through :meth:`Service.play`, with the same
+    results bit for bit."""
     service = Service(config, None, encode=False)   # no bus: nothing to encode for
     recorder = EstimateRecorder(service.est) if keep_rows else None
     if recorder is not None:
@@ -211,13 +226,22 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
         service.on_cycle.append(writer)
     started = time.perf_counter()
     read = LogReadStats()
+    stages = None
     try:
-        span = _play(service, frames_of(reader, read, strict=strict, path=str(log_path)),
-                     reader, read, progress)
+        if bulk:
+            stages = Stages()
+            span = _play_bulk(service, reader, read, strict, str(log_path), progress, stages,
+                              writer)
+        else:
+            span = _play(service, frames_of(reader, read, strict=strict, path=str(log_path)),
+                         reader, read, progress)
     finally:
         reader.stop()
         if writer is not None:
+            closing = time.perf_counter()
             writer.close()
+            if stages is not None:
+                stages.write += time.perf_counter() - closing
     wall = time.perf_counter() - started
     if progress is not None:
         progress.update(os.path.getsize(log_path), read.frames)
@@ -230,7 +254,8 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
     return ReplayResult(frames=read.frames, cycles=service.cycles, log_seconds=span,
                         wall_seconds=wall, service=service, read=read,
                         rows=writer.rows if writer is not None else service.cycles,
-                        recorder=recorder, followers=followers)
+                        recorder=recorder, followers=followers,
+                        stages=stages.as_dict() if stages is not None else None)
 
 
 def _play(service: Service, frames_in: Iterator[can.Message], reader, read: LogReadStats,
@@ -266,6 +291,25 @@ def _play(service: Service, frames_in: Iterator[can.Message], reader, read: LogR
     if first is not None:
         span += last - first
     return span
+
+
+def _play_bulk(service: Service, reader, read: LogReadStats, strict: bool, path: str,
+               progress: Progress | None, stages: Stages, writer: RowChunks | None) -> float:
+    """:func:`_play` in blocks of arrays (:func:`estimator.service.replay_bulk.play_blocks`)."""
+    def on_block(_frames: int) -> None:
+        if progress is not None:
+            progress.update(_position(reader), read.frames)
+
+    gc_was_enabled = gc.isenabled()
+    gc.disable()                # as in _play
+    try:
+        return play_blocks(service, log_blocks(reader, read, strict=strict, path=path),
+                           on_block=on_block, stages=stages,
+                           sink_seconds=(lambda: writer.seconds) if writer is not None
+                           else None)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
 
 
 def _position(reader) -> int | None:

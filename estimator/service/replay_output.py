@@ -22,6 +22,7 @@ Sinks (``write(t, values, flags, mode)`` per chunk, ``close()``):
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -149,6 +150,8 @@ class RowChunks:
         self.ests = list(ests)
         self.sinks = list(sinks)
         self.rows = 0                   # cycles recorded
+        self.seconds = 0.0
+        """Time (perf_counter) spent in the sinks."""
         self._k = 0
         self._chunk = chunk
         self._t = np.zeros(chunk)
@@ -181,8 +184,10 @@ class RowChunks:
         parts = [(mode, self._t[:k], values[:k], flags[:k])
                  for (mode, _), values, flags in zip(self.ests, self._values, self._flags,
                                                      strict=True)]
+        started = time.perf_counter()
         for sink in self.sinks:
             sink.interleave(parts)
+        self.seconds += time.perf_counter() - started
         self._k = 0
 
     def close(self) -> None:
