@@ -4,10 +4,15 @@ import numpy as np
 import pytest
 
 from estimator.conventions import G
-from estimator.model.geometry import A_STOP, V_STOP
+from estimator.model.geometry import A_STOP, OMEGA_STOP, V_STOP
 from estimator.observers import grade_loop, road_bank
 from estimator.observers.block import Block
-from estimator.observers.standstill import T_STOP, Standstill, zero_velocity_update
+from estimator.observers.standstill import (
+    OMEGA_CREEP,
+    T_STOP,
+    Standstill,
+    zero_velocity_update,
+)
 
 DT = 0.01
 
@@ -24,6 +29,7 @@ class Car:
     def step(self):
         zero_velocity_update(self.obs.state.rows, self.obs.params, self.omega, self.ax, self.ay,
                              self.phi, self.velocity, self.grade.rows, self.bank.rows)
+        grade_loop.remember(self.grade.rows)           # the step's final grade, as fused does
         return self.obs.state
 
 
@@ -69,3 +75,56 @@ def test_rolling_wheels_are_not_stopped():
     state = car.step()
     assert state.wheels_stopped[0] == 0.0 and state.rest[0] == 0.0
     assert car.velocity[0, 0] == -2.0                    # reversing is allowed while rolling
+
+
+def test_wheels_turning_together_below_omega_stop_end_the_rest():
+    """At rest, then the four wheels turn at OMEGA_CREEP (0.05 m/s at the rim, far below
+    OMEGA_STOP): rest ends at that step, v_x is left to the wheels, and the grade goes back to
+    its value ROLLBACK_TIME before (the relaxation to a_x/g took the pull-away's acceleration
+    for a slope in the meantime)."""
+    assert OMEGA_CREEP < OMEGA_STOP
+    car = Car(0.0, 0.0, 0.0)
+    for _ in range(200):
+        assert car.step().rest[0] == 1.0
+    car.ax[0] = 1.0                                   # pulling away, not yet seen by the wheels
+    grades = []
+    for _ in range(50):
+        assert car.step().rest[0] == 1.0
+        grades.append(float(car.grade.sin_grade[0]))
+    assert grades[-1] > 0.05                          # the acceleration taken for a slope
+    car.omega[:] = OMEGA_CREEP
+    car.velocity[0, 0] = 0.04
+    state = car.step()
+    assert state.rest[0] == 0.0 and state.wheels_stopped[0] == 1.0
+    assert car.velocity[0, 0] == 0.04
+    steps = int(round(grade_loop.ROLLBACK_TIME / DT))
+    assert car.grade.sin_grade[0] == grades[-steps]             # stored ROLLBACK_TIME s ago
+
+
+def test_rest_is_entered_below_half_the_bound_it_is_left_at():
+    """Hysteresis: at rest, a mean wheel speed just below OMEGA_CREEP keeps it; off rest, the
+    mean must fall below OMEGA_CREEP/2 to enter it (and each wheel below OMEGA_STOP)."""
+    car = Car(0.0, 0.0, 0.0)
+    car.step()
+    car.omega[:] = 0.9 * OMEGA_CREEP
+    assert car.step().rest[0] == 1.0
+    car.omega[:] = -OMEGA_CREEP                       # backwards counts as well
+    assert car.step().rest[0] == 0.0
+    car.omega[:] = 0.6 * OMEGA_CREEP
+    for _ in range(50):
+        assert car.step().rest[0] == 0.0
+    car.omega[:] = 0.4 * OMEGA_CREEP
+    assert car.step().rest[0] == 1.0
+    car.omega[:] = [[0.9 * OMEGA_STOP], [-0.9 * OMEGA_STOP], [0.0], [0.0]]   # mean 0
+    assert car.step().rest[0] == 1.0
+
+
+def test_standing_still_with_noisy_wheel_speeds_stays_at_rest():
+    """Four wheels at rest reading N(0, 0.05 rad/s) each (the simulator's tone-wheel jitter):
+    the mean's standard deviation is 0.025 rad/s, OMEGA_CREEP six of them, so in 100 s of
+    standing the car never leaves rest."""
+    rng = np.random.default_rng(7)
+    car = Car(0.0, 0.0, 0.0)
+    for _ in range(int(100.0 / DT)):
+        car.omega[:, 0] = rng.normal(0.0, 0.05, 4)
+        assert car.step().rest[0] == 1.0

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from estimator.conventions import G
-from estimator.jit import kernel, maximum, minimum
+from estimator.jit import kernel, maximum, minimum, scalar
 from estimator.observers import wheel_speed as wheels
 from estimator.observers.block import Block, record, row_starts
 
@@ -75,6 +75,15 @@ def grade_loop_params(k_v: float, k_grade: float, k_rate: float, dt: float) -> n
     return record(PARAMS, dt=dt, k_v=k_v, k_grade=k_grade, k_rate_g=k_rate / G)
 
 
+def _grade_before(state, k: int) -> float:
+    """sin(theta_r) of vehicle k ROLLBACK_TIME s ago: the history ring's oldest row (each
+    step's final value, :func:`remember`), where a rollback returns to."""
+    return state[HISTORY + int(state[SLOT, k]), k]
+
+
+grade_before = scalar(_grade_before)
+
+
 @kernel
 def correct_and_learn(state, params, wheel_state, velocity):
     """One step of the loop, in place on ``state`` and v_x (``velocity`` (3, n)), from the
@@ -84,7 +93,7 @@ def correct_and_learn(state, params, wheel_state, velocity):
     for k in range(velocity.shape[1]):
         used = wheel_state[wheels.USED, k]
         if state[USED_BEFORE, k] > 0.5 and used < 0.5:             # rollback
-            state[SIN_GRADE, k] = state[HISTORY + int(state[SLOT, k]), k]
+            state[SIN_GRADE, k] = grade_before(state, k)
         state[USED_BEFORE, k] = used
         boost = BOOST if state[AGE, k] < BOOST_TIME else 1.0
         state[AGE, k] += dt
