@@ -75,8 +75,9 @@ def exercise(configs: tuple[Path, ...] = ()) -> None:
 
 
 def _bulk_replay(config, frames) -> None:
-    """The bulk replay's kernels (estimator.service.replay_bulk, candump_kernel) on
-    ``frames``, written as a candump log and replayed as ``estimator replay`` does."""
+    """The bulk replay's kernels (estimator.service.replay_bulk, candump_kernel, and
+    csv_kernel for its table) on ``frames``, written as a candump log and replayed as
+    ``estimator replay`` does."""
     import can
 
     from estimator.service.replay import replay
@@ -86,7 +87,7 @@ def _bulk_replay(config, frames) -> None:
         with can.Logger(str(log)) as writer:
             for frame in frames:
                 writer(frame)
-        replay(log, config)
+        replay(log, config, out=Path(tmp) / "estimates.csv")
 
 
 def _config_frames(config, cycles: int = 5) -> list:

@@ -8,8 +8,9 @@ a full chunk is handed to every sink and reused, so memory does not grow with th
 Sinks (``write(t, values, flags, mode)`` per chunk, ``close()``):
 
 * :class:`CsvSink`: the estimates table of :mod:`estimator.service.estimates` (header
-  :data:`~estimator.service.estimates.COLUMNS`, floats by ``repr``, flags 0/1, ``\\r\\n``),
-  byte for byte what :func:`~estimator.service.estimates.write_csv` writes of the same rows.
+  :data:`~estimator.service.estimates.COLUMNS`, floats as ``repr`` writes them, flags 0/1,
+  ``\\r\\n``), byte for byte what :func:`~estimator.service.estimates.write_csv` writes of
+  the same rows, formatted by one kernel call per chunk (:mod:`estimator.service.csv_kernel`).
   With several modes (``replay --mode all``) a ``mode`` column (the mode's name) follows
   ``t`` and each cycle has one row per mode, in :data:`estimator.variants.VARIANTS` order;
 * :class:`MdfSink`: one MDF 4 file (asammdf), one channel group per mode (its name the group's
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from estimator.service.csv_kernel import POW5_INV_SPLIT, POW5_SPLIT, csv_rows, row_capacity
 from estimator.service.estimates import COLUMNS, ESTIMATES, FLAGS, UNITS
 
 CHUNK = 4096
@@ -40,25 +42,34 @@ class CsvSink:
 
     def __init__(self, path: str | Path, multi_mode: bool = False) -> None:
         self.path = Path(path)
-        self._fh = open(self.path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - close()
+        self._fh = open(self.path, "wb")  # noqa: SIM115 - close()
         header = COLUMNS[:1] + (("mode",) if multi_mode else ()) + COLUMNS[1:]
-        self._fh.write(",".join(header) + "\r\n")     # csv.writer's header line
+        self._fh.write((",".join(header) + "\r\n").encode())     # csv.writer's header line
         self._multi = multi_mode
+        self._out = np.zeros(0, np.uint8)
 
     def interleave(self, parts: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]) -> None:
         """``(mode, t, values, flags)`` chunks of the same cycles, one per mode: ``t`` (k,),
         ``values`` (k, len(ESTIMATES)), ``flags`` (k, len(FLAGS)) bool; one row per cycle
-        and mode."""
-        rendered = []
-        for mode, _, values, flags in parts:
-            lead = f"{mode}," if self._multi else ""
-            digits = np.where(flags, "1", "0").tolist()
-            rendered.append([lead + ",".join(map(repr, row)) + "," + ",".join(bits)
-                             for row, bits in zip(values.tolist(), digits, strict=True)])
-        lines = [repr(now) + "," + rows[k] for k, now in enumerate(parts[0][1].tolist())
-                 for rows in rendered]
-        if lines:
-            self._fh.write("\r\n".join(lines) + "\r\n")
+        and mode, formatted by one kernel call (:mod:`estimator.service.csv_kernel`: each
+        float as ``repr`` writes it)."""
+        t = np.ascontiguousarray(parts[0][1], np.float64)
+        if not t.shape[0]:
+            return
+        values = np.ascontiguousarray(np.stack([p[2] for p in parts]), np.float64)
+        flags = np.ascontiguousarray(np.stack([p[3] for p in parts]), np.bool_)
+        leads = [f"{p[0]},".encode() if self._multi else b"" for p in parts]
+        width = max(len(x) for x in leads)
+        lead = np.zeros((len(parts), max(width, 1)), np.uint8)
+        for m, x in enumerate(leads):
+            lead[m, :len(x)] = np.frombuffer(x, np.uint8)
+        sizes = np.array([len(x) for x in leads], np.int64)
+        need = row_capacity(t.shape[0] * len(parts), values.shape[2], flags.shape[2], width)
+        if self._out.shape[0] < need:
+            self._out = np.zeros(need, np.uint8)
+        n = csv_rows(t.view(np.uint64), values.view(np.uint64), flags, lead, sizes, self._out,
+                     POW5_SPLIT, POW5_INV_SPLIT)
+        self._fh.write(self._out[:n].tobytes())
 
     def close(self) -> None:
         self._fh.close()
