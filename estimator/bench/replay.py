@@ -4,7 +4,10 @@ One log: the simulator's ``--maneuver`` (every input message each 10 ms) written
 ``.log``; :func:`estimator.service.replay.replay` with its CSV, as ``estimator replay`` runs
 it, ``--repeat`` times.  Figures: log seconds per wall second (best and median run) and per
 second of this process's CPU time (what the replay costs, whatever else runs on the machine),
-beside the 1-minute load average.  Target (issue 16): >= 1000x real time.
+beside the 1-minute load average; the seconds per cycle of each stage of the best run
+(``replay(...).stages``: reading, decoding, the cycles with the estimator step, writing the
+CSV), and the per-frame replay (``bulk=False``) of the same log in the same run, for the
+ratio.  Target (issue 16): >= 1000x real time.
 
 Fleet: ``--fleet`` copies of that log replayed by :func:`estimator.fleet_run.run_fleet` on a
 :class:`dask.distributed.LocalCluster` of 1 and then of 2 single-threaded worker processes
@@ -53,17 +56,28 @@ def measure_one(log: Path, out: Path, repeat: int) -> dict:
 
     config = load_service_config()
     replay(log, config, out=out)                        # compile / load the kernels
-    walls, cpus = [], []
+    replay(log, config, out=out, bulk=False)
+    walls, cpus, frame_walls = [], [], []
+    best = None
     for _ in range(repeat):
         cpu = time.process_time()
         result = replay(log, config, out=out)
         cpus.append(time.process_time() - cpu)
         walls.append(result.wall_seconds)
+        if best is None or result.wall_seconds < best.wall_seconds:
+            best = result
+        frame_walls.append(replay(log, config, out=out, bulk=False).wall_seconds)
     span = result.log_seconds
-    return {"log_seconds": span, "cycles": result.cycles, "frames": result.frames,
-            "speed_best": span / min(walls), "speed_median": span / statistics.median(walls),
-            "speed_cpu": span / min(cpus), "us_per_cycle_cpu": 1e6 * min(cpus) / result.cycles,
-            "load_average_1min": os.getloadavg()[0]}
+    figures = {"log_seconds": span, "cycles": result.cycles, "frames": result.frames,
+               "speed_best": span / min(walls), "speed_median": span / statistics.median(walls),
+               "speed_cpu": span / min(cpus),
+               "us_per_cycle_cpu": 1e6 * min(cpus) / result.cycles,
+               "speed_per_frame_best": span / min(frame_walls),
+               "bulk_over_per_frame": min(frame_walls) / min(walls)}
+    for stage, seconds in best.stages.items():
+        figures[f"{stage}_us_per_cycle"] = 1e6 * seconds / best.cycles
+    figures["load_average_1min"] = os.getloadavg()[0]
+    return figures
 
 
 def _warm() -> None:
@@ -119,6 +133,11 @@ def run(args) -> int:
               f"{one['speed_best']:.0f}x real time best, {one['speed_median']:.0f}x median, "
               f"{one['speed_cpu']:.0f}x per CPU second ({one['us_per_cycle_cpu']:.0f} us CPU "
               f"per cycle); target >= {TARGET_SPEED:.0f}x; load {one['load_average_1min']:.2f}")
+        print(f"  per cycle of the best run: read {one['read_us_per_cycle']:.1f} us, decode "
+              f"{one['decode_us_per_cycle']:.1f}, step {one['step_us_per_cycle']:.1f} (the "
+              f"estimator step and the cycle around it), write {one['write_us_per_cycle']:.1f}; "
+              f"the per-frame replay {one['speed_per_frame_best']:.0f}x "
+              f"({one['bulk_over_per_frame']:.2f}x slower)")
         figures = {"replay": one}
         if args.fleet:
             fleet = measure_fleet(log, tmp, args.fleet)
