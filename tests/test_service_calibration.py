@@ -30,11 +30,12 @@ YAW_BIAS = 0.01
 
 @pytest.fixture(scope="module")
 def standing():
-    """4 s of sim frames of the saloon standing on the brakes, its gyro reading YAW_BIAS."""
+    """10 s of sim frames of the saloon standing on the brakes, its gyro reading YAW_BIAS (the
+    learner claims it after 2 s at rest: 2 T_yaw)."""
     sim = simulate_batch("standstill_banked", [0], {"imu_bias_yaw_rate": [YAW_BIAS]})
     one = {k: v[0] for k, v in sim.sensors.items()}
     extra = {k: v[0] for k, v in sim.extra.items()}
-    return [f for f in encode_frames(sim.truth["t"][0], one, extra) if f.timestamp <= 4.0]
+    return encode_frames(sim.truth["t"][0], one, extra)
 
 
 @pytest.fixture
@@ -81,7 +82,8 @@ def test_the_live_loop_learns_saves_and_a_restart_restores(service_yaml, state_d
     path = state_dir / store.FILE_NAME
     listener = can.Bus(interface="virtual", channel="calib-live")
     run = live(svc, "calib-live")
-    run.play(standing)
+    # until it learnt the bias and saved twice (a loaded machine runs fewer cycles in 10 s)
+    run.play(standing, stop_when=lambda: _yaw(svc)[1] and svc.calibration.saves >= 2)
     periodic = store.load(path)                      # a save every second while it learnt
     assert periodic is not None and svc.calibration.saves >= 2
     run.stop()
@@ -95,10 +97,12 @@ def test_the_live_loop_learns_saves_and_a_restart_restores(service_yaml, state_d
     # on CAN, decoded from the output DBC: 0 and invalid at first, then the learnt bias, valid
     heard = _calib_frames(listener, db)
     listener.shutdown()
-    assert len(heard) >= 30                          # every 10th cycle of 4 s
+    assert len(heard) >= 20                          # every 10th cycle of 2 s or more
     assert heard[0]["YawRateBias"] == 0.0 and heard[0]["Valid_YawRateBias"] == 0
     assert heard[-1]["Valid_YawRateBias"] == 1 and heard[-1]["Valid_AxBias"] == 0
-    assert heard[-1]["YawRateBias"] == pytest.approx(learnt, abs=0.00025 / 2 + 1e-12)
+    lsb = db.get_message_by_name("EST_CALIB_BIAS").get_signal_by_name("YawRateBias").scale
+    # the last frame went out up to 9 cycles before the stop, the bias still moving
+    assert heard[-1]["YawRateBias"] == pytest.approx(learnt, abs=0.001)
 
     caplog.clear()
     again = Service(cfg, lambda: can.Bus(interface="virtual", channel="calib-live-2"),
@@ -115,7 +119,7 @@ def test_the_live_loop_learns_saves_and_a_restart_restores(service_yaml, state_d
     run.stop()
     listener.shutdown()
     assert first and first[0]["Valid_YawRateBias"] == 1
-    assert first[0]["YawRateBias"] == heard[-1]["YawRateBias"]
+    assert first[0]["YawRateBias"] == pytest.approx(learnt, abs=lsb / 2 + 1e-12)
     assert "calibration at stop: unchanged since the last save" in caplog.text
     assert path.read_bytes() == saved_bytes
 

@@ -9,8 +9,9 @@ self-calibration it learnt and how often it saves it (docs/service.md, Self-cali
 ``auto`` is the default, so that the unit (``StateDirectory=estimator/%i``) persists without a
 setting, while ``estimator run`` by hand, a test or a bench writes nothing unless told where.
 A ``state_dir`` named explicitly must be an existing directory (a ConfigError otherwise);
-whether the service can write there is found at the first save (logged and counted, never
-fatal).  Only the ``fused`` mode with ``fused.calibration.enabled`` uses the setting.
+whether the service can write there is found when it takes the directory's lock at start (a
+WARNING, and nothing kept) and at each save (logged and counted); never fatal.  Only the
+``fused`` mode with ``fused.calibration.enabled`` uses the setting.
 """
 
 from __future__ import annotations

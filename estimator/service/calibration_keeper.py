@@ -198,7 +198,9 @@ class CalibrationKeeper:
         return True
 
     def close(self) -> None:
-        """A clean stop: the last snapshot saved when it changed, the lock released."""
+        """A clean stop: the last snapshot saved when it changed, the lock released (once)."""
+        if self._closing:
+            return
         with self._cv:
             self._closing = True
             self._cv.notify()
