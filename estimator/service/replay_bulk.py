@@ -45,11 +45,13 @@ class Stages:
     read: float = 0.0       # parsing the log into arrays
     decode: float = 0.0     # preparing the frames, the kernel (clock, decode, publish)
     step: float = 0.0       # the cycles: inputs in, start-up rule, step, callbacks
-    write: float = 0.0      # the estimates' sinks (CSV, MDF), within the callbacks
+    write: float = 0.0      # the estimates' sinks (CSV, MDF): flushes and the close
+    write_in_step: float = 0.0  # the flushes, made by a callback of a cycle (within step)
 
     def as_dict(self) -> dict[str, float]:
-        return {"read": self.read, "decode": self.decode, "step": self.step - self.write,
-                "write": self.write}
+        """The four stages, each counted once (step without the flushes)."""
+        return {"read": self.read, "decode": self.decode,
+                "step": self.step - self.write_in_step, "write": self.write}
 
 
 class _Cycles:
@@ -116,7 +118,8 @@ def play_blocks(service, blocks: Iterable[FrameBlock], *, on_block=None,
     service.finish(last)
     stages.step += time.perf_counter() - t2
     if sink_seconds is not None:
-        stages.write = sink_seconds()
+        stages.write_in_step = sink_seconds()
+        stages.write += stages.write_in_step
     return float(c["span"]) + (last - float(c["first"]) if last is not None else 0.0)
 
 
