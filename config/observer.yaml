@@ -136,7 +136,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     plateau_time: 0.05  # s, time without a new peak of the use before mu claims validity
     rise_tol: 0.01   # -, a new peak is one above mu + rise_tol
   calibration:       # observers.calibration*: online self-calibration (docs/calibration.md)
-    enabled: true    # false: the values stay as restored (or nominal) and nothing learns
+    enabled: true    # false: nominal values, nothing learnt, restored or saved
     radius_relative_time: 4.0   # s, relative wheel radii from straight driving (their mean
                                 #   is not observable: observers.calibration_radius)
     mass_time: 10.0             # s, mass from the force balance (accelerating, regen braking)

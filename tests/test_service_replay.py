@@ -105,24 +105,33 @@ def test_a_timestamp_jump_starts_a_new_segment_instead_of_skipping(weave, servic
 
 def test_two_logs_concatenated_are_two_segments_both_stepped(tmp_path, weave, service_config,
                                                              capsys):
-    """The clock restarts half way: the second half was decoded but never stepped, before."""
+    """The clock restarts half way: the second half was decoded but never stepped, before.
+    A segment restarts the estimator as a daemon restart would: clean, but with what the
+    self-calibration learnt (observers.calibration: a reset keeps it)."""
     log = _write_log(tmp_path / "two.log", list(weave.frames) + list(weave.frames))
     out = tmp_path / "est.csv"
     assert _replay_cli(log, out) == 0
     assert "in 2 segments" in capsys.readouterr().out
     est = read_csv(out)
-    one = Service(service_config, None)
-    rec = EstimateRecorder(one.est)
-    one.on_cycle.append(rec)
-    one.play_all(weave.frames)
-    n = len(rec.rows)
+
+    def run(calibration=None):
+        svc = Service(service_config, None)
+        if calibration is not None:
+            svc.est.variant.calibration.restore(*calibration)
+        rec = EstimateRecorder(svc.est)
+        svc.on_cycle.append(rec)
+        svc.play_all(weave.frames)
+        cal = svc.est.variant.calibration
+        return np.array(rec.rows), (cal.snapshot(), cal.valid_snapshot())
+
+    first, learnt = run()
+    second, _ = run(learnt)
+    n = len(first)
     assert len(est["t"]) == 2 * n
-    # the second segment is the first run again, bit for bit: the estimator restarted clean
-    first = np.array(rec.rows)
     for name in ("t", "vx", "vy", "yaw_rate", "valid_vx"):
         j = COLUMNS.index(name)
-        assert np.array_equal(est[name][n:], first[:, j]), name
         assert np.array_equal(est[name][:n], first[:, j]), name
+        assert np.array_equal(est[name][n:], second[:, j]), name
 
 
 def test_a_frame_stamped_earlier_does_not_make_its_input_stale(weave, service_config):

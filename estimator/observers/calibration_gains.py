@@ -17,7 +17,7 @@ from estimator.yamlfile import Section
 
 @dataclass(frozen=True)
 class CalibrationGains:
-    enabled: bool                   # False: every value stays as restored (nominal) and fixed
+    enabled: bool                   # False: nominal values; nothing learnt, restored or saved
     radius: RadiusGains
     longitudinal: LongitudinalGains
     lateral: LateralGains
