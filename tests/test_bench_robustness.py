@@ -52,11 +52,14 @@ def test_the_truth_a_perfect_learner_holds_and_its_errors():
             "imu_bias_ax": np.array([0.1, -0.05]), "imu_bias_ay": np.array([0.0, 0.12]),
             "imu_bias_yaw_rate": np.array([0.004, -0.001])}
     radius = np.array([[0.02, -0.01, 0.0, 0.01], [0.0, 0.0, -0.02, 0.0]])
-    truth = calibration_error.calibration_truth(pert, radius, VEH)
+    truth = calibration_error.calibration_truth(pert, radius, VEH, 2.0)
     # the sensor reads (1 + e_R) omega: the estimator's R_file radius_scale must undo it
     np.testing.assert_allclose(truth["radius_scale"] * (1.0 + radius), 1.0)
     np.testing.assert_allclose(truth["mass_scale"], [1.1, 0.9])
-    np.testing.assert_allclose(truth["cornering_scale"], [[0.8, 0.8], [1.2, 1.2]])
+    # the tires of the heavier car are stiffer: sin(2 atan(1.1/2)) / sin(2 atan(1/2)) = 1.0557
+    np.testing.assert_allclose(truth["cornering_scale"], [[0.8 * 1.05566, 0.8 * 1.05566],
+                                                          [1.2 * 0.93555, 1.2 * 0.93555]],
+                               rtol=1e-5)
     assert truth["ay_bias"] is pert["imu_bias_ay"]
     nominal = {k: np.full(v.shape, 0.0 if k.endswith("bias") else 1.0) for k, v in truth.items()}
     valid = {k: np.array([True, False]) for k in truth}
@@ -145,7 +148,7 @@ def test_the_prelude_is_simulated_once_and_its_calibration_restored(monkeypatch,
     errors = doc["calibration"]["coast_down"]["stub"]
     assert set(errors) == {"mass_scale", "ax_bias"} and errors["mass_scale"]["valid"] == 1.0
     truth = calibration_error.calibration_truth(
-        {**sims[0][2], "cornering_scale": np.ones(2)}, np.zeros((2, 4)), VEH)["mass_scale"]
+        {**sims[0][2], "cornering_scale": np.ones(2)}, np.zeros((2, 4)), VEH, 2.0)["mass_scale"]
     assert errors["mass_scale"]["median"] == pytest.approx(np.median(np.abs(1.1 - truth)))
     assert errors["mass_scale"]["nominal_median"] == pytest.approx(
         np.median(np.abs(1.0 - truth)))

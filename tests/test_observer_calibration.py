@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from estimator.bench.calibration_error import calibration_truth
 from estimator.calibration.schema import BY_NAME
 from estimator.errors import ConfigError
 from estimator.facade import INPUTS, Estimator
@@ -83,18 +84,15 @@ def test_the_stops_of_a_drive_cycle_learn_the_yaw_gyro_bias(learnt):
 
 
 def test_the_curves_of_a_drive_cycle_learn_the_cornering_stiffness(learnt):
-    """What eq. (12) needs is the stiffness at the car's own load: the plant's Magic Formula
-    K_y = pky1 F_z0 sin(2 atan(F_z / (pky2 F_z0))) grows with the load, so a car of MASS
-    times the file's has K_y larger by sin(2 atan(MASS / pky2)) / sin(2 atan(1 / pky2)), on top
-    of its cornering_scale.  Learnt to 4 % of that (the plant's K_y is also 3 % above the
-    vehicle file's C_alpha at the nominal load, and the curves' load transfer lowers an
-    axle's sum)."""
+    """What eq. (12) needs is the stiffness at the car's own load, which the plant's tire
+    raises with the mass (bench.calibration_error's truth), learnt to 4 % of it (the plant's
+    K_y is also 3 % above the vehicle file's C_alpha at the nominal load, and the curves' load
+    transfer lowers an axle's sum)."""
     values, valid = learnt
-    pky2 = load_plant().tire.pky2
-    load_factor = np.sin(2 * np.arctan(MASS / pky2)) / np.sin(2 * np.arctan(1 / pky2))
-    truth = CORNERING * load_factor
-    np.testing.assert_allclose(values["cornering_scale"], np.stack([truth] * 2, axis=1),
-                               rtol=0.04)
+    pert = {"mass": VEHICLE.mass * MASS, "cornering_scale": CORNERING, "imu_bias_ax": AX_BIAS,
+            "imu_bias_ay": np.zeros(4), "imu_bias_yaw_rate": YAW_BIAS}
+    truth = calibration_truth(pert, RADIUS_ERROR, VEHICLE, load_plant().tire.pky2)
+    np.testing.assert_allclose(values["cornering_scale"], truth["cornering_scale"], rtol=0.04)
     assert valid["cornering_scale"].all()
 
 

@@ -9,9 +9,13 @@ a perfect learner would then hold, per name of ``estimator.calibration.schema.QU
   * ``ax_bias``, ``ay_bias`` (m/s^2), ``yaw_rate_bias`` (rad/s) = the plant's
     ``imu_bias_ax``, ``imu_bias_ay``, ``imu_bias_yaw_rate`` (measured = true + bias);
   * ``mass_scale`` = the plant's mass / the vehicle file's;
-  * ``cornering_scale`` (front, rear axle) = the plant's ``cornering_scale`` on both axles (the
-    plant tire's own K_y is a few percent above the vehicle file's C_alpha at nominal load,
-    docs/simulator.md: a learner of the plant's true stiffness reads that much higher).
+  * ``cornering_scale`` (front, rear axle) = the plant's ``cornering_scale`` on both axles
+    times the stiffening of its tires by its own mass: the Magic Formula's
+    K_y = pky1 F_z0 sin(2 atan(F_z / (pky2 F_z0))) grows with the load, and eq. (12) needs the
+    stiffness at the car's load, sin(2 atan(q / pky2)) / sin(2 atan(1 / pky2)) for a mass q
+    times the file's (the plant tire's own K_y is also a few percent above the vehicle file's
+    C_alpha at nominal load, docs/simulator.md: a learner of the true stiffness reads that
+    much higher).
 
 :func:`learnt_errors` gives, per quantity, the median and 95th percentile of
 |learnt - truth| over every vehicle and element (wheel, axle), the same over the vehicles
@@ -24,18 +28,21 @@ from __future__ import annotations
 import numpy as np
 
 
-def calibration_truth(pert: dict[str, np.ndarray], radius: np.ndarray,
-                      vehicle) -> dict[str, np.ndarray]:
+def calibration_truth(pert: dict[str, np.ndarray], radius: np.ndarray, vehicle,
+                      pky2: float) -> dict[str, np.ndarray]:
     """The values a perfect learner would hold for the plants of ``pert`` (the overrides of
     :func:`.robustness.perturbations`) and wheel-speed scale errors ``radius`` (n, 4) -,
-    against ``vehicle`` (the estimator's VehicleParams); shapes (n,) or (n, width)."""
-    scale = pert["cornering_scale"]
+    against ``vehicle`` (the estimator's VehicleParams), ``pky2`` the plant tire's (-);
+    shapes (n,) or (n, width)."""
+    q = pert["mass"] / vehicle.mass
+    scale = pert["cornering_scale"] * (np.sin(2.0 * np.arctan(q / pky2))
+                                       / np.sin(2.0 * np.arctan(1.0 / pky2)))
     return {
         "radius_scale": 1.0 / (1.0 + radius),
         "ax_bias": pert["imu_bias_ax"],
         "ay_bias": pert["imu_bias_ay"],
         "yaw_rate_bias": pert["imu_bias_yaw_rate"],
-        "mass_scale": pert["mass"] / vehicle.mass,
+        "mass_scale": q,
         "cornering_scale": np.stack([scale, scale], axis=1),
     }
 

@@ -225,6 +225,7 @@ def _run_vehicle(args, ref, prelude) -> tuple[dict, dict]:
     from estimator.variants import VARIANTS
     from estimator.vehicle_config import load_vehicle
     from sim.maneuver import load_maneuver
+    from sim.plant_params import load_plant
     from sim.run import simulate_batch
     from sim.vehicles import DEFAULT_REFERENCE, reference_vehicle
 
@@ -260,7 +261,8 @@ def _run_vehicle(args, ref, prelude) -> tuple[dict, dict]:
                     prelude_sensors = with_radius_error(pre.sensors, radius)
                 nominal = snapshot(calibration_of(est))[0]
                 calibration = learn(est, prelude_sensors)
-                truth = calibration_error.calibration_truth(pert, radius, vehicle)
+                truth = calibration_error.calibration_truth(
+                    pert, radius, vehicle, load_plant(files.plant_file).tire.pky2)
                 errors = calibration_error.learnt_errors(*calibration, truth, nominal)
                 learnt.setdefault(name, {})[mode] = errors
                 rows += calibration_error.table_rows(name, mode, errors)
