@@ -165,3 +165,14 @@ def test_a_bad_calibration_section_names_the_key(edited, old, new, message):
         load_observer_config(path, VEHICLE)
     assert "fused.calibration" in str(exc.value) and message in str(exc.value)
     assert str(path) in str(exc.value)
+
+
+def test_the_roll_moment_takes_the_learnt_payload_as_sprung_mass():
+    """Eq. (14)'s m_s h_roll a_y with m_s + (mass_scale - 1) m: the chain's roll observer is
+    driven by a_y (1 + (mass_scale - 1) m / m_s)."""
+    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE), 2)
+    est.variant.calibration.restore({"mass_scale": np.array([1.0, 1.15])}, {})
+    est.inputs.ay[:] = 4.0
+    est.step()
+    payload = 0.15 * VEHICLE.mass / VEHICLE.sprung_mass
+    np.testing.assert_allclose(est.variant._roll_ay, [4.0, 4.0 * (1.0 + payload)])

@@ -11,7 +11,9 @@ valid).  How the chain uses them, every step:
     accelerometer and yaw-gyro biases taken off a_x, a_y and r;
   * eqs. (2)-(3) (:func:`scale_body_accel`, after ``total_forces``): [F_x/m, F_y/m, M_z/J_z]
     divided by mass_scale, J_z taken to scale with the mass (payload spread like the car's);
-  * eq. (12) (:func:`scale_cornering`): each tire's C_alpha times its axle's cornering_scale.
+  * eq. (12) (:func:`scale_cornering`): each tire's C_alpha times its axle's cornering_scale;
+  * eq. (14) (:func:`sprung_lateral_accel`): the roll moment m_s h_roll a_y of the sprung
+    mass with the learnt payload, m_s + (mass_scale - 1) m (a payload rides on the springs).
 
 A learnt value persists across the observers' restarts (a reset of the estimator restarts the
 learners' windows, not what they learnt); :meth:`SelfCalibration.clear` forgets it.
@@ -62,6 +64,14 @@ def scale_cornering(values, c_alpha_nominal, c_alpha):
     for k in range(c_alpha.shape[1]):
         for i in range(4):
             c_alpha[i, k] = c_alpha_nominal[i, k] * values[CORNERING + i // 2, k]
+
+
+@kernel
+def sprung_lateral_accel(values, ay, mass_over_sprung, out):
+    """out (n,) m/s^2 = ay (1 + (mass_scale - 1) m / m_s): eq. (14)'s m_s a_y for the sprung
+    mass with the learnt payload, in the units of the vehicle file's m_s."""
+    for k in range(ay.shape[0]):
+        out[k] = ay[k] * (1.0 + (values[MASS, k] - 1.0) * mass_over_sprung)
 
 
 class SelfCalibration:

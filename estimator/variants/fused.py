@@ -157,6 +157,7 @@ class Variant(paper.Chain):
         self.cornering_learner = calibration_cornering.CorneringLearner(cg.cornering, vehicle,
                                                                         n, dt)
         self._c_alpha_nominal = np.array(self.stiffness.c_alpha)
+        self._roll_ay = np.zeros(n)
         m, c = inputs, self.inputs
         self._correct = (
             bind(np.copyto, c.rows, m.rows),
@@ -229,6 +230,8 @@ class Variant(paper.Chain):
             bind(friction_bound.bound_lateral_forces, fb.rows, self.friction.params,
                  wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay,
                  self.stiffness.c_sigma, self.stiffness.c_alpha),
+            bind(calibration.sprung_lateral_accel, cal.rows, i.ay,
+                 p.mass / p.sprung_mass, self._roll_ay),
         ) + self._body_calls() + (
             bind(calibration.scale_body_accel, cal.rows, self._accel3),
             bind(road_bank.gyro_bank_rate, bk.rows, self.bank.params, i.roll_rate, i.ay,

@@ -146,6 +146,8 @@ class Chain:
         self._omega, self._motor, self._brake = (i.wheel_speed.T, i.motor_torque.T,
                                                  i.brake_pressure.T)
         self._out_fx, self._out_fy = o.fx.T, o.fy.T
+        self._roll_ay = i.ay
+        """The lateral acceleration eq. (14)'s roll moment takes (fused: the learnt payload's)."""
         self._primed = False
 
     def _reset_chain(self) -> None:
@@ -201,7 +203,7 @@ class Chain:
         return (
             bind(body_forces, self.wheel.force, lat.force, self._cos_d, self._sin_d, self._body),
             bind(total_forces, self._body, self._w, self.velocity.vx, self._drag, self._accel3),
-            self.roll.bound_step(i.roll_rate, i.ay),
+            self.roll.bound_step(i.roll_rate, self._roll_ay),
         )
 
 
