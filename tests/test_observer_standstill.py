@@ -128,3 +128,17 @@ def test_standing_still_with_noisy_wheel_speeds_stays_at_rest():
     for _ in range(int(100.0 / DT)):
         car.omega[:, 0] = rng.normal(0.0, 0.05, 4)
         assert car.step().rest[0] == 1.0
+
+
+def test_wheels_rolling_back_together_are_not_locked():
+    """Four wheels turning backwards below OMEGA_STOP (a car rolling back on a hill start):
+    v_x follows them below 0; four stopped wheels still do not let v_x reverse."""
+    car = Car(-0.2, -0.2 / 0.33, 0.0)
+    assert -0.2 / 0.33 > -OMEGA_STOP
+    state = car.step()
+    assert state.wheels_stopped[0] == 1.0 and state.rest[0] == 0.0
+    assert car.velocity[0, 0] == -0.2
+    car.omega[:] = 0.0
+    car.velocity[0, 0] = -0.2
+    car.step()
+    assert car.velocity[0, 0] == 0.0

@@ -24,7 +24,10 @@ time the relaxation took the acceleration for a slope: by up to R OMEGA_CREEP / 
 grade_loop's ROLLBACK_TIME before (0.25 s: all of it for a >= 0.2 m/s^2), the grade loop's own
 rollback (:func:`.grade_loop.grade_before`).
 With four stopped wheels (at rest or locked) v_x is not allowed below 0: locked wheels do not
-reverse.  State: ``ax_lp`` m/s^2, ``stopped`` s that the wheel and a_x tests have held, ``rest``
+reverse.  Wheels that turn backwards together below OMEGA_STOP (mean_i omega_i <= -OMEGA_CREEP)
+are not locked but rolling back (a hill start before the torque builds, or reversing), and v_x
+follows them below 0 (the clamp held it at 0 while the car rolled back at up to 0.3 m/s).
+State: ``ax_lp`` m/s^2, ``stopped`` s that the wheel and a_x tests have held, ``rest``
 and ``wheels_stopped`` (0 or 1) the last step's tests (the bank loop reads ``rest``, the outputs
 ``wheels_stopped``).  f_x of :mod:`.pitch` stands in for a_x.
 """
@@ -83,13 +86,13 @@ def zero_velocity_update(state, params, omega, ax, ay, phi, velocity, grade_stat
     for k in range(ax.shape[0]):
         still = wheels_stopped(max_abs_wheel_speed(omega, k))
         state[WHEELS_STOPPED, k] = 1.0 if still else 0.0
-        if still:
-            velocity[0, k] = maximum(velocity[0, k], 0.0)      # locked wheels do not reverse
+        w_mean = mean_wheel_speed(omega, k)
+        if still and w_mean > -OMEGA_CREEP:                   # locked wheels do not reverse
+            velocity[0, k] = maximum(velocity[0, k], 0.0)
         was_rest = state[REST, k] > 0.5
         creep = OMEGA_CREEP if was_rest else 0.5 * OMEGA_CREEP     # hysteresis
         state[AX_LP, k] = state[AX_LP, k] + (ax[k] - state[AX_LP, k]) * p.ax_k
-        still = (still and abs(mean_wheel_speed(omega, k)) < creep
-                 and accel_quiet(state[AX_LP, k]))
+        still = still and abs(w_mean) < creep and accel_quiet(state[AX_LP, k])
         state[STOPPED, k] = state[STOPPED, k] + p.dt if still else 0.0
         still = still and (speed_low(velocity[0, k]) or state[STOPPED, k] > T_STOP)
         state[REST, k] = 1.0 if still else 0.0
