@@ -1,10 +1,12 @@
 """Replay: the service driven by a recorded CAN log, in the log's time.
 
 Any log python-can reads (:class:`can.LogReader`: candump ``.log``, ``.asc``, ``.blf``,
-``.csv``, ``.trc``, ``.mf4`` with its extra) is played frame by frame through
-:meth:`Service.play <estimator.service.loop.Service.play>`, the schedule the live service uses
-in frame time, so the estimates are those of the service on the same frames.  There is no bus
-to send to, so the output encoder is off (it reads the estimates and changes nothing in them).
+``.csv``, ``.trc``, ``.mf4`` with its extra) is played on the schedule of :meth:`Service.play
+<estimator.service.loop.Service.play>`, the one the live service uses in frame time, so the
+estimates are those of the service on the same frames: by default in blocks of arrays
+(:mod:`estimator.service.replay_bulk`), with ``bulk=False`` frame by frame through
+``Service.play`` itself (the same results, bit for bit).  There is no bus to send to, so the
+output encoder is off (it reads the estimates and changes nothing in them).
 
 Nothing is dropped silently (:class:`ReplayResult` counts it all):
 
