@@ -85,13 +85,16 @@ def test_lateral_forces_stay_inside_the_friction_circle_under_full_braking():
 
 
 def test_grade_is_reconstructed_from_the_wheel_speed_loop():
-    """Straight at 20 m/s up 4 % with consistent sensors: grade within 0.1 deg after 10 s."""
+    """Straight at 20 m/s up 4 % with consistent sensors: grade within 0.1 deg after 10 s.
+    The motors also carry the tires' rolling resistance (the vehicle file's f_r, which the
+    self-calibration's force balance takes as known)."""
     est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
     grade, speed = np.arctan(0.04), 20.0
     force = (VEHICLE.mass * G * np.sin(grade) + VEHICLE.drag_coefficient * speed**2) / 4
+    rolling = VEHICLE.rolling_resistance * VEHICLE.mass * G * np.cos(grade) / 4
     est.inputs.wheel_speed[:] = speed / (1 - force / VEHICLE.long_stiffness) / (
         VEHICLE.effective_radius)
-    est.inputs.motor_torque[:] = force * VEHICLE.effective_radius
+    est.inputs.motor_torque[:] = (force + rolling) * VEHICLE.effective_radius
     # the body-fixed accelerometer also reads the body's pitch under g sin(grade) (observers.pitch)
     est.inputs.ax[:] = G * np.sin(grade + VEHICLE.pitch_gradient * G * np.sin(grade))
     for _ in range(1000):
@@ -160,11 +163,15 @@ def test_at_the_friction_limit_v_y_follows_the_kinematics():
     assert np.max(np.abs(bank_err)) < 2.0
 
 
-def test_limit_weight_fades_the_lateral_feedback_out():
+def test_limit_weight_fades_the_lateral_feedback_out(edited):
     """The friction fade (observers.friction_fade) in the chain: below use_start v_y keeps
     eq. (16)'s sliding term and the bank loop integrates; at use_full and for bank_hold s after,
-    v_y is the kinematics alone and the bank is held."""
-    est = Estimator(VEHICLE, load_observer_config(vehicle=VEHICLE, mode="fused"), 1)
+    v_y is the kinematics alone and the bank is held.  Without the self-calibration, whose a_y
+    bias learner would move the a_y the chain reads (and so the suspension's bank rate) from
+    step to step."""
+    path = edited(DEFAULT_OBSERVER, "enabled: true    # false", "enabled: false    # false",
+                  unique=True)
+    est = Estimator(VEHICLE, load_observer_config(path, VEHICLE, mode="fused"), 1)
     variant = est._variant
     g = variant.fused_gains
     sin_bank, hold = variant.bank.state.sin_bank, variant.fade.state.hold
