@@ -229,7 +229,7 @@ class InputDecoder:
         ``size`` bytes; ``copied`` False when it was not bytes-like): the kernel's
         ``checksum_state`` and ``values_state`` (decode_kernels); the DBC values go to ``out``
         when the kernel does not extract them (values_state 1)."""
-        values = 0 if h.compiled else 1 if copied else 2
+        values = (0 if h.compiled and h.fast is not None else 1) if copied else 2
         checksum = 1 if h.protection is None else 0
         if size == h.length and values != 2 and (values == 1 or h.python_checksum):
             try:

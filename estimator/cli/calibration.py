@@ -1,5 +1,6 @@
-"""``estimator calibration show|reset``: the self-calibration ``estimator run`` keeps across
-restarts (estimator.calibration.store; docs/service.md, Self-calibration).
+"""``estimator calibration show|reset``: the self-calibration kept across restarts.
+
+What ``estimator run`` keeps (estimator.calibration.store; docs/service.md, Self-calibration).
 
 The state directory is ``--state-dir DIR`` or the ``calibration.state_dir`` of ``--config FILE``
 (``auto`` there is systemd's $STATE_DIRECTORY, which a shell does not have: the unit's is
