@@ -129,7 +129,8 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     ratio_lo: 0.25   # -, |F| / linear tire's force at which mu is read: around the peak of the
     ratio_hi: 0.5    #   slip-force curve (past its linear range, short of a sliding tire)
     use_min: 0.1     # -, |F| / F_z below this: no estimate (the force is noise)
-    v_min: 3.0       # m/s, slips trusted from this speed
+    v_min: 5.0       # m/s, slips trusted from this speed (0.05 rad/s of wheel-speed noise
+                     #   is 0.3 % of slip at 5 m/s: a noisy slip passes for a tire past its peak)
     filter_time: 0.02  # s, low-pass of the friction use before its peak is taken
     dwell_time: 0.08 # s, time with ratio_lo <= r <= ratio_hi before mu claims validity (a
                      #   faster pass is one the force observer's lag cannot follow)

@@ -98,7 +98,10 @@ def test_mode_all_gives_each_mode_the_rows_of_its_own_replay_bit_for_bit(tmp_pat
 
 
 def test_mode_all_follows_the_restarts_of_a_second_segment(tmp_path, weave):
-    """Two logs concatenated (the clock restarts): every mode restarts with the service."""
+    """Two logs concatenated (the clock restarts): every mode restarts with the service, and
+    runs the second as it ran the first; fused keeps what its self-calibration learnt across
+    the restart (as a daemon restart restores it), so its second run is the first's within
+    what the first log taught it, with the same validity (the restart's warm-up)."""
     log = tmp_path / "two.log"
     with can.Logger(str(log)) as writer:
         for f in list(weave.frames) * 2:
@@ -109,6 +112,10 @@ def test_mode_all_follows_the_restarts_of_a_second_segment(tmp_path, weave):
     assert result.service.segments == 2 and result.service.restarts == 1
     for mode, table in read_mode_csv(out).items():
         n = len(table["t"]) // 2
-        for name in ("vx", "vy", "roll", "valid_vx"):
-            assert np.array_equal(table[name][:n], table[name][n:], equal_nan=True), (mode,
-                                                                                       name)
+        assert np.array_equal(table["valid_vx"][:n], table["valid_vx"][n:]), mode
+        for name in ("vx", "vy", "roll"):
+            first, second = table[name][:n], table[name][n:]
+            if mode == "fused":
+                np.testing.assert_allclose(second, first, atol=0.02, err_msg=name)
+            else:
+                assert np.array_equal(first, second, equal_nan=True), (mode, name)
