@@ -5,6 +5,8 @@ velocities eqs. (16)-(19)) with its gains in ``fused.base``.  Each addition is a
 module of estimator.observers with its equations, units and reasons in its docstring; this
 module builds them and sets their order.  Per step:
 
+  0. ``calibration``: the inputs the chain reads are the facade's corrected by the learnt
+     self-calibration (wheel speeds times each radius scale, the biases off a_x, a_y, r);
   1. steering cos/sin, wheel forces, slips, lateral forces of the paper chain;
   2. ``pitch``: f_x, the accelerometer's a_x without the body pitch, for every use of a_x;
   3. ``friction_bound``: eq. (12)'s F_y bounded by the Dugoff tire and the friction circle at
@@ -20,7 +22,12 @@ module builds them and sets their order.  Per step:
  11. ``standstill``: zero-velocity update, road angles at rest;
  12. ``rolling_resistance``: the F_x offset learnt; ``grade_loop`` remembers the grade;
  13. ``axle_forces`` and ``estimate_outputs``: the outputs;
- 14. ``friction_estimate``: friction use and peak mu per wheel from those outputs.
+ 14. ``friction_estimate``: friction use and peak mu per wheel from those outputs;
+ 15. ``calibration_radius``, ``calibration_longitudinal``, ``calibration_lateral``,
+     ``calibration_cornering``: the self-calibration learns from this step (section
+     ``fused.calibration``; docs/calibration.md).  Its mass scales eqs. (2)-(3)'s accelerations,
+     the roll moment of eq. (14) and the rolling-resistance offset, its cornering scale
+     C_alpha before eq. (12).
 docs/accuracy.md has what each observer does to the benchmark's figures.
 """
 
