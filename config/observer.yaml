@@ -140,7 +140,7 @@ fused:               # estimator/variants/fused.py: the paper chain + additions;
     enabled: true    # false: nominal values, nothing learnt, restored or saved
     radius_relative_time: 4.0   # s, relative wheel radii from straight driving (their mean
                                 #   is not observable: observers.calibration_radius)
-    mass_time: 10.0             # s, mass from the force balance (accelerating, regen braking)
+    mass_time: 5.0              # s, mass from the force balance (accelerating, regen braking)
     mass_window: 8.0            # s, window of that fit
     ax_bias_time: 20.0          # s, a_x bias from the force balance and the tires' f_r
     ay_bias_time: 300.0         # s, a_y bias: the bank held longer than this (a bias lasts

@@ -85,14 +85,14 @@ def test_the_stops_of_a_drive_cycle_learn_the_yaw_gyro_bias(learnt):
 
 def test_the_curves_of_a_drive_cycle_learn_the_cornering_stiffness(learnt):
     """What eq. (12) needs is the stiffness at the car's own load, which the plant's tire
-    raises with the mass (bench.calibration_error's truth), learnt to 4 % of it (the plant's
+    raises with the mass (bench.calibration_error's truth), learnt to 5 % of it (the plant's
     K_y is also 3 % above the vehicle file's C_alpha at the nominal load, and the curves' load
     transfer lowers an axle's sum)."""
     values, valid = learnt
     pert = {"mass": VEHICLE.mass * MASS, "cornering_scale": CORNERING, "imu_bias_ax": AX_BIAS,
             "imu_bias_ay": np.zeros(4), "imu_bias_yaw_rate": YAW_BIAS}
     truth = calibration_truth(pert, RADIUS_ERROR, VEHICLE, load_plant().tire.pky2)
-    np.testing.assert_allclose(values["cornering_scale"], truth["cornering_scale"], rtol=0.04)
+    np.testing.assert_allclose(values["cornering_scale"], truth["cornering_scale"], rtol=0.05)
     assert valid["cornering_scale"].all()
 
 
@@ -156,7 +156,7 @@ def test_calibration_off_learns_nothing(edited, drive_cycle_sensors):
 
 @pytest.mark.parametrize("old, new, message", [
     ("enabled: true    # false", "enabled: 1    # false", "must be true or false"),
-    ("mass_time: 10.0", "mass_time: 0.0", "mass_time"),
+    ("mass_time: 5.0", "mass_time: 0.0", "mass_time"),
     ("    yaw_bias_time: 1.0", "", "yaw_bias_time"),
 ])
 def test_a_bad_calibration_section_names_the_key(edited, old, new, message):

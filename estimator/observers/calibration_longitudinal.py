@@ -9,7 +9,11 @@ X_i the wheels' forces along the body x axis (eqs. (2)-(3)).  With x = (sum_i X_
 C_x v_x |v_x|) / (m_file mean_i s_i) (the forces of the learnt radii, :mod:`.calibration_radius`:
 F_x = T / R) and y = f_x (a_x corrected by the learnt bias and for the body pitch):
   * mass: y = x / mass_scale + c is a line (:mod:`.line_fit`, window T_window); while the
-    window's var(x) >= VAR_MIN, mass_scale moves to 1/slope with the time constant T_mass.
+    window holds both driving and braking force (the mean square of x on each side of 0,
+    ``side``, at least SIDE_MIN), mass_scale moves to 1/slope with the time constant T_mass.
+    One kind alone is one step of x, and the fit splits it between slope and intercept by
+    the lags of its two sides (a fresh estimator's first acceleration on the compact's
+    paper_sudden_steer: slope 0.88, a mass 13 % high, for a true 1.00).
     What it learns is m times the inverters' mean torque-scale error (the balance sees only
     T / m): what eq. (16) needs, F / m;
   * bias: b_x moves with the time constant T_bias to make y - x / mass_scale + f_r g zero,
@@ -22,7 +26,8 @@ acts (every pressure below P_BRAKE: the pads' torque is known only to the brake 
 accuracy), the claimed friction use is below USE_MAX and the wheel speeds, motor torques,
 brake pressures and a_x are fresh.  Valid after 2 time constants of samples (the mass: of
 excitation).
-State: ``mass_time``, ``bias_time`` s, the fit's sums (``fit``).
+State: ``mass_time``, ``bias_time`` s, ``side`` (2, n) m^2/s^4 (the decayed sums of x^2 for
+x > 0 and x < 0), the fit's sums (``fit``).
 """
 
 from __future__ import annotations
@@ -44,13 +49,14 @@ P_BRAKE = 5.0e4
 """Pa, largest brake pressure of a sample (0.5 bar: the pads do not touch)."""
 USE_MAX = 0.5
 """-, largest claimed friction use (friction_bound) at which a sample is taken."""
-VAR_MIN = 0.25
-"""m^2/s^4, smallest var(x) over the window for the slope to be used (0.5 m/s^2 spread)."""
+SIDE_MIN = 0.1
+"""m^2/s^4, smallest mean square of x over the window on each side of 0 (0.3 m/s^2 RMS of
+driving and of braking force)."""
 SETTLED = 2.0
 """Time constants of learning before a value is valid."""
 
-LAYOUT = (("mass_time", 1), ("bias_time", 1), ("fit", line_fit.ROWS))
-MASS_TIME, BIAS_TIME, FIT = row_starts(LAYOUT)
+LAYOUT = (("mass_time", 1), ("bias_time", 1), ("side", 2), ("fit", line_fit.ROWS))
+MASS_TIME, BIAS_TIME, SIDE, FIT = row_starts(LAYOUT)
 
 PARAMS = np.dtype([("dt", "f8"), ("k_mass", "f8"), ("k_bias", "f8"), ("decay", "f8"),
                    ("rolling_g", "f8"), ("mass_settled", "f8"), ("bias_settled", "f8")])
@@ -94,8 +100,11 @@ def learn_mass_and_bias(state, params, values, valid, accel3, f_x, velocity, bra
                                          cal.HI[cal.AX_BIAS])
         state[BIAS_TIME, k] += p.dt
         line_fit.add_sample(state, FIT, k, x, f_x[k], p.decay)
-        slope, var = line_fit.slope_and_variance(state, FIT, k)
-        if var >= VAR_MIN and slope > 0.0:
+        state[SIDE, k] = p.decay * state[SIDE, k] + (x * x if x > 0.0 else 0.0)
+        state[SIDE + 1, k] = p.decay * state[SIDE + 1, k] + (x * x if x < 0.0 else 0.0)
+        slope, _ = line_fit.slope_and_variance(state, FIT, k)
+        if (minimum(state[SIDE, k], state[SIDE + 1, k]) >= SIDE_MIN * state[FIT, k]
+                and slope > 0.0):
             target = minimum(maximum(1.0 / slope, cal.LO[cal.MASS]), cal.HI[cal.MASS])
             values[cal.MASS, k] = mass + p.k_mass * (target - mass)
             state[MASS_TIME, k] += p.dt
