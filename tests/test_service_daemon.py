@@ -109,6 +109,26 @@ def _free_udp_port() -> int:
         return s.getsockname()[1]
 
 
+LISTEN_BUFFER = 4 << 20
+"""bytes asked for the listener's receive buffer: the default (rmem_default, about 200 of
+this bus's datagrams, 0.1 s) overflows when a busy machine leaves the listener unscheduled for
+longer, and a datagram it drops looks like a cycle the daemon skipped."""
+
+
+def _widen_receive_buffer(bus) -> None:
+    """The udp_multicast ``bus``'s socket buffer raised to LISTEN_BUFFER (SO_RCVBUFFORCE where
+    the process may, else SO_RCVBUF, which the kernel caps at net.core.rmem_max)."""
+    sock = bus._multicast._socket           # python-can's socket: no public handle to it
+    for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
+        if option is None:
+            continue
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, option, LISTEN_BUFFER)
+            return
+        except PermissionError:
+            continue
+
+
 def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, notify_socket,
                                                     weave, service_yaml):
     """Its own group and port: a Linux socket bound to a port hears every group any socket on
@@ -137,9 +157,10 @@ def test_daemon_across_processes_over_udp_multicast(tmp_path, multicast_group, n
         assert first and "READY=1" in first[-1], (first, daemon.poll())
         db = cantools.database.load_file(str(ESTIMATOR_DBC))
         ids = {m.frame_id for m in db.messages}
-        # from here the listener only receives (its socket holds about 200 datagrams, 0.1 s of
-        # this bus's 1900 frames/s): decoding waits until the drive has been played
+        # from here the listener only receives (this bus carries 1900 frames/s; its buffer,
+        # widened, holds about 2 s of them): decoding waits until the drive has been played
         listen = can.Bus(interface="udp_multicast", channel=multicast_group, port=port)
+        _widen_receive_buffer(listen)
         player = subprocess.Popen([sys.executable, "-m", "can.player", "-i", "udp_multicast",
                                    "-c", multicast_group, f"--bus-kwargs=port={port}",
                                    str(log)],
