@@ -1,5 +1,5 @@
 """observers.estimate_outputs: the outputs from the observers' states; four stopped wheels
-share the specific force by the eq. (6) loads."""
+share the lateral specific force by the eq. (6) loads (their F_x: test_observer_locked_wheels)."""
 
 import numpy as np
 import pytest
@@ -17,11 +17,11 @@ def _forces(stopped):
     scales = Block(axle_forces.LAYOUT, 1)
     scales.front_scale[0], scales.rear_scale[0] = 0.5, 2.0
     out_fx, out_fy = np.zeros((4, 1)), np.zeros((4, 1))
-    ax, ay, phi = np.array([-2.0]), np.array([1.5]), np.array([0.02])
+    ay, phi = np.array([1.5]), np.array([0.02])
     offsets = np.array([[30.0], [20.0], [10.0], [0.0]])
-    force_outputs(fx, fy, offsets, scales.rows, np.array([stopped]), load, ax, ay, phi, out_fx,
+    force_outputs(fx, fy, offsets, scales.rows, np.array([stopped]), load, ay, phi, out_fx,
                   out_fy)
-    return out_fx[:, 0], out_fy[:, 0], load[:, 0], ax[0], ay[0] - G * np.sin(phi[0])
+    return out_fx[:, 0], out_fy[:, 0], load[:, 0], ay[0] - G * np.sin(phi[0])
 
 
 def test_rolling_wheels_output_the_observers_forces_corrected():
@@ -30,11 +30,11 @@ def test_rolling_wheels_output_the_observers_forces_corrected():
     np.testing.assert_array_equal(out_fy, [500.0, 500.0, 1000.0, 1000.0])  # axle scales
 
 
-def test_four_stopped_wheels_share_the_specific_force():
-    out_fx, out_fy, load, ax, ay_level = _forces(1.0)
-    np.testing.assert_allclose(out_fx, load * ax / G, rtol=1e-15)
+def test_four_stopped_wheels_share_the_lateral_specific_force():
+    out_fx, out_fy, load, ay_level = _forces(1.0)
     np.testing.assert_allclose(out_fy, load * ay_level / G, rtol=1e-15)
-    assert out_fx.sum() == pytest.approx(load.sum() * ax / G)
+    assert out_fy.sum() == pytest.approx(load.sum() * ay_level / G)
+    np.testing.assert_array_equal(out_fx, [70.0, 180.0, 290.0, 400.0])     # locked_wheels' job
 
 
 def test_motion_outputs():

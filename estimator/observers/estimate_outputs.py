@@ -6,9 +6,10 @@ velocity.sideslip's equation, the roll phi_hat of eq. (14), grade and bank as as
 Forces, per wheel: F_x of eqs. (9)-(11) less its rolling-resistance offset
 (:mod:`.rolling_resistance`), F_y of eq. (12) (bounded) times its axle's scale
 (:mod:`.axle_forces`).  With all four wheels stopped (at rest, or locked in a slide) the
-wheels' forces are held by unknown brake torques and the slips are 0/0, so eqs. (7) and (12)
-say nothing; the outputs are then the specific force shared by the eq. (6) loads (eq. (3)):
-    F_x,i = a_x F_z,i / g,      F_y,i = (a_y - g sin(phi_hat)) F_z,i / g.
+slips are 0/0, so eq. (12) says nothing; F_y is then the lateral specific force shared by the
+eq. (6) loads (eq. (3)):
+    F_y,i = (a_y - g sin(phi_hat)) F_z,i / g.
+The F_x of a wheel that does not turn is :mod:`.locked_wheels`' (it runs after these).
 """
 
 from __future__ import annotations
@@ -35,16 +36,16 @@ def motion_outputs(velocity, phi, sin_grade, sin_bank, v_min, out_vx, out_vy, ou
 
 
 @kernel
-def force_outputs(fx, fy, offset, scales, stopped, load, ax, ay, phi, out_fx, out_fy):
+def force_outputs(fx, fy, offset, scales, stopped, load, ay, phi, out_fx, out_fy):
     """F_x, F_y (4, n), N, into ``out_fx``, ``out_fy`` (4, n) from the observers' ``fx``,
     ``fy`` (4, n), the rolling-resistance ``offset`` (4, n), the axle ``scales`` (its Block rows),
     ``stopped`` (n,) 1 where all wheels are stopped, the eq. (6) ``load`` (4, n) N and the
-    specific forces ``ax``, ``ay`` (n,) m/s^2 with the roll ``phi`` (n,) rad."""
-    for k in range(ax.shape[0]):
+    lateral specific force ``ay`` (n,) m/s^2 with the roll ``phi`` (n,) rad."""
+    for k in range(ay.shape[0]):
         if stopped[k] > 0.5:
             ay_level = math.sin(phi[k]) * -G + ay[k]
             for i in range(4):
-                out_fx[i, k] = load[i, k] * ax[k] * (1.0 / G)
+                out_fx[i, k] = fx[i, k] - offset[i, k]
                 out_fy[i, k] = load[i, k] * ay_level * (1.0 / G)
         else:
             s_f, s_r = scales[axle.FRONT_SCALE, k], scales[axle.REAR_SCALE, k]

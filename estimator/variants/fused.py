@@ -21,7 +21,8 @@ module builds them and sets their order.  Per step:
  10. ``kinematic_vy``: v_y -> l_R r at small lateral specific force;
  11. ``standstill``: zero-velocity update, road angles at rest;
  12. ``rolling_resistance``: the F_x offset learnt; ``grade_loop`` remembers the grade;
- 13. ``axle_forces`` and ``estimate_outputs``: the outputs;
+ 13. ``axle_forces``, ``estimate_outputs`` and ``locked_wheels``: the outputs (the F_x of
+     wheels that do not turn from the force sum);
  14. ``friction_estimate``: friction use and peak mu per wheel from those outputs;
  15. ``calibration_radius``, ``calibration_longitudinal``, ``calibration_lateral``,
      ``calibration_cornering``: the self-calibration learns from this step (section
@@ -51,6 +52,7 @@ from estimator.observers import (
     friction_fade,
     grade_loop,
     kinematic_vy,
+    locked_wheels,
     road_bank,
     rolling_resistance,
     standstill,
@@ -183,6 +185,7 @@ class Variant(paper.Chain):
         self.standstill = standstill.Standstill(g.rest_time, n, dt)
         self.rolling_resistance = rolling_resistance.RollingResistance(vehicle, n, dt)
         self.axle = axle_forces.AxleForces(vehicle, n, dt)
+        self.locked_wheels = locked_wheels.LockedWheels(vehicle, n, dt)
         # The vehicle file's stiffnesses at nominal load: the ratio r of the friction
         # estimate's window is calibrated on them (observers.friction_estimate).
         self.friction_estimate = friction_estimate.FrictionEstimate(
@@ -191,6 +194,7 @@ class Variant(paper.Chain):
         """a_x without the body pitch (observers.pitch), m/s^2."""
         self._additions = (self.friction, self.wheel_speed, self.grade, self.fade, self.bank,
                            self.standstill, self.rolling_resistance, self.axle,
+                           self.locked_wheels,
                            self.friction_estimate, self.radius_learner,
                            self.longitudinal_learner, self.lateral_learner,
                            self.cornering_learner)
@@ -205,7 +209,8 @@ class Variant(paper.Chain):
         """Restart the vehicles where ``mask`` (n,) is True (facade's rare path; allocates)."""
         self._reset_chain_vehicles(mask)
         for obs in (self.friction, self.grade, self.fade, self.standstill,
-                    self.rolling_resistance, self.axle, self.friction_estimate):
+                    self.rolling_resistance, self.axle, self.locked_wheels,
+                    self.friction_estimate):
             obs.reset_vehicles(mask)
         for learner in (self.radius_learner, self.longitudinal_learner, self.lateral_learner,
                         self.cornering_learner):
@@ -229,7 +234,7 @@ class Variant(paper.Chain):
         wheel, lat, roll, base = self.wheel, self.lateral, self.roll, self.gains
         fb, ws, gr, fa = self.friction.state, self.wheel_speed.state, self.grade.state, self.fade
         bk, st, rr, ax = self.bank.state, self.standstill.state, self.rolling_resistance, self.axle
-        fe = self.friction_estimate.state
+        fe, lw = self.friction_estimate.state, self.locked_wheels
         cal = self.calibration.values
         vel, f_x, u_y, u_r = v.rows, self.f_x, v.sliding_rows[1], v.sliding_rows[2]
         return self._tire_calls() + (
@@ -265,8 +270,10 @@ class Variant(paper.Chain):
             bind(estimate_outputs.motion_outputs, vel, roll.phi, gr.sin_grade, bk.sin_bank,
                  base.v_min, o.vx, o.vy, o.beta, o.yaw_rate, o.roll, o.grade, o.bank),
             bind(estimate_outputs.force_outputs, wheel.force, lat.force, rr.state.offset,
-                 ax.state.rows, st.wheels_stopped, fb.load, f_x, i.ay, roll.phi,
+                 ax.state.rows, st.wheels_stopped, fb.load, i.ay, roll.phi,
                  self._out_fx, self._out_fy),
+            bind(locked_wheels.locked_wheel_forces, lw.state.rows, lw.params, self._omega, vel,
+                 fb.load, f_x, self._out_fx),
             bind(friction_estimate.estimate_friction, fe.rows, self.friction_estimate.params,
                  self._out_fx, self._out_fy, fb.load, self._sigma, self._tan_alpha, vel,
                  st.wheels_stopped),
