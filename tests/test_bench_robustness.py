@@ -202,3 +202,33 @@ def test_fused_learns_on_the_drive_cycle_and_restarts_with_it(monkeypatch, tmp_p
     assert all(0.0 <= e["valid"] <= 1.0 for e in errors.values())
     gyro = errors["yaw_rate_bias"]
     assert gyro["valid"] == 1.0 and gyro["p95"] < gyro["nominal_p95"] / 3
+
+
+def test_excluded_perturbations_are_nominal_and_the_others_kept():
+    """--exclude: the same draws with the named parts at nominal; radius_mean leaves each
+    vehicle's four radius errors about their mean (what the self-calibration learns)."""
+    pert = robustness.perturbations(50, robustness.maneuver_rng(0, "x"), VEH)
+    out = robustness.exclude(pert, ["imu_bias_ay", "mass", "radius_mean"], VEH)
+    assert np.all(out["imu_bias_ay"] == 0.0) and np.all(out["mass"] == VEH.mass)
+    np.testing.assert_allclose(out["radius"].mean(axis=1), 0.0, atol=1e-15)
+    np.testing.assert_allclose(out["radius"] - pert["radius"],
+                               -pert["radius"].mean(axis=1, keepdims=True)
+                               * np.ones((1, 4)))
+    for name in ("imu_bias_ax", "cornering_scale", "mu_scale", "torque_scale_error"):
+        np.testing.assert_array_equal(out[name], pert[name])
+    assert np.abs(pert["imu_bias_ay"]).max() > 0.1             # the input is left alone
+    assert robustness.EXCLUDABLE == set(robustness.SPREAD) | {"radius_mean"}
+
+
+def test_exclude_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "rob.json"
+    assert main(["bench", "robustness", "-n", "2", "--seconds", "2", "--maneuver",
+                 "coast_down", "--variant", "wheel", "--exclude", "imu_bias_ay",
+                 "--exclude", "radius_mean", "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["excluded"] == ["imu_bias_ay", "radius_mean"]
+    assert "at nominal: imu_bias_ay, radius_mean" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "robustness", "--exclude", "wheel_radius"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'wheel_radius'" in capsys.readouterr().err

@@ -23,6 +23,11 @@ with a persisted calibration would do.  The learnt values against the plants' tr
 (:mod:`.calibration_error`) are printed and written to the JSON's ``calibration``.  A variant
 without a calibration runs the manoeuvre alone.
 
+``--exclude NAME`` (repeatable) draws that perturbation at its nominal value for every vehicle
+(:func:`exclude`; ``radius_mean``: the four wheels' common part of the radius error, what no
+sensor here observes), so that a tail can be traced to what causes it: the same draws with
+that part removed.
+
 ``--vehicle NAME`` perturbs one of the reference vehicles of :mod:`sim.vehicles` (``all``: each
 of them in turn) against its own vehicle file, which the estimator then reads; the JSON holds
 ``vehicles[NAME]["results"]`` (and ``["calibration"]``).  Without it: the saloon and
@@ -66,6 +71,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="drive this first and restore the learnt calibration into the "
                              f"estimator of each manoeuvre (default {DEFAULT_PRELUDE}; none: "
                              "no prelude)")
+    parser.add_argument("--exclude", action="append", default=[], metavar="NAME",
+                        choices=sorted(EXCLUDABLE),
+                        help="draw this perturbation at its nominal value (repeatable): "
+                             + ", ".join(sorted(EXCLUDABLE)) + " (radius_mean: the four "
+                             "wheels' common part of the radius error)")
     parser.add_argument("--vehicle", metavar="NAME",
                         help="reference vehicle of sim/vehicles.py (saloon, compact, suv) or all "
                              "(default: the saloon; with it the JSON is keyed by vehicle)")
@@ -91,6 +101,26 @@ def perturbations(n: int, rng: np.random.Generator, vehicle) -> dict[str, np.nda
         "imu_bias_ay": SPREAD["imu_bias_ay"] * u(),
         "cornering_scale": 1.0 + SPREAD["cornering_scale"] * u(),
     }
+
+
+EXCLUDABLE = frozenset(SPREAD) | {"radius_mean"}
+"""What ``--exclude`` takes: a perturbation of SPREAD, or ``radius_mean``."""
+
+
+def exclude(pert: dict[str, np.ndarray], names, vehicle) -> dict[str, np.ndarray]:
+    """:func:`perturbations`' ``pert`` with each of ``names`` (of EXCLUDABLE) at its nominal
+    value (the vehicle file's mass, scales 1, errors and biases 0) and, for ``radius_mean``,
+    each vehicle's mean over its four wheels taken out of ``radius`` (what is left is the
+    wheels' spread about their mean, which the self-calibration learns).  The others, and the
+    draws, are kept: the same vehicles with those parts removed."""
+    out = {k: np.array(v) for k, v in pert.items()}
+    nominal = {"mass": vehicle.mass, "mu_scale": 1.0, "cornering_scale": 1.0}
+    for name in names:
+        if name == "radius_mean":
+            out["radius"] -= out["radius"].mean(axis=1, keepdims=True)
+        else:
+            out[name][...] = nominal.get(name, 0.0)
+    return out
 
 
 def with_radius_error(sensors: dict[str, np.ndarray], radius: np.ndarray) -> dict:
@@ -191,10 +221,12 @@ def run(args) -> int:
         return 2
     prelude = None if args.prelude == "none" else load_maneuver(args.prelude)
     doc: dict = {"n": args.n, "spread": SPREAD, "units": UNITS,
-                 "prelude": prelude.name if prelude else None}
+                 "prelude": prelude.name if prelude else None,
+                 "excluded": sorted(set(args.exclude))}
     vehicles: dict = {}
     print(f"Monte Carlo, N = {args.n} per manoeuvre; RMS error median / 95th percentile "
-          f"(m/s, N, deg, deg/s); prelude: {prelude.name if prelude else 'none'}")
+          f"(m/s, N, deg, deg/s); prelude: {prelude.name if prelude else 'none'}"
+          + (f"; at nominal: {', '.join(sorted(set(args.exclude)))}" if args.exclude else ""))
     for ref in refs:
         print()
         if ref is not None:
@@ -243,7 +275,8 @@ def _run_vehicle(args, ref, prelude) -> tuple[dict, dict]:
         man = load_maneuver(name)
         if args.seconds:
             man = dataclasses.replace(man, duration=min(man.duration, args.seconds))
-        pert = perturbations(args.n, maneuver_rng(args.seed, name), vehicle)
+        pert = exclude(perturbations(args.n, maneuver_rng(args.seed, name), vehicle),
+                       args.exclude, vehicle)
         radius = pert.pop("radius")
         sim = simulate_batch(man, seeds, pert, vehicle=files.vehicle_file,
                              plant=files.plant_file)
