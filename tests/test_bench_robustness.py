@@ -65,7 +65,16 @@ def test_the_truth_a_perfect_learner_holds_and_its_errors():
     valid = {k: np.array([True, False]) for k in truth}
     learnt = dict(truth, mass_scale=truth["mass_scale"] + [0.01, 0.03])
     errors = calibration_error.learnt_errors(learnt, valid, truth, nominal)
-    assert set(errors) == set(truth)
+    assert set(errors) == set(truth) | {"radius_relative"}
+    # the common part of a radius error is out of radius_relative: learnt 1 % too large on
+    # all four wheels is 1 % off in radius_scale and exact in radius_relative
+    common = dict(learnt, radius_scale=truth["radius_scale"] * 1.01)
+    shifted = calibration_error.learnt_errors(common, valid, truth, nominal)
+    assert shifted["radius_scale"]["median"] == pytest.approx(0.01, rel=0.05)
+    assert shifted["radius_relative"]["p95"] == pytest.approx(0.0, abs=1e-15)
+    rel_truth = truth["radius_scale"] / truth["radius_scale"].mean(axis=1, keepdims=True)
+    assert shifted["radius_relative"]["nominal_p95"] == pytest.approx(
+        np.percentile(np.abs(1.0 - rel_truth), 95))
     assert errors["radius_scale"]["p95"] == 0.0 and errors["radius_scale"]["valid"] == 0.5
     assert errors["mass_scale"]["median"] == pytest.approx(0.02)
     assert errors["mass_scale"]["median_valid"] == pytest.approx(0.01)
@@ -75,7 +84,8 @@ def test_the_truth_a_perfect_learner_holds_and_its_errors():
         learnt, {k: np.zeros(2, bool) for k in truth}, truth, nominal)
     assert np.isnan(none_valid["ax_bias"]["p95_valid"]) and none_valid["ax_bias"]["valid"] == 0
     rows = calibration_error.table_rows("m", "fused", errors)
-    assert len(rows) == 6 and rows[0].startswith("| m | fused | radius_scale | ")
+    assert len(rows) == 7 and rows[0].startswith("| m | fused | radius_scale | ")
+    assert rows[1].startswith("| m | fused | radius_relative | ")
 
 
 class _StubCalibration:
@@ -197,8 +207,8 @@ def test_fused_learns_on_the_drive_cycle_and_restarts_with_it(monkeypatch, tmp_p
         np.testing.assert_array_equal(values[name], value)
         np.testing.assert_array_equal(valid[name], learnt.valid_snapshot()[name])
     errors = json.loads(out.read_text())["calibration"]["coast_down"]["fused"]
-    assert set(errors) == {"radius_scale", "ax_bias", "ay_bias", "yaw_rate_bias", "mass_scale",
-                           "cornering_scale"}
+    assert set(errors) == {"radius_scale", "radius_relative", "ax_bias", "ay_bias",
+                           "yaw_rate_bias", "mass_scale", "cornering_scale"}
     assert all(0.0 <= e["valid"] <= 1.0 for e in errors.values())
     gyro = errors["yaw_rate_bias"]
     assert gyro["valid"] == 1.0 and gyro["p95"] < gyro["nominal_p95"] / 3

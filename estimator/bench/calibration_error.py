@@ -17,6 +17,10 @@ a perfect learner would then hold, per name of ``estimator.calibration.schema.QU
     C_alpha at nominal load, docs/simulator.md: a learner of the true stiffness reads that
     much higher).
 
+``radius_relative`` (per wheel) is ``radius_scale`` over the mean of the car's four: what the
+learner of relative radii holds against the truth's relative radii, the common scale (which it
+does not learn: docs/calibration.md) taken out.
+
 :func:`learnt_errors` gives, per quantity, the median and 95th percentile of
 |learnt - truth| over every vehicle and element (wheel, axle), the same over the vehicles
 that report the value valid, the fraction valid, and the error of the untrained value (what
@@ -72,15 +76,31 @@ def learnt_errors(learnt: dict[str, np.ndarray], valid: dict[str, np.ndarray],
     for name, true in truth.items():
         if name not in learnt:
             continue
-        err = _abs_error(learnt[name], true)
         ok = np.asarray(valid[name], dtype=bool).reshape(true.shape[0])
-        median, p95 = _stats(err.ravel())
-        median_valid, p95_valid = _stats(err[ok].ravel())
-        nominal_median, nominal_p95 = _stats(_abs_error(nominal[name], true).ravel())
-        out[name] = {"median": median, "p95": p95, "median_valid": median_valid,
-                     "p95_valid": p95_valid, "valid": float(ok.mean()),
-                     "nominal_median": nominal_median, "nominal_p95": nominal_p95}
+        out[name] = _errors(learnt[name], true, ok, nominal[name])
+        if name == "radius_scale":
+            out["radius_relative"] = _errors(
+                _relative(learnt[name], true), _relative(true, true), ok,
+                _relative(nominal[name], true))
     return out
+
+
+def _relative(values, true: np.ndarray) -> np.ndarray:
+    """Per-wheel ``values`` (reshaped to ``true``'s (n, 4)) over each vehicle's mean of the
+    four: the relative radii, without the common scale."""
+    x = np.asarray(values, dtype=float).reshape(true.shape)
+    return x / x.mean(axis=1, keepdims=True)
+
+
+def _errors(values, true: np.ndarray, ok: np.ndarray, nominal) -> dict[str, float]:
+    """One quantity's entry of :func:`learnt_errors`."""
+    err = _abs_error(values, true)
+    median, p95 = _stats(err.ravel())
+    median_valid, p95_valid = _stats(err[ok].ravel())
+    nominal_median, nominal_p95 = _stats(_abs_error(nominal, true).ravel())
+    return {"median": median, "p95": p95, "median_valid": median_valid,
+            "p95_valid": p95_valid, "valid": float(ok.mean()),
+            "nominal_median": nominal_median, "nominal_p95": nominal_p95}
 
 
 def table_rows(maneuver: str, mode: str, errors: dict[str, dict]) -> list[str]:
