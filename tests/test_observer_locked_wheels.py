@@ -6,7 +6,12 @@ import pytest
 
 from estimator.conventions import G
 from estimator.model.geometry import OMEGA_STOP, V_STOP
-from estimator.observers.locked_wheels import ROLL_TIME, LockedWheels, locked_wheel_forces
+from estimator.observers.locked_wheels import (
+    ROLL_TIME,
+    LockedWheels,
+    locked_wheel_forces,
+    sliding_fx,
+)
 from estimator.vehicle_config import load_vehicle
 
 DT = 0.01
@@ -106,3 +111,40 @@ def test_held_forces_on_the_simulators_hard_stop_on_a_slope():
     assert np.all(true_fx[:, :2] < -800.0) and np.all(true_fx[:, 2:] > 300.0)
     rms = np.sqrt(np.mean((est_fx - true_fx) ** 2, axis=0))
     assert np.all(rms < 60.0), rms
+
+
+def test_eq12_reads_a_sliding_wheels_force_from_the_slide():
+    """sliding_fx: a wheel that does not turn while the car slides takes the last step's
+    slide force, the others (and every wheel of a car below V_STOP) the observer's."""
+    omega = np.array([[0.0], [40.0], [0.5], [41.0]])
+    last = np.array([[-3300.0], [-900.0], [-1800.0], [-850.0]])
+    observed = np.array([[-5.0], [-880.0], [3.0], [-860.0]])
+    out = np.zeros((4, 1))
+    sliding_fx(omega, np.array([[15.0], [0.0], [0.0]]), last, observed, out)
+    np.testing.assert_array_equal(out[:, 0], [-3300.0, -880.0, -1800.0, -860.0])
+    sliding_fx(omega, np.array([[0.5 * V_STOP], [0.0], [0.0]]), last, observed, out)
+    np.testing.assert_array_equal(out, observed)
+
+
+def test_a_lateral_accelerometer_bias_in_a_locked_slide():
+    """braking_downhill, every wheel locked for 4.5 s, the lateral accelerometer biased by
+    +-0.15 m/s^2 and no calibration: with the slide's F_x in eq. (12) the locked tires' lateral
+    forces follow v_y (their Coulomb direction) and v_y stays within 0.15 m/s RMS (with eq.
+    (7)'s F_x of about 0 eq. (12) gave them none, and v_y was 0.12 and 0.20 m/s off)."""
+    from estimator.bench import robustness
+    from estimator.observer_config import load_observer_config
+    from sim.maneuver import load_maneuver
+    from sim.run import simulate_batch
+
+    vehicle = load_vehicle()
+    n = 2
+    pert = {"mass": np.full(n, vehicle.mass), "mu_scale": np.ones(n),
+            "torque_scale_error": np.zeros(n), "imu_bias_ax": np.zeros(n),
+            "imu_bias_yaw_rate": np.zeros(n), "imu_bias_ay": np.array([0.15, -0.15]),
+            "cornering_scale": np.ones(n)}
+    sim = simulate_batch(load_maneuver("braking_downhill"), [1, 2], pert)
+    observer = load_observer_config(vehicle=vehicle)
+    est = robustness.run_batch("fused", sim.sensors, vehicle, observer)
+    t = sim.truth["t"][0] if sim.truth["t"].ndim == 2 else sim.truth["t"]
+    rms = robustness.rms_per_vehicle(t, est, sim.truth)
+    assert np.all(rms["vy"] < 0.15), rms["vy"]

@@ -106,6 +106,25 @@ def locked_wheel_forces(state, params, omega, velocity, load, f_x, out_fx):
         state[HISTORY, k] = 1.0
 
 
+@kernel
+def sliding_fx(omega, velocity, last_fx, observed_fx, out):
+    """The F_x (4, n), N, that eq. (12) and the friction bound read, into ``out``: a wheel with
+    |omega_i| < OMEGA_STOP while the car slides (|v_x| >= V_STOP) takes its slide force of
+    the last step (``last_fx``, this module's output), the others the wheel observer's
+    ``observed_fx``.  Eq. (12) is the Coulomb direction of a sliding tire's force, F_y / F_x =
+    C_alpha tan(alpha) / (C_sigma sigma), mu cancelled; with eq. (7)'s F_x of about 0 it gave
+    a locked tire no lateral force, whatever its slip angle, and v_y was left to the
+    accelerometer's bias (braking_downhill, b_y 0.15 m/s^2: v_y 0.25 m/s off after the
+    4.5 s slide)."""
+    for k in range(omega.shape[1]):
+        slide = abs(velocity[0, k]) >= V_STOP
+        for i in range(4):
+            if slide and abs(omega[i, k]) < OMEGA_STOP:
+                out[i, k] = last_fx[i, k]
+            else:
+                out[i, k] = observed_fx[i, k]
+
+
 class LockedWheels:
     """The stopped wheels' forces for n vehicles: ``state`` (Block of LAYOUT), ``params``."""
 

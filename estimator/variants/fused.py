@@ -167,6 +167,8 @@ class Variant(paper.Chain):
                                                                         n, dt)
         self._c_alpha_nominal = np.array(self.stiffness.c_alpha)
         self._roll_ay = np.zeros(n)
+        self._fx_lateral = np.zeros((4, n))
+        """F_x (4, n), N, that eq. (12) and the friction bound read (_pre_lateral_calls)."""
         m, c = inputs, self.inputs
         self._correct = (
             bind(np.copyto, c.rows, m.rows),
@@ -240,7 +242,7 @@ class Variant(paper.Chain):
         return self._tire_calls() + (
             bind(pitch_compensated, i.ax, p.pitch_gradient, f_x),
             bind(friction_bound.bound_lateral_forces, fb.rows, self.friction.params,
-                 wheel.force, lat.force, self._sigma, self._tan_alpha, f_x, i.ay,
+                 self._fx_lateral, lat.force, self._sigma, self._tan_alpha, f_x, i.ay,
                  self.stiffness.c_sigma, self.stiffness.c_alpha),
             bind(calibration.sprung_lateral_accel, cal.rows, i.ay,
                  p.mass / p.sprung_mass, self._roll_ay),
@@ -282,12 +284,19 @@ class Variant(paper.Chain):
             bind(np.copyto, o.mu_confidence.T, fe.confidence),
         ) + (self._learner_calls() if self.calibration.enabled else ())
 
-    def _stiffness_calls(self) -> tuple:
-        """Each C_alpha times its axle's learnt cornering_scale (observers.calibration)."""
+    def _pre_lateral_calls(self) -> tuple:
+        """Each C_alpha times its axle's learnt cornering_scale (observers.calibration); the
+        F_x eq. (12) reads, with the slide's forces of the wheels that do not turn
+        (observers.locked_wheels.sliding_fx)."""
         st = self.stiffness
         nominal = st.c_alpha if self.gains.lateral_force.load_dependent else self._c_alpha_nominal
         return (bind(calibration.scale_cornering, self.calibration.values.rows, nominal,
-                     st.c_alpha),)
+                     st.c_alpha),
+                bind(locked_wheels.sliding_fx, self._omega, self.velocity.rows,
+                     self._out_fx, self.wheel.force, self._fx_lateral))
+
+    def _lateral_fx(self) -> np.ndarray:
+        return self._fx_lateral
 
     def _learner_calls(self) -> tuple:
         """The self-calibration's learners, last: they read this step's residuals and forces."""

@@ -188,14 +188,18 @@ class Chain:
                  self._sin_d, self._vwx, self._vwy),
             bind(slips, self._omega, self._vwx, self._vwy, p.effective_radius, self.gains.v_min,
                  self._sigma, self._tan_alpha, self._den),
-        ) + loads + self._stiffness_calls() + (
-            self.lateral.bound_step(wheel.force, self._sigma, self._tan_alpha, self._den,
-                                    st.c_sigma, st.c_alpha),
+        ) + loads + self._pre_lateral_calls() + (
+            self.lateral.bound_step(self._lateral_fx(), self._sigma, self._tan_alpha,
+                                    self._den, st.c_sigma, st.c_alpha),
         )
 
-    def _stiffness_calls(self) -> tuple:
-        """Calls between the stiffnesses at load and eq. (12) (none here; fused's calibration)."""
+    def _pre_lateral_calls(self) -> tuple:
+        """Calls between the stiffnesses at load and eq. (12) (none here; fused's)."""
         return ()
+
+    def _lateral_fx(self) -> np.ndarray:
+        """The F_x (4, n) eq. (12) reads: the wheel observer's here."""
+        return self.wheel.force
 
     def _body_calls(self) -> tuple:
         """Steps 5-6 of the module doc as bound calls: total forces and yaw moment, roll."""
