@@ -24,7 +24,8 @@ shared or virtual machine its missed deadlines are the scheduler's, and the serv
 better than them (docs/performance.md has the figures of one machine).
 
 "100" also holds ``replay_speed``: log seconds per wall second of ``estimator replay`` on a
-candump log of the same manoeuvre (100 Hz).  The 1 kHz run steps the observers at dt = 1 ms.
+candump log of the same manoeuvre (100 Hz), after one replay that compiles its kernels.
+The 1 kHz run steps the observers at dt = 1 ms.
 """
 
 from __future__ import annotations
@@ -199,6 +200,9 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
 
 
 def measure_replay(config, frames: list[can.Message]) -> dict:
+    """``estimator replay`` of ``frames`` as a candump log, timed at its second run: the first
+    compiles (or loads from the cache) the replay's kernels, which on a fresh install takes
+    longer than the whole log (10 s of log in 23 s)."""
     from estimator.service.replay import replay
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -206,6 +210,7 @@ def measure_replay(config, frames: list[can.Message]) -> dict:
         with can.Logger(str(path)) as writer:
             for f in frames:
                 writer(f)
+        replay(path, config, out=Path(tmp) / "warm-up.csv")
         result = replay(path, config, out=Path(tmp) / "estimates.csv")   # as the command does
     return {"replay_speed": result.speed, "replay_log_seconds": result.log_seconds,
             "replay_wall_seconds": result.wall_seconds}
