@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from estimator import signals
-from estimator.jit import kernel
+from estimator.jit import bind, bind_leading, kernel
 from estimator.observer_config import ObserverConfig
 from estimator.signals import layout
 from estimator.validity import Settling, rule_for
@@ -189,6 +189,14 @@ class Estimator:
         self.warmup_steps = int(round(config.warmup / config.dt))
         self._age = np.zeros(n, dtype=np.int64)
         self._warm = np.zeros(n, dtype=bool)
+        # The common path's kernels bound once to their arrays (estimator.jit.bind: the
+        # dispatcher would type every argument at each call)
+        self._take = bind(_take_inputs, self.inputs.rows, self._finite_in, self._clean.rows,
+                          self.input_fresh.rows)
+        self._check = bind_leading(_age_and_check, (self._age, self.warmup_steps, self._warm,
+                                                    self.outputs.rows, self._finite_out,
+                                                    self.valid.rows), (True,))
+        self.settling.bind(self._set_stale, self.valid.rows)
         # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
@@ -221,7 +229,7 @@ class Estimator:
         Common path (every input and output finite): a handful of whole-block calls.  Only when
         something is not finite are the per-input and per-output reductions done."""
         fin, raw, clean = self._finite_in, self.inputs.rows, self._clean.rows
-        inputs_ok = _take_inputs(raw, fin, clean, self.input_fresh.rows)
+        inputs_ok = self._take()
         if not inputs_ok:
             np.copyto(clean, raw, where=fin)
             for rows, fresh, k in self._fresh_of:
@@ -232,11 +240,10 @@ class Estimator:
             np.logical_not(self.input_fresh.rows, out=self._stale)
             np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
-        outputs_ok = _age_and_check(self._age, self.warmup_steps, self._warm, self.outputs.rows,
-                                    self._finite_out, self.valid.rows, inputs_ok)
+        outputs_ok = self._check(inputs_ok)
         if not (inputs_ok and outputs_ok):
             self._flag_bad(inputs_ok)
-        self.settling.step(self._set_stale, not inputs_ok, self.valid.rows)
+        self.settling.step(not inputs_ok)
         np.logical_and(self.valid.rows, self._available, out=self.valid.rows)
         if not outputs_ok:
             self._restart_poisoned()

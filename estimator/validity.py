@@ -22,14 +22,14 @@ import math
 
 import numpy as np
 
-from estimator.jit import kernel
+from estimator.jit import bind_leading, kernel
 
 N_TAU = math.log(50.0)
 """Time constants to settle: 2 % of the error at the event left."""
 
 
 @kernel
-def advance(progress, rate, observable, set_stale, out_set, any_stale, dt, valid):
+def advance(progress, rate, observable, set_stale, out_set, dt, valid, any_stale):
     """The clocks of the module doc over (outputs, n); valid &= progress >= N_TAU.
     ``set_stale`` (sets, n): a stale input in dependency set s; ``out_set`` (outputs,): the set
     of each output; ``any_stale``: False skips set_stale (every input fresh)."""
@@ -80,12 +80,18 @@ class Settling:
             self.progress[:, mask] = 0.0
         self.rule.reset(mask)
 
-    def step(self, set_stale: np.ndarray, any_stale: bool, valid: np.ndarray) -> None:
-        """After the variant's step: the rates, then the clocks; ``valid`` (outputs, n) is
-        cleared where an output has not settled."""
+    def bind(self, set_stale: np.ndarray, valid: np.ndarray) -> None:
+        """Bind the clocks to the facade's ``set_stale`` (sets, n) and ``valid`` (outputs, n),
+        arrays that stay the same objects (estimator.jit.bind_leading)."""
+        self._advance = bind_leading(advance, (self.progress, self.rate, self.observable,
+                                               set_stale, self._out_set, self.dt, valid),
+                                     (False,))
+
+    def step(self, any_stale: bool) -> None:
+        """After the variant's step: the rates, then the clocks; the bound ``valid`` (outputs,
+        n) is cleared where an output has not settled (:meth:`bind` first)."""
         self.rule.step()
-        advance(self.progress, self.rate, self.observable, set_stale, self._out_set,
-                any_stale, self.dt, valid)
+        self._advance(any_stale)
 
 
 def rule_for(mode: str, variant, warmup: float):

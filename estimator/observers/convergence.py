@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimator.jit import kernel, maximum, minimum
+from estimator.jit import bind, kernel, maximum, minimum
 from estimator.observers import friction_bound, grade_loop, standstill, wheel_speed
 from estimator.observers.block import Block, record, row_starts
 from estimator.signals import OUTPUTS
@@ -179,9 +179,8 @@ class Convergence:
                       variant.velocity.sliding_rows[1],
                       variant.wheel_speed.state.rows, variant.standstill.state.rows,
                       variant.grade.state.rows, variant.friction.state.rows)
+        self.step = bind(convergence_rates, *self._args)
+        """Fill ``rate`` and ``observable`` for this step (a bound call, estimator.jit.bind)."""
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         self.state.restart(mask=mask)
-
-    def step(self) -> None:
-        convergence_rates(*self._args)
