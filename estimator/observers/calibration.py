@@ -31,6 +31,16 @@ LAYOUT = tuple((q.name, q.width) for q in QUANTITIES)
 RADIUS, AX_BIAS, AY_BIAS, YAW_BIAS, MASS, CORNERING = row_starts(LAYOUT)
 VALID_LAYOUT = tuple((q.name, 1) for q in QUANTITIES)
 V_RADIUS, V_AX_BIAS, V_AY_BIAS, V_YAW_BIAS, V_MASS, V_CORNERING = row_starts(VALID_LAYOUT)
+TIME_MAX = 3600.0
+"""s: the longest time constant or window a learner takes (an hour of driving)."""
+
+
+def learning_time(section, key: str, dt: float) -> float:
+    """A learner's time constant or window ``key`` of ``fused.calibration`` (``section``, a
+    yamlfile.Section), s: at least 10 steps of ``dt``, at most TIME_MAX."""
+    return section.number(key, lo=10 * dt, hi=TIME_MAX, unit="s")
+
+
 LO = np.concatenate([np.full(q.width, q.lo) for q in QUANTITIES])
 HI = np.concatenate([np.full(q.width, q.hi) for q in QUANTITIES])
 """(rows,) bounds of every row of the values block."""

@@ -81,8 +81,8 @@ class CorneringGains:
 
 def parse_cornering_gains(section: Section, dt: float) -> CorneringGains:
     return CorneringGains(
-        time=section.number("cornering_time", lo=10 * dt, hi=3600.0, unit="s"),
-        window=section.number("cornering_window", lo=10 * dt, hi=3600.0, unit="s"))
+        time=cal.learning_time(section, "cornering_time", dt),
+        window=cal.learning_time(section, "cornering_window", dt))
 
 
 @kernel

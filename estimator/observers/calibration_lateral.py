@@ -51,8 +51,8 @@ class LateralGains:
 
 def parse_lateral_gains(section: Section, dt: float) -> LateralGains:
     return LateralGains(
-        yaw_bias_time=section.number("yaw_bias_time", lo=10 * dt, hi=3600.0, unit="s"),
-        ay_bias_time=section.number("ay_bias_time", lo=10 * dt, hi=3600.0, unit="s"))
+        yaw_bias_time=cal.learning_time(section, "yaw_bias_time", dt),
+        ay_bias_time=cal.learning_time(section, "ay_bias_time", dt))
 
 
 @kernel

@@ -71,9 +71,9 @@ class LongitudinalGains:
 
 def parse_longitudinal_gains(section: Section, dt: float) -> LongitudinalGains:
     return LongitudinalGains(
-        mass_time=section.number("mass_time", lo=10 * dt, hi=3600.0, unit="s"),
-        bias_time=section.number("ax_bias_time", lo=10 * dt, hi=3600.0, unit="s"),
-        window=section.number("mass_window", lo=10 * dt, hi=3600.0, unit="s"))
+        mass_time=cal.learning_time(section, "mass_time", dt),
+        bias_time=cal.learning_time(section, "ax_bias_time", dt),
+        window=cal.learning_time(section, "mass_window", dt))
 
 
 @kernel

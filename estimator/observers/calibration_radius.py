@@ -75,7 +75,7 @@ class RadiusGains:
 
 def parse_radius_gains(section: Section, dt: float) -> RadiusGains:
     return RadiusGains(
-        relative_time=section.number("radius_relative_time", lo=10 * dt, hi=3600.0, unit="s"))
+        relative_time=cal.learning_time(section, "radius_relative_time", dt))
 
 
 @scalar
