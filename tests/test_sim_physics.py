@@ -32,11 +32,7 @@ def _run(man, **kw):
     return truth, sensors
 
 
-@pytest.fixture(scope="module")
-def steady_turn(tmp_path_factory):
-    """20 m/s on a flat dry road, steering wheel 10 deg left, speed held: a_y about 1.3 m/s^2."""
-    tmp = tmp_path_factory.mktemp("turn")
-    man = _maneuver(tmp, "steady_turn", """
+STEADY_TURN = """
 description: steady low-acceleration left turn
 duration: 7.0
 initial_speed: 20.0
@@ -44,7 +40,15 @@ road: {mu: 0.9}
 inputs:
   steering_wheel_deg: [[0, 0], [0.5, 0], [1.5, 10]]
   speed_control: {target: 20.0, gain: 1.0}
-""")
+"""
+"""20 m/s on a flat dry road, steering wheel 10 deg left, speed held: a_y about 1.3 m/s^2."""
+
+
+@pytest.fixture(scope="module")
+def steady_turn(tmp_path_factory):
+    """20 m/s on a flat dry road, steering wheel 10 deg left, speed held: a_y about 1.3 m/s^2."""
+    tmp = tmp_path_factory.mktemp("turn")
+    man = _maneuver(tmp, "steady_turn", STEADY_TURN)
     return _run(man)
 
 
@@ -169,15 +173,7 @@ def test_cornering_scale_scales_the_lateral_tire_stiffness_in_a_steady_turn(tmp_
     cornering stiffness: each wheel's slip angle per unit lateral force scales as
     1/cornering_scale (the tire's secant stiffness F_y / alpha is cornering_scale K_y(F_z)),
     and the yaw gain follows the single-track model with K_us / cornering_scale."""
-    man = _maneuver(tmp_path, "steady_turn", """
-description: steady low-acceleration left turn
-duration: 7.0
-initial_speed: 20.0
-road: {mu: 0.9}
-inputs:
-  steering_wheel_deg: [[0, 0], [0.5, 0], [1.5, 10]]
-  speed_control: {target: 20.0, gain: 1.0}
-""")
+    man = _maneuver(tmp_path, "steady_turn", STEADY_TURN)
     scale = np.array([0.8, 1.0, 1.2])
     res = simulate_batch(man, [0, 0, 0], {"cornering_scale": scale}, ideal_sensors=True)
     end = slice(-100, None)
