@@ -42,13 +42,13 @@ def force_outputs(fx, fy, offset, scales, stopped, load, ay, phi, out_fx, out_fy
     ``stopped`` (n,) 1 where all wheels are stopped, the eq. (6) ``load`` (4, n) N and the
     lateral specific force ``ay`` (n,) m/s^2 with the roll ``phi`` (n,) rad."""
     for k in range(ay.shape[0]):
+        for i in range(4):
+            out_fx[i, k] = fx[i, k] - offset[i, k]
         if stopped[k] > 0.5:
             ay_level = math.sin(phi[k]) * -G + ay[k]
             for i in range(4):
-                out_fx[i, k] = fx[i, k] - offset[i, k]
                 out_fy[i, k] = load[i, k] * ay_level * (1.0 / G)
         else:
             s_f, s_r = scales[axle.FRONT_SCALE, k], scales[axle.REAR_SCALE, k]
             for i in range(4):
-                out_fx[i, k] = fx[i, k] - offset[i, k]
                 out_fy[i, k] = fy[i, k] * (s_f if i < 2 else s_r)

@@ -31,7 +31,8 @@ Two cases take the stopped wheels' share of it (``out_fx`` holds the other wheel
   loads' share would give 290 and 245 N both backwards.  A hold with no step before it (a start
   at rest) has no deflections to remember: F_x,i = F_z,i / sum_j F_z,j sum_j F_x,j.
 State: ``fx_held`` (4) N, the forces of that step; ``history`` 1 once there was one since the
-last reset; ``rolling`` s that the car has been slow with its wheels not all stopped.
+last reset; ``rolling`` s counted while the car is slow with its wheels not all stopped,
+from 0 at each hold (moving does not count it, nor restart it).
 """
 
 from __future__ import annotations
