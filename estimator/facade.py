@@ -182,7 +182,8 @@ class Estimator:
         # should not learn from held values); the protocol does not require it to.
         self._variant.input_fresh = self.input_fresh
         self.settling = Settling(len(out_names), n, config.dt, np.array(out_set),
-                                 rule_for(config.mode, self._variant, config.warmup))
+                                 rule_for(config.mode, self._variant, config.warmup),
+                                 self._set_stale, self.valid.rows)
         """The settling clocks of the validity flags (:mod:`estimator.validity`)."""
         # Warm-up: outputs are invalid for config.warmup s after a start or a reset, while the
         # observers converge from their initial state (a restart mid-drive starts roll at 0).
@@ -196,7 +197,6 @@ class Estimator:
         self._check = bind_leading(_age_and_check, (self._age, self.warmup_steps, self._warm,
                                                     self.outputs.rows, self._finite_out,
                                                     self.valid.rows), (True,))
-        self.settling.bind(self._set_stale, self.valid.rows)
         # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.

@@ -60,9 +60,12 @@ class FixedRate:
 
 class Settling:
     """The clocks of ``n_out`` outputs for n vehicles.  ``rule(rate, observable)`` builds the
-    mode's rule (an object with ``step()`` and ``reset(mask)``) over the two arrays."""
+    mode's rule (an object with ``step()`` and ``reset(mask)``) over the two arrays.  The clocks
+    read the facade's ``set_stale`` (sets, n) and clear its ``valid`` (outputs, n): arrays that
+    stay the same objects (the step is bound to them, estimator.jit.bind_leading)."""
 
-    def __init__(self, n_out: int, n: int, dt: float, out_set: np.ndarray, rule) -> None:
+    def __init__(self, n_out: int, n: int, dt: float, out_set: np.ndarray, rule,
+                 set_stale: np.ndarray, valid: np.ndarray) -> None:
         self.dt = dt
         self.progress = np.zeros((n_out, n))
         """Time constants elapsed per output (rows in output order) and vehicle."""
@@ -71,6 +74,8 @@ class Settling:
         self.observable = np.ones((n_out, n), dtype=bool)
         self._out_set = np.asarray(out_set, dtype=np.intp)
         self.rule = rule(self.rate, self.observable)
+        self._advance = bind_leading(advance, (self.progress, self.rate, self.observable,
+                                               set_stale, self._out_set, dt, valid), (False,))
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Clocks back to 0, for every vehicle or where ``mask`` (n,) is True."""
@@ -80,16 +85,9 @@ class Settling:
             self.progress[:, mask] = 0.0
         self.rule.reset(mask)
 
-    def bind(self, set_stale: np.ndarray, valid: np.ndarray) -> None:
-        """Bind the clocks to the facade's ``set_stale`` (sets, n) and ``valid`` (outputs, n),
-        arrays that stay the same objects (estimator.jit.bind_leading)."""
-        self._advance = bind_leading(advance, (self.progress, self.rate, self.observable,
-                                               set_stale, self._out_set, self.dt, valid),
-                                     (False,))
-
     def step(self, any_stale: bool) -> None:
-        """After the variant's step: the rates, then the clocks; the bound ``valid`` (outputs,
-        n) is cleared where an output has not settled (:meth:`bind` first)."""
+        """After the variant's step: the rates, then the clocks; ``valid`` is cleared where an
+        output has not settled."""
         self.rule.step()
         self._advance(any_stale)
 

@@ -175,11 +175,10 @@ class Convergence:
                              f"got {rate.shape} and {observable.shape}")  # kernel writes rows
         self.state = Block(LAYOUT, variant.n)
         self.params = convergence_params(variant.vehicle, variant.fused_gains, variant.dt)
-        self._args = (self.state.rows, self.params, rate, observable, variant.velocity.rows,
-                      variant.velocity.sliding_rows[1],
-                      variant.wheel_speed.state.rows, variant.standstill.state.rows,
-                      variant.grade.state.rows, variant.friction.state.rows)
-        self.step = bind(convergence_rates, *self._args)
+        self.step = bind(convergence_rates, self.state.rows, self.params, rate, observable,
+                         variant.velocity.rows, variant.velocity.sliding_rows[1],
+                         variant.wheel_speed.state.rows, variant.standstill.state.rows,
+                         variant.grade.state.rows, variant.friction.state.rows)
         """Fill ``rate`` and ``observable`` for this step (a bound call, estimator.jit.bind)."""
 
     def reset(self, mask: np.ndarray | None = None) -> None:
