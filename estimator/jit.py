@@ -47,6 +47,9 @@ constants (a record cannot hold an (n,) array, so the state is the Block beside 
 NamedTuple a whole-step kernel that takes many arrays.  ``estimator bench step`` at N = 1
 (median; 2 shared cores, load 1.1): fused 27.6 us, paper 28.6 us, ekf 19.4 us, wheel 7.0 us.
 
+The variants ``paper`` and ``fused`` go one step further: their bound calls are compiled into
+one program per step (estimator.step_program), so a step costs one call.
+
 Compiled code is cached next to the sources (``__pycache__``), or in ``NUMBA_CACHE_DIR`` where
 that is set.  The first start after an install compiles (seconds); later starts load the cache.
 ``NUMBA_CPU_NAME=generic`` makes the cache portable across CPUs (the HIL lane's emulated CPU
@@ -191,9 +194,52 @@ def bind_leading(function, fixed: tuple, rest: tuple) -> Callable:
     example values ``rest`` (e.g. ``np.int64(0)``, ``np.float64(0.0)``), as :func:`bind` for
     kernels whose last arguments change per call (the CAN decoder's frame fields)."""
     if isinstance(function, runtime.AotKernel):
-        return functools.partial(function.entry(fixed + rest), *fixed)
-    if _BUILD is None and isinstance(function, numba.core.registry.CPUDispatcher):
+        entry = function.entry(fixed + rest)
+    elif _BUILD is None and isinstance(function, numba.core.registry.CPUDispatcher):
         _record(function, fixed + rest)
         entry = function.compile(tuple(numba.typeof(a) for a in fixed + rest))
-        return functools.partial(entry, *fixed)
-    return functools.partial(function, *fixed)
+    else:
+        return functools.partial(function, *fixed)
+    bound = _Bound(entry, *fixed)
+    bound.kernel = function
+    return bound
+
+
+class _Bound(functools.partial):
+    """A kernel's compiled entry point with its arguments (a functools.partial: called as
+    fast), that also knows the kernel (``kernel``) for estimator.step_program."""
+
+
+def bound_parts(call) -> tuple[Callable | None, tuple]:
+    """The kernel (numba's dispatcher, or the AOT build's kernel) and the bound arguments of
+    a call made by :func:`bind`; for another function bound by :func:`bind`, that function;
+    (None, ()) for anything else."""
+    if not isinstance(call, functools.partial):
+        return None, ()
+    return getattr(call, "kernel", call.func), call.args
+
+
+def is_kernel(function) -> bool:
+    """True for a :func:`kernel` of this process (the JIT's or the AOT build's)."""
+    if _BUILD is not None:
+        return isinstance(function, runtime.AotKernel)
+    return not DISABLED and isinstance(function, numba.core.registry.CPUDispatcher)
+
+
+def compile_function(fn):
+    """``fn`` compiled by numba with the kernels' options, cached where a cache can be
+    (estimator.step_program's programs: not a :func:`kernel`, so not traced by its calls)."""
+    return _cached(lambda cache: numba.njit(cache=cache, **_OPTIONS)(fn))
+
+
+def compile_entry(dispatcher, args: tuple):
+    """The compiled entry point of ``dispatcher`` (a numba function made outside
+    :func:`kernel`: estimator.step_program's programs) for the types of ``args``, recorded for
+    the AOT build's trace (:func:`trace`) as a kernel's call is.  JIT only."""
+    _record(dispatcher, args)
+    return dispatcher.compile(tuple(numba.typeof(a) for a in args))
+
+
+def build() -> runtime.Build | None:
+    """The AOT build this process runs, or None for numba's JIT."""
+    return _BUILD

@@ -60,6 +60,8 @@ for log in sys.argv[2:]:
             out[f"{log}/{mode}/{key}"] = np.asarray(value)
 out["numba imported"] = np.asarray("numba" in sys.modules)
 out["aot"] = np.asarray(runtime.decision() is not None)
+from estimator import step_program
+out["programs"] = np.asarray(sorted(set(step_program.BUILT)))
 np.savez(sys.argv[1], **out)
 """
 
@@ -124,6 +126,8 @@ def test_every_variant_on_the_plants_frames_is_bit_for_bit_the_jit(build_dir, lo
     assert r.returncode == 0, r.stderr
     a, b = np.load(jit), np.load(aot)
     assert not bool(a["aot"]) and bool(b["aot"]) and not bool(b["numba imported"])
+    # the compiled steps (estimator.step_program) of paper and fused are the build's too
+    assert list(b["programs"]) == list(a["programs"]) and len(a["programs"]) >= 3
     keys = sorted(k for k in a.files if "/" in k)
     assert keys == sorted(k for k in b.files if "/" in k)
     assert len(keys) > 4 * len(MANEUVERS) * 5

@@ -60,6 +60,7 @@ from estimator.observers import (
 )
 from estimator.observers.calibration_gains import CalibrationGains, parse_calibration_gains
 from estimator.observers.pitch import pitch_compensated
+from estimator.step_program import compile_calls
 from estimator.variants import paper
 from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
@@ -200,7 +201,9 @@ class Variant(paper.Chain):
                            self.friction_estimate, self.radius_learner,
                            self.longitudinal_learner, self.lateral_learner,
                            self.cornering_learner)
-        self._sequence = None
+        self._chain_calls = self._sequence = None
+        """The bound calls after step 0 (:meth:`_build_sequence`); step 0 and them compiled
+        into one program (estimator.step_program), built at the first step."""
 
     def reset(self) -> None:
         self._reset_chain()
@@ -227,7 +230,8 @@ class Variant(paper.Chain):
         self.bank.start(self.inputs.ay)
         super()._prime()
         if self._sequence is None:
-            self._sequence = self._build_sequence()
+            self._chain_calls = self._build_sequence()
+            self._sequence = compile_calls(self._correct + self._chain_calls)
 
     def _build_sequence(self) -> tuple:
         """Bound calls (estimator.jit.bind) in the order of the module doc; every argument is
@@ -324,9 +328,12 @@ class Variant(paper.Chain):
         )
 
     def step(self) -> None:
+        if self._primed:
+            for call in self._sequence:         # step 0 and the chain, one compiled call
+                call()
+            return
         for call in self._correct:
             call()
-        if not self._primed:
-            self._prime()
-        for call in self._sequence:
+        self._prime()
+        for call in self._chain_calls:
             call()

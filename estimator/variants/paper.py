@@ -52,6 +52,7 @@ from estimator.observers.wheel_force import (
     WheelForceObserver,
     parse_wheel_force_gains,
 )
+from estimator.step_program import compile_calls
 from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
@@ -218,7 +219,9 @@ class Variant(Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains, n, dt, inputs, outputs)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._sequence = self._build_sequence()
+        self._sequence = compile_calls(self._build_sequence())
+        """The step's bound calls, compiled into programs where they can be
+        (estimator.step_program)."""
 
     def reset(self) -> None:
         self._reset_chain()

@@ -1,0 +1,289 @@
+"""A variant's step as one compiled call: the bound kernel calls of a step, in their order,
+compiled into one numba function.
+
+Why: a variant's step is a sequence of kernels bound to their arrays (:func:`estimator.jit.bind`).
+At a batch of one vehicle each call costs 0.4-1 us of Python dispatch and argument unboxing
+(``fused``: 38 calls, about 19 us of its 25 us).  One numba function that makes the same calls
+costs one dispatch; but it would still unbox each of the ~150 arrays at every call.  So the
+program is given the arrays' addresses instead, once, in one int64 array, and rebuilds each
+array inside the compiled code (``numba.carray`` over the address, shape and dtype recorded at
+build): a step then unboxes five small arrays, whatever the number of kernels.
+
+What :func:`compile_calls` takes: the calls made by :func:`estimator.jit.bind` (each knows its
+kernel and its arguments).  Arguments may be arrays that are C-contiguous or whose transpose
+is (a wheel-major view ``inputs.wheel_speed.T``), one-element records (observers.block.record),
+and floats, ints and bools, which are read into three small arrays at build (a kernel's bound
+scalars are constants: bind fixes them).  ``np.copyto(dst, src)`` is compiled as a copy.  A call
+of any other function, or with an argument of another kind, stays a Python call between two
+compiled programs: the result is the same calls, in the same order, grouped.
+
+Results: the same kernels, compiled for the same element types, on the same memory, in the
+same order, with numba's numpy error model and no fast-math: bit for bit the bound calls'
+(tests/test_step_program.py checks it over whole manoeuvres, every variant that uses it).
+
+Safety: the addresses are only valid while the arrays live and are not reallocated.  The
+program keeps a reference to every array it addresses, and the variants allocate their
+arrays once (the rule :func:`~estimator.jit.bind` already depends on).
+
+The generated source is written to a file named by its hash (``estimator-steps/`` under
+``NUMBA_CACHE_DIR`` where that is set, else ``estimator/__pycache__/steps/``), so that numba
+caches its compiled code like any kernel's: the first start compiles it (about 9 s for
+``fused``), later starts load it.  It depends on the calls, the arguments' kinds, dtypes and
+number of dimensions, not on their sizes or values: a batch of one and of ten thousand share
+it.  Where neither directory is writable it goes to a temporary directory, and compiles at
+every start (a warning says so).
+
+The AOT build (estimator.aot) traces the programs as it traces the kernels (a program's entry
+point is recorded by :func:`estimator.jit.compile_entry`) and compiles them with them; a
+process on the build looks its programs up by name and argument types, without numba, and
+where the build has none (traced with other configs) runs the bound calls and says so in a
+warning.  With ``NUMBA_DISABLE_JIT=1`` there is nothing to compile: the bound calls run.
+``ESTIMATOR_STEP_PROGRAM=0`` switches the programs off (a comparison, or a fault in them).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import logging
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from estimator import jit
+from estimator.aot.signature import args_key
+
+log = logging.getLogger("estimator.step_program")
+
+ENV = "ESTIMATOR_STEP_PROGRAM"
+"""Set to 0 to run the bound calls one by one."""
+
+
+def enabled() -> bool:
+    """True when this process compiles steps into programs (module doc)."""
+    return (not jit.DISABLED
+            and os.environ.get(ENV, "1").strip().lower() not in ("0", "false", "no", "off"))
+
+
+if jit.build() is None and not jit.DISABLED:
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def address_pointer(typingctx, address):
+        """The int64 ``address`` as a void pointer (for numba.carray)."""
+        sig = types.voidptr(address)
+
+        def codegen(context, builder, signature, args):
+            return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+        return sig, codegen
+
+
+
+@jit.kernel
+def copy_into(dst, src):
+    """np.copyto(dst, src) for arrays of one shape (the compiled twin of a bound copyto)."""
+    dst[...] = src
+
+
+BUILT: list[str] = []
+"""The name (``module:qualname``) of every program this process runs, in order built."""
+
+_SCALARS = ((float, np.floating, "floats", np.float64),
+            (bool, np.bool_, "flags", np.bool_),
+            (int, np.integer, "ints", np.int64))
+"""Python and numpy scalar types, the argument array they go into, its dtype (bool before
+int: a bool is an int)."""
+
+
+class _Program:
+    """The inputs of one generated function: its source, and the arrays it is called with."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.imports: dict[str, str] = {}      # 'module:qualname' -> local name
+        self.dtypes: dict[str, str] = {}       # dtype text -> local name
+        self.addresses: list[int] = []
+        self.sizes: list[int] = []
+        self.scalars = {"floats": [], "flags": [], "ints": []}
+        self.keep: list[np.ndarray] = []
+        self._array_names: dict[tuple, str] = {}
+        self.count = 0                          # calls in the program
+
+    def kernel_name(self, dispatcher) -> str:
+        py = dispatcher.py_func
+        key = f"{py.__module__}:{py.__qualname__}"
+        return self.imports.setdefault(key, f"k{len(self.imports)}")
+
+    def dtype_name(self, dtype: np.dtype) -> str:
+        text = repr(dtype.descr) if dtype.names else repr(dtype.str)
+        return self.dtypes.setdefault(text, f"d{len(self.dtypes)}")
+
+    def argument(self, value) -> str | None:
+        """The expression of ``value`` in the generated function, or None if it has none."""
+        if isinstance(value, np.ndarray):
+            return self._array(value)
+        for python, numpy, table, _ in _SCALARS:
+            if isinstance(value, (python, numpy)):
+                if isinstance(value, (bool, np.bool_)) != (table == "flags"):
+                    continue
+                self.scalars[table].append(value)
+                return f"{table}[{len(self.scalars[table]) - 1}]"
+        return None
+
+    def _array(self, a: np.ndarray) -> str | None:
+        if a.ndim == 0 or a.size == 0:
+            return None
+        if a.flags.c_contiguous:
+            base, shape, suffix = a, a.shape, ""
+        elif a.T.flags.c_contiguous:
+            base, shape, suffix = a.T, a.T.shape, ".T"
+        else:
+            return None
+        key = (base.__array_interface__["data"][0], shape, base.dtype.str, suffix,
+               repr(base.dtype.descr) if base.dtype.names else None)
+        name = self._array_names.get(key)
+        if name is not None:
+            return name
+        name = f"a{len(self._array_names)}"
+        self._array_names[key] = name
+        self.keep.append(a)
+        dims = ", ".join(f"sizes[{len(self.sizes) + j}]" for j in range(len(shape)))
+        self.sizes.extend(shape)
+        self.lines.append(f"    {name} = numba.carray(address_pointer(addresses["
+                          f"{len(self.addresses)}]), ({dims},), {self.dtype_name(base.dtype)})"
+                          f"{suffix}")
+        self.addresses.append(base.__array_interface__["data"][0])
+        return name
+
+    def call(self, bound) -> bool:
+        """Add ``bound`` (a call made by estimator.jit.bind); False if it cannot be compiled."""
+        function, args = jit.bound_parts(bound)
+        if function is np.copyto and len(args) == 2:
+            target = "copy_into"
+        elif jit.is_kernel(function) and "<" not in function.py_func.__qualname__:
+            target = self.kernel_name(function)      # a kernel importable by its name
+        else:
+            return False
+        mark = (len(self.lines), dict(self.imports), dict(self.dtypes), len(self.addresses),
+                len(self.sizes), {k: len(v) for k, v in self.scalars.items()}, len(self.keep),
+                dict(self._array_names))
+        names = [self.argument(a) for a in args]
+        if any(name is None for name in names):       # undo this call's arrays and scalars
+            lines, imports, dtypes, na, ns, nsc, nk, arrays = mark
+            del self.lines[lines:], self.addresses[na:], self.sizes[ns:], self.keep[nk:]
+            self.imports, self.dtypes, self._array_names = imports, dtypes, arrays
+            for table, count in nsc.items():
+                del self.scalars[table][count:]
+            return False
+        self.lines.append(f"    {target}({', '.join(names)})")
+        self.count += 1
+        return True
+
+    def source(self) -> str:
+        head = ["import numba", "import numpy as np",
+                "from estimator.step_program import address_pointer, copy_into"]
+        for key, local in self.imports.items():
+            module, qualname = key.split(":")
+            head.append(f"from {module} import {qualname} as {local}")
+        for text, local in self.dtypes.items():
+            head.append(f"{local} = np.dtype({text})")
+        body = ["", "", "def program(addresses, sizes, floats, flags, ints):"]
+        return "\n".join(head + body + self.lines + ["", ""])
+
+    def arrays(self) -> tuple:
+        floats, flags, ints = (self.scalars[k] for k in ("floats", "flags", "ints"))
+        pad = lambda values, dtype: np.array(values or [0], dtype=dtype)  # noqa: E731
+        return (np.array(self.addresses, dtype=np.int64), np.array(self.sizes, dtype=np.int64),
+                pad(floats, np.float64), pad(flags, np.bool_), pad(ints, np.int64))
+
+
+def _steps_dir() -> Path | None:
+    """Where the generated sources go (module doc), or None if nowhere is writable."""
+    candidates = []
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        candidates.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "estimator-steps")
+    candidates.append(Path(__file__).resolve().parent / "__pycache__" / "steps")
+    for path in candidates:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            probe = path / f".probe-{os.getpid()}"
+            probe.write_text("")
+            probe.unlink()
+            return path
+        except OSError:
+            continue
+    return None
+
+
+@functools.lru_cache(maxsize=64)
+def _load(source: str):
+    """The generated module's compiled ``program`` (one per source in a process)."""
+    name = program_name(source)
+    directory = _steps_dir()
+    if directory is None:
+        path = Path(tempfile.mkdtemp(prefix="estimator-steps-")) / f"{name}.py"
+        log.warning("no writable directory for the compiled step's source: it compiles at "
+                    "every start (set NUMBA_CACHE_DIR to a writable directory)")
+    else:
+        path = directory / f"{name}.py"
+    if not path.exists() or path.read_text() != source:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)                       # atomic: another process may read it
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return jit.compile_function(module.program)
+
+
+def program_name(source: str) -> str:
+    """The generated module's name for ``source``, and of its function: ``module:program``."""
+    return f"estimator_step_{hashlib.sha256(source.encode()).hexdigest()[:20]}"
+
+
+def _compiled(program: _Program) -> Callable[[], None] | None:
+    """The program as a call without arguments; None under the AOT build if the build has no
+    entry point for it (the build was traced with other configs)."""
+    args, source = program.arrays(), program.source()
+    name = f"{program_name(source)}:program"
+    build = jit.build()
+    if build is None:
+        entry = jit.compile_entry(_load(source), args)
+    else:
+        entry = build.entries.get(name, {}).get(args_key(args))
+        if entry is None:
+            log.warning("the AOT build has no compiled step %s (it was not traced with this "
+                        "config): its %d kernels run one call each", name, program.count)
+            return None
+    call = functools.partial(entry, *args)
+    call.keep = program.keep                # the arrays the addresses point into
+    call.source = source
+    BUILT.append(name)
+    return call
+
+
+def compile_calls(calls: tuple[Callable[[], None], ...]) -> tuple[Callable[[], None], ...]:
+    """``calls`` (made by estimator.jit.bind), in order, with each run of compilable calls
+    replaced by one compiled program (module doc); ``calls`` unchanged where it is off."""
+    if not enabled():
+        return tuple(calls)
+    out: list[Callable[[], None]] = []
+    program, run = _Program(), []
+    for call in calls + (None,):
+        if call is not None and program.call(call):
+            run.append(call)
+            continue
+        compiled = _compiled(program) if len(run) > 1 else None
+        out.extend([compiled] if compiled is not None else run)
+        if call is not None:
+            out.append(call)
+        program, run = _Program(), []
+    return tuple(out)

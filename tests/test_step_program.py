@@ -1,0 +1,138 @@
+"""The compiled step (estimator.step_program) against the bound calls it replaces: bit for bit
+over whole manoeuvres, on the batch axis, through non-finite inputs and restarts; how calls
+that cannot be compiled are kept; the generated source shared across batch sizes."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from estimator import jit, step_program
+from estimator.facade import INPUTS, Estimator
+from estimator.observer_config import load_observer_config
+from estimator.vehicle_config import load_vehicle
+from sim.maneuver import load_maneuver
+from sim.run import simulate_batch
+
+VEHICLE = load_vehicle()
+SEEDS = (0, 1, 2)
+
+pytestmark = pytest.mark.skipif(not step_program.enabled(),
+                                reason="the step program needs numba's JIT")
+
+
+def arrays_of(obj, depth: int = 3, seen: set | None = None) -> dict[str, np.ndarray]:
+    """Every numpy array reachable through attributes of ``obj`` (the variant's whole state)."""
+    seen = set() if seen is None else seen
+    out = {}
+    if depth < 0 or id(obj) in seen or not hasattr(obj, "__dict__"):
+        return out
+    seen.add(id(obj))
+    for name, value in vars(obj).items():
+        if isinstance(value, np.ndarray):
+            out[name] = value
+        elif not isinstance(value, (int, float, str, bool, tuple, list, dict)):
+            for sub, arr in arrays_of(value, depth - 1, seen).items():
+                out[f"{name}.{sub}"] = arr
+    return out
+
+
+def run(monkeypatch, mode: str, sensors: dict, compiled: bool, load_dependent: bool = False):
+    monkeypatch.setenv(step_program.ENV, "1" if compiled else "0")
+    config = load_observer_config(vehicle=VEHICLE, mode=mode)
+    if load_dependent:
+        base = config.mode_gains.base if mode == "fused" else config.mode_gains
+        lateral = dataclasses.replace(base.lateral_force, load_dependent=True)
+        base = dataclasses.replace(base, lateral_force=lateral)
+        gains = (dataclasses.replace(config.mode_gains, base=base) if mode == "fused"
+                 else base)
+        config = dataclasses.replace(config, gains={**config.gains, mode: gains})
+    n, samples = sensors["ax"].shape[:2]
+    est = Estimator(VEHICLE, config, n)
+    out = np.empty((samples,) + est.outputs.rows.shape)
+    valid = np.empty((samples,) + est.valid.rows.shape, dtype=bool)
+    for k in range(samples):
+        for name, _ in INPUTS:
+            getattr(est.inputs, name)[...] = sensors[name][:, k]
+        est.step()
+        out[k], valid[k] = est.outputs.rows, est.valid.rows
+    return est, out, valid
+
+
+@pytest.fixture(scope="module")
+def slalom():
+    man = dataclasses.replace(load_maneuver("paper_slalom"), duration=6.0)
+    sensors = simulate_batch(man, SEEDS).sensors
+    # one vehicle loses its wheel speeds for 0.2 s (the facade holds them) and one gets a NaN
+    # in its state's inputs (the facade restarts that vehicle): the rare paths too
+    sensors = {k: np.array(v) for k, v in sensors.items()}
+    sensors["wheel_speed"][1, 200:220] = np.nan
+    sensors["yaw_rate"][2, 300] = np.inf
+    sensors["wheel_speed"][0, 400:402] = 1e300     # finite, and overflows the state
+    return sensors
+
+
+@pytest.mark.parametrize(("mode", "load_dependent"), [
+    ("fused", False), ("fused", True), ("paper", False), ("paper", True)])
+def test_the_compiled_step_is_the_bound_calls_bit_for_bit(monkeypatch, slalom, mode,
+                                                          load_dependent):
+    est_c, out_c, valid_c = run(monkeypatch, mode, slalom, True, load_dependent)
+    est_b, out_b, valid_b = run(monkeypatch, mode, slalom, False, load_dependent)
+    programs = [c for c in est_c.variant._sequence if hasattr(c, "source")]
+    assert programs, "nothing was compiled"
+    assert not any(hasattr(c, "source") for c in est_b.variant._sequence)
+    assert len(est_c.variant._sequence) < len(est_b.variant._sequence)
+    assert np.isfinite(out_c).mean() > 0.99 and valid_c.mean() > 0.5   # it ran for real
+    assert est_c.resets == est_b.resets >= 1
+    np.testing.assert_array_equal(out_c, out_b)
+    np.testing.assert_array_equal(valid_c, valid_b)
+    state_c, state_b = arrays_of(est_c.variant), arrays_of(est_b.variant)
+    assert state_c.keys() == state_b.keys() and len(state_c) > 20
+    for name in state_c:
+        np.testing.assert_array_equal(state_c[name], state_b[name], err_msg=name)
+
+
+@jit.kernel
+def _add(dst, src, gain):
+    for k in range(dst.shape[-1]):
+        dst[k] += gain * src[k]
+
+
+def test_calls_it_cannot_compile_stay_python_calls_in_their_place():
+    """A run of compilable calls becomes one program; a plain Python call, or a kernel with an
+    argument that has no address layout (a strided view), stays a call between them, in
+    order; a single compilable call is left as it was."""
+    a, b, c = np.zeros(3), np.arange(3.0), np.zeros((3, 3))
+    log = []
+    python = lambda: log.append(a.copy())  # noqa: E731
+    strided = c[:, 0]                      # neither it nor its transpose is contiguous
+    calls = (jit.bind(_add, a, b, 1.0), jit.bind(np.copyto, c[0], a), python,
+             jit.bind(_add, a, b, 2.0), python, jit.bind(_add, strided, b, 1.0),
+             jit.bind(_add, a, b, 0.5), jit.bind(_add, c[1], a, 1.0))
+    grouped = step_program.compile_calls(calls)
+    assert [hasattr(g, "source") for g in grouped] == [True, False, False, False, False,
+                                                       True]
+    assert grouped[1] is python and grouped[2] is calls[3] and grouped[4] is calls[5]
+    for call in grouped:
+        call()
+    np.testing.assert_array_equal(log[0], [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(log[1], [0.0, 3.0, 6.0])
+    np.testing.assert_array_equal(a, [0.0, 3.5, 7.0])
+    np.testing.assert_array_equal(c[0], [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(c[1], [1.0, 3.5, 7.0])
+    np.testing.assert_array_equal(strided, [0.0, 1.0, 2.0])
+
+
+def test_one_source_for_every_batch_size_and_off_by_the_environment(monkeypatch):
+    """The generated source does not depend on n (sizes are data), so numba caches one
+    compiled program for a daemon's batch of one and a bench's ten thousand; with
+    ESTIMATOR_STEP_PROGRAM=0 the step is the bound calls."""
+    config = load_observer_config(vehicle=VEHICLE, mode="fused")
+    sources = {n: [c.source for c in Estimator(VEHICLE, config, n).variant._sequence
+                   if hasattr(c, "source")] for n in (1, 7)}
+    assert len(sources[1]) == 1 and sources[1] == sources[7]
+    assert "program(addresses, sizes, floats, flags, ints)" in sources[1][0]
+    monkeypatch.setenv(step_program.ENV, "0")
+    assert not step_program.enabled()
+    seq = Estimator(VEHICLE, config, 1).variant._sequence
+    assert not any(hasattr(c, "source") for c in seq) and len(seq) > 30
