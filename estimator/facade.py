@@ -34,6 +34,7 @@ from estimator import signals
 from estimator.jit import bind, bind_leading, kernel
 from estimator.observer_config import ObserverConfig
 from estimator.signals import layout
+from estimator.step_program import compile_program
 from estimator.validity import Settling, rule_for
 from estimator.variants import variant_module
 from estimator.vehicle_config import VehicleParams
@@ -90,6 +91,15 @@ def _age_and_check(age, warmup_steps, warm, out_rows, finite_out, valid, inputs_
             for k in range(valid.shape[1]):
                 valid[j, k] = warm[k]
     return ok
+
+
+@kernel
+def _mask_available(valid, available) -> None:
+    """valid &= available: ``valid`` (outputs, n), ``available`` (outputs, 1) False for an
+    output whose inputs the car does not have."""
+    for j in range(valid.shape[0]):
+        for k in range(valid.shape[1]):
+            valid[j, k] = valid[j, k] and available[j, 0]
 
 
 class Buffer:
@@ -194,13 +204,18 @@ class Estimator:
         # dispatcher would type every argument at each call)
         self._take = bind(_take_inputs, self.inputs.rows, self._finite_in, self._clean.rows,
                           self.input_fresh.rows)
-        self._check = bind_leading(_age_and_check, (self._age, self.warmup_steps, self._warm,
-                                                    self.outputs.rows, self._finite_out,
-                                                    self.valid.rows), (True,))
+        check = (self._age, self.warmup_steps, self._warm, self.outputs.rows, self._finite_out,
+                 self.valid.rows)
+        self._check = bind_leading(_age_and_check, check, (True,))
+        self._mask = bind(_mask_available, self.valid.rows, self._available)
+        self._program = None
+        """The common path of a primed step as one compiled call (:meth:`step`)."""
         # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
         self.step()
+        self._program = self._compile(bind(_age_and_check, *check, True))
+        self.step()                   # the program too, on the zeroed buffers
         self.reset()
         self.outputs.rows.fill(0.0)
         self._finite_in.fill(False)
@@ -223,13 +238,41 @@ class Estimator:
         self._age.fill(0)
         self.settling.reset()
 
+    def _compile(self, check_fresh):
+        """The common path of a primed step (inputs taken, the variant's primed calls, the
+        check, the settling clocks, the availability mask) as one program
+        (estimator.step_program.compile_program), or None where the variant's step is not
+        bound calls or they cannot be compiled.  The program stops after the take where an
+        input is not finite (it returns 0) and after the check where an output is not (it
+        returns the check's position): :meth:`step` finishes that step in Python."""
+        primed_calls = getattr(self._variant, "primed_calls", None)
+        calls = primed_calls() if primed_calls is not None else None
+        if calls is None:
+            return None
+        self._check_at = 1 + len(calls)
+        return compile_program((self._take,) + tuple(calls) + (check_fresh,)
+                               + self.settling.fresh_calls() + (self._mask,),
+                               guards=frozenset({0, self._check_at}))
+
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags.
 
-        Common path (every input and output finite): a handful of whole-block calls.  Only when
-        something is not finite are the per-input and per-output reductions done."""
+        Common path (every input and output finite): one compiled call where the variant
+        allows (:meth:`_compile`), else a handful of whole-block calls.  Only when something is
+        not finite are the per-input and per-output reductions done."""
+        program = self._program
+        if program is not None and self._variant.primed:
+            stopped = program()
+            if stopped == 0:
+                self._step_from_inputs(False)
+            elif stopped > 0:
+                self._after_variant(True, False)
+            return
+        self._step_from_inputs(self._take())
+
+    def _step_from_inputs(self, inputs_ok: bool) -> None:
+        """:meth:`step` after the inputs were taken (``inputs_ok``: every one finite)."""
         fin, raw, clean = self._finite_in, self.inputs.rows, self._clean.rows
-        inputs_ok = self._take()
         if not inputs_ok:
             np.copyto(clean, raw, where=fin)
             for rows, fresh, k in self._fresh_of:
@@ -240,11 +283,15 @@ class Estimator:
             np.logical_not(self.input_fresh.rows, out=self._stale)
             np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
         self._variant.step()
-        outputs_ok = self._check(inputs_ok)
+        self._after_variant(inputs_ok, self._check(inputs_ok))
+
+    def _after_variant(self, inputs_ok: bool, outputs_ok: bool) -> None:
+        """:meth:`step` after the variant's step and the check (``outputs_ok``: every output
+        finite): the flags, the settling clocks, a restart of poisoned vehicles."""
         if not (inputs_ok and outputs_ok):
             self._flag_bad(inputs_ok)
         self.settling.step(not inputs_ok)
-        np.logical_and(self.valid.rows, self._available, out=self.valid.rows)
+        self._mask()
         if not outputs_ok:
             self._restart_poisoned()
 

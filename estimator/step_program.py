@@ -162,8 +162,10 @@ class _Program:
         self.addresses.append(base.__array_interface__["data"][0])
         return name
 
-    def call(self, bound) -> bool:
-        """Add ``bound`` (a call made by estimator.jit.bind); False if it cannot be compiled."""
+    def call(self, bound, guard: int | None = None) -> bool:
+        """Add ``bound`` (a call made by estimator.jit.bind); False if it cannot be compiled.
+        With ``guard``, ``bound`` returns a bool and the program returns ``guard`` when it is
+        False, making none of the later calls."""
         function, args = jit.bound_parts(bound)
         if function is np.copyto and len(args) == 2:
             target = "copy_into"
@@ -182,7 +184,9 @@ class _Program:
             for table, count in nsc.items():
                 del self.scalars[table][count:]
             return False
-        self.lines.append(f"    {target}({', '.join(names)})")
+        text = f"{target}({', '.join(names)})"
+        self.lines.append(f"    {text}" if guard is None
+                          else f"    if not {text}:\n        return {int(guard)}")
         self.count += 1
         return True
 
@@ -195,7 +199,7 @@ class _Program:
         for text, local in self.dtypes.items():
             head.append(f"{local} = np.dtype({text})")
         body = ["", "", "def program(addresses, sizes, floats, flags, ints):"]
-        return "\n".join(head + body + self.lines + ["", ""])
+        return "\n".join(head + body + self.lines + ["    return -1", "", ""])
 
     def arrays(self) -> tuple:
         floats, flags, ints = (self.scalars[k] for k in ("floats", "flags", "ints"))
@@ -268,6 +272,20 @@ def _compiled(program: _Program) -> Callable[[], None] | None:
     call.source = source
     BUILT.append(name)
     return call
+
+
+def compile_program(calls: tuple[Callable[[], None], ...], guards: frozenset[int] = frozenset(),
+                    ) -> Callable[[], int] | None:
+    """All of ``calls`` (made by estimator.jit.bind) as one program, or None where it is off or
+    a call cannot be compiled.  The calls at the positions ``guards`` return a bool: where one
+    returns False the program stops there and returns its position; else it returns -1."""
+    if not enabled() or not calls:
+        return None
+    program = _Program()
+    for j, call in enumerate(calls):
+        if not program.call(call, j if j in guards else None):
+            return None
+    return _compiled(program)
 
 
 def compile_calls(calls: tuple[Callable[[], None], ...]) -> tuple[Callable[[], None], ...]:

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from estimator.jit import bind_leading, kernel
+from estimator.jit import bind, bind_leading, kernel
 
 N_TAU = math.log(50.0)
 """Time constants to settle: 2 % of the error at the event left."""
@@ -51,6 +51,9 @@ class FixedRate:
         rate.fill(N_TAU / settle if settle > 0 else math.inf)
         observable.fill(True)
 
+    calls = ()
+    """The bound calls of :meth:`step` (none)."""
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         pass
 
@@ -74,8 +77,9 @@ class Settling:
         self.observable = np.ones((n_out, n), dtype=bool)
         self._out_set = np.asarray(out_set, dtype=np.intp)
         self.rule = rule(self.rate, self.observable)
-        self._advance = bind_leading(advance, (self.progress, self.rate, self.observable,
-                                               set_stale, self._out_set, dt, valid), (False,))
+        fixed = (self.progress, self.rate, self.observable, set_stale, self._out_set, dt, valid)
+        self._advance = bind_leading(advance, fixed, (False,))
+        self._advance_fresh = bind(advance, *fixed, False)
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Clocks back to 0, for every vehicle or where ``mask`` (n,) is True."""
@@ -90,6 +94,10 @@ class Settling:
         output has not settled."""
         self.rule.step()
         self._advance(any_stale)
+
+    def fresh_calls(self) -> tuple:
+        """:meth:`step` with every input fresh as bound calls (the facade's compiled step)."""
+        return tuple(self.rule.calls) + (self._advance_fresh,)
 
 
 def rule_for(mode: str, variant, warmup: float):

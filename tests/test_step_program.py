@@ -82,6 +82,7 @@ def test_the_compiled_step_is_the_bound_calls_bit_for_bit(monkeypatch, slalom, m
     assert programs, "nothing was compiled"
     assert not any(hasattr(c, "source") for c in est_b.variant._sequence)
     assert len(est_c.variant._sequence) < len(est_b.variant._sequence)
+    assert est_c._program is not None and est_b._program is None   # the facade's, around it
     assert np.isfinite(out_c).mean() > 0.99 and valid_c.mean() > 0.5   # it ran for real
     assert est_c.resets == est_b.resets >= 1
     np.testing.assert_array_equal(out_c, out_b)
@@ -136,3 +137,22 @@ def test_one_source_for_every_batch_size_and_off_by_the_environment(monkeypatch)
     assert not step_program.enabled()
     seq = Estimator(VEHICLE, config, 1).variant._sequence
     assert not any(hasattr(c, "source") for c in seq) and len(seq) > 30
+
+
+@jit.kernel
+def _positive(x) -> bool:
+    return x[0] > 0.0
+
+
+def test_a_guard_that_fails_stops_the_program_and_says_where():
+    """compile_program: a guard call returning False ends the program there (the calls after
+    it are not made) and the program returns its position; -1 when every guard passed."""
+    a, b = np.zeros(1), np.ones(1)
+    calls = (jit.bind(_add, a, b, 1.0), jit.bind(_positive, a), jit.bind(_add, a, b, -2.0),
+             jit.bind(_positive, a), jit.bind(_add, a, b, 10.0))
+    program = step_program.compile_program(calls, guards=frozenset({1, 3}))
+    assert program() == 3 and a[0] == -1.0         # +1, passes, -2, fails: the +10 not made
+    assert program() == 1 and a[0] == -1.0 + 1.0   # 0 is not > 0
+    a[0] = 5.0
+    assert program() == -1 and a[0] == 5.0 + 1.0 - 2.0 + 10.0
+    assert step_program.compile_program(calls + (lambda: None,)) is None

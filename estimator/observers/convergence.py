@@ -180,6 +180,8 @@ class Convergence:
                          variant.wheel_speed.state.rows, variant.standstill.state.rows,
                          variant.grade.state.rows, variant.friction.state.rows)
         """Fill ``rate`` and ``observable`` for this step (a bound call, estimator.jit.bind)."""
+        self.calls = (self.step,)
+        """The bound calls of a step (the facade's compiled step makes them)."""
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         self.state.restart(mask=mask)

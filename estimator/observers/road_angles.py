@@ -12,11 +12,13 @@ closes the v_x loop (grade does not appear in a_x - F_x/m, notes), see docs/esti
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from estimator.conventions import G
+from estimator.jit import bind, kernel, maximum, minimum
 from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
@@ -40,7 +42,6 @@ class RoadAngleObserver:
         self._keep = 1.0 - a
         self._gain = -a / G
         self._lp = np.zeros((2, n))       # -LP(u) / g, i.e. the sines
-        self._tmp = np.zeros((2, n))
         self.angles = np.zeros((2, n))
         self.grade, self.bank = self.angles[0], self.angles[1]
 
@@ -53,11 +54,18 @@ class RoadAngleObserver:
         self._lp[:, mask] = 0.0
         self.angles[:, mask] = 0.0
 
-    def step(self, sliding_xy: np.ndarray) -> None:
-        """``sliding_xy`` (2, n) = [u_x; u_y] of the velocity observer, m/s^2."""
-        np.multiply(self._lp, self._keep, out=self._lp)
-        np.multiply(sliding_xy, self._gain, out=self._tmp)
-        np.add(self._lp, self._tmp, out=self._lp)
-        np.maximum(self._lp, -1.0, out=self._tmp)          # clip to [-1, 1] (np.clip: the
-        np.minimum(self._tmp, 1.0, out=self._tmp)           # same values, twice the cost)
-        np.arcsin(self._tmp, out=self.angles)
+    def bound_step(self, sliding_xy: np.ndarray):
+        """:func:`filter_road_angles` on ``sliding_xy`` (2, n) = [u_x; u_y] of the velocity
+        observer, m/s^2, as a call without arguments (estimator.jit.bind)."""
+        return bind(filter_road_angles, self._keep, self._gain, sliding_xy, self._lp,
+                    self.angles)
+
+
+@kernel
+def filter_road_angles(keep, gain, sliding_xy, lp, angles):
+    """The module doc's low-pass and arcsine: lp = keep lp + gain u (gain = -a/g, so lp is
+    the sine), angles = asin(lp clipped to [-1, 1]); (2, n) each, rows grade and bank."""
+    for j in range(lp.shape[0]):
+        for k in range(lp.shape[1]):
+            lp[j, k] = lp[j, k] * keep + sliding_xy[j, k] * gain
+            angles[j, k] = math.asin(minimum(maximum(lp[j, k], -1.0), 1.0))

@@ -327,6 +327,11 @@ class Variant(paper.Chain):
                  fresh.steering_wheel_angle),
         )
 
+    def primed_calls(self) -> tuple | None:
+        """The bound calls of a step once primed (paper.Chain.primed), in order: step 0 and
+        the chain; None before the first step has built them."""
+        return None if self._chain_calls is None else self._correct + self._chain_calls
+
     def step(self) -> None:
         if self._primed:
             for call in self._sequence:         # step 0 and the chain, one compiled call

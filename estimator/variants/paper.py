@@ -151,6 +151,12 @@ class Chain:
         """The lateral acceleration eq. (14)'s roll moment takes (fused: the learnt payload's)."""
         self._primed = False
 
+    @property
+    def primed(self) -> bool:
+        """True once the first step after construction or a reset has run (a step is then
+        :meth:`primed_calls`, which the facade may compile with its own)."""
+        return self._primed
+
     def _reset_chain(self) -> None:
         for obs in (self.wheel, self.lateral, self.roll, self.velocity, self.stiffness):
             obs.reset()
@@ -219,7 +225,8 @@ class Variant(Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains, n, dt, inputs, outputs)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._sequence = compile_calls(self._build_sequence())
+        self._calls = self._build_sequence()
+        self._sequence = compile_calls(self._calls)
         """The step's bound calls, compiled into programs where they can be
         (estimator.step_program)."""
 
@@ -238,11 +245,15 @@ class Variant(Chain):
         for call in self._sequence:
             call()
 
+    def primed_calls(self) -> tuple:
+        """The bound calls of a step once primed (:meth:`Chain.primed`), in order."""
+        return self._calls
+
     def _build_sequence(self) -> tuple:
         i, o, v = self.inputs, self.outputs, self.velocity
         return self._tire_calls() + self._body_calls() + (
             v.bound_step(i.ax, i.ay, i.yaw_rate, self.roll.phi, self._accel3),
-            bind(self.road.step, self.velocity.sliding_rows[:2]),
+            self.road.bound_step(self.velocity.sliding_rows[:2]),
             bind(np.copyto, o.vx, v.vx),
             bind(np.copyto, o.vy, v.vy),
             bind(np.copyto, o.yaw_rate, v.r_hat),
