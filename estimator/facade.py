@@ -252,7 +252,8 @@ class Estimator:
         self._check_at = 1 + len(calls)
         return compile_program((self._take,) + tuple(calls) + (check_fresh,)
                                + self.settling.fresh_calls() + (self._mask,),
-                               guards=frozenset({0, self._check_at}))
+                               guards=frozenset({0, self._check_at}),
+                               cycles=(self.inputs.rows, self.outputs.rows, self.valid.rows))
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags.
@@ -260,15 +261,35 @@ class Estimator:
         Common path (every input and output finite): one compiled call where the variant
         allows (:meth:`_compile`), else a handful of whole-block calls.  Only when something is
         not finite are the per-input and per-output reductions done."""
-        program = self._program
-        if program is not None and self._variant.primed:
-            stopped = program()
-            if stopped == 0:
-                self._step_from_inputs(False)
-            elif stopped > 0:
-                self._after_variant(True, False)
+        if self.primed:
+            self.finish_stopped(self._program())
             return
         self._step_from_inputs(self._take())
+
+    @property
+    def primed(self) -> bool:
+        """True when :meth:`step` runs its compiled program (the variant has one and has
+        made its first step): :meth:`run_cycles` may then be used."""
+        return self._program is not None and self._variant.primed
+
+    def run_cycles(self, rows, stamps, first: int, last: int, t_out, values_out, flags_out,
+                   progress) -> bool:
+        """:meth:`step` over the cycles ``first`` to ``last`` of a replay, inputs from ``rows``
+        (cycles, inputs, n = 1), the outputs and flags of each into a row of the chunk
+        ``t_out``, ``values_out``, ``flags_out`` (estimator.step_program.CyclesCall says what
+        ``progress`` holds).  Only when :attr:`primed`.  Where it stopped at a guard,
+        :meth:`finish_stopped` ends that cycle's step.  False if nothing could run (an AOT
+        build without this loop)."""
+        return self._program.cycles(rows, stamps, first, last, t_out, values_out, flags_out,
+                                    progress)
+
+    def finish_stopped(self, stopped: int) -> None:
+        """End the step that the compiled program (or :meth:`run_cycles`) stopped at guard
+        ``stopped`` (-1: it did not stop; :meth:`_compile`)."""
+        if stopped == 0:
+            self._step_from_inputs(False)
+        elif stopped > 0:
+            self._after_variant(True, False)
 
     def _step_from_inputs(self, inputs_ok: bool) -> None:
         """:meth:`step` after the inputs were taken (``inputs_ok``: every one finite)."""

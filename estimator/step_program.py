@@ -50,6 +50,7 @@ import logging
 import os
 import sys
 import tempfile
+import types as types_module
 from collections.abc import Callable
 from pathlib import Path
 
@@ -114,6 +115,7 @@ class _Program:
         self.scalars = {"floats": [], "flags": [], "ints": []}
         self.keep: list[np.ndarray] = []
         self._array_names: dict[tuple, str] = {}
+        self.calls: list[tuple[str, int | None]] = []   # (call text, guard position)
         self.count = 0                          # calls in the program
 
     def kernel_name(self, dispatcher) -> str:
@@ -184,13 +186,20 @@ class _Program:
             for table, count in nsc.items():
                 del self.scalars[table][count:]
             return False
-        text = f"{target}({', '.join(names)})"
-        self.lines.append(f"    {text}" if guard is None
-                          else f"    if not {text}:\n        return {int(guard)}")
+        self.calls.append((f"{target}({', '.join(names)})", guard))
         self.count += 1
         return True
 
-    def source(self) -> str:
+    def array_name(self, a: np.ndarray) -> str:
+        """The name of array ``a`` in the generated functions (added if no call takes it)."""
+        name = self._array(a)
+        if name is None:
+            raise ValueError(f"an array of shape {a.shape} without an address layout")
+        return name
+
+    def source(self, cycles: tuple[str, str, str] | None = None) -> str:
+        """The module: ``program`` and, with ``cycles`` (the names of the inputs, outputs and
+        valid blocks), ``cycles`` (:data:`CYCLES_DOC`)."""
         head = ["import numba", "import numpy as np",
                 "from estimator.step_program import address_pointer, copy_into"]
         for key, local in self.imports.items():
@@ -198,8 +207,35 @@ class _Program:
             head.append(f"from {module} import {qualname} as {local}")
         for text, local in self.dtypes.items():
             head.append(f"{local} = np.dtype({text})")
-        body = ["", "", "def program(addresses, sizes, floats, flags, ints):"]
-        return "\n".join(head + body + self.lines + ["    return -1", "", ""])
+        body = ["", "", "def program(addresses, sizes, floats, flags, ints):", *self.lines]
+        for text, guard in self.calls:
+            body += ([f"    {text}"] if guard is None
+                     else [f"    if not {text}:", f"        return {guard}"])
+        body.append("    return -1")
+        if cycles is not None:
+            body += self._cycles(*cycles)
+        return "\n".join(head + body + ["", ""])
+
+    def _cycles(self, inputs: str, outputs: str, valid: str) -> list[str]:
+        lines = ["", "", "def cycles(addresses, sizes, floats, flags, ints, rows, stamps, first,",
+                 "           last, t_out, values_out, flags_out, progress):", *self.lines,
+                 "    j = progress[2]", "    k = first", "    while k < last:",
+                 "        if progress[3] != 0 and j >= t_out.shape[0]:", "            break",
+                 f"        {inputs}[:, :] = rows[k]"]
+        for text, guard in self.calls:
+            lines += ([f"        {text}"] if guard is None else [
+                f"        if not {text}:",
+                f"            progress[0], progress[1], progress[2] = k, {guard}, j",
+                "            return"])
+        return lines + [
+            "        if progress[3] != 0:", "            t_out[j] = stamps[k]",
+            f"            for i in range({outputs}.shape[0]):",
+            f"                values_out[j, i] = {outputs}[i, 0]",
+            f"            for i in range({valid}.shape[0]):",
+            f"                flags_out[j, i] = {valid}[i, 0]",
+            "            j += 1",
+            "        k += 1",
+            "    progress[0], progress[1], progress[2] = k, -1, j"]
 
     def arrays(self) -> tuple:
         floats, flags, ints = (self.scalars[k] for k in ("floats", "flags", "ints"))
@@ -228,7 +264,8 @@ def _steps_dir() -> Path | None:
 
 @functools.lru_cache(maxsize=64)
 def _load(source: str):
-    """The generated module's compiled ``program`` (one per source in a process)."""
+    """The generated module's compiled ``program`` and ``cycles`` (None if it has none), once
+    per source in a process."""
     name = program_name(source)
     directory = _steps_dir()
     if directory is None:
@@ -245,7 +282,10 @@ def _load(source: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
-    return jit.compile_function(module.program)
+    cycles = getattr(module, "cycles", None)
+    return types_module.SimpleNamespace(
+        program=jit.compile_function(module.program),
+        cycles=None if cycles is None else jit.compile_function(cycles))
 
 
 def program_name(source: str) -> str:
@@ -253,39 +293,83 @@ def program_name(source: str) -> str:
     return f"estimator_step_{hashlib.sha256(source.encode()).hexdigest()[:20]}"
 
 
-def _compiled(program: _Program) -> Callable[[], None] | None:
-    """The program as a call without arguments; None under the AOT build if the build has no
-    entry point for it (the build was traced with other configs)."""
-    args, source = program.arrays(), program.source()
-    name = f"{program_name(source)}:program"
+def _compiled(program: _Program, cycles: tuple[str, str, str] | None = None,
+              ) -> Callable[[], int] | None:
+    """The program as a call without arguments (with ``cycles``, its ``cycles`` attribute a
+    :class:`CyclesCall`); None under the AOT build if the build has no entry point for it
+    (the build was traced with other configs)."""
+    args, source = program.arrays(), program.source(cycles)
+    module = program_name(source)
     build = jit.build()
     if build is None:
-        entry = jit.compile_entry(_load(source), args)
+        functions = _load(source)
+        entry = jit.compile_entry(functions.program, args)
     else:
-        entry = build.entries.get(name, {}).get(args_key(args))
+        functions = None
+        entry = build.entries.get(f"{module}:program", {}).get(args_key(args))
         if entry is None:
             log.warning("the AOT build has no compiled step %s (it was not traced with this "
-                        "config): its %d kernels run one call each", name, program.count)
+                        "config): its %d kernels run one call each", module, program.count)
             return None
     call = functools.partial(entry, *args)
     call.keep = program.keep                # the arrays the addresses point into
     call.source = source
-    BUILT.append(name)
+    if cycles is not None:
+        call.cycles = CyclesCall(module, functions.cycles if functions else None, args)
+    BUILT.append(f"{module}:program")
     return call
 
 
+class CyclesCall:
+    """A program's ``cycles``: the step over cycles ``first`` to ``last`` of a replay, each
+    cycle's inputs copied in from ``rows`` (cycles, inputs, n) and vehicle 0's outputs and
+    flags written to rows of ``t_out``, ``values_out``, ``flags_out`` (a chunk of the replay's
+    output).  ``progress`` (4,) int64: in [first, -1, the chunk's next row, 1 to record the
+    rows]; out [the cycle reached, the guard that stopped it or -1, the chunk's next row].
+    The cycle reached is where a guard stopped it (that cycle's step is as the program leaves
+    it, :func:`compile_program`), ``last``, or the first cycle the chunk had no row for.
+    Returns False where the AOT build has no entry point for these arguments (nothing ran)."""
+
+    def __init__(self, module: str, dispatcher, fixed: tuple) -> None:
+        self.name = f"{module}:cycles"
+        self._dispatcher, self._fixed = dispatcher, fixed
+        self._entries: dict[str, object] = {}
+
+    def __call__(self, rows, stamps, first: int, last: int, t_out, values_out, flags_out,
+                 progress) -> bool:
+        rest = (rows, stamps, np.int64(first), np.int64(last), t_out, values_out, flags_out,
+                progress)
+        key = args_key(rest)
+        entry = self._entries.get(key)
+        if entry is None:
+            build = jit.build()
+            if build is None:
+                entry = jit.compile_entry(self._dispatcher, self._fixed + rest)
+            else:
+                entry = build.entries.get(self.name, {}).get(args_key(self._fixed + rest))
+                if entry is None:
+                    return False
+            self._entries[key] = entry
+        entry(*self._fixed, *rest)
+        return True
+
+
 def compile_program(calls: tuple[Callable[[], None], ...], guards: frozenset[int] = frozenset(),
+                    cycles: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
                     ) -> Callable[[], int] | None:
     """All of ``calls`` (made by estimator.jit.bind) as one program, or None where it is off or
     a call cannot be compiled.  The calls at the positions ``guards`` return a bool: where one
-    returns False the program stops there and returns its position; else it returns -1."""
+    returns False the program stops there and returns its position; else it returns -1.
+    ``cycles`` (the facade's inputs, outputs and valid blocks, (rows, n) each) adds the
+    program's loop over a replay's cycles as its ``cycles`` attribute (:class:`CyclesCall`)."""
     if not enabled() or not calls:
         return None
     program = _Program()
     for j, call in enumerate(calls):
         if not program.call(call, j if j in guards else None):
             return None
-    return _compiled(program)
+    names = None if cycles is None else tuple(program.array_name(a) for a in cycles)
+    return _compiled(program, names)
 
 
 def compile_calls(calls: tuple[Callable[[], None], ...]) -> tuple[Callable[[], None], ...]:

@@ -181,6 +181,7 @@ def test_replay_under_mdwe_writes_what_the_jit_writes(build_dir, logs, tmp_path)
         else:
             r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
         assert r.returncode == 0, r.stderr
+        assert "steady cycles run in one compiled loop: " in r.stdout, r.stdout   # both
         outs[kernels] = csv.read_bytes()
     assert len(outs["aot"].splitlines()) > 500
     assert outs["aot"] == outs["jit"]

@@ -9,6 +9,7 @@ config, the replay a user runs.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 
@@ -22,10 +23,12 @@ from estimator.canbus.frame_block import messages_block
 from estimator.errors import ConfigError
 from estimator.resources import DBC_DIR
 from estimator.service import log_blocks as log_blocks_module
+from estimator.service import replay as replay_module
 from estimator.service import replay_bulk
 from estimator.service.candump_kernel import FRAME, MAX_DATA, POW10, parse_lines
 from estimator.service.log_blocks import log_blocks
 from estimator.service.replay import LogReadStats, frames_of, line_frames, open_log, replay
+from estimator.service.replay_output import RowChunks
 
 MORE_LINES = [
     "(1.5)vcan0 123#00",                    # no space after the stamp
@@ -165,16 +168,17 @@ def _write(path, frames):
     return path
 
 
-def _run(log, config, bulk, caplog, out):
+def _run(log, config, bulk, caplog, out, keep_rows=True):
     caplog.clear()
     with caplog.at_level(logging.INFO, logger="estimator.service"):
-        result = replay(log, config, out=out, keep_rows=True, bulk=bulk)
+        result = replay(log, config, out=out, keep_rows=keep_rows, bulk=bulk)
     return result, [r.getMessage() for r in caplog.records]
 
 
 def _same(a, b, out_a, out_b, lines_a, lines_b):
     sa, sb = a.service, b.service
-    assert a.recorder.rows == b.recorder.rows                       # every float, bit for bit
+    if a.recorder is not None:
+        assert a.recorder.rows == b.recorder.rows                   # every float, bit for bit
     assert out_a.read_bytes() == out_b.read_bytes()
     da, db = sa.dec.stats, sb.dec.stats
     assert da == db
@@ -186,36 +190,46 @@ def _same(a, b, out_a, out_b, lines_a, lines_b):
     assert lines_a == lines_b
 
 
-@pytest.mark.parametrize("chunk", [1 << 21, 4096])
+@pytest.mark.parametrize(("chunk", "keep_rows"), [(1 << 21, True), (4096, True),
+                                                 (1 << 21, False), (4096, False)])
 def test_bulk_replay_of_a_log_with_faults_is_the_per_frame_replay(tmp_path, weave,
                                                                   service_config, caplog,
-                                                                  monkeypatch, chunk):
+                                                                  monkeypatch, chunk,
+                                                                  keep_rows):
+    """With ``keep_rows`` the recorder sees every cycle in Python; without, the steady
+    cycles run in the compiled loop (estimator.service.replay_cycles), into output chunks of
+    97 rows here (a chunk fills inside a run)."""
     monkeypatch.setattr(log_blocks_module, "CHUNK_BYTES", chunk)
+    monkeypatch.setattr(replay_module, "RowChunks", functools.partial(RowChunks, chunk=97))
     frames = _faulty_frames(weave)
     log = _write(tmp_path / "faults.log", frames)
     raw = log.read_bytes().split(b"\n")
     raw[len(raw) // 2] = b"(12.5) vcan0 1A"                          # a bad line
     raw[len(raw) // 4] = b"(12.5) vcan0 1A0#0011\xff\xfe"
     log.write_bytes(b"\n".join(raw))
-    one, lines_one = _run(log, service_config, False, caplog, tmp_path / "one.csv")
-    bulk, lines_bulk = _run(log, service_config, True, caplog, tmp_path / "bulk.csv")
+    one, lines_one = _run(log, service_config, False, caplog, tmp_path / "one.csv", keep_rows)
+    bulk, lines_bulk = _run(log, service_config, True, caplog, tmp_path / "bulk.csv",
+                            keep_rows)
     _same(one, bulk, tmp_path / "one.csv", tmp_path / "bulk.csv", lines_one, lines_bulk)
+    assert one.steady_cycles == 0
+    assert (bulk.steady_cycles == 0) if keep_rows else (bulk.steady_cycles > bulk.cycles // 2)
     s, svc = one.service.dec.stats, one.service
     # the faults were there: each rejection, the segments, a restart after the silence
     assert min(s.checksum, s.length, s.counter, s.decode) >= 1 and s.unmapped >= 3
     assert svc.segments == 4 and svc.restarts >= 3 and svc.stale_events >= 1
-    assert one.read.bad_lines == 2 and len(one.recorder.rows) > 1000
+    assert one.read.bad_lines == 2 and one.rows > 1000
     assert set(bulk.stages) == {"read", "decode", "step", "write"}
 
 
-@pytest.mark.parametrize("suffix", [".blf", ".asc"])
+@pytest.mark.parametrize(("suffix", "keep_rows"), [(".blf", True), (".asc", False)])
 def test_bulk_replay_of_other_formats_is_the_per_frame_replay(tmp_path, weave, service_config,
-                                                              caplog, suffix):
+                                                              caplog, suffix, keep_rows):
     frames = [f for f in _faulty_frames(weave) if math.isfinite(f.timestamp)
               and f.timestamp < 1e5]
     log = _write(tmp_path / f"faults{suffix}", frames)
-    one, lines_one = _run(log, service_config, False, caplog, tmp_path / "one.csv")
-    bulk, lines_bulk = _run(log, service_config, True, caplog, tmp_path / "bulk.csv")
+    one, lines_one = _run(log, service_config, False, caplog, tmp_path / "one.csv", keep_rows)
+    bulk, lines_bulk = _run(log, service_config, True, caplog, tmp_path / "bulk.csv",
+                            keep_rows)
     _same(one, bulk, tmp_path / "one.csv", tmp_path / "bulk.csv", lines_one, lines_bulk)
     assert one.service.segments == 2
 

@@ -1,6 +1,7 @@
 """`estimator replay` and `estimator demo` from the command line; the progress bar."""
 
 import io
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -40,6 +41,8 @@ def test_replay_writes_estimates_and_prints_errors_against_the_truth(recorded, t
     text = capsys.readouterr().out
     assert "frames: 6010 read, 6010 decoded, 0 rejected, 0 unmapped; 0 bad lines skipped" in text
     assert "cycles: 600 stepped (600 estimator steps, 0 restarts) in 1 segment," in text
+    steady = re.search(r"steady cycles run in one compiled loop: (\d+) of 600\n", text)
+    assert steady and 590 <= int(steady.group(1)) < 600       # all but the first steps
     table = {ln.split()[0]: ln.split() for ln in text.splitlines() if ln.split()
              and ln.split()[0] in ESTIMATES}
     assert set(table) == set(ESTIMATES) & set(read_csv(truth))   # every estimate with a truth

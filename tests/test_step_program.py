@@ -156,3 +156,57 @@ def test_a_guard_that_fails_stops_the_program_and_says_where():
     a[0] = 5.0
     assert program() == -1 and a[0] == 5.0 + 1.0 - 2.0 + 10.0
     assert step_program.compile_program(calls + (lambda: None,)) is None
+
+
+@pytest.mark.parametrize("mode", ["fused", "paper"])
+def test_the_cycles_loop_is_the_step_loop(slalom, mode):
+    """Estimator.run_cycles (the facade program's loop over a replay's cycles) against
+    est.step() per cycle: the same outputs and flags bit for bit, through a NaN input (the loop
+    stops at the take), an overflow (it stops at the check, the vehicle restarts) and a chunk
+    that fills every 97 rows."""
+    config = load_observer_config(vehicle=VEHICLE, mode=mode)
+    ref, fast = Estimator(VEHICLE, config, 1), Estimator(VEHICLE, config, 1)
+    samples = slalom["ax"].shape[1]
+    rows = np.empty((samples,) + ref.inputs.rows.shape)
+    for k in range(samples):
+        for name, _ in INPUTS:
+            getattr(ref.inputs, name)[...] = slalom[name][1, k]      # NaN at 200-219
+        rows[k] = ref.inputs.rows
+    rows[400:402, :4] = 1e300                                        # the wheel speeds
+    stamps = np.arange(samples) * 0.01
+    want = np.empty((samples,) + ref.outputs.rows.shape[:1])
+    want_valid = np.empty((samples,) + ref.valid.rows.shape[:1], dtype=bool)
+    for k in range(samples):
+        ref.inputs.rows[:] = rows[k]
+        ref.step()
+        want[k], want_valid[k] = ref.outputs.rows[:, 0], ref.valid.rows[:, 0]
+    got = np.full_like(want, np.nan)
+    got_valid = np.zeros_like(want_valid)
+    t_out = np.zeros(97)
+    values, flags = np.zeros((97, want.shape[1])), np.zeros((97, want_valid.shape[1]), bool)
+    progress = np.zeros(4, np.int64)
+    k, row, stops, runs = 0, 0, set(), 0
+    while k < samples:
+        if not fast.primed:                                           # the first step
+            fast.inputs.rows[:] = rows[k]
+            fast.step()
+            got[k], got_valid[k] = fast.outputs.rows[:, 0], fast.valid.rows[:, 0]
+            k += 1
+            continue
+        progress[:] = (k, -1, row, 1)
+        assert fast.run_cycles(rows, stamps, k, samples, t_out, values, flags, progress)
+        runs += 1
+        reached, stopped, end = (int(x) for x in progress[:3])
+        done = np.rint(t_out[row:end] / 0.01).astype(int)
+        np.testing.assert_array_equal(done, np.arange(k, reached))
+        got[k:reached], got_valid[k:reached] = values[row:end], flags[row:end]
+        row = 0 if end == len(t_out) else end
+        k = reached
+        if stopped >= 0:
+            stops.add(stopped > 0)
+            fast.finish_stopped(stopped)
+            got[k], got_valid[k] = fast.outputs.rows[:, 0], fast.valid.rows[:, 0]
+            k += 1
+    assert stops == {False, True} and runs > samples // 97 and fast.resets == ref.resets >= 1
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got_valid, want_valid)

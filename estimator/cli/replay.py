@@ -166,6 +166,9 @@ def summary(result) -> str:
                  f"{svc.restarts} restarts) in {svc.segments} segment"
                  f"{'s' if svc.segments != 1 else ''}, {result.log_seconds:.2f} s of log in "
                  f"{result.wall_seconds:.2f} s ({result.speed:.0f}x real time)")
+    if result.steady_cycles:
+        lines.append(f"steady cycles run in one compiled loop: {result.steady_cycles} of "
+                     f"{result.cycles}")
     return "\n".join(lines)
 
 

@@ -169,7 +169,12 @@ class Service:
                 if self._step_failing:
                     log.info("estimator step runs again after %d failures", self.step_errors)
                     self._step_failing = False
-        st = self.status
+        self.cycle_stepped(now, started)
+
+    def cycle_stepped(self, now: float, started: float) -> None:
+        """:meth:`cycle_published` after the start-up rule and the step: the status, the
+        encode and send, the ``on_cycle`` callbacks."""
+        st, dec = self.status, self.dec
         st.rejected_frames = dec.stats.rejected
         st.stale_inputs = dec.stale_mask
         keeper = self.keeper

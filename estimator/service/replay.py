@@ -75,6 +75,8 @@ class ReplayResult:
     followers: ModeFollowers | None = None      # the other modes' estimators, with also=
     stages: dict[str, float] | None = None
     """Bulk replay: seconds spent reading, decoding, stepping and writing (replay_bulk)."""
+    steady_cycles: int = 0
+    """Bulk replay: cycles run by its compiled loop (estimator.service.replay_cycles)."""
 
     @property
     def speed(self) -> float:
@@ -257,7 +259,8 @@ def replay(log_path: str | Path, config: ServiceConfig, *,
                         wall_seconds=wall, service=service, read=read,
                         rows=writer.rows if writer is not None else service.cycles,
                         recorder=recorder, followers=followers,
-                        stages=stages.as_dict() if stages is not None else None)
+                        stages=stages.as_dict() if stages is not None else None,
+                        steady_cycles=stages.steady_cycles if stages is not None else 0)
 
 
 def _play(service: Service, frames_in: Iterator[can.Message], reader, read: LogReadStats,

@@ -32,6 +32,7 @@ import numpy as np
 from estimator.canbus.bulk_decode import BulkDecode
 from estimator.canbus.frame_block import FrameBlock
 from estimator.service.frame_clock import MAX_GAP
+from estimator.service.replay_cycles import SteadyCycles
 from estimator.service.replay_kernel import CLOCK, play_frames
 
 CYCLES = 4096
@@ -47,6 +48,7 @@ class Stages:
     step: float = 0.0       # the cycles: inputs in, start-up rule, step, callbacks
     write: float = 0.0      # the estimates' sinks (CSV, MDF): flushes and the close
     write_in_step: float = 0.0  # the flushes, made by a callback of a cycle (within step)
+    steady_cycles: int = 0     # cycles run by the compiled loop (replay_cycles)
 
     def as_dict(self) -> dict[str, float]:
         """The four stages, each counted once (step without the flushes)."""
@@ -75,6 +77,7 @@ def play_blocks(service, blocks: Iterable[FrameBlock], *, on_block=None,
     stages = stages if stages is not None else Stages()
     bulk = BulkDecode(service.dec)
     cycles = _Cycles(service)
+    steady = SteadyCycles.for_service(service)
     clock = np.zeros(1, CLOCK)
     clock["period"] = service.period
     dec = service.dec
@@ -102,7 +105,7 @@ def play_blocks(service, blocks: Iterable[FrameBlock], *, on_block=None,
             bulk.count(frames[i:j])
             t2 = time.perf_counter()
             stages.decode += t2 - t1
-            _step(service, cycles, int(c["cycles"]))
+            _step(service, cycles, int(c["cycles"]), steady)
             c["cycles"] = 0
             stages.step += time.perf_counter() - t2
             if c["jump"]:
@@ -113,6 +116,7 @@ def play_blocks(service, blocks: Iterable[FrameBlock], *, on_block=None,
             i = j
         if on_block is not None:
             on_block(n)
+    stages.steady_cycles = steady.cycles if steady is not None else 0
     t2 = time.perf_counter()
     last = float(c["last"]) if c["has_first"] else None
     service.finish(last)
@@ -123,20 +127,29 @@ def play_blocks(service, blocks: Iterable[FrameBlock], *, on_block=None,
     return float(c["span"]) + (last - float(c["first"]) if last is not None else 0.0)
 
 
-def _step(service, cycles: _Cycles, n: int) -> None:
-    """Run the ``n`` cycles published in ``cycles``."""
+def _step(service, cycles: _Cycles, n: int, steady: SteadyCycles | None) -> None:
+    """Run the ``n`` cycles published in ``cycles``: runs of steady ones in one compiled call
+    each (``steady``, :mod:`estimator.service.replay_cycles`), the others one by one."""
     if not n:
         return
     rows = service.est.inputs.rows
     published, cycle = service.dec.published, service.cycle_published
     copyto, clock = np.copyto, time.perf_counter
-    inputs = cycles.inputs
-    for k, mask, now in zip(range(n), cycles.masks[:n].tolist(),
-                            cycles.deadlines[:n].tolist(), strict=True):
+    inputs, masks, deadlines = cycles.inputs, cycles.masks[:n], cycles.deadlines
+    k = 0
+    while k < n:
+        mask = int(masks[k])
+        if steady is not None and steady.ready(mask):
+            other = np.flatnonzero(masks[k:] != mask)
+            k, by_cycle = steady.run(inputs, deadlines, k, k + int(other[0]) if len(other)
+                                     else n)
+            if not by_cycle:
+                continue
         started = clock()
         copyto(rows, inputs[k])
         published(mask)
-        cycle(now, started)
+        cycle(float(deadlines[k]), started)
+        k += 1
 
 
 def _start_segment(service, t: float) -> None:

@@ -62,6 +62,11 @@ class StartRule:
             return True
         return False
 
+    def running(self) -> None:
+        """What :meth:`ready` does at a cycle with an input fresh while running (it returns
+        True): the silence is forgotten (the bulk replay's compiled cycles)."""
+        self._silent_since = None
+
     def wait_again(self) -> None:
         """Start by the rule again (a new frame-time segment)."""
         self.waiting, self._waiting_since, self._silent_since = True, None, None
