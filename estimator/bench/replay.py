@@ -9,7 +9,10 @@ beside the 1-minute load average; the seconds per cycle of each stage of the bes
 CSV), and the per-frame replay (``bulk=False``) of the same log in the same run, for the
 ratio.  Target (issue 16): >= 1000x real time.
 
-Fleet: ``--fleet`` copies of that log replayed by :func:`estimator.fleet_run.run_fleet` on a
+Fleet: ``--fleet`` logs, each that log's frames ``--fleet-repeat`` times back to back (the
+stamps shifted by the log's span each time: a fleet log is minutes long, not seconds, so the
+figure is the replays and not the scheduler's overhead per task), replayed by
+:func:`estimator.fleet_run.run_fleet` on a
 :class:`dask.distributed.LocalCluster` of 1 and then of 2 single-threaded worker processes
 (each worker warmed up first: its kernels loaded, so the figure is the replay, not the start),
 every output rewritten (``force``).  Figure: the 1-worker wall time over the 2-worker one.
@@ -35,19 +38,27 @@ def add_arguments(parser) -> None:
     parser.add_argument("--repeat", type=int, default=3, help="timed replays of the log")
     parser.add_argument("--fleet", type=int, default=8, metavar="N",
                         help="logs in the fleet run (0: no fleet run)")
+    parser.add_argument("--fleet-repeat", type=int, default=10, metavar="R",
+                        help="the log's frames this many times in each fleet log")
     parser.add_argument("--json", help="also write the figures to this file")
 
 
-def _sim_log(maneuver: str, path: Path) -> None:
+def _sim_log(maneuver: str, path: Path, repeat: int = 1) -> None:
+    """The manoeuvre's frames as a candump log at ``path``, ``repeat`` times back to back."""
     import can
 
     from sim.maneuver import load_maneuver
     from sim.run import simulate
 
-    run = simulate(load_maneuver(maneuver), seed=0)
+    frames = simulate(load_maneuver(maneuver), seed=0).frames
+    shift = frames[-1].timestamp - frames[0].timestamp + 0.01
     with can.Logger(str(path)) as writer:
-        for f in run.frames:
-            writer(f)
+        for r in range(repeat):
+            for f in frames:
+                writer(f if r == 0 else can.Message(
+                    timestamp=f.timestamp + r * shift, arbitration_id=f.arbitration_id,
+                    is_extended_id=f.is_extended_id, is_fd=f.is_fd, data=f.data,
+                    channel=f.channel))
 
 
 def measure_one(log: Path, out: Path, repeat: int) -> dict:
@@ -88,7 +99,7 @@ def _warm() -> None:
     Service(_configs(str(DEFAULT_SERVICE), None)[0], None, encode=False)
 
 
-def measure_fleet(log: Path, tmp: Path, n_logs: int) -> dict:
+def measure_fleet(maneuver: str, tmp: Path, n_logs: int, repeat: int) -> dict:
     from dask.distributed import Client, LocalCluster
 
     from estimator.fleet import Job, config_fingerprint
@@ -97,12 +108,13 @@ def measure_fleet(log: Path, tmp: Path, n_logs: int) -> dict:
 
     logs = tmp / "fleet"
     logs.mkdir()
-    for k in range(n_logs):
-        shutil.copy(log, logs / f"log{k}.log")
+    _sim_log(maneuver, logs / "log0.log", repeat)
+    for k in range(1, n_logs):
+        shutil.copy(logs / "log0.log", logs / f"log{k}.log")
     fp = config_fingerprint(load_service_config(), None)
     jobs = [Job(log=str(p), config=str(DEFAULT_SERVICE), mode=None, out_dir=str(tmp),
                 formats=("csv",), fingerprint=fp) for p in sorted(logs.iterdir())]
-    figures = {"logs": n_logs}
+    figures = {"logs": n_logs, "log_repeat": repeat}
     for workers in (1, 2):
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                           dashboard_address=None, memory_limit=0) as cluster, \
@@ -140,8 +152,9 @@ def run(args) -> int:
               f"({one['bulk_over_per_frame']:.2f}x slower)")
         figures = {"replay": one}
         if args.fleet:
-            fleet = measure_fleet(log, tmp, args.fleet)
-            print(f"fleet of {fleet['logs']} logs: 1 worker {fleet['wall_1_worker']:.2f} s, "
+            fleet = measure_fleet(args.maneuver, tmp, args.fleet, args.fleet_repeat)
+            print(f"fleet of {fleet['logs']} logs ({args.fleet_repeat} x the log each): "
+                  f"1 worker {fleet['wall_1_worker']:.2f} s, "
                   f"2 workers {fleet['wall_2_worker']:.2f} s: "
                   f"{fleet['speedup_2_over_1']:.2f}x (target >= {TARGET_FLEET}x); "
                   f"load {fleet['load_average_1min']:.2f}")
