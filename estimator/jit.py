@@ -44,8 +44,8 @@ the commit message that added this table; 2 shared cores, load 2.6):
 With :func:`bind` the two schemes cost the same to call (0.1 us apart at N = 1), so neither
 was moved to the other: the structured record suits an observer with scalars and (4,)
 constants (a record cannot hold an (n,) array, so the state is the Block beside it), the
-NamedTuple a whole-step kernel that takes many arrays.  ``estimator bench step`` at N = 1
-(median; 2 shared cores, load 1.1): fused 27.6 us, paper 28.6 us, ekf 19.4 us, wheel 7.0 us.
+NamedTuple a whole-step kernel that takes many arrays.  What a step costs: ``estimator bench
+step`` (docs/performance.md has its figures, with the machine and its load).
 
 The variants ``paper`` and ``fused`` go one step further: their bound calls are compiled into
 one program per step (estimator.step_program), so a step costs one call.

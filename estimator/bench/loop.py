@@ -17,7 +17,9 @@ the manoeuvre), ``send_errors``.
 ``stale_events``: times inputs went stale (the feeder was held up: a loaded machine);
 ``late_frames``: frames read after their timeout (the loop fell behind), not decoded;
 ``load_average_1min``: the machine's load when the run ended (others' work skews every figure).
-``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget).
+``decode_us`` .. ``recv_us``: the single-thread cost of each stage (the loop's budget);
+``step_after_sleep_us``, ``copy_after_sleep_us``: the step, and a 0.5 us copy, as the first
+work after a period's sleep (what the live loop pays at each deadline, :func:`measure_wake`).
 ``floor_*``: the machine's own floor at the same rate: a loop that does nothing but sleep to the
 same RateKeeper deadlines (one thread, no bus, no estimator) for ``--floor-seconds``.  On a
 shared or virtual machine its missed deadlines are the scheduler's, and the service cannot do
@@ -39,6 +41,7 @@ import time
 from pathlib import Path
 
 import can
+import numpy as np
 
 from estimator.bench.report import write_json
 
@@ -265,7 +268,28 @@ def measure_stages(config, frames: list[can.Message]) -> dict:
     finally:
         tx.shutdown()
         rx.shutdown()
-    return {f"{k}_us": sorted(v)[len(v) // 2] * 1e6 for k, v in passes.items()}
+    costs = {f"{k}_us": sorted(v)[len(v) // 2] * 1e6 for k, v in passes.items()}
+    costs.update(measure_wake(svc, period))
+    return costs
+
+
+def measure_wake(svc, period: float, samples: int = 50) -> dict:
+    """What the first work after a period's sleep costs, us (median of ``samples``): the
+    estimator step, and a copy of its inputs block (np.copyto: 0.5 us back to back), beside the
+    step back to back.  The live loop sleeps to every deadline, so it pays these, not the
+    single-thread figures: the gap is the machine's (caches, predictors and TLB cold, a vCPU
+    woken), not the step's."""
+    rows = svc.est.inputs.rows
+    held = rows.copy()
+    clock, sleep = time.perf_counter, time.sleep
+    after_sleep: dict[str, list[float]] = {"step": [], "copy": []}
+    for _ in range(samples):
+        for key, work in (("step", svc.est.step), ("copy", lambda: np.copyto(rows, held))):
+            sleep(period)
+            t = clock()
+            work()
+            after_sleep[key].append(clock() - t)
+    return {f"{k}_after_sleep_us": float(np.median(v)) * 1e6 for k, v in after_sleep.items()}
 
 
 def run(args) -> int:
@@ -324,6 +348,9 @@ def _run(args) -> int:
         print(f"{key:>6}  decode {r['decode_us']:6.1f}  publish {r['publish_us']:6.1f}  "
               f"step {r['step_us']:6.1f}  encode {r['encode_us']:6.1f}  send {r['send_us']:6.1f}"
               f"  recv {r['recv_us']:6.1f}")
+    for key, r in results.items():
+        print(f"{key:>6}  after a period's sleep: step {r['step_after_sleep_us']:.1f} us, a copy "
+              f"of the inputs block {r['copy_after_sleep_us']:.1f} us (the machine's wake-up)")
     if "100" in results and "replay_speed" in results["100"]:
         r = results["100"]
         print(f"replay of a 100 Hz log: {r['replay_speed']:.0f}x real time "
