@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from estimator import signals
-from estimator.jit import bind, bind_leading, kernel
+from estimator.jit import bind, kernel
 from estimator.observer_config import ObserverConfig
 from estimator.signals import layout
 from estimator.step_program import compile_program
@@ -63,34 +63,45 @@ def _finite_flags(rows, finite) -> bool:
 
 
 @kernel
-def _take_inputs(raw, finite, clean, fresh) -> bool:
-    """The common path of :meth:`Estimator.step`: ``finite`` = isfinite(raw); if every input
-    is finite, clean = raw and every input fresh, and True; else False (clean untouched)."""
-    ok = _finite_flags(raw, finite)
-    if ok:
-        for j in range(raw.shape[0]):
-            for k in range(raw.shape[1]):
+def _take_inputs(raw, finite, clean, fresh, stale, stale_count, starts, widths, ok) -> None:
+    """The inputs of :meth:`Estimator.step` taken: ``finite`` = isfinite(raw) (rows, n);
+    ``ok[0]`` True if every one is finite.  Then clean = raw and every input fresh; else clean
+    = raw where finite (the last finite value held elsewhere), input j (rows ``starts[j]`` to
+    ``starts[j] + widths[j]``) fresh where all its rows are finite, ``stale`` = not fresh
+    (inputs, n) and ``stale_count`` += 1 where stale."""
+    all_finite = _finite_flags(raw, finite)
+    ok[0] = all_finite
+    for j in range(raw.shape[0]):
+        for k in range(raw.shape[1]):
+            if all_finite or finite[j, k]:
                 clean[j, k] = raw[j, k]
-        for j in range(fresh.shape[0]):
-            for k in range(fresh.shape[1]):
-                fresh[j, k] = True
-    return ok
+    for j in range(fresh.shape[0]):
+        for k in range(fresh.shape[1]):
+            f = True
+            if not all_finite:
+                for r in range(starts[j], starts[j] + widths[j]):
+                    f = f and finite[r, k]
+                stale[j, k] = not f
+                if not f:
+                    stale_count[j, k] += 1
+            fresh[j, k] = f
 
 
 @kernel
-def _age_and_check(age, warmup_steps, warm, out_rows, finite_out, valid, inputs_ok) -> bool:
+def _age_and_check(age, warmup_steps, warm, out_rows, finite_out, valid, ok) -> bool:
     """After the variant's step: age += 1, warm = age > warmup_steps, finite_out =
-    isfinite(outputs); if the inputs and every output were finite, valid = warm (every output
-    of a vehicle), and True."""
+    isfinite(outputs), ``ok[1]`` True if every output is finite; if so and the inputs were
+    (``ok[0]``, :func:`_take_inputs`), valid = warm (every output of a vehicle).  Returns
+    ``ok[0] and ok[1]``: False leaves the flags to :meth:`Estimator._after_variant`."""
     for k in range(age.shape[0]):
         age[k] += 1
         warm[k] = age[k] > warmup_steps
-    ok = _finite_flags(out_rows, finite_out)
-    if ok and inputs_ok:
+    ok[1] = _finite_flags(out_rows, finite_out)
+    if ok[0] and ok[1]:
         for j in range(valid.shape[0]):
             for k in range(valid.shape[1]):
                 valid[j, k] = warm[k]
-    return ok
+    return ok[0] and ok[1]
 
 
 @kernel
@@ -160,11 +171,9 @@ class Estimator:
         self._finite_in = np.zeros(self.inputs.rows.shape, dtype=bool)
         self._stale = np.zeros((len(in_names), n), dtype=bool)
         self._finite_out = np.zeros(self.outputs.rows.shape, dtype=bool)
-        # per input: (fin rows, fresh row); per-wheel inputs reduce four rows
-        fresh = self.input_fresh.rows
-        self._fresh_of = [(self._finite_in[c:c + k], fresh[j], k)
-                          for j, (c, (_, k)) in enumerate(zip(self.inputs.starts, INPUTS,
-                                                              strict=True))]
+        self._input_widths = np.array([k for _, k in INPUTS], dtype=np.intp)
+        self._ok = np.zeros(2, dtype=bool)
+        """[every input finite, every output finite] at the last step (the take, the check)."""
         # one 'any dependency stale' row per distinct dependency set, and per output:
         # (finite rows of the output, its set's row, its valid row)
         sets: dict[tuple[str, ...], int] = {}
@@ -203,10 +212,10 @@ class Estimator:
         # The common path's kernels bound once to their arrays (estimator.jit.bind: the
         # dispatcher would type every argument at each call)
         self._take = bind(_take_inputs, self.inputs.rows, self._finite_in, self._clean.rows,
-                          self.input_fresh.rows)
-        check = (self._age, self.warmup_steps, self._warm, self.outputs.rows, self._finite_out,
-                 self.valid.rows)
-        self._check = bind_leading(_age_and_check, check, (True,))
+                          self.input_fresh.rows, self._stale, self._stale_count,
+                          self.inputs.starts, self._input_widths, self._ok)
+        self._check = bind(_age_and_check, self._age, self.warmup_steps, self._warm,
+                           self.outputs.rows, self._finite_out, self.valid.rows, self._ok)
         self._mask = bind(_mask_available, self.valid.rows, self._available)
         self._program = None
         """The common path of a primed step as one compiled call (:meth:`step`)."""
@@ -214,7 +223,7 @@ class Estimator:
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
         self.step()
-        self._program = self._compile(bind(_age_and_check, *check, True))
+        self._program = self._compile()
         self.step()                   # the program too, on the zeroed buffers
         self.reset()
         self.outputs.rows.fill(0.0)
@@ -238,33 +247,37 @@ class Estimator:
         self._age.fill(0)
         self.settling.reset()
 
-    def _compile(self, check_fresh):
-        """The common path of a primed step (inputs taken, the variant's primed calls, the
-        check, the settling clocks, the availability mask) as one program
-        (estimator.step_program.compile_program), or None where the variant's step is not
-        bound calls or they cannot be compiled.  The program stops after the take where an
-        input is not finite (it returns 0) and after the check where an output is not (it
-        returns the check's position): :meth:`step` finishes that step in Python."""
+    def _compile(self):
+        """A primed step (inputs taken, the variant's primed calls, the check, the settling
+        clocks, the availability mask) as one program (estimator.step_program.compile_program),
+        or None where the variant's step is not bound calls or they cannot be compiled.  The
+        program stops after the check where an input or an output was not finite (it returns
+        the check's position): :meth:`_after_variant` finishes that step in Python."""
         primed_calls = getattr(self._variant, "primed_calls", None)
         calls = primed_calls() if primed_calls is not None else None
         if calls is None:
             return None
-        self._check_at = 1 + len(calls)
-        return compile_program((self._take,) + tuple(calls) + (check_fresh,)
+        return compile_program((self._take,) + tuple(calls) + (self._check,)
                                + self.settling.fresh_calls() + (self._mask,),
-                               guards=frozenset({0, self._check_at}),
+                               guards=frozenset({1 + len(calls)}),
                                cycles=(self.inputs.rows, self.outputs.rows, self.valid.rows))
 
     def step(self) -> None:
         """Sanitise the inputs, run one step of the variant, set the validity flags.
 
-        Common path (every input and output finite): one compiled call where the variant
-        allows (:meth:`_compile`), else a handful of whole-block calls.  Only when something is
-        not finite are the per-input and per-output reductions done."""
+        One compiled call where the variant allows (:meth:`_compile`), else the same kernels
+        called one by one.  Only when something is not finite are the per-output reductions
+        of the flags done, in Python (:meth:`_after_variant`)."""
         if self.primed:
             self.finish_stopped(self._program())
             return
-        self._step_from_inputs(self._take())
+        self._take()
+        self._variant.step()
+        if not self._check():
+            self._after_variant()
+            return
+        self.settling.step(False)
+        self._mask()
 
     @property
     def primed(self) -> bool:
@@ -284,33 +297,16 @@ class Estimator:
                                     progress)
 
     def finish_stopped(self, stopped: int) -> None:
-        """End the step that the compiled program (or :meth:`run_cycles`) stopped at guard
-        ``stopped`` (-1: it did not stop; :meth:`_compile`)."""
-        if stopped == 0:
-            self._step_from_inputs(False)
-        elif stopped > 0:
-            self._after_variant(True, False)
+        """End the step that the compiled program (or :meth:`run_cycles`) stopped at its check
+        (``stopped`` >= 0; -1: it did not stop)."""
+        if stopped >= 0:
+            self._after_variant()
 
-    def _step_from_inputs(self, inputs_ok: bool) -> None:
-        """:meth:`step` after the inputs were taken (``inputs_ok``: every one finite)."""
-        fin, raw, clean = self._finite_in, self.inputs.rows, self._clean.rows
-        if not inputs_ok:
-            np.copyto(clean, raw, where=fin)
-            for rows, fresh, k in self._fresh_of:
-                if k == 1:
-                    np.copyto(fresh, rows[0])
-                else:
-                    np.logical_and.reduce(rows, axis=0, out=fresh)
-            np.logical_not(self.input_fresh.rows, out=self._stale)
-            np.add(self._stale_count, 1, out=self._stale_count, where=self._stale)
-        self._variant.step()
-        self._after_variant(inputs_ok, self._check(inputs_ok))
-
-    def _after_variant(self, inputs_ok: bool, outputs_ok: bool) -> None:
-        """:meth:`step` after the variant's step and the check (``outputs_ok``: every output
-        finite): the flags, the settling clocks, a restart of poisoned vehicles."""
-        if not (inputs_ok and outputs_ok):
-            self._flag_bad(inputs_ok)
+    def _after_variant(self) -> None:
+        """:meth:`step` after a check that found an input or an output not finite: the flags,
+        the settling clocks, a restart of poisoned vehicles."""
+        inputs_ok, outputs_ok = bool(self._ok[0]), bool(self._ok[1])
+        self._flag_bad(inputs_ok)
         self.settling.step(not inputs_ok)
         self._mask()
         if not outputs_ok:

@@ -1,5 +1,6 @@
-"""A variant's step as one compiled call: the bound kernel calls of a step, in their order,
-compiled into one numba function.
+"""An estimator step as one compiled call: the bound kernel calls of a step, in their order,
+compiled into one numba function (the facade's, estimator.facade.Estimator._compile: its
+own calls around the ``paper`` or ``fused`` variant's).
 
 Why: a variant's step is a sequence of kernels bound to their arrays (:func:`estimator.jit.bind`).
 At a batch of one vehicle each call costs 0.4-1 us of Python dispatch and argument unboxing
@@ -9,17 +10,19 @@ program is given the arrays' addresses instead, once, in one int64 array, and re
 array inside the compiled code (``numba.carray`` over the address, shape and dtype recorded at
 build): a step then unboxes five small arrays, whatever the number of kernels.
 
-What :func:`compile_calls` takes: the calls made by :func:`estimator.jit.bind` (each knows its
-kernel and its arguments).  Arguments may be arrays that are C-contiguous or whose transpose
+What :func:`compile_program` takes: the calls made by :func:`estimator.jit.bind` (each knows
+its kernel and its arguments).  Arguments may be arrays that are C-contiguous or whose transpose
 is (a wheel-major view ``inputs.wheel_speed.T``), one-element records (observers.block.record),
 and floats, ints and bools, which are read into three small arrays at build (a kernel's bound
 scalars are constants: bind fixes them).  ``np.copyto(dst, src)`` is compiled as a copy.  A call
-of any other function, or with an argument of another kind, stays a Python call between two
-compiled programs: the result is the same calls, in the same order, grouped.
+of any other function, or with an argument of another kind, cannot be compiled: then there is
+no program, and the caller makes the calls one by one.  A call may be a guard (it returns a
+bool; the program stops after it where it is False), and the program may have a loop over a
+replay's cycles beside it (:class:`CyclesCall`).
 
 Results: the same kernels, compiled for the same element types, on the same memory, in the
 same order, with numba's numpy error model and no fast-math: bit for bit the bound calls'
-(tests/test_step_program.py checks it over whole manoeuvres, every variant that uses it).
+(tests/test_step_program.py checks it over whole manoeuvres, for both variants that use it).
 
 Safety: the addresses are only valid while the arrays live and are not reallocated.  The
 program keeps a reference to every array it addresses, and the variants allocate their
@@ -370,22 +373,3 @@ def compile_program(calls: tuple[Callable[[], None], ...], guards: frozenset[int
             return None
     names = None if cycles is None else tuple(program.array_name(a) for a in cycles)
     return _compiled(program, names)
-
-
-def compile_calls(calls: tuple[Callable[[], None], ...]) -> tuple[Callable[[], None], ...]:
-    """``calls`` (made by estimator.jit.bind), in order, with each run of compilable calls
-    replaced by one compiled program (module doc); ``calls`` unchanged where it is off."""
-    if not enabled():
-        return tuple(calls)
-    out: list[Callable[[], None]] = []
-    program, run = _Program(), []
-    for call in calls + (None,):
-        if call is not None and program.call(call):
-            run.append(call)
-            continue
-        compiled = _compiled(program) if len(run) > 1 else None
-        out.extend([compiled] if compiled is not None else run)
-        if call is not None:
-            out.append(call)
-        program, run = _Program(), []
-    return tuple(out)

@@ -78,11 +78,8 @@ def test_the_compiled_step_is_the_bound_calls_bit_for_bit(monkeypatch, slalom, m
                                                           load_dependent):
     est_c, out_c, valid_c = run(monkeypatch, mode, slalom, True, load_dependent)
     est_b, out_b, valid_b = run(monkeypatch, mode, slalom, False, load_dependent)
-    programs = [c for c in est_c.variant._sequence if hasattr(c, "source")]
-    assert programs, "nothing was compiled"
-    assert not any(hasattr(c, "source") for c in est_b.variant._sequence)
-    assert len(est_c.variant._sequence) < len(est_b.variant._sequence)
-    assert est_c._program is not None and est_b._program is None   # the facade's, around it
+    assert est_c._program is not None and est_b._program is None
+    assert len(est_c.variant.primed_calls()) > 15
     assert np.isfinite(out_c).mean() > 0.99 and valid_c.mean() > 0.5   # it ran for real
     assert est_c.resets == est_b.resets >= 1
     np.testing.assert_array_equal(out_c, out_b)
@@ -99,29 +96,26 @@ def _add(dst, src, gain):
         dst[k] += gain * src[k]
 
 
-def test_calls_it_cannot_compile_stay_python_calls_in_their_place():
-    """A run of compilable calls becomes one program; a plain Python call, or a kernel with an
-    argument that has no address layout (a strided view), stays a call between them, in
-    order; a single compilable call is left as it was."""
+def test_a_call_it_cannot_compile_means_no_program():
+    """A plain Python call, or a kernel with an argument that has no address layout (a strided
+    view), cannot be compiled: compile_program gives None (the caller makes the calls one by
+    one); without them the same calls are one program with the bound calls' results."""
     a, b, c = np.zeros(3), np.arange(3.0), np.zeros((3, 3))
-    log = []
-    python = lambda: log.append(a.copy())  # noqa: E731
     strided = c[:, 0]                      # neither it nor its transpose is contiguous
-    calls = (jit.bind(_add, a, b, 1.0), jit.bind(np.copyto, c[0], a), python,
-             jit.bind(_add, a, b, 2.0), python, jit.bind(_add, strided, b, 1.0),
+    calls = (jit.bind(_add, a, b, 1.0), jit.bind(np.copyto, c[0], a),
              jit.bind(_add, a, b, 0.5), jit.bind(_add, c[1], a, 1.0))
-    grouped = step_program.compile_calls(calls)
-    assert [hasattr(g, "source") for g in grouped] == [True, False, False, False, False,
-                                                       True]
-    assert grouped[1] is python and grouped[2] is calls[3] and grouped[4] is calls[5]
-    for call in grouped:
-        call()
-    np.testing.assert_array_equal(log[0], [0.0, 1.0, 2.0])
-    np.testing.assert_array_equal(log[1], [0.0, 3.0, 6.0])
-    np.testing.assert_array_equal(a, [0.0, 3.5, 7.0])
+    assert step_program.compile_program(calls + (lambda: None,)) is None
+    assert step_program.compile_program(calls + (jit.bind(_add, strided, b, 1.0),)) is None
+    program = step_program.compile_program(calls)
+    assert program() == -1
+    np.testing.assert_array_equal(a, [0.0, 1.5, 3.0])
     np.testing.assert_array_equal(c[0], [0.0, 1.0, 2.0])
-    np.testing.assert_array_equal(c[1], [1.0, 3.5, 7.0])
-    np.testing.assert_array_equal(strided, [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(c[1], [0.0, 1.5, 3.0])
+    for call in calls:                     # the bound calls, once more: the same again
+        call()
+    np.testing.assert_array_equal(a, [0.0, 3.0, 6.0])
+    np.testing.assert_array_equal(c[0], [0.0, 2.5, 5.0])
+    np.testing.assert_array_equal(c[1], [0.0, 4.5, 9.0])
 
 
 def test_one_source_for_every_batch_size_and_off_by_the_environment(monkeypatch):
@@ -129,14 +123,14 @@ def test_one_source_for_every_batch_size_and_off_by_the_environment(monkeypatch)
     compiled program for a daemon's batch of one and a bench's ten thousand; with
     ESTIMATOR_STEP_PROGRAM=0 the step is the bound calls."""
     config = load_observer_config(vehicle=VEHICLE, mode="fused")
-    sources = {n: [c.source for c in Estimator(VEHICLE, config, n).variant._sequence
-                   if hasattr(c, "source")] for n in (1, 7)}
-    assert len(sources[1]) == 1 and sources[1] == sources[7]
-    assert "program(addresses, sizes, floats, flags, ints)" in sources[1][0]
+    sources = {n: Estimator(VEHICLE, config, n)._program.source for n in (1, 7)}
+    assert sources[1] == sources[7]
+    assert "def program(addresses, sizes, floats, flags, ints):" in sources[1]
+    assert "def cycles(addresses, sizes, floats, flags, ints, rows," in sources[1]
     monkeypatch.setenv(step_program.ENV, "0")
     assert not step_program.enabled()
-    seq = Estimator(VEHICLE, config, 1).variant._sequence
-    assert not any(hasattr(c, "source") for c in seq) and len(seq) > 30
+    est = Estimator(VEHICLE, config, 1)
+    assert est._program is None and len(est.variant.primed_calls()) > 30
 
 
 @jit.kernel
@@ -162,8 +156,8 @@ def test_a_guard_that_fails_stops_the_program_and_says_where():
 def test_the_cycles_loop_is_the_step_loop(slalom, mode):
     """Estimator.run_cycles (the facade program's loop over a replay's cycles) against
     est.step() per cycle: the same outputs and flags bit for bit, through a NaN input (the loop
-    stops at the take), an overflow (it stops at the check, the vehicle restarts) and a chunk
-    that fills every 97 rows."""
+    stops at the check, inputs not all finite), an overflow (at the check too, outputs not
+    finite: the vehicle restarts) and a chunk that fills every 97 rows."""
     config = load_observer_config(vehicle=VEHICLE, mode=mode)
     ref, fast = Estimator(VEHICLE, config, 1), Estimator(VEHICLE, config, 1)
     samples = slalom["ax"].shape[1]
@@ -203,10 +197,11 @@ def test_the_cycles_loop_is_the_step_loop(slalom, mode):
         row = 0 if end == len(t_out) else end
         k = reached
         if stopped >= 0:
-            stops.add(stopped > 0)
+            stops.add((bool(fast._ok[0]), bool(fast._ok[1])))
             fast.finish_stopped(stopped)
             got[k], got_valid[k] = fast.outputs.rows[:, 0], fast.valid.rows[:, 0]
             k += 1
-    assert stops == {False, True} and runs > samples // 97 and fast.resets == ref.resets >= 1
+    assert stops == {(False, True), (True, False)} and runs > samples // 97
+    assert fast.resets == ref.resets >= 1
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(got_valid, want_valid)

@@ -11,11 +11,10 @@ step's program, the estimates and flags into the output chunk (:class:`RowChunks
 A cycle is steady when the estimator runs its compiled program (:attr:`Estimator.primed`),
 the start-up rule is running and the cycle's stale mask is the decoder's (unchanged) and not
 "every input stale": then ``published(mask)`` changes nothing, ``ready`` returns True and only
-forgets the silence, and no stale change is logged.  Where the loop stops (a guard of the
-program), the cycle is finished as its per-cycle path would: an input not finite, by running it
-again through that path (the program had written nothing but the finite flags); an output not
-finite, by the facade finishing that step and the service the rest of the cycle.  So the
-estimates, flags, counts and logs are the per-cycle path's bit for bit (tests/test_replay_bulk.py).
+forgets the silence, and no stale change is logged.  Where the loop stops (the program's check
+found an input or an output not finite), the facade finishes that step and the service the rest
+of the cycle, as its per-cycle path would.  So the estimates, flags, counts and logs are the
+per-cycle path's bit for bit (tests/test_replay_bulk.py).
 
 Only for a service without a bus or encoder (replay) whose only ``on_cycle`` callback is the
 output chunk of its own estimator, or none: another callback (a recorder, the other modes of
@@ -72,7 +71,8 @@ class SteadyCycles:
             ) -> tuple[int, bool]:
         """Cycles ``first`` to ``last`` (steady, every one) of the bulk replay's arrays
         ``inputs`` (cycles, inputs, 1) and ``deadlines``; returns the next cycle to run and
-        whether that one must go through the per-cycle path."""
+        whether that one must go through the per-cycle path (only where an AOT build has no
+        loop)."""
         s, w, p = self.service, self.writer, self.progress
         started = time.perf_counter()
         if w is not None:
@@ -99,9 +99,7 @@ class SteadyCycles:
                 w.flush()
         if stopped < 0:
             return reached, False
-        if stopped == 0:
-            return reached, True
-        started = time.perf_counter()          # an output not finite: finish this cycle
+        started = time.perf_counter()          # something not finite: finish this cycle
         s.est.finish_stopped(stopped)
         s.steps += 1
         s.start_rule.running()

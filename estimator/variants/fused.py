@@ -60,7 +60,6 @@ from estimator.observers import (
 )
 from estimator.observers.calibration_gains import CalibrationGains, parse_calibration_gains
 from estimator.observers.pitch import pitch_compensated
-from estimator.step_program import compile_calls
 from estimator.variants import paper
 from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
@@ -202,8 +201,9 @@ class Variant(paper.Chain):
                            self.longitudinal_learner, self.lateral_learner,
                            self.cornering_learner)
         self._chain_calls = self._sequence = None
-        """The bound calls after step 0 (:meth:`_build_sequence`); step 0 and them compiled
-        into one program (estimator.step_program), built at the first step."""
+        """The bound calls after step 0 (:meth:`_build_sequence`), and step 0 and them: a
+        primed step (the facade compiles them with its own, estimator.step_program); built at
+        the first step."""
 
     def reset(self) -> None:
         self._reset_chain()
@@ -231,7 +231,7 @@ class Variant(paper.Chain):
         super()._prime()
         if self._sequence is None:
             self._chain_calls = self._build_sequence()
-            self._sequence = compile_calls(self._correct + self._chain_calls)
+            self._sequence = self._correct + self._chain_calls
 
     def _build_sequence(self) -> tuple:
         """Bound calls (estimator.jit.bind) in the order of the module doc; every argument is
@@ -330,11 +330,11 @@ class Variant(paper.Chain):
     def primed_calls(self) -> tuple | None:
         """The bound calls of a step once primed (paper.Chain.primed), in order: step 0 and
         the chain; None before the first step has built them."""
-        return None if self._chain_calls is None else self._correct + self._chain_calls
+        return self._sequence
 
     def step(self) -> None:
         if self._primed:
-            for call in self._sequence:         # step 0 and the chain, one compiled call
+            for call in self._sequence:         # step 0 and the chain
                 call()
             return
         for call in self._correct:

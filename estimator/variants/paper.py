@@ -52,7 +52,6 @@ from estimator.observers.wheel_force import (
     WheelForceObserver,
     parse_wheel_force_gains,
 )
-from estimator.step_program import compile_calls
 from estimator.vehicle_config import VehicleParams
 from estimator.yamlfile import Section
 
@@ -225,10 +224,9 @@ class Variant(Chain):
                  outputs) -> None:
         super().__init__(vehicle, gains, n, dt, inputs, outputs)
         self.road = RoadAngleObserver(vehicle, gains.road_angles, n, dt)
-        self._calls = self._build_sequence()
-        self._sequence = compile_calls(self._calls)
-        """The step's bound calls, compiled into programs where they can be
-        (estimator.step_program)."""
+        self._sequence = self._build_sequence()
+        """The step's bound calls (the facade compiles them with its own,
+        estimator.step_program)."""
 
     def reset(self) -> None:
         self._reset_chain()
@@ -247,7 +245,7 @@ class Variant(Chain):
 
     def primed_calls(self) -> tuple:
         """The bound calls of a step once primed (:meth:`Chain.primed`), in order."""
-        return self._calls
+        return self._sequence
 
     def _build_sequence(self) -> tuple:
         i, o, v = self.inputs, self.outputs, self.velocity
