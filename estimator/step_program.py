@@ -1,6 +1,6 @@
 """An estimator step as one compiled call: the bound kernel calls of a step, in their order,
 compiled into one numba function (the facade's, estimator.facade.Estimator._compile: its
-own calls around the ``paper`` or ``fused`` variant's).
+own calls around the variant's).
 
 Why: a variant's step is a sequence of kernels bound to their arrays (:func:`estimator.jit.bind`).
 At a batch of one vehicle each call costs 0.4-1 us of Python dispatch and argument unboxing
@@ -13,8 +13,9 @@ build): a step then unboxes five small arrays, whatever the number of kernels.
 What :func:`compile_program` takes: the calls made by :func:`estimator.jit.bind` (each knows
 its kernel and its arguments).  Arguments may be arrays that are C-contiguous or whose transpose
 is (a wheel-major view ``inputs.wheel_speed.T``), one-element records (observers.block.record),
-and floats, ints and bools, which are read into three small arrays at build (a kernel's bound
-scalars are constants: bind fixes them).  ``np.copyto(dst, src)`` is compiled as a copy.  A call
+NamedTuples of these (rebuilt at each call: the records of ``ekf`` and ``wheel``), and floats,
+ints and bools, which are read into three small arrays at build (a kernel's bound scalars are
+constants: bind fixes them).  ``np.copyto(dst, src)`` is compiled as a copy.  A call
 of any other function, or with an argument of another kind, cannot be compiled: then there is
 no program, and the caller makes the calls one by one.  A call may be a guard (it returns a
 bool; the program stops after it where it is False), and the program may have a loop over a
@@ -22,7 +23,7 @@ replay's cycles beside it (:class:`CyclesCall`).
 
 Results: the same kernels, compiled for the same element types, on the same memory, in the
 same order, with numba's numpy error model and no fast-math: bit for bit the bound calls'
-(tests/test_step_program.py checks it over whole manoeuvres, for both variants that use it).
+(tests/test_step_program.py checks it over whole manoeuvres, for every variant).
 
 Safety: the addresses are only valid while the arrays live and are not reallocated.  The
 program keeps a reference to every array it addresses, and the variants allocate their
@@ -134,6 +135,14 @@ class _Program:
         """The expression of ``value`` in the generated function, or None if it has none."""
         if isinstance(value, np.ndarray):
             return self._array(value)
+        if isinstance(value, tuple) and hasattr(value, "_fields"):      # a NamedTuple record
+            cls = type(value)
+            items = [self.argument(v) for v in value]
+            if "<" in cls.__qualname__ or any(item is None for item in items):
+                return None
+            key = f"{cls.__module__}:{cls.__qualname__}"
+            local = self.imports.setdefault(key, f"k{len(self.imports)}")
+            return f"{local}({', '.join(items)})"
         for python, numpy, table, _ in _SCALARS:
             if isinstance(value, (python, numpy)):
                 if isinstance(value, (bool, np.bool_)) != (table == "flags"):

@@ -126,8 +126,8 @@ def test_every_variant_on_the_plants_frames_is_bit_for_bit_the_jit(build_dir, lo
     assert r.returncode == 0, r.stderr
     a, b = np.load(jit), np.load(aot)
     assert not bool(a["aot"]) and bool(b["aot"]) and not bool(b["numba imported"])
-    # the compiled steps (estimator.step_program) of paper and fused are the build's too
-    assert list(b["programs"]) == list(a["programs"]) and len(a["programs"]) >= 2
+    # the compiled steps (estimator.step_program) of every mode are the build's too
+    assert list(b["programs"]) == list(a["programs"]) and len(a["programs"]) >= 4
     keys = sorted(k for k in a.files if "/" in k)
     assert keys == sorted(k for k in b.files if "/" in k)
     assert len(keys) > 4 * len(MANEUVERS) * 5

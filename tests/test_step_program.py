@@ -73,15 +73,16 @@ def slalom():
 
 
 @pytest.mark.parametrize(("mode", "load_dependent"), [
-    ("fused", False), ("fused", True), ("paper", False), ("paper", True)])
+    ("fused", False), ("fused", True), ("paper", False), ("paper", True), ("ekf", False),
+    ("wheel", False)])
 def test_the_compiled_step_is_the_bound_calls_bit_for_bit(monkeypatch, slalom, mode,
                                                           load_dependent):
     est_c, out_c, valid_c = run(monkeypatch, mode, slalom, True, load_dependent)
     est_b, out_b, valid_b = run(monkeypatch, mode, slalom, False, load_dependent)
     assert est_c._program is not None and est_b._program is None
-    assert len(est_c.variant.primed_calls()) > 15
+    assert len(est_c.variant.primed_calls()) > (15 if mode in ("fused", "paper") else 0)
     assert np.isfinite(out_c).mean() > 0.99 and valid_c.mean() > 0.5   # it ran for real
-    assert est_c.resets == est_b.resets >= 1
+    assert est_c.resets == est_b.resets >= (0 if mode == "wheel" else 1)  # wheel bounds it
     np.testing.assert_array_equal(out_c, out_b)
     np.testing.assert_array_equal(valid_c, valid_b)
     state_c, state_b = arrays_of(est_c.variant), arrays_of(est_b.variant)
@@ -152,7 +153,7 @@ def test_a_guard_that_fails_stops_the_program_and_says_where():
     assert step_program.compile_program(calls + (lambda: None,)) is None
 
 
-@pytest.mark.parametrize("mode", ["fused", "paper"])
+@pytest.mark.parametrize("mode", ["fused", "paper", "ekf", "wheel"])
 def test_the_cycles_loop_is_the_step_loop(slalom, mode):
     """Estimator.run_cycles (the facade program's loop over a replay's cycles) against
     est.step() per cycle: the same outputs and flags bit for bit, through a NaN input (the loop
@@ -201,7 +202,7 @@ def test_the_cycles_loop_is_the_step_loop(slalom, mode):
             fast.finish_stopped(stopped)
             got[k], got_valid[k] = fast.outputs.rows[:, 0], fast.valid.rows[:, 0]
             k += 1
-    assert stops == {(False, True), (True, False)} and runs > samples // 97
-    assert fast.resets == ref.resets >= 1
+    assert (False, True) in stops and runs > samples // 97
+    assert ((True, False) in stops) == (fast.resets == ref.resets >= 1) == (mode != "wheel")
     np.testing.assert_array_equal(got, want)
     np.testing.assert_array_equal(got_valid, want_valid)

@@ -218,5 +218,13 @@ class Variant:
         self.filter.P[:, idx, idx] = initial_variance()
         model.jacobian_constant_part(self.F, self.vehicle, self.dt)
 
+    primed = True
+    """A step is :meth:`primed_calls` from the first on (the kernel starts the state)."""
+
+    def primed_calls(self) -> tuple:
+        """The bound calls of a step (the facade compiles them with its own,
+        estimator.step_program)."""
+        return (self._step,)
+
     def step(self) -> None:
         self._step()

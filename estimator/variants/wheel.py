@@ -288,5 +288,13 @@ class Variant:
         for arr in self.state:
             arr[...] = 0
 
+    primed = True
+    """A step is :meth:`primed_calls` from the first on (the kernel starts the state)."""
+
+    def primed_calls(self) -> tuple:
+        """The bound calls of a step (the facade compiles them with its own,
+        estimator.step_program)."""
+        return (self._step,)
+
     def step(self) -> None:
         self._step()
