@@ -7,8 +7,10 @@
 
 Every array is allocated here, once; a step allocates nothing.  Inputs, outputs and flags are
 each one (width, n) array with named views (a per-vehicle signal is a contiguous row (n,), a
-per-wheel one four rows seen as (n, 4)), so sanitising and validity take a handful of numpy
-calls whatever the number of signals, and no call needs an iterator buffer:
+per-wheel one four rows seen as (n, 4)), so sanitising and validity are a few kernels over
+whole blocks whatever the number of signals, compiled with the variant's step into one program
+(estimator.step_program; only the flags of a step with something not finite are reduced in
+numpy):
   * an input entry that is not finite (NaN, inf; the CAN edge writes NaN for stale or rejected
     data) is replaced for the observers by its last finite value, ``input_fresh.<name>`` is
     False for that vehicle (for per-wheel inputs: False if any wheel's value is bad) and
@@ -209,7 +211,7 @@ class Estimator:
         self.warmup_steps = int(round(config.warmup / config.dt))
         self._age = np.zeros(n, dtype=np.int64)
         self._warm = np.zeros(n, dtype=bool)
-        # The common path's kernels bound once to their arrays (estimator.jit.bind: the
+        # The facade's kernels bound once to their arrays (estimator.jit.bind: the
         # dispatcher would type every argument at each call)
         self._take = bind(_take_inputs, self.inputs.rows, self._finite_in, self._clean.rows,
                           self.input_fresh.rows, self._stale, self._stale_count,
@@ -218,7 +220,7 @@ class Estimator:
                            self.outputs.rows, self._finite_out, self.valid.rows, self._ok)
         self._mask = bind(_mask_available, self.valid.rows, self._available)
         self._program = None
-        """The common path of a primed step as one compiled call (:meth:`step`)."""
+        """A primed step as one compiled call (:meth:`step`, :meth:`_compile`)."""
         # Compile now what the variant's step calls (estimator.jit compiles a kernel at its first
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.

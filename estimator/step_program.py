@@ -90,7 +90,6 @@ if jit.build() is None and not jit.DISABLED:
         return sig, codegen
 
 
-
 @jit.kernel
 def copy_into(dst, src):
     """np.copyto(dst, src) for arrays of one shape (the compiled twin of a bound copyto)."""
@@ -100,11 +99,10 @@ def copy_into(dst, src):
 BUILT: list[str] = []
 """The name (``module:qualname``) of every program this process runs, in order built."""
 
-_SCALARS = ((float, np.floating, "floats", np.float64),
-            (bool, np.bool_, "flags", np.bool_),
-            (int, np.integer, "ints", np.int64))
-"""Python and numpy scalar types, the argument array they go into, its dtype (bool before
-int: a bool is an int)."""
+_SCALARS = (((float, np.floating), "floats"), ((bool, np.bool_), "flags"),
+            ((int, np.integer), "ints"))
+"""Python and numpy scalar types and the argument array they go into (bool before int: a
+bool is an int)."""
 
 
 class _Program:
@@ -143,10 +141,8 @@ class _Program:
             key = f"{cls.__module__}:{cls.__qualname__}"
             local = self.imports.setdefault(key, f"k{len(self.imports)}")
             return f"{local}({', '.join(items)})"
-        for python, numpy, table, _ in _SCALARS:
-            if isinstance(value, (python, numpy)):
-                if isinstance(value, (bool, np.bool_)) != (table == "flags"):
-                    continue
+        for kinds, table in _SCALARS:
+            if isinstance(value, kinds):
                 self.scalars[table].append(value)
                 return f"{table}[{len(self.scalars[table]) - 1}]"
         return None
@@ -177,9 +173,10 @@ class _Program:
         return name
 
     def call(self, bound, guard: int | None = None) -> bool:
-        """Add ``bound`` (a call made by estimator.jit.bind); False if it cannot be compiled.
-        With ``guard``, ``bound`` returns a bool and the program returns ``guard`` when it is
-        False, making none of the later calls."""
+        """Add ``bound`` (a call made by estimator.jit.bind); False if it cannot be compiled
+        (then this program is not to be used: what the call added stays).  With ``guard``,
+        ``bound`` returns a bool and the program returns ``guard`` when it is False, making none
+        of the later calls."""
         function, args = jit.bound_parts(bound)
         if function is np.copyto and len(args) == 2:
             target = "copy_into"
@@ -187,16 +184,8 @@ class _Program:
             target = self.kernel_name(function)      # a kernel importable by its name
         else:
             return False
-        mark = (len(self.lines), dict(self.imports), dict(self.dtypes), len(self.addresses),
-                len(self.sizes), {k: len(v) for k, v in self.scalars.items()}, len(self.keep),
-                dict(self._array_names))
         names = [self.argument(a) for a in args]
-        if any(name is None for name in names):       # undo this call's arrays and scalars
-            lines, imports, dtypes, na, ns, nsc, nk, arrays = mark
-            del self.lines[lines:], self.addresses[na:], self.sizes[ns:], self.keep[nk:]
-            self.imports, self.dtypes, self._array_names = imports, dtypes, arrays
-            for table, count in nsc.items():
-                del self.scalars[table][count:]
+        if any(name is None for name in names):
             return False
         self.calls.append((f"{target}({', '.join(names)})", guard))
         self.count += 1

@@ -157,16 +157,15 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     def serve() -> None:
         if fifo and _set_fifo(fifo):
             cpu["fifo"] = fifo
-        t = time.thread_time()
+        cpu["start"] = (time.thread_time(), time.monotonic())
         service.run()
         cpu["end"] = (time.thread_time(), time.monotonic())
-        cpu["service"] = cpu["end"][0] - t
 
     feeder = threading.Thread(target=feed, name="bench-feeder", daemon=True)
     server = threading.Thread(target=serve, name="bench-service", daemon=True)
+    started = time.monotonic()
     server.start()
     feeder.start()
-    started = time.monotonic()
     cycling.wait(START_TIMEOUT)         # start-up (bus, collection, first compile) not counted
     time.sleep(seconds)
     stop.set()
@@ -175,14 +174,19 @@ def measure_live(config, frames: list[can.Message], seconds: float, fifo: int = 
     feeder.join(5.0)
     feeder_bus.shutdown()
     k = service.keeper
-    running = float("nan")
-    if "first" in cpu and "end" in cpu and cpu["end"][1] > cpu["first"][1]:
-        running = (cpu["end"][0] - cpu["first"][0]) / (cpu["end"][1] - cpu["first"][1])
+    def share(since: str) -> float:
+        """The service thread's CPU / wall time from ``since`` to its end, both read in that
+        thread (so at most 1: the start-up's full collection holds the GIL, and a wall clock
+        read in another thread could start after it)."""
+        if since not in cpu or "end" not in cpu or cpu["end"][1] <= cpu[since][1]:
+            return float("nan")
+        return (cpu["end"][0] - cpu[since][0]) / (cpu["end"][1] - cpu[since][1])
+
     return {
         "rate_hz": config.rate_hz,
         "seconds": round(wall, 3),
-        "cpu_share": cpu.get("service", float("nan")) / wall,
-        "cpu_share_running": running,
+        "cpu_share": share("start"),
+        "cpu_share_running": share("first"),
         "lateness_p50_ms": k.percentile(50) * 1e3,
         "lateness_p99_ms": k.percentile(99) * 1e3,
         "lateness_max_ms": k.max_lateness * 1e3,
