@@ -225,8 +225,7 @@ class Estimator:
         # call: seconds on a cold cache), so that the first real step is on time and a daemon
         # says READY=1 only when it is: one step on the zeroed buffers, then the initial state.
         self.step()
-        self._program = self._compile()
-        self.step()                   # the program too, on the zeroed buffers
+        self._program = self._compile()           # compiled here too, for its first step
         self.reset()
         self.outputs.rows.fill(0.0)
         self._finite_in.fill(False)
@@ -282,8 +281,13 @@ class Estimator:
         self._mask()
 
     @property
+    def compiled(self) -> bool:
+        """True when this estimator's steps run as one compiled program once primed."""
+        return self._program is not None
+
+    @property
     def primed(self) -> bool:
-        """True when :meth:`step` runs its compiled program (the variant has one and has
+        """True when :meth:`step` runs its compiled program (there is one and the variant has
         made its first step): :meth:`run_cycles` may then be used."""
         return self._program is not None and self._variant.primed
 

@@ -47,8 +47,8 @@ constants (a record cannot hold an (n,) array, so the state is the Block beside 
 NamedTuple a whole-step kernel that takes many arrays.  What a step costs: ``estimator bench
 step`` (docs/performance.md has its figures, with the machine and its load).
 
-The variants ``paper`` and ``fused`` go one step further: their bound calls are compiled into
-one program per step (estimator.step_program), so a step costs one call.
+The facade goes one step further: a step's bound calls, its own and the variant's, are compiled
+into one program (estimator.step_program), so a step costs one call from Python.
 
 Compiled code is cached next to the sources (``__pycache__``), or in ``NUMBA_CACHE_DIR`` where
 that is set.  The first start after an install compiles (seconds); later starts load the cache.

@@ -200,7 +200,7 @@ class _Program:
 
     def source(self, cycles: tuple[str, str, str] | None = None) -> str:
         """The module: ``program`` and, with ``cycles`` (the names of the inputs, outputs and
-        valid blocks), ``cycles`` (:data:`CYCLES_DOC`)."""
+        valid blocks), ``cycles`` (:class:`CyclesCall`)."""
         head = ["import numba", "import numpy as np",
                 "from estimator.step_program import address_pointer, copy_into"]
         for key, local in self.imports.items():
@@ -208,14 +208,21 @@ class _Program:
             head.append(f"from {module} import {qualname} as {local}")
         for text, local in self.dtypes.items():
             head.append(f"{local} = np.dtype({text})")
-        body = ["", "", "def program(addresses, sizes, floats, flags, ints):", *self.lines]
-        for text, guard in self.calls:
-            body += ([f"    {text}"] if guard is None
-                     else [f"    if not {text}:", f"        return {guard}"])
-        body.append("    return -1")
+        body = ["", "", "def program(addresses, sizes, floats, flags, ints):", *self.lines,
+                *self._call_lines("    ", lambda guard: [f"return {guard}"]), "    return -1"]
         if cycles is not None:
             body += self._cycles(*cycles)
         return "\n".join(head + body + ["", ""])
+
+    def _call_lines(self, indent: str, stop) -> list[str]:
+        """The calls at ``indent``; at a guard, ``stop(position)``'s lines where it is False."""
+        lines = []
+        for text, guard in self.calls:
+            if guard is None:
+                lines.append(indent + text)
+            else:
+                lines += [f"{indent}if not {text}:"] + [f"{indent}    {s}" for s in stop(guard)]
+        return lines
 
     def _cycles(self, inputs: str, outputs: str, valid: str) -> list[str]:
         lines = ["", "", "def cycles(addresses, sizes, floats, flags, ints, rows, stamps, first,",
@@ -223,11 +230,8 @@ class _Program:
                  "    j = progress[2]", "    k = first", "    while k < last:",
                  "        if progress[3] != 0 and j >= t_out.shape[0]:", "            break",
                  f"        {inputs}[:, :] = rows[k]"]
-        for text, guard in self.calls:
-            lines += ([f"        {text}"] if guard is None else [
-                f"        if not {text}:",
-                f"            progress[0], progress[1], progress[2] = k, {guard}, j",
-                "            return"])
+        lines += self._call_lines("        ", lambda guard: [
+            f"progress[0], progress[1], progress[2] = k, {guard}, j", "return"])
         return lines + [
             "        if progress[3] != 0:", "            t_out[j] = stamps[k]",
             f"            for i in range({outputs}.shape[0]):",

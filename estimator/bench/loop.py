@@ -279,10 +279,10 @@ def measure_stages(config, frames: list[can.Message]) -> dict:
 
 def measure_wake(svc, period: float, samples: int = 50) -> dict:
     """What the first work after a period's sleep costs, us (median of ``samples``): the
-    estimator step, and a copy of its inputs block (np.copyto: 0.5 us back to back), beside the
-    step back to back.  The live loop sleeps to every deadline, so it pays these, not the
-    single-thread figures: the gap is the machine's (caches, predictors and TLB cold, a vCPU
-    woken), not the step's."""
+    estimator step (``step_us`` is the same back to back), and a copy of its inputs block
+    (np.copyto: 0.5 us back to back).  The live loop sleeps to every deadline, so it pays these,
+    not the single-thread figures: the gap is the machine's (caches, predictors and TLB cold, a
+    vCPU woken), not the step's."""
     rows = svc.est.inputs.rows
     held = rows.copy()
     clock, sleep = time.perf_counter, time.sleep

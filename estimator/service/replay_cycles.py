@@ -49,8 +49,7 @@ class SteadyCycles:
     def for_service(cls, service) -> SteadyCycles | None:
         """None where the service's cycles must all run in Python (module doc)."""
         est = service.est
-        if getattr(est, "_program", None) is None or getattr(est._program, "cycles", None) \
-                is None or service.encode or service.link is not None:
+        if not est.compiled or service.encode or service.link is not None:
             return None
         callbacks = service.on_cycle
         if not callbacks:
@@ -76,8 +75,8 @@ class SteadyCycles:
         s, w, p = self.service, self.writer, self.progress
         started = time.perf_counter()
         if w is not None:
-            p[:] = (first, -1, w._k, 1)
-            chunk = (w._t, w._values[0], w._flags[0])
+            *chunk, row = w.chunk()
+            p[:] = (first, -1, row, 1)
         else:
             p[:] = (first, -1, 0, 0)
             chunk = self._none
@@ -93,10 +92,7 @@ class SteadyCycles:
             s.last_work = (time.perf_counter() - started) / ran
             self.cycles += ran
         if w is not None:
-            w.rows += row - w._k
-            w._k = row
-            if row == w._chunk:
-                w.flush()
+            w.filled(row)
         if stopped < 0:
             return reached, False
         started = time.perf_counter()          # something not finite: finish this cycle

@@ -183,9 +183,20 @@ class RowChunks:
                                                strict=True):
             values[k] = out
             flags[k] = valid
-        self._k = k + 1
-        self.rows += 1
-        if self._k == self._chunk:
+        self.filled(k + 1)
+
+    def chunk(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The chunk of the one estimator (t, values, flags) and its next free row, for a
+        caller that writes rows itself (estimator.service.replay_cycles), then :meth:`filled`."""
+        if len(self.ests) != 1:
+            raise ValueError("the chunk of one estimator: this one records several")
+        return self._t, self._values[0], self._flags[0], self._k
+
+    def filled(self, row: int) -> None:
+        """The rows up to ``row`` are written: counted, and the chunk flushed when full."""
+        self.rows += row - self._k
+        self._k = row
+        if row == self._chunk:
             self.flush()
 
     def flush(self) -> None:

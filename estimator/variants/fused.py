@@ -200,10 +200,8 @@ class Variant(paper.Chain):
                            self.friction_estimate, self.radius_learner,
                            self.longitudinal_learner, self.lateral_learner,
                            self.cornering_learner)
-        self._chain_calls = self._sequence = None
-        """The bound calls after step 0 (:meth:`_build_sequence`), and step 0 and them: a
-        primed step (the facade compiles them with its own, estimator.step_program); built at
-        the first step."""
+        self._sequence = None
+        """The bound calls after step 0 (:meth:`_build_sequence`), built at the first step."""
 
     def reset(self) -> None:
         self._reset_chain()
@@ -230,8 +228,7 @@ class Variant(paper.Chain):
         self.bank.start(self.inputs.ay)
         super()._prime()
         if self._sequence is None:
-            self._chain_calls = self._build_sequence()
-            self._sequence = self._correct + self._chain_calls
+            self._sequence = self._build_sequence()
 
     def _build_sequence(self) -> tuple:
         """Bound calls (estimator.jit.bind) in the order of the module doc; every argument is
@@ -329,16 +326,14 @@ class Variant(paper.Chain):
 
     def primed_calls(self) -> tuple | None:
         """The bound calls of a step once primed (paper.Chain.primed), in order: step 0 and
-        the chain; None before the first step has built them."""
-        return self._sequence
+        the chain (the facade compiles them with its own, estimator.step_program); None
+        before the first step has built them."""
+        return None if self._sequence is None else self._correct + self._sequence
 
     def step(self) -> None:
-        if self._primed:
-            for call in self._sequence:         # step 0 and the chain
-                call()
-            return
         for call in self._correct:
             call()
-        self._prime()
-        for call in self._chain_calls:
+        if not self._primed:
+            self._prime()
+        for call in self._sequence:
             call()
